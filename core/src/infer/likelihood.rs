@@ -1,0 +1,337 @@
+//! A of one modality, compiled as a background column plus the columns that
+//! differ from it. Position sensors on a grid are near-diagonal (every column
+//! is the background plus one or a few entries) and a team result modality is
+//! "null" everywhere but at a few joint goal cells, so predicting outcomes
+//! costs the entries that matter, never the dense `outcomes x states` product.
+//!
+//! Index conventions: `A[o, s_1, ..., s_k]` with `o` the outcome and `s_j` the
+//! state of the modality's j-th factor; a joint column `c` is the row-major
+//! flattening of `(s_1, ..., s_k)`.
+
+use std::collections::HashMap;
+
+use super::belief::{Accumulator, Belief};
+use super::maths::{entropy, ln_clip};
+use super::tensor::Tensor;
+
+const NOT_EXCEPTIONAL: u32 = u32::MAX;
+
+/// Scratch memory for predicted outcomes `q(o)`, reused across steps.
+#[derive(Debug, Default)]
+pub(crate) struct Prediction {
+    sparse: Accumulator,
+    dense: Vec<f64>,
+}
+
+/// `A[o, c] = base[o] + delta(o, c)`, `delta` non-zero only on exceptional
+/// columns.
+#[derive(Clone, Debug)]
+pub(crate) struct Likelihood {
+    outcomes: usize,
+    dims: Vec<usize>,
+    strides: Vec<usize>,
+    base: Vec<f64>,
+    base_is_zero: bool,
+    base_entropy: f64,
+    /// Joint column index of each exceptional column.
+    exc_col: Vec<u32>,
+    /// Per-factor coordinates of each exceptional column, `dims.len()` each.
+    exc_coords: Vec<u32>,
+    /// Compressed deltas: exceptional column `e` owns `exc_ptr[e]..exc_ptr[e+1]`.
+    exc_ptr: Vec<u32>,
+    exc_row: Vec<u32>,
+    exc_delta: Vec<f64>,
+    /// `H(A[:, c]) - H(base)` per exceptional column.
+    exc_dentropy: Vec<f64>,
+    /// Exceptional column id of each joint column (or `NOT_EXCEPTIONAL`).
+    exc_of_col: Vec<u32>,
+}
+
+/// The most frequent value of a row, the earliest one on ties.
+fn row_mode(row: &[f64]) -> f64 {
+    let mut count: HashMap<u64, (usize, usize)> = HashMap::new();
+    for (i, &x) in row.iter().enumerate() {
+        count.entry(x.to_bits()).or_insert((0, i)).0 += 1;
+    }
+    let mut best = (0usize, usize::MAX);
+    for &(c, first) in count.values() {
+        if c > best.0 || (c == best.0 && first < best.1) {
+            best = (c, first);
+        }
+    }
+    row.get(best.1).copied().unwrap_or(0.0)
+}
+
+impl Likelihood {
+    /// Compiles a validated tensor `[outcomes, dims...]`.
+    pub(crate) fn from_tensor(t: &Tensor) -> Likelihood {
+        let outcomes = t.shape[0];
+        let dims: Vec<usize> = t.shape[1..].to_vec();
+        let columns = t.columns();
+        let mut strides = vec![1; dims.len()];
+        for k in (0..dims.len().saturating_sub(1)).rev() {
+            strides[k] = strides[k + 1] * dims[k + 1];
+        }
+        let base: Vec<f64> = (0..outcomes).map(|o| row_mode(&t.data[o * columns..(o + 1) * columns])).collect();
+        let base_entropy = entropy(&base);
+        let mut l = Likelihood {
+            outcomes,
+            base_is_zero: base.iter().all(|&x| x == 0.0),
+            base,
+            base_entropy,
+            exc_col: Vec::new(),
+            exc_coords: Vec::new(),
+            exc_ptr: vec![0],
+            exc_row: Vec::new(),
+            exc_delta: Vec::new(),
+            exc_dentropy: Vec::new(),
+            exc_of_col: vec![NOT_EXCEPTIONAL; columns],
+            dims,
+            strides,
+        };
+        let mut column = vec![0.0; outcomes];
+        for c in 0..columns {
+            let mut differs = false;
+            for (o, x) in column.iter_mut().enumerate() {
+                *x = t.data[o * columns + c];
+                differs |= *x != l.base[o];
+            }
+            if !differs {
+                continue;
+            }
+            l.exc_of_col[c] = l.exc_col.len() as u32;
+            l.exc_col.push(c as u32);
+            for (k, &s) in l.strides.iter().enumerate() {
+                l.exc_coords.push(((c / s) % l.dims[k]) as u32);
+            }
+            for (o, &x) in column.iter().enumerate() {
+                if x != l.base[o] {
+                    l.exc_row.push(o as u32);
+                    l.exc_delta.push(x - l.base[o]);
+                }
+            }
+            l.exc_ptr.push(l.exc_row.len() as u32);
+            l.exc_dentropy.push(entropy(&column) - base_entropy);
+        }
+        l
+    }
+
+    /// Number of outcomes.
+    pub(crate) fn outcomes(&self) -> usize {
+        self.outcomes
+    }
+
+    /// Calls `f(e, w)` for every exceptional column `e` with joint belief
+    /// weight `w = prod_j b_j(s_j) > 0`, walking whichever is smaller: the
+    /// product of the beliefs' supports or the list of exceptional columns.
+    fn for_each_exceptional(&self, beliefs: &[&Belief], mut f: impl FnMut(usize, f64)) {
+        let n_exc = self.exc_col.len();
+        if n_exc == 0 {
+            return;
+        }
+        let support: usize = beliefs.iter().map(|b| b.nnz()).product();
+        if beliefs.len() == 1 {
+            if support <= n_exc {
+                beliefs[0].for_each(|s, w| {
+                    let e = self.exc_of_col[s];
+                    if e != NOT_EXCEPTIONAL {
+                        f(e as usize, w);
+                    }
+                });
+            } else {
+                for (e, &c) in self.exc_col.iter().enumerate() {
+                    let w = beliefs[0].get(c as usize);
+                    if w != 0.0 {
+                        f(e, w);
+                    }
+                }
+            }
+        } else if support <= n_exc {
+            self.walk_support(beliefs, 0, 0, 1.0, &mut f);
+        } else {
+            let k = self.dims.len();
+            for e in 0..n_exc {
+                let coords = &self.exc_coords[e * k..(e + 1) * k];
+                let mut w = 1.0;
+                for (b, &s) in beliefs.iter().zip(coords) {
+                    w *= b.get(s as usize);
+                    if w == 0.0 {
+                        break;
+                    }
+                }
+                if w != 0.0 {
+                    f(e, w);
+                }
+            }
+        }
+    }
+
+    fn walk_support(&self, beliefs: &[&Belief], k: usize, col: usize, w: f64, f: &mut impl FnMut(usize, f64)) {
+        if k == beliefs.len() {
+            let e = self.exc_of_col[col];
+            if e != NOT_EXCEPTIONAL {
+                f(e as usize, w);
+            }
+            return;
+        }
+        beliefs[k].for_each(|s, x| self.walk_support(beliefs, k + 1, col + s * self.strides[k], w * x, f));
+    }
+
+    /// Risk and ambiguity of one predicted step, Algorithm 2 lines 4-6:
+    /// `q(o) = sum_s A(o, s) b'(s)` with `b'` the outer product of the
+    /// factor beliefs, `risk = KL(q || softmax(C)) = sum_o q(o) (ln q(o) - ln_p(o))`
+    /// and `ambiguity = sum_s b'(s) H(A(:, s))` (Shannon entropy: the SPM/pymdp
+    /// sign of the paper's `- sum b'(s) H(A(:,s))`). Returns
+    /// `risk + ambiguity`, or `risk` alone when `with_ambiguity` is false.
+    pub(crate) fn step_cost(
+        &self,
+        beliefs: &[&Belief],
+        ln_p: &[f64],
+        with_ambiguity: bool,
+        scratch: &mut Prediction,
+    ) -> f64 {
+        let mass: f64 = beliefs.iter().map(|b| b.total()).product();
+        let mut ambiguity = self.base_entropy * mass;
+        let mut risk = 0.0;
+        if self.base_is_zero {
+            // q is zero but where an exceptional column adds to it.
+            let acc = &mut scratch.sparse;
+            acc.reserve(self.outcomes);
+            self.for_each_exceptional(beliefs, |e, w| {
+                ambiguity += w * self.exc_dentropy[e];
+                for k in self.exc_ptr[e] as usize..self.exc_ptr[e + 1] as usize {
+                    acc.add(self.exc_row[k] as usize, w * self.exc_delta[k]);
+                }
+            });
+            acc.drain(|o, x| {
+                if x != 0.0 {
+                    risk += x * (ln_clip(x) - ln_p[o]);
+                }
+            });
+        } else {
+            let q = &mut scratch.dense;
+            q.clear();
+            q.extend(self.base.iter().map(|&x| x * mass));
+            self.for_each_exceptional(beliefs, |e, w| {
+                ambiguity += w * self.exc_dentropy[e];
+                for k in self.exc_ptr[e] as usize..self.exc_ptr[e + 1] as usize {
+                    q[self.exc_row[k] as usize] += w * self.exc_delta[k];
+                }
+            });
+            risk = q.iter().zip(ln_p).map(|(&x, &lp)| if x == 0.0 { 0.0 } else { x * (ln_clip(x) - lp) }).sum();
+        }
+        if with_ambiguity {
+            risk + ambiguity
+        } else {
+            risk
+        }
+    }
+
+    /// `A(o, c)` for exceptional column `e`.
+    fn exceptional_entry(&self, e: usize, o: usize) -> f64 {
+        let (lo, hi) = (self.exc_ptr[e] as usize, self.exc_ptr[e + 1] as usize);
+        match self.exc_row[lo..hi].binary_search(&(o as u32)) {
+            Ok(k) => self.base[o] + self.exc_delta[lo + k],
+            Err(_) => self.base[o],
+        }
+    }
+
+    /// `E_b[ln A(o, s)] = sum_s b(s) ln A(o, s)`: the accuracy of observation
+    /// `o` under the outer product of the beliefs (the sum inside F,
+    /// Algorithm 2 line 8).
+    pub(crate) fn expected_ln_row(&self, o: usize, beliefs: &[&Belief]) -> f64 {
+        let mass: f64 = beliefs.iter().map(|b| b.total()).product();
+        let ln_base = ln_clip(self.base[o]);
+        let mut sum = ln_base * mass;
+        self.for_each_exceptional(beliefs, |e, w| {
+            sum += w * (ln_clip(self.exceptional_entry(e, o)) - ln_base);
+        });
+        sum
+    }
+
+    /// `E_{q without factor j}[ln A(o, s)]` as a vector over the states of
+    /// the modality's j-th factor: the message a modality sends to one factor
+    /// in mean-field state inference (pymdp's `spm_dot(ln A[o], qs, [j])`).
+    pub(crate) fn ln_row_message(&self, o: usize, beliefs: &[&Belief], j: usize) -> Vec<f64> {
+        let others: f64 = beliefs.iter().enumerate().filter(|&(k, _)| k != j).map(|(_, b)| b.total()).product();
+        let ln_base = ln_clip(self.base[o]);
+        let mut out = vec![ln_base * others; self.dims[j]];
+        let k = self.dims.len();
+        for e in 0..self.exc_col.len() {
+            let coords = &self.exc_coords[e * k..(e + 1) * k];
+            let mut w = 1.0;
+            for (i, (b, &s)) in beliefs.iter().zip(coords).enumerate() {
+                if i != j {
+                    w *= b.get(s as usize);
+                }
+            }
+            if w != 0.0 {
+                out[coords[j] as usize] += w * (ln_clip(self.exceptional_entry(e, o)) - ln_base);
+            }
+        }
+        out
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::infer::maths::log_softmax;
+
+    fn dense_cost(t: &Tensor, b: &[Vec<f64>], c: &[f64]) -> f64 {
+        let outcomes = t.shape[0];
+        let cols = t.columns();
+        let mut joint = vec![1.0; 1];
+        for f in b {
+            joint = joint.iter().flat_map(|&x| f.iter().map(move |&y| x * y)).collect();
+        }
+        let lp = log_softmax(c);
+        let mut q = vec![0.0; outcomes];
+        let mut amb = 0.0;
+        for (s, &w) in joint.iter().enumerate().take(cols) {
+            let col: Vec<f64> = (0..outcomes).map(|o| t.at(o, s)).collect();
+            amb += w * entropy(&col);
+            for (qo, &x) in q.iter_mut().zip(&col) {
+                *qo += x * w;
+            }
+        }
+        amb + q.iter().zip(&lp).map(|(&x, &l)| if x == 0.0 { 0.0 } else { x * (ln_clip(x) - l) }).sum::<f64>()
+    }
+
+    #[test]
+    fn structured_cost_equals_dense_cost() {
+        // A 3 x 2 x 3 result-like modality: mostly "null", a few exceptions.
+        let mut t = Tensor::filled(vec![3, 2, 3], 0.0);
+        for c in 0..6 {
+            t.set(2, c, 1.0);
+        }
+        t.set(0, 1, 0.8);
+        t.set(2, 1, 0.2);
+        t.set(1, 5, 1.0);
+        t.set(2, 5, 0.0);
+        let l = Likelihood::from_tensor(&t);
+        assert_eq!(l.exc_col, vec![1, 5]);
+        let b = vec![vec![0.3, 0.7], vec![0.2, 0.5, 0.3]];
+        let c = vec![1.0, -1.0, 0.0];
+        let beliefs: Vec<Belief> = b.iter().map(|p| Belief::from_dense(p)).collect();
+        let refs: Vec<&Belief> = beliefs.iter().collect();
+        let got = l.step_cost(&refs, &log_softmax(&c), true, &mut Prediction::default());
+        assert!((got - dense_cost(&t, &b, &c)).abs() < 1e-12, "{got}");
+    }
+
+    #[test]
+    fn near_diagonal_columns_are_all_exceptional() {
+        let mut t = Tensor::filled(vec![4, 4], 0.1);
+        for i in 0..4 {
+            t.set(i, i, 0.7);
+        }
+        let l = Likelihood::from_tensor(&t);
+        assert_eq!(l.base, vec![0.1; 4]);
+        assert_eq!(l.exc_col.len(), 4);
+        assert_eq!(l.exc_row.len(), 4);
+        let b = Belief::from_dense(&[0.0, 1.0, 0.0, 0.0]);
+        assert!((l.expected_ln_row(1, &[&b]) - 0.7f64.ln()).abs() < 1e-12);
+        let m = l.ln_row_message(0, &[&b], 0);
+        assert!((m[0] - 0.7f64.ln()).abs() < 1e-12 && (m[2] - 0.1f64.ln()).abs() < 1e-12);
+    }
+}

@@ -1,0 +1,21 @@
+//! Active inference: the generative model, expected free energy and the
+//! policy posterior (the paper's Algorithm 2), state inference, and the JSON
+//! model file that `iibt infer` reads.
+
+mod belief;
+mod efe;
+mod error;
+mod likelihood;
+pub mod maths;
+mod model;
+mod model_file;
+mod states;
+mod tensor;
+mod transition;
+
+pub use efe::{PolicyPosterior, Workspace};
+pub use error::{Error, ErrorKind};
+pub use model::{Decision, Efe, FactorSpec, ModalitySpec, Model, Normalize, Policy, SUM_TOLERANCE};
+pub use model_file::ModelFile;
+pub use states::{StatePosterior, F_TOLERANCE, MAX_ITERATIONS};
+pub use tensor::Tensor;

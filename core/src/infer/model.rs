@@ -1,0 +1,452 @@
+//! The generative model `M = {A, B, D}` (Algorithm 1 line 3), validated and
+//! compiled once; C, beliefs and policies change per decision and travel in
+//! a [`Decision`].
+
+use super::error::Error;
+use super::likelihood::Likelihood;
+use super::tensor::Tensor;
+use super::transition::Transition;
+
+/// Tolerance on "sums to 1" for columns of A and B, D, beliefs.
+pub const SUM_TOLERANCE: f64 = 1e-6;
+
+/// What to do with columns that do not sum to 1.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum Normalize {
+    /// Reject them with an error naming the column.
+    #[default]
+    Reject,
+    /// Divide each column (and D, belief, E) by its sum; a column summing to
+    /// 0 is still an error.
+    Columns,
+}
+
+/// One hidden-state factor as given: its states, prior D and one transition
+/// matrix `B[next, current]` per action.
+#[derive(Clone, Debug, PartialEq)]
+pub struct FactorSpec {
+    /// Name, unique in the model.
+    pub name: String,
+    /// State names, in index order.
+    pub states: Vec<String>,
+    /// Prior over states; uniform when `None`.
+    pub d: Option<Vec<f64>>,
+    /// `(action, B_action)` in action index order.
+    pub b: Vec<(String, Tensor)>,
+}
+
+/// One observation modality as given: the factors it depends on and
+/// `A[outcome, states of those factors in that order]`.
+#[derive(Clone, Debug, PartialEq)]
+pub struct ModalitySpec {
+    /// Name, unique in the model.
+    pub name: String,
+    /// Names of the factors A depends on, in axis order.
+    pub factors: Vec<String>,
+    /// The likelihood tensor.
+    pub a: Tensor,
+}
+
+/// A compiled factor.
+#[derive(Clone, Debug)]
+pub(crate) struct Factor {
+    pub(crate) name: String,
+    pub(crate) states: Vec<String>,
+    pub(crate) d: Vec<f64>,
+    pub(crate) actions: Vec<String>,
+    pub(crate) b: Vec<Transition>,
+}
+
+/// A compiled modality.
+#[derive(Clone, Debug)]
+pub(crate) struct Modality {
+    pub(crate) name: String,
+    pub(crate) factors: Vec<usize>,
+    pub(crate) a: Likelihood,
+    /// Index into `Model::joint_sets` when the modality spans several factors.
+    pub(crate) joint: Option<usize>,
+}
+
+/// The generative model: factors with B and D, modalities with A.
+#[derive(Clone, Debug)]
+pub struct Model {
+    pub(crate) factors: Vec<Factor>,
+    pub(crate) modalities: Vec<Modality>,
+    /// The distinct factor lists of multi-factor modalities.
+    pub(crate) joint_sets: Vec<Vec<usize>>,
+}
+
+/// Which expected free energy to score policies with.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum Efe {
+    /// Risk plus ambiguity (Algorithm 2 line 7).
+    #[default]
+    Standard,
+    /// Risk only: `KL(q(o) || softmax(C))`.
+    Risk,
+}
+
+/// A policy: a sequence of steps, each one action index per factor.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct Policy {
+    /// Display name, such as `pi3`.
+    pub name: String,
+    /// `steps[t][f]`: the action of factor `f` at step `t`.
+    pub steps: Vec<Vec<usize>>,
+}
+
+/// Everything a decision needs besides the model: the inputs of Algorithm 2.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Decision {
+    /// Current belief `s_tau` per factor.
+    pub beliefs: Vec<Vec<f64>>,
+    /// Log-preferences C per modality (used as `softmax(C)`).
+    pub c: Vec<Vec<f64>>,
+    /// Outcome observed now per modality, if any (enters F).
+    pub observations: Vec<Option<usize>>,
+    /// The candidate set Pi.
+    pub policies: Vec<Policy>,
+    /// Prior over policies, normalised; empty means uniform.
+    pub e: Vec<f64>,
+    /// Precision gamma.
+    pub gamma: f64,
+    /// Which G.
+    pub efe: Efe,
+}
+
+/// Checks that `p` is a probability vector (non-negative, finite, summing to
+/// 1), renormalising it under `Normalize::Columns`.
+pub(crate) fn check_distribution(p: &mut [f64], path: &str, normalize: Normalize) -> Result<(), Error> {
+    for (i, &x) in p.iter().enumerate() {
+        if !x.is_finite() || x < 0.0 {
+            return Err(Error::invalid(
+                format!("{path}[{i}]"),
+                format!("{x} is not a probability, expected a finite number >= 0"),
+            ));
+        }
+    }
+    let sum: f64 = p.iter().sum();
+    if (sum - 1.0).abs() > SUM_TOLERANCE {
+        if normalize == Normalize::Reject || sum == 0.0 {
+            return Err(Error::invalid(path, format!("sums to {sum}, expected 1 within {SUM_TOLERANCE:e}")));
+        }
+        p.iter_mut().for_each(|x| *x /= sum);
+    }
+    Ok(())
+}
+
+/// Checks every column (over the first axis) of a probability tensor.
+fn check_columns(t: &mut Tensor, path: &str, normalize: Normalize) -> Result<(), Error> {
+    if let Some(i) = t.data.iter().position(|x| !x.is_finite() || *x < 0.0) {
+        return Err(Error::invalid(
+            format!("{path}.data[{i}]"),
+            format!("{} is not a probability, expected a finite number >= 0", t.data[i]),
+        ));
+    }
+    let cols = t.columns();
+    let rows = t.shape[0];
+    for c in 0..cols {
+        let sum: f64 = (0..rows).map(|r| t.data[r * cols + c]).sum();
+        if (sum - 1.0).abs() > SUM_TOLERANCE {
+            if normalize == Normalize::Reject || sum == 0.0 {
+                let hint = if normalize == Normalize::Reject { " (--normalize renormalises columns)" } else { "" };
+                return Err(Error::invalid(
+                    path,
+                    format!(
+                        "column {} sums to {sum}, expected 1 within {SUM_TOLERANCE:e}{hint}",
+                        column_name(&t.shape[1..], c)
+                    ),
+                ));
+            }
+            for r in 0..rows {
+                t.data[r * cols + c] /= sum;
+            }
+        }
+    }
+    Ok(())
+}
+
+/// `2` for one axis, `[1, 2]` for several.
+fn column_name(dims: &[usize], c: usize) -> String {
+    if dims.len() <= 1 {
+        return c.to_string();
+    }
+    let mut coords = vec![0; dims.len()];
+    let mut rest = c;
+    for k in (0..dims.len()).rev() {
+        coords[k] = rest % dims[k];
+        rest /= dims[k];
+    }
+    format!("{coords:?}")
+}
+
+fn check_shape(t: &Tensor, expected: &[usize], path: &str, what: &str) -> Result<(), Error> {
+    if t.shape != expected {
+        return Err(Error::invalid(
+            format!("{path}.shape"),
+            format!("is {:?}, expected {expected:?} ({what})", t.shape),
+        ));
+    }
+    let n: usize = t.shape.iter().product();
+    if t.data.len() != n {
+        return Err(Error::invalid(
+            format!("{path}.data"),
+            format!("has {} entries, expected {n} (the product of shape {:?})", t.data.len(), t.shape),
+        ));
+    }
+    Ok(())
+}
+
+fn check_unique<'a>(
+    names: impl Iterator<Item = &'a str>,
+    path: impl Fn(usize) -> String,
+    what: &str,
+) -> Result<(), Error> {
+    let mut seen = std::collections::HashMap::new();
+    for (i, n) in names.enumerate() {
+        if let Some(j) = seen.insert(n, i) {
+            return Err(Error::invalid(
+                path(i),
+                format!("{what} {n:?} is already used at index {j}, expected unique names"),
+            ));
+        }
+    }
+    Ok(())
+}
+
+impl Model {
+    /// Validates and compiles a model. Errors name the path of the offending
+    /// value the way the model file spells it (`factors[0].B.move`,
+    /// `modalities[1].A`).
+    pub fn new(factors: Vec<FactorSpec>, modalities: Vec<ModalitySpec>, normalize: Normalize) -> Result<Model, Error> {
+        if factors.is_empty() {
+            return Err(Error::invalid("factors", "is empty, expected at least one hidden-state factor"));
+        }
+        if modalities.is_empty() {
+            return Err(Error::invalid("modalities", "is empty, expected at least one modality"));
+        }
+        check_unique(factors.iter().map(|f| f.name.as_str()), |i| format!("factors[{i}].name"), "factor")?;
+        check_unique(modalities.iter().map(|m| m.name.as_str()), |i| format!("modalities[{i}].name"), "modality")?;
+        let mut compiled = Vec::with_capacity(factors.len());
+        for (i, f) in factors.into_iter().enumerate() {
+            let path = format!("factors[{i}]");
+            let n = f.states.len();
+            if n == 0 {
+                return Err(Error::invalid(format!("{path}.states"), "is empty, expected at least one state"));
+            }
+            check_unique(f.states.iter().map(String::as_str), |k| format!("{path}.states[{k}]"), "state")?;
+            if f.b.is_empty() {
+                return Err(Error::invalid(format!("{path}.B"), "is empty, expected one matrix per action"));
+            }
+            check_unique(f.b.iter().map(|(a, _)| a.as_str()), |k| format!("{path}.B[{k}]"), "action")?;
+            let d = match f.d {
+                Some(mut d) => {
+                    if d.len() != n {
+                        return Err(Error::invalid(
+                            format!("{path}.D"),
+                            format!("has {} entries, expected {n} (one per state)", d.len()),
+                        ));
+                    }
+                    check_distribution(&mut d, &format!("{path}.D"), normalize)?;
+                    d
+                }
+                None => vec![1.0 / n as f64; n],
+            };
+            let mut actions = Vec::with_capacity(f.b.len());
+            let mut b = Vec::with_capacity(f.b.len());
+            for (a, mut t) in f.b {
+                let bpath = format!("{path}.B.{a}");
+                check_shape(&t, &[n, n], &bpath, "[next, current] over the factor's states")?;
+                check_columns(&mut t, &bpath, normalize)?;
+                b.push(Transition::from_tensor(&t));
+                actions.push(a);
+            }
+            compiled.push(Factor { name: f.name, states: f.states, d, actions, b });
+        }
+        let mut mods = Vec::with_capacity(modalities.len());
+        for (i, m) in modalities.into_iter().enumerate() {
+            let path = format!("modalities[{i}]");
+            if m.factors.is_empty() {
+                return Err(Error::invalid(
+                    format!("{path}.factors"),
+                    "is empty, expected the names of one or more factors",
+                ));
+            }
+            let mut idx = Vec::with_capacity(m.factors.len());
+            for (k, name) in m.factors.iter().enumerate() {
+                let Some(f) = compiled.iter().position(|f| &f.name == name) else {
+                    let known: Vec<&str> = compiled.iter().map(|f| f.name.as_str()).collect();
+                    return Err(Error::invalid(
+                        format!("{path}.factors[{k}]"),
+                        format!("unknown factor {name:?}, expected one of {known:?}"),
+                    ));
+                };
+                if idx.contains(&f) {
+                    return Err(Error::invalid(
+                        format!("{path}.factors[{k}]"),
+                        format!("factor {name:?} is listed twice"),
+                    ));
+                }
+                idx.push(f);
+            }
+            let mut a = m.a;
+            let outcomes = a.shape.first().copied().unwrap_or(0);
+            if outcomes == 0 {
+                return Err(Error::invalid(
+                    format!("{path}.A.shape"),
+                    format!("is {:?}, expected [outcomes, states...] with outcomes >= 1", a.shape),
+                ));
+            }
+            let mut expected = vec![outcomes];
+            expected.extend(idx.iter().map(|&f| compiled[f].states.len()));
+            check_shape(&a, &expected, &format!("{path}.A"), "[outcomes, states of each listed factor]")?;
+            check_columns(&mut a, &format!("{path}.A"), normalize)?;
+            mods.push(Modality { name: m.name, factors: idx, a: Likelihood::from_tensor(&a), joint: None });
+        }
+        let mut joint_sets: Vec<Vec<usize>> = Vec::new();
+        for m in mods.iter_mut().filter(|m| m.factors.len() > 1) {
+            m.joint = Some(match joint_sets.iter().position(|s| *s == m.factors) {
+                Some(i) => i,
+                None => {
+                    joint_sets.push(m.factors.clone());
+                    joint_sets.len() - 1
+                }
+            });
+        }
+        Ok(Model { factors: compiled, modalities: mods, joint_sets })
+    }
+
+    /// Number of hidden-state factors.
+    pub fn factor_count(&self) -> usize {
+        self.factors.len()
+    }
+
+    /// Number of modalities.
+    pub fn modality_count(&self) -> usize {
+        self.modalities.len()
+    }
+
+    /// Name of factor `f`.
+    pub fn factor_name(&self, f: usize) -> &str {
+        &self.factors[f].name
+    }
+
+    /// State names of factor `f`.
+    pub fn states(&self, f: usize) -> &[String] {
+        &self.factors[f].states
+    }
+
+    /// Action names of factor `f`, in index order.
+    pub fn actions(&self, f: usize) -> &[String] {
+        &self.factors[f].actions
+    }
+
+    /// Index of action `name` of factor `f`.
+    pub fn action_index(&self, f: usize, name: &str) -> Option<usize> {
+        self.factors[f].actions.iter().position(|a| a == name)
+    }
+
+    /// The prior D of factor `f`.
+    pub fn prior(&self, f: usize) -> &[f64] {
+        &self.factors[f].d
+    }
+
+    /// Name of modality `m`.
+    pub fn modality_name(&self, m: usize) -> &str {
+        &self.modalities[m].name
+    }
+
+    /// Number of outcomes of modality `m`.
+    pub fn outcomes(&self, m: usize) -> usize {
+        self.modalities[m].a.outcomes()
+    }
+
+    /// Factor indices modality `m` depends on, in A's axis order.
+    pub fn modality_factors(&self, m: usize) -> &[usize] {
+        &self.modalities[m].factors
+    }
+
+    /// Checks a decision's dimensions against the model: one belief per
+    /// factor of the right length, one C per modality, observations in range,
+    /// policies whose steps give one known action per factor, E of the right
+    /// length. Paths are those of the model file.
+    pub fn check_decision(&self, d: &Decision) -> Result<(), Error> {
+        if d.beliefs.len() != self.factors.len() {
+            return Err(Error::invalid(
+                "factors",
+                format!("{} beliefs given, expected one per factor ({})", d.beliefs.len(), self.factors.len()),
+            ));
+        }
+        for (f, (b, fac)) in d.beliefs.iter().zip(&self.factors).enumerate() {
+            if b.len() != fac.states.len() {
+                return Err(Error::invalid(
+                    format!("factors[{f}].belief"),
+                    format!("has {} entries, expected {} (one per state)", b.len(), fac.states.len()),
+                ));
+            }
+        }
+        if d.c.len() != self.modalities.len() || d.observations.len() != self.modalities.len() {
+            return Err(Error::invalid(
+                "modalities",
+                format!("C or observation given for {} modalities, expected {}", d.c.len(), self.modalities.len()),
+            ));
+        }
+        for (m, (c, o)) in d.c.iter().zip(&d.observations).enumerate() {
+            let n = self.outcomes(m);
+            if c.len() != n {
+                return Err(Error::invalid(
+                    format!("modalities[{m}].C"),
+                    format!("has {} entries, expected {n} (one per outcome)", c.len()),
+                ));
+            }
+            if let Some(i) = c.iter().position(|x| !x.is_finite()) {
+                return Err(Error::invalid(
+                    format!("modalities[{m}].C[{i}]"),
+                    "is not finite, expected a log-preference",
+                ));
+            }
+            if let Some(o) = *o {
+                if o >= n {
+                    return Err(Error::invalid(
+                        format!("modalities[{m}].observation"),
+                        format!("is {o}, expected an outcome index below {n}"),
+                    ));
+                }
+            }
+        }
+        if d.policies.is_empty() {
+            return Err(Error::invalid("policies", "is empty, expected at least one policy"));
+        }
+        for (p, pol) in d.policies.iter().enumerate() {
+            if pol.steps.is_empty() {
+                return Err(Error::invalid(format!("policies[{p}].steps"), "is empty, expected one or more steps"));
+            }
+            for (t, step) in pol.steps.iter().enumerate() {
+                if step.len() != self.factors.len() {
+                    return Err(Error::invalid(
+                        format!("policies[{p}].steps[{t}]"),
+                        format!("has {} actions, expected one per factor ({})", step.len(), self.factors.len()),
+                    ));
+                }
+                for (f, &a) in step.iter().enumerate() {
+                    if a >= self.factors[f].actions.len() {
+                        return Err(Error::invalid(
+                            format!("policies[{p}].steps[{t}][{f}]"),
+                            format!("action index {a} out of range for factor {:?}", self.factors[f].name),
+                        ));
+                    }
+                }
+            }
+        }
+        if !d.e.is_empty() && d.e.len() != d.policies.len() {
+            return Err(Error::invalid(
+                "E",
+                format!("has {} entries, expected {} (one per policy)", d.e.len(), d.policies.len()),
+            ));
+        }
+        if !d.gamma.is_finite() {
+            return Err(Error::invalid("gamma", "is not finite, expected a number"));
+        }
+        Ok(())
+    }
+}

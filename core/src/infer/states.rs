@@ -1,0 +1,154 @@
+//! State inference: the posterior over hidden states from the observations
+//! and a prior (Algorithm 1 line 6, "update belief state").
+//!
+//! Exact Bayes when every observed modality depends on one factor; otherwise
+//! mean-field fixed-point iteration as pymdp's `run_vanilla_fpi`: start flat,
+//! update every factor from the others' previous marginals, stop after 10
+//! iterations or when F changes by less than 1e-3.
+
+use super::belief::Belief;
+use super::error::Error;
+use super::maths::{ln_clip, softmax};
+use super::model::Model;
+
+/// At most this many fixed-point iterations.
+pub const MAX_ITERATIONS: usize = 10;
+/// Stop iterating when F changes by less than this.
+pub const F_TOLERANCE: f64 = 1e-3;
+
+/// The result of state inference.
+#[derive(Clone, Debug, PartialEq)]
+pub struct StatePosterior {
+    /// Posterior marginal per factor.
+    pub beliefs: Vec<Vec<f64>>,
+    /// Fixed-point iterations run (1 for exact Bayes).
+    pub iterations: usize,
+    /// Variational free energy of the posterior:
+    /// `sum_f q_f (ln q_f - ln prior_f) - E_q[sum_m ln A_m(o_m, s)]`.
+    pub free_energy: f64,
+}
+
+impl Model {
+    /// `B_a b` for every factor: the prior of the next step after taking
+    /// `actions` (one action index per factor) from `beliefs`.
+    pub fn predict_states(&self, beliefs: &[Vec<f64>], actions: &[usize]) -> Result<Vec<Vec<f64>>, Error> {
+        self.check_beliefs(beliefs, "belief")?;
+        if actions.len() != self.factors.len() {
+            return Err(Error::invalid(
+                "actions",
+                format!("has {} actions, expected one per factor ({})", actions.len(), self.factors.len()),
+            ));
+        }
+        let mut acc = Default::default();
+        let mut out = Vec::with_capacity(beliefs.len());
+        for (f, (b, &a)) in beliefs.iter().zip(actions).enumerate() {
+            let Some(t) = self.factors[f].b.get(a) else {
+                return Err(Error::invalid(
+                    format!("actions[{f}]"),
+                    format!("action index {a} out of range for factor {:?}", self.factors[f].name),
+                ));
+            };
+            out.push(t.apply(&Belief::from_dense(b), &mut acc).to_dense());
+        }
+        Ok(out)
+    }
+
+    /// The posterior over states given `prior` (D, or `B_a` applied to the
+    /// previous belief) and the observed outcome of each modality (`None`
+    /// for a modality not observed now).
+    pub fn infer_states(&self, prior: &[Vec<f64>], observations: &[Option<usize>]) -> Result<StatePosterior, Error> {
+        self.check_beliefs(prior, "prior")?;
+        if observations.len() != self.modalities.len() {
+            return Err(Error::invalid(
+                "modalities",
+                format!(
+                    "{} observations given, expected one per modality ({})",
+                    observations.len(),
+                    self.modalities.len()
+                ),
+            ));
+        }
+        for (m, o) in observations.iter().enumerate() {
+            if let Some(o) = *o {
+                if o >= self.outcomes(m) {
+                    return Err(Error::invalid(
+                        format!("modalities[{m}].observation"),
+                        format!("is {o}, expected an outcome index below {}", self.outcomes(m)),
+                    ));
+                }
+            }
+        }
+        let ln_prior: Vec<Vec<f64>> = prior.iter().map(|p| p.iter().map(|&x| ln_clip(x)).collect()).collect();
+        let observed: Vec<(usize, usize)> =
+            observations.iter().enumerate().filter_map(|(m, o)| o.map(|o| (m, o))).collect();
+        let exact = observed.iter().all(|&(m, _)| self.modalities[m].factors.len() == 1);
+
+        let nf = self.factors.len();
+        let mut q: Vec<Belief> = if exact {
+            prior.iter().map(|p| Belief::Dense(p.clone())).collect()
+        } else {
+            self.factors.iter().map(|f| Belief::Dense(vec![1.0 / f.states.len() as f64; f.states.len()])).collect()
+        };
+        let mut prev_f = self.complexity(&q, &ln_prior);
+        let mut iterations = 0;
+        loop {
+            iterations += 1;
+            let mut next = Vec::with_capacity(nf);
+            for (f, lp) in ln_prior.iter().enumerate() {
+                let mut x = lp.clone();
+                for &(m, o) in &observed {
+                    let modality = &self.modalities[m];
+                    let Some(j) = modality.factors.iter().position(|&k| k == f) else { continue };
+                    let bs: Vec<&Belief> = modality.factors.iter().map(|&k| &q[k]).collect();
+                    for (xi, mi) in x.iter_mut().zip(modality.a.ln_row_message(o, &bs, j)) {
+                        *xi += mi;
+                    }
+                }
+                next.push(Belief::Dense(softmax(&x)));
+            }
+            q = next;
+            let f_now = self.complexity(&q, &ln_prior) + self.free_energy_of(&q, observations);
+            let df = (prev_f - f_now).abs();
+            prev_f = f_now;
+            if exact || iterations >= MAX_ITERATIONS || df < F_TOLERANCE {
+                break;
+            }
+        }
+        Ok(StatePosterior { beliefs: q.iter().map(Belief::to_dense).collect(), iterations, free_energy: prev_f })
+    }
+
+    /// `sum_f q_f (ln q_f - ln prior_f)`, the complexity part of F.
+    fn complexity(&self, q: &[Belief], ln_prior: &[Vec<f64>]) -> f64 {
+        q.iter()
+            .zip(ln_prior)
+            .map(|(b, lp)| {
+                let mut s = 0.0;
+                b.for_each(|i, x| s += x * (ln_clip(x) - lp[i]));
+                s
+            })
+            .sum()
+    }
+
+    fn check_beliefs(&self, beliefs: &[Vec<f64>], what: &str) -> Result<(), Error> {
+        if beliefs.len() != self.factors.len() {
+            return Err(Error::invalid(
+                what,
+                format!("{} vectors given, expected one per factor ({})", beliefs.len(), self.factors.len()),
+            ));
+        }
+        for (f, b) in beliefs.iter().enumerate() {
+            if b.len() != self.factors[f].states.len() {
+                return Err(Error::invalid(
+                    format!("{what}[{f}]"),
+                    format!(
+                        "has {} entries, expected {} (one per state of {:?})",
+                        b.len(),
+                        self.factors[f].states.len(),
+                        self.factors[f].name
+                    ),
+                ));
+            }
+        }
+        Ok(())
+    }
+}

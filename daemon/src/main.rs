@@ -1,0 +1,45 @@
+//! `iibt`: the one command of the IIBT swarm. Subcommands are modules, each
+//! with its own documented `Args`.
+
+use std::process::ExitCode;
+
+use clap::{Parser, Subcommand};
+
+mod error;
+mod infer;
+
+use error::BadInput;
+
+/// Interactive Inference Behavior Trees: active-inference decisions for robot
+/// teams.
+#[derive(Parser, Debug)]
+#[command(name = "iibt", version, about, long_about = None)]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand, Debug)]
+enum Command {
+    /// Score a model file's policies by expected free energy (Algorithm 2)
+    /// and print the posterior over policies.
+    Infer(infer::Args),
+}
+
+fn main() -> ExitCode {
+    let cli = Cli::parse();
+    let result = match cli.command {
+        Command::Infer(args) => infer::run(&args),
+    };
+    match result {
+        Ok(code) => code,
+        Err(err) => {
+            eprintln!("error: {err:#}");
+            if err.chain().any(|e| e.is::<BadInput>()) {
+                ExitCode::from(2)
+            } else {
+                ExitCode::from(1)
+            }
+        }
+    }
+}

@@ -1,0 +1,13 @@
+//! The IIBT swarm's wire protocol: the envelope every message travels in
+//! (protocol version, sender, sequence number, timestamp), its postcard
+//! codec, and the key expressions of one swarm.
+//!
+//! No zenoh and no tokio here: the daemons own the transport. Decoding never
+//! panics; truncated, oversized, garbage or unknown-version input is an
+//! [`Error`].
+#![deny(missing_docs)]
+
+mod envelope;
+pub mod keys;
+
+pub use envelope::{decode, encode, Envelope, Error, ErrorKind, MAX_MESSAGE_BYTES, PROTOCOL_VERSION};
