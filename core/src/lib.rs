@@ -8,4 +8,5 @@
 //! text, numbers and time.
 #![deny(missing_docs)]
 
+pub mod bt;
 pub mod infer;

@@ -1,0 +1,13 @@
+//! KeepRunningUntilFailure: child SUCCESS (or SKIPPED) gives RUNNING, child
+//! FAILURE gives FAILURE. The child is reset when it completes.
+
+use crate::bt::status::Status;
+use crate::bt::tree::{NodeId, Tree};
+
+pub(crate) fn tick<E>(t: &mut Tree<E>, id: NodeId, env: &mut E) -> Status {
+    t.set_status(id, Status::Running);
+    match t.tick_only_child(id, env) {
+        Status::Failure => Status::Failure,
+        _ => Status::Running,
+    }
+}
