@@ -10,3 +10,4 @@
 
 pub mod bt;
 pub mod infer;
+pub mod node;

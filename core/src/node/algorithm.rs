@@ -1,0 +1,309 @@
+//! Algorithm 1, "Strategy selection process within an IIBT node", line by
+//! line (line numbers in comments).
+
+use std::collections::BTreeSet;
+
+use super::task::{Amount, Literal, Predicate, TaskModel};
+use super::{IibtEnv, Intention};
+use crate::bt::{Leaf, LeafCtx, Status};
+use crate::infer::{Decision, Model, Policy, Workspace};
+
+/// What a decision led to.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Outcome {
+    /// The chosen policy's first step was executed (line 32).
+    Execute,
+    /// A peer is missing: the wait policy was executed (line 35).
+    Wait,
+    /// pi_stop was chosen, or promoted last tick (lines 13-15).
+    Stop,
+    /// No candidate met its preconditions in time (lines 26-28).
+    Timeout,
+}
+
+/// One decision of an IIBT node: the raw material of the paper's figures.
+#[derive(Clone, Debug, PartialEq)]
+pub struct DecisionTrace {
+    /// The task model's name.
+    pub task: String,
+    /// The clock at the decision.
+    pub at_ms: u64,
+    /// C^i used for the final inference (baseline plus L).
+    pub c: Vec<Vec<f64>>,
+    /// L^i added by f_L, per modality and outcome.
+    pub l: Vec<Vec<f64>>,
+    /// The logical variables that held.
+    pub holds: Vec<String>,
+    /// Names of the candidate set Pi^i.
+    pub candidates: Vec<String>,
+    /// Q(pi) over the candidates.
+    pub q: Vec<f64>,
+    /// The chosen policy.
+    pub chosen: String,
+    /// Precondition rounds (line 17 loop iterations).
+    pub rounds: usize,
+    /// What happened.
+    pub outcome: Outcome,
+}
+
+/// The IIBT node. State across ticks: the belief s^i, the last executed
+/// step (the prior of the next belief update is B of that step), and
+/// whether the last tick promoted to pi_stop.
+#[derive(Debug, Default)]
+pub struct IibtNode {
+    belief: Option<Vec<Vec<f64>>>,
+    last_step: Option<Vec<usize>>,
+    promoted: bool,
+    ws: Workspace,
+}
+
+fn intention(task: &TaskModel, robot: &str, p: &Policy) -> Intention {
+    let m = &task.model;
+    Intention {
+        robot: robot.to_string(),
+        policy: p.name.clone(),
+        steps: p.steps.iter().map(|s| s.iter().enumerate().map(|(f, &a)| m.actions(f)[a].clone()).collect()).collect(),
+    }
+}
+
+/// A peer's intention as a policy of this model, if its actions are known.
+fn as_policy(model: &Model, i: &Intention) -> Option<Policy> {
+    let steps = i
+        .steps
+        .iter()
+        .map(|s| {
+            if s.len() != model.factor_count() {
+                return None;
+            }
+            s.iter().enumerate().map(|(f, a)| model.action_index(f, a)).collect::<Option<Vec<usize>>>()
+        })
+        .collect::<Option<Vec<_>>>()?;
+    (!steps.is_empty()).then(|| Policy { name: format!("{}:{}", i.robot, i.policy), steps })
+}
+
+impl IibtNode {
+    /// Line 6: update the belief from the observation (prior: B of the
+    /// last executed step applied to the belief, or D) and evaluate L^i.
+    fn update_belief<E: IibtEnv>(
+        &mut self,
+        task: &TaskModel,
+        name: &str,
+        env: &mut E,
+    ) -> Result<BTreeSet<String>, String> {
+        let m = &task.model;
+        let prior = match (&self.belief, &self.last_step) {
+            (Some(b), Some(step)) => m.predict_states(b, step).map_err(|e| e.to_string())?,
+            (Some(b), None) => b.clone(),
+            _ => (0..m.factor_count()).map(|f| m.prior(f).to_vec()).collect(),
+        };
+        let obs = env.observe(name);
+        let post = m.infer_states(&prior, &obs).map_err(|e| format!("observation: {e}"))?;
+        let mut holds = BTreeSet::new();
+        for (pname, p) in &task.predicates {
+            let truth = match p {
+                Predicate::Belief { factor, states, threshold } => {
+                    states.iter().map(|&s| post.beliefs[*factor][s]).sum::<f64>() > *threshold
+                }
+                Predicate::External => env.predicate(pname).unwrap_or(false),
+            };
+            if truth {
+                holds.insert(pname.clone());
+            }
+        }
+        self.belief = Some(post.beliefs);
+        Ok(holds)
+    }
+
+    /// Lines 7-11 (and 20-24): the task's candidates, then each peer's
+    /// intention if it is not among them already.
+    fn candidates<E: IibtEnv>(task: &TaskModel, env: &mut E) -> (Vec<Policy>, Vec<f64>) {
+        let mut pols = task.policies.clone();
+        let mean_e = if task.e.is_empty() { 1.0 } else { task.e.iter().sum::<f64>() / task.e.len() as f64 };
+        let mut e = if task.e.is_empty() { vec![1.0; pols.len()] } else { task.e.clone() };
+        for i in env.peer_intentions() {
+            if let Some(p) = as_policy(&task.model, &i) {
+                if !pols.iter().any(|q| q.steps == p.steps) {
+                    pols.push(p);
+                    e.push(mean_e);
+                }
+            }
+        }
+        (pols, e)
+    }
+
+    /// The unmet preconditions of a candidate's first step.
+    fn unmet(task: &TaskModel, p: &Policy, holds: &BTreeSet<String>) -> Vec<Literal> {
+        let step = &p.steps[0];
+        let mut out = Vec::new();
+        for (f, &a) in step.iter().enumerate() {
+            for lit in task.prec.get(f).and_then(|acts| acts.get(a)).map_or(&[][..], |v| v.as_slice()) {
+                if holds.contains(&lit.predicate) == lit.negated {
+                    out.push(lit.clone());
+                }
+            }
+        }
+        out
+    }
+
+    /// Line 18: L^i = f_L(pi.prec): the increments for the unmet literals,
+    /// relative to the current C.
+    fn f_l(task: &TaskModel, unmet: &[Literal], c: &[Vec<f64>]) -> Vec<Vec<f64>> {
+        let mut l: Vec<Vec<f64>> = c.iter().map(|row| vec![0.0; row.len()]).collect();
+        for lit in unmet {
+            for r in task.rules.iter().filter(|r| &r.literal == lit) {
+                let max = c[r.modality].iter().copied().fold(f64::NEG_INFINITY, f64::max);
+                l[r.modality][r.outcome] += match r.amount {
+                    Amount::AboveMax => max + 1.0,
+                    Amount::BelowMax => -(max + 1.0),
+                    Amount::Fixed(v) => v,
+                };
+            }
+        }
+        l
+    }
+
+    fn infer(
+        &mut self,
+        task: &TaskModel,
+        c: &[Vec<f64>],
+        pols: Vec<Policy>,
+        e: Vec<f64>,
+    ) -> Result<(Vec<Policy>, Vec<f64>, usize), String> {
+        let Some(belief) = self.belief.clone() else { return Err("no belief".into()) };
+        let d = Decision {
+            beliefs: belief,
+            c: c.to_vec(),
+            observations: vec![None; task.model.modality_count()],
+            policies: pols,
+            e,
+            gamma: task.gamma,
+            efe: task.efe,
+        };
+        let r = task.model.infer_policies_with(&d, &mut self.ws).map_err(|e| e.to_string())?;
+        Ok((d.policies, r.q, r.map))
+    }
+
+    /// One tick: Algorithm 1.
+    fn decide<E: IibtEnv>(&mut self, ctx: &mut LeafCtx<'_, E>) -> Result<Status, String> {
+        // line 2: the node is RUNNING while it decides.
+        // lines 3-4: the model M^i and the preferences C^i of the task.
+        let name = ctx.input_str("task")?;
+        let timeout_ms = ctx.input_i64("timeout_ms")?.max(0) as u64;
+        let env = ctx.env();
+        let Some(task) = env.task(&name) else { return Err(format!("no task model named {name:?}")) };
+        let robot = env.robot();
+        let now = env.now_ms();
+        // lines 13-15 for a promotion made on the previous tick (line 38).
+        if self.promoted {
+            self.promoted = false;
+            let stop = task.stop.map_or_else(|| "pi_stop".to_string(), |s| task.policies[s].name.clone());
+            env.trace(DecisionTrace {
+                task: name,
+                at_ms: now,
+                c: task.c.clone(),
+                l: task.c.iter().map(|r| vec![0.0; r.len()]).collect(),
+                holds: Vec::new(),
+                candidates: Vec::new(),
+                q: Vec::new(),
+                chosen: stop,
+                rounds: 0,
+                outcome: Outcome::Stop,
+            });
+            return Ok(Status::Success);
+        }
+        // lines 5-6: observe, update s^i_tau and L^i.
+        let holds = self.update_belief(&task, &name, env)?;
+        // lines 7-11: Pi^i and the peers' intentions.
+        let (pols, e) = Self::candidates(&task, env);
+        // line 12: InteractiveInfer.
+        let mut c = task.c.clone();
+        let mut l_total: Vec<Vec<f64>> = c.iter().map(|r| vec![0.0; r.len()]).collect();
+        let (mut pols, mut q, mut chosen) = self.infer(&task, &c, pols, e)?;
+        let mut rounds = 0;
+        let trace = |env: &mut E,
+                     c: &[Vec<f64>],
+                     l: &[Vec<f64>],
+                     pols: &[Policy],
+                     q: &[f64],
+                     chosen: usize,
+                     rounds,
+                     outcome| {
+            let at_ms = env.now_ms();
+            env.trace(DecisionTrace {
+                task: name.clone(),
+                at_ms,
+                c: c.to_vec(),
+                l: l.to_vec(),
+                holds: holds.iter().cloned().collect(),
+                candidates: pols.iter().map(|p| p.name.clone()).collect(),
+                q: q.to_vec(),
+                chosen: pols[chosen].name.clone(),
+                rounds,
+                outcome,
+            })
+        };
+        // lines 13-15: pi_stop chosen.
+        if task.stop.is_some_and(|s| pols[chosen].steps == task.policies[s].steps) {
+            trace(env, &c, &l_total, &pols, &q, chosen, rounds, Outcome::Stop);
+            return Ok(Status::Success);
+        }
+        // lines 17-30: while the preconditions of pi fail.
+        let max_rounds = pols.len() + task.rules.len() + 1;
+        loop {
+            let unmet = Self::unmet(&task, &pols[chosen], &holds);
+            if unmet.is_empty() {
+                break;
+            }
+            rounds += 1;
+            // lines 26-28: past timeout_ms (or out of rounds), FAILURE.
+            if env.now_ms().saturating_sub(now) > timeout_ms || rounds > max_rounds {
+                trace(env, &c, &l_total, &pols, &q, chosen, rounds, Outcome::Timeout);
+                return Ok(Status::Failure);
+            }
+            // lines 18-19: L^i = f_L(pi.prec); C^i += L^i.
+            let l = Self::f_l(&task, &unmet, &c);
+            for (m, row) in l.iter().enumerate() {
+                for (o, x) in row.iter().enumerate() {
+                    c[m][o] += x;
+                    l_total[m][o] += x;
+                }
+            }
+            // lines 20-24: rebuild Pi^i_task, refresh the peers' intentions.
+            let (p2, e2) = Self::candidates(&task, env);
+            // line 25: InteractiveInfer again.
+            (pols, q, chosen) = self.infer(&task, &c, p2, e2)?;
+        }
+        // lines 31-36: execute pi if every peer is connected, else wait.
+        let everyone = env.connected_peers() + 1 >= env.team_size();
+        let (run, outcome) = if everyone { (chosen, Outcome::Execute) } else { (usize::MAX, Outcome::Wait) };
+        let policy = if run == usize::MAX { &task.policies[task.wait] } else { &pols[run] };
+        let own = &task.model.actions(task.own_factor)[policy.steps[0][task.own_factor]];
+        env.execute(own, &intention(&task, &robot, policy));
+        self.last_step = Some(policy.steps[0].clone());
+        trace(env, &c, &l_total, &pols, &q, chosen, rounds, outcome);
+        // line 33: C^i -= L^i (the baseline is the task's C, kept apart: the
+        // rollback is also done after a wait, so C never drifts).
+        // lines 37-38: the termination guard.
+        if everyone && task.stop_prec.iter().any(|&s| task.policies[s].steps == pols[chosen].steps) {
+            self.promoted = true;
+        }
+        // lines 40-41.
+        Ok(Status::Running)
+    }
+}
+
+impl<E: IibtEnv> Leaf<E> for IibtNode {
+    fn tick(&mut self, ctx: &mut LeafCtx<'_, E>) -> Status {
+        match self.decide(ctx) {
+            Ok(s) => s,
+            Err(e) => {
+                ctx.log(format!("IIBT: {e}"));
+                Status::Failure
+            }
+        }
+    }
+
+    fn halt(&mut self, _ctx: &mut LeafCtx<'_, E>) {
+        self.promoted = false;
+    }
+}

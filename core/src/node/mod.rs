@@ -1,0 +1,73 @@
+//! The IIBT node: the paper's Algorithm 1 as a behavior-tree leaf.
+//!
+//! The node owns its belief and its current preferences; everything else
+//! comes through [`IibtEnv`], an interface the core owns: the task model,
+//! the observation, peers' intentions, how many peers are connected, the
+//! executor of the chosen policy's next action, and the clock. The Robot
+//! implements it in the simulator and in the daemons; tests script it.
+
+mod algorithm;
+mod task;
+
+pub use algorithm::{DecisionTrace, IibtNode, Outcome};
+pub use task::{Amount, Literal, Predicate, Rule, TaskModel};
+
+use std::rc::Rc;
+
+use crate::bt::{Category, PortSpec, Registry, ValueType};
+
+/// A robot's announced policy: its name and, per step, one action name per
+/// factor of the shared joint model.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct Intention {
+    /// The announcing robot.
+    pub robot: String,
+    /// Its policy's name.
+    pub policy: String,
+    /// `steps[t][f]`: the action of factor f at step t.
+    pub steps: Vec<Vec<String>>,
+}
+
+/// What an IIBT node needs from the robot around it.
+pub trait IibtEnv {
+    /// This robot's id (it announces its intentions under it).
+    fn robot(&self) -> String;
+    /// The task model named by the node's `task` port.
+    fn task(&self, name: &str) -> Option<Rc<TaskModel>>;
+    /// The clock (ms): virtual in the simulator, real in daemons. Read
+    /// again during the precondition loop, for its timeout.
+    fn now_ms(&mut self) -> u64;
+    /// The observation O^i_tau: the outcome of each modality of the task's
+    /// model, `None` where nothing is observed.
+    fn observe(&mut self, task: &str) -> Vec<Option<usize>>;
+    /// The truth of an external logical variable (Exist(obstacle), ...).
+    fn predicate(&mut self, name: &str) -> Option<bool>;
+    /// The latest intention of each peer (Algorithm 1 lines 8-11, 21-24).
+    fn peer_intentions(&mut self) -> Vec<Intention>;
+    /// countConnectedRobot: peers alive now.
+    fn connected_peers(&mut self) -> usize;
+    /// N, the team size (this robot included).
+    fn team_size(&self) -> usize;
+    /// Execute(pi): start this robot's action of the policy's first step.
+    fn execute(&mut self, action: &str, policy: &Intention);
+    /// Every decision, for reports and the daemons' state queryable.
+    fn trace(&mut self, decision: DecisionTrace);
+}
+
+/// The IIBT node's XML name.
+pub const NODE_ID: &str = "IIBT";
+
+/// Registers the IIBT node (`<IIBT task="..." timeout_ms="..."/>`).
+pub fn register<E: IibtEnv + 'static>(registry: &mut Registry<E>) {
+    registry.register(
+        NODE_ID,
+        Category::Action,
+        vec![
+            PortSpec::input("task", ValueType::Str, "name of the task model (M, C, candidate policies, f_L)"),
+            PortSpec::input("timeout_ms", ValueType::Int, "time allowed to find a policy whose preconditions hold")
+                .with_default("1000"),
+        ],
+        "Interactive inference: chooses a joint policy by expected free energy (Algorithm 1)",
+        || Box::new(IibtNode::default()),
+    );
+}
