@@ -7,6 +7,7 @@ use clap::{Parser, Subcommand};
 
 mod error;
 mod infer;
+mod tree;
 
 use error::BadInput;
 
@@ -24,12 +25,15 @@ enum Command {
     /// Score a model file's policies by expected free energy (Algorithm 2)
     /// and print the posterior over policies.
     Infer(infer::Args),
+    /// Behavior trees in BehaviorTree.CPP v4 XML: run, stats, show, model.
+    Tree(tree::Args),
 }
 
 fn main() -> ExitCode {
     let cli = Cli::parse();
     let result = match cli.command {
         Command::Infer(args) => infer::run(&args),
+        Command::Tree(args) => tree::run(&args),
     };
     match result {
         Ok(code) => code,

@@ -121,6 +121,10 @@ pub enum Builtin {
 pub(crate) enum Maker<E> {
     Builtin(Builtin),
     Leaf(Box<dyn Fn() -> Box<dyn Leaf<E>>>),
+    /// Known by name and ports only (a `<TreeNodesModel>` entry, or a node
+    /// implemented elsewhere): enough to count, draw and list it; ticking
+    /// it fails with a logged reason.
+    Declared,
 }
 
 /// One registered node type.
@@ -323,6 +327,24 @@ impl<E> Registry<E> {
                 maker: Maker::Leaf(Box::new(make)),
             },
         );
+    }
+
+    /// Declares a leaf type by its name, category and ports only, without
+    /// an implementation in this program (to count, draw or list trees that
+    /// use it). Does not replace an existing registration.
+    pub fn declare(&mut self, id: &str, category: Category, ports: Vec<PortSpec>, description: &str) {
+        self.types.entry(id.to_string()).or_insert_with(|| Registration {
+            id: id.to_string(),
+            category,
+            ports,
+            description: description.to_string(),
+            maker: Maker::Declared,
+        });
+    }
+
+    /// Whether `id` is registered with an implementation.
+    pub fn is_implemented(&self, id: &str) -> bool {
+        self.types.get(id).is_some_and(|r| !matches!(r.maker, Maker::Declared))
     }
 
     /// The registration of `id`.

@@ -66,10 +66,14 @@ impl TreeStats {
 pub fn render<E>(tree: &Tree<E>) -> String {
     fn walk<E>(tree: &Tree<E>, id: NodeId, prefix: &str, last: bool, root: bool, out: &mut String) {
         let n = tree.node(id);
-        let label = if n.name == n.type_id {
+        let label = if n.category == Category::SubTree {
+            if n.name == n.type_id {
+                format!("{} (SubTree)", n.name)
+            } else {
+                format!("{} (SubTree {})", n.name, n.type_id)
+            }
+        } else if n.name == n.type_id {
             n.name.to_string()
-        } else if n.category == Category::SubTree {
-            format!("{} (SubTree {})", n.name, n.type_id)
         } else {
             format!("{} ({})", n.name, n.type_id)
         };

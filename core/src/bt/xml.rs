@@ -78,6 +78,7 @@ pub struct Forest {
     trees: Vec<(String, TreeDef)>,
     main: Option<String>,
     subtree_ports: HashMap<String, Vec<PortSpec>>,
+    declared: Vec<(String, Category, Vec<PortSpec>)>,
 }
 
 /// Reads an included file: given the `path` attribute and the including
@@ -165,9 +166,22 @@ impl Forest {
                                 mpos.error(format!("<{}> in <TreeNodesModel> needs an ID", model.tag_name().name()))
                             );
                         };
-                        if model.tag_name().name() == "SubTree" {
-                            self.subtree_ports.insert(id.to_string(), model_ports(&model, &mpos)?);
-                        }
+                        let ports = model_ports(&model, &mpos)?;
+                        let category = match model.tag_name().name() {
+                            "SubTree" => {
+                                self.subtree_ports.insert(id.to_string(), ports);
+                                continue;
+                            }
+                            "Action" => Category::Action,
+                            "Condition" => Category::Condition,
+                            "Control" | "Decorator" => continue,
+                            other => {
+                                return Err(mpos.error(format!(
+                                    "<{other}> in <TreeNodesModel>, expected Action, Condition, Control, Decorator or SubTree"
+                                )))
+                            }
+                        };
+                        self.declared.push((id.to_string(), category, ports));
                     }
                 }
                 "BehaviorTree" => {
@@ -193,6 +207,13 @@ impl Forest {
             }
         }
         Ok(())
+    }
+
+    /// The actions and conditions that the documents' `<TreeNodesModel>`
+    /// declare: to register with [`Registry::declare`] when a program wants
+    /// to count or draw trees whose leaves it does not implement.
+    pub fn declared(&self) -> &[(String, Category, Vec<PortSpec>)] {
+        &self.declared
     }
 
     /// The IDs of the trees, in document order.
@@ -298,6 +319,16 @@ fn elem(node: &roxmltree::Node, pos_of: &dyn Fn(usize) -> Pos) -> Result<Elem, L
     Ok(Elem { tag, type_id, attrs, children, pos })
 }
 
+/// The leaf of a type that is declared but not implemented here.
+struct Unimplemented(String);
+
+impl<E> super::leaf::Leaf<E> for Unimplemented {
+    fn tick(&mut self, ctx: &mut super::leaf::LeafCtx<'_, E>) -> Status {
+        ctx.log(format!("{} is declared but not implemented in this program", self.0));
+        Status::Failure
+    }
+}
+
 /// A literal SubTree value, typed as BT.CPP 4.9+ does: integer, double or
 /// string.
 fn typed_literal(text: &str) -> Value {
@@ -371,7 +402,7 @@ impl<E> Builder<'_, E> {
         }
         let builtin = match &reg.maker {
             Maker::Builtin(b) => Some(*b),
-            Maker::Leaf(_) => None,
+            Maker::Leaf(_) | Maker::Declared => None,
         };
         for (attr, _) in &e.attrs {
             if is_reserved(attr) || attr.starts_with('_') {
@@ -443,6 +474,7 @@ impl<E> Builder<'_, E> {
         let kind = match &reg.maker {
             Maker::Builtin(b) => Kind::Builtin(*b),
             Maker::Leaf(make) => Kind::Leaf(make()),
+            Maker::Declared => Kind::Leaf(Box::new(Unimplemented(e.type_id.clone()))),
         };
         let id = self.nodes.len();
         self.nodes.push(Slot {

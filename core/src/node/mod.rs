@@ -57,17 +57,23 @@ pub trait IibtEnv {
 /// The IIBT node's XML name.
 pub const NODE_ID: &str = "IIBT";
 
+const DESCRIPTION: &str = "Interactive inference: chooses a joint policy by expected free energy (Algorithm 1)";
+
+fn ports() -> Vec<PortSpec> {
+    vec![
+        PortSpec::input("task", ValueType::Str, "name of the task model (M, C, candidate policies, f_L)"),
+        PortSpec::input("timeout_ms", ValueType::Int, "time allowed to find a policy whose preconditions hold")
+            .with_default("1000"),
+    ]
+}
+
 /// Registers the IIBT node (`<IIBT task="..." timeout_ms="..."/>`).
 pub fn register<E: IibtEnv + 'static>(registry: &mut Registry<E>) {
-    registry.register(
-        NODE_ID,
-        Category::Action,
-        vec![
-            PortSpec::input("task", ValueType::Str, "name of the task model (M, C, candidate policies, f_L)"),
-            PortSpec::input("timeout_ms", ValueType::Int, "time allowed to find a policy whose preconditions hold")
-                .with_default("1000"),
-        ],
-        "Interactive inference: chooses a joint policy by expected free energy (Algorithm 1)",
-        || Box::new(IibtNode::default()),
-    );
+    registry.register(NODE_ID, Category::Action, ports(), DESCRIPTION, || Box::new(IibtNode::default()));
+}
+
+/// Declares the IIBT node (name and ports, no implementation): for tools
+/// that count, draw or list trees without running them.
+pub fn declare<E>(registry: &mut Registry<E>) {
+    registry.declare(NODE_ID, Category::Action, ports(), DESCRIPTION);
 }

@@ -1,0 +1,161 @@
+//! `iibt tree run|stats|show|model`: BehaviorTree.CPP v4 XML files, ticked
+//! with the built-in nodes, counted as in the paper's complexity tables,
+//! drawn, and the TreeNodesModel palette for Groot2.
+
+use std::io::Write;
+use std::path::{Path, PathBuf};
+use std::process::ExitCode;
+
+use anyhow::Result;
+use iibt::bt::{nodes_model_xml, render, Blackboards, Forest, Registry, Tree, TreeStats};
+use serde_json::{json, Map};
+
+use crate::error::{read_input, BadInput};
+
+/// Arguments of `iibt tree`.
+#[derive(clap::Args, Debug)]
+pub struct Args {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(clap::Subcommand, Debug)]
+enum Command {
+    /// Tick the main tree exactly N times with the built-in nodes and print
+    /// the root status after each tick.
+    Run {
+        /// The XML file.
+        file: PathBuf,
+        /// The tree to run (default: main_tree_to_execute, or the only tree).
+        #[arg(long)]
+        id: Option<String>,
+        /// How many ticks.
+        #[arg(long, value_parser = clap::value_parser!(u64).range(1..))]
+        ticks: u64,
+        /// Virtual milliseconds between ticks (Sleep, Timeout and Delay use
+        /// this clock).
+        #[arg(long, default_value_t = 100)]
+        tick_ms: u64,
+        /// Print {"statuses": [...], "blackboard": {...}}.
+        #[arg(long)]
+        json: bool,
+    },
+    /// The node counts of the paper's complexity tables and the depth.
+    Stats {
+        /// The XML file.
+        file: PathBuf,
+        /// The tree (default: the main tree).
+        #[arg(long)]
+        id: Option<String>,
+        /// Print JSON.
+        #[arg(long)]
+        json: bool,
+    },
+    /// Draw the tree.
+    Show {
+        /// The XML file.
+        file: PathBuf,
+        /// The tree (default: the main tree).
+        #[arg(long)]
+        id: Option<String>,
+    },
+    /// A <TreeNodesModel> of the registered nodes (IIBT included) for
+    /// Groot2's palette.
+    Model {
+        /// Include BT.CPP's built-in nodes too (Groot2 knows them already).
+        #[arg(long)]
+        builtin: bool,
+    },
+}
+
+/// Reads `file` and what it includes, relative to the including file.
+fn load_forest(file: &Path) -> Result<Forest> {
+    let text = read_input(file)?;
+    let mut include = |path: &str, from: &str| -> Result<(String, String), String> {
+        let base = Path::new(from).parent().unwrap_or(Path::new("."));
+        let full = base.join(path);
+        std::fs::read_to_string(&full)
+            .map(|t| (full.display().to_string(), t))
+            .map_err(|e| format!("cannot read {}: {e}", full.display()))
+    };
+    Forest::parse(&text, &file.display().to_string(), &mut include).map_err(|e| BadInput(e.to_string()).into())
+}
+
+/// The built-in nodes, the IIBT node and whatever the file's
+/// TreeNodesModel declares, known by name and ports.
+fn palette(forest: Option<&Forest>) -> Registry<()> {
+    let mut r = Registry::with_builtins();
+    iibt::node::declare(&mut r);
+    if let Some(f) = forest {
+        for (id, category, ports) in f.declared() {
+            r.declare(id, *category, ports.clone(), "declared in the file's TreeNodesModel");
+        }
+    }
+    r
+}
+
+fn instantiate(forest: &Forest, registry: &Registry<()>, id: Option<&str>) -> Result<Tree<()>> {
+    forest.instantiate(registry, id).map_err(|e| BadInput(e.to_string()).into())
+}
+
+/// Runs `iibt tree`.
+pub fn run(args: &Args) -> Result<ExitCode> {
+    let mut out = std::io::stdout().lock();
+    match &args.command {
+        Command::Run { file, id, ticks, tick_ms, json } => {
+            let forest = load_forest(file)?;
+            let mut tree = instantiate(&forest, &palette(Some(&forest)), id.as_deref())?;
+            let mut statuses = Vec::new();
+            for k in 0..*ticks {
+                let s = tree.tick_exactly_once(k * tick_ms, &mut ());
+                for line in tree.take_log() {
+                    eprintln!("tick {}: {} ({})", k + 1, line.message, tree.node(line.node).path);
+                }
+                if !json {
+                    writeln!(out, "tick {}: {s}", k + 1)?;
+                }
+                statuses.push(s.as_str());
+            }
+            if *json {
+                let bb: Map<String, serde_json::Value> = tree
+                    .blackboards()
+                    .entries(Blackboards::ROOT)
+                    .into_iter()
+                    .map(|(k, v)| (k.to_string(), v.to_json()))
+                    .collect();
+                writeln!(out, "{}", json!({"statuses": statuses, "blackboard": bb}))?;
+            }
+        }
+        Command::Stats { file, id, json } => {
+            let forest = load_forest(file)?;
+            let tree = instantiate(&forest, &palette(Some(&forest)), id.as_deref())?;
+            let s = TreeStats::of(&tree);
+            if *json {
+                writeln!(out, "{}", serde_json::to_string(&s)?)?;
+            } else {
+                writeln!(out, "{:<10} {:>5}", "component", "nodes")?;
+                for (name, n) in [
+                    ("sequence", s.sequence),
+                    ("fallback", s.fallback),
+                    ("condition", s.condition),
+                    ("action", s.action),
+                    ("decorator", s.decorator),
+                    ("other", s.other),
+                    ("total", s.total),
+                ] {
+                    writeln!(out, "{name:<10} {n:>5}")?;
+                }
+                writeln!(out, "{:<10} {:>5}", "depth", s.depth)?;
+            }
+        }
+        Command::Show { file, id } => {
+            let forest = load_forest(file)?;
+            let tree = instantiate(&forest, &palette(Some(&forest)), id.as_deref())?;
+            write!(out, "{}", render(&tree))?;
+        }
+        Command::Model { builtin } => {
+            write!(out, "{}", nodes_model_xml(&palette(None), *builtin))?;
+        }
+    }
+    Ok(ExitCode::SUCCESS)
+}
