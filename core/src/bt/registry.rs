@@ -342,11 +342,6 @@ impl<E> Registry<E> {
         });
     }
 
-    /// Whether `id` is registered with an implementation.
-    pub fn is_implemented(&self, id: &str) -> bool {
-        self.types.get(id).is_some_and(|r| !matches!(r.maker, Maker::Declared))
-    }
-
     /// The registration of `id`.
     pub fn get(&self, id: &str) -> Option<&Registration<E>> {
         self.types.get(id)

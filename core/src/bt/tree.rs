@@ -433,6 +433,12 @@ impl<E> Tree<E> {
         v.as_i64().ok_or_else(|| format!("port [{name}] is not an integer"))
     }
 
+    /// Reads a duration port (milliseconds, not negative).
+    pub(crate) fn input_ms(&self, id: NodeId, name: &str) -> Result<u64, String> {
+        let v = self.input_i64(id, name)?;
+        u64::try_from(v).map_err(|_| format!("{name} is {v}, expected >= 0"))
+    }
+
     /// Logs `message` for node `id` and returns FAILURE.
     pub(crate) fn fail(&mut self, id: NodeId, message: String) -> Status {
         let slot = &self.nodes[id];

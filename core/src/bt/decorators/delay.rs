@@ -9,9 +9,8 @@ use crate::bt::status::Status;
 use crate::bt::tree::{NodeId, Tree};
 
 pub(crate) fn tick<E>(t: &mut Tree<E>, id: NodeId, env: &mut E) -> Status {
-    let delay = match t.input_i64(id, "delay_msec") {
-        Ok(v) if v >= 0 => v as u64,
-        Ok(v) => return t.fail(id, format!("delay_msec is {v}, expected >= 0")),
+    let delay = match t.input_ms(id, "delay_msec") {
+        Ok(v) => v,
         Err(e) => return t.fail(id, e),
     };
     let now = t.now_ms;

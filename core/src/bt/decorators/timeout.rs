@@ -9,9 +9,8 @@ use crate::bt::status::Status;
 use crate::bt::tree::{NodeId, Tree};
 
 pub(crate) fn tick<E>(t: &mut Tree<E>, id: NodeId, env: &mut E) -> Status {
-    let msec = match t.input_i64(id, "msec") {
-        Ok(v) if v >= 0 => v as u64,
-        Ok(v) => return t.fail(id, format!("msec is {v}, expected >= 0")),
+    let msec = match t.input_ms(id, "msec") {
+        Ok(v) => v,
         Err(e) => return t.fail(id, e),
     };
     let now = t.now_ms;
