@@ -11,3 +11,4 @@
 pub mod bt;
 pub mod infer;
 pub mod node;
+pub mod world;

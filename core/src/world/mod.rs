@@ -1,0 +1,8 @@
+//! The grid world: the map, robots with batteries, objects, goals and
+//! waypoints, events, and `World::step`, deterministic for a seed.
+
+mod grid;
+mod step;
+
+pub use grid::{generate, Grid, MapError, MapStyle, Move};
+pub use step::{Action, Battery, Event, Object, Observation, Place, Robot, Sensors, Violation, World, WorldEvent};
