@@ -11,4 +11,6 @@
 pub mod bt;
 pub mod infer;
 pub mod node;
+pub mod plan;
+pub mod scenario;
 pub mod world;

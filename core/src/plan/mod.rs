@@ -1,0 +1,184 @@
+//! Path strategies on grids: the candidate policies of a navigation task.
+//!
+//! Per robot and goal: the k shortest paths (Yen's algorithm over A*, from
+//! the `pathfinding` crate), variants with waits inserted at the start so
+//! that team members can arrive at the same step, and the pure wait policy.
+//! Paths that cross a known obstacle are dropped.
+
+use pathfinding::prelude::{astar, yen};
+
+use crate::world::{Grid, Move};
+
+fn manhattan(grid: &Grid, p: usize, q: usize) -> usize {
+    let ((px, py), (qx, qy)) = (grid.coords(p), grid.coords(q));
+    px.abs_diff(qx) + py.abs_diff(qy)
+}
+
+/// A shortest 4-connected path from `from` to `to` (both included), by A*.
+pub fn shortest_path(grid: &Grid, from: usize, to: usize) -> Option<Vec<usize>> {
+    if !grid.is_free(from) || !grid.is_free(to) {
+        return None;
+    }
+    astar(
+        &from,
+        |&p| grid.neighbours(p).map(|q| (q, 1usize)).collect::<Vec<_>>(),
+        |&p| manhattan(grid, p, to),
+        |&p| p == to,
+    )
+    .map(|(path, _)| path)
+}
+
+/// Up to `k` shortest loopless paths from `from` to `to`, shortest first
+/// (Yen's algorithm); ties in the crate's deterministic order.
+pub fn k_shortest_paths(grid: &Grid, from: usize, to: usize, k: usize) -> Vec<Vec<usize>> {
+    if k == 0 || !grid.is_free(from) || !grid.is_free(to) {
+        return Vec::new();
+    }
+    yen(&from, |&p| grid.neighbours(p).map(|q| (q, 1usize)).collect::<Vec<_>>(), |&p| p == to, k)
+        .into_iter()
+        .map(|(path, _)| path)
+        .collect()
+}
+
+/// The moves along a path of adjacent cells.
+pub fn moves_of(grid: &Grid, path: &[usize]) -> Vec<Move> {
+    path.windows(2).map(|w| grid.move_between(w[0], w[1]).unwrap_or(Move::Wait)).collect()
+}
+
+/// A candidate for one robot: its moves over the horizon, the cell it ends
+/// in, and the cells it visits (start included, one per step).
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct Candidate {
+    /// A name: `goal p26 path 0 wait 2`, `wait`.
+    pub name: String,
+    /// One move per step of the horizon.
+    pub moves: Vec<Move>,
+    /// The cell per step, start included (`moves.len() + 1` cells).
+    pub cells: Vec<usize>,
+}
+
+/// `path` after `delay` waits, cut or padded with waits to `horizon` steps.
+fn delayed(grid: &Grid, path: &[usize], delay: usize, horizon: usize, name: String) -> Candidate {
+    let at = path[0];
+    let mut cells = vec![at; delay];
+    cells.extend(path);
+    cells.truncate(horizon + 1);
+    let last = *cells.last().unwrap_or(&at);
+    cells.resize(horizon + 1, last);
+    Candidate { name, moves: moves_of(grid, &cells), cells }
+}
+
+/// The candidates of one robot at `at`: for each goal, the `k` shortest
+/// paths, each also delayed by 1..=`max_delay` waits at the start, padded
+/// with waits to `horizon` steps (paths longer than the horizon are cut);
+/// then the pure wait. Candidates crossing a cell of `avoid` are dropped.
+pub fn candidates(
+    grid: &Grid,
+    at: usize,
+    goals: &[usize],
+    k: usize,
+    max_delay: usize,
+    horizon: usize,
+    avoid: &[usize],
+) -> Vec<Candidate> {
+    let mut out = Vec::new();
+    for &goal in goals {
+        for (n, path) in k_shortest_paths(grid, at, goal, k).into_iter().enumerate() {
+            if path.iter().any(|p| avoid.contains(p)) {
+                continue;
+            }
+            for delay in 0..=max_delay {
+                let mut cells = vec![at; delay];
+                cells.extend(&path);
+                cells.truncate(horizon + 1);
+                let last = *cells.last().unwrap_or(&at);
+                cells.resize(horizon + 1, last);
+                let moves = moves_of(grid, &cells);
+                let name = if delay == 0 {
+                    format!("goal p{goal} path {n}")
+                } else {
+                    format!("goal p{goal} path {n} wait {delay}")
+                };
+                let c = Candidate { name, moves, cells };
+                if !out.iter().any(|o: &Candidate| o.moves == c.moves) {
+                    out.push(c);
+                }
+            }
+        }
+    }
+    out.push(Candidate { name: "wait".into(), moves: vec![Move::Wait; horizon], cells: vec![at; horizon + 1] });
+    out
+}
+
+/// Candidates that all arrive exactly at the last step of the horizon: for
+/// each goal the `k` shortest paths, each delayed by `horizon - length`
+/// waits at the start (the paper's waits inserted so team members arrive at
+/// the same step), paths longer than the horizon left out; then the pure
+/// wait.
+pub fn synchronized(
+    grid: &Grid,
+    at: usize,
+    goals: &[usize],
+    k: usize,
+    horizon: usize,
+    avoid: &[usize],
+) -> Vec<Candidate> {
+    let mut out = Vec::new();
+    for &goal in goals {
+        for (n, path) in k_shortest_paths(grid, at, goal, k).into_iter().enumerate() {
+            if path.len() > horizon + 1 || path.iter().any(|p| avoid.contains(p)) {
+                continue;
+            }
+            let delay = horizon + 1 - path.len();
+            out.push(delayed(grid, &path, delay, horizon, format!("goal p{goal} path {n} wait {delay}")));
+        }
+    }
+    out.push(Candidate { name: "wait".into(), moves: vec![Move::Wait; horizon], cells: vec![at; horizon + 1] });
+    out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn paths_on_the_papers_grid() {
+        let g = Grid::empty(7, 7);
+        let p = shortest_path(&g, 28, 26).unwrap();
+        assert_eq!(p.len(), 7, "p28 to p26: 6 moves");
+        assert_eq!((p[0], p[6]), (28, 26));
+        let ks = k_shortest_paths(&g, 2, 24, 3);
+        assert_eq!(ks.len(), 3);
+        assert!(ks.iter().all(|p| p.len() == 5 && p[0] == 2 && p[4] == 24), "p2 (2,0) to p24 (3,3): 4 moves");
+        assert_ne!(ks[0], ks[1]);
+    }
+
+    #[test]
+    fn obstacles_are_avoided_and_unreachable_goals_give_nothing() {
+        let mut g = Grid::empty(7, 7);
+        g.set_blocked(30, true);
+        let p = shortest_path(&g, 29, 31).unwrap();
+        assert!(!p.contains(&30));
+        assert_eq!(p.len(), 5, "a detour of two extra moves");
+        let walled = Grid::from_rows(&["..@..", "..@..", "..@.."]).unwrap();
+        assert!(shortest_path(&walled, 0, 4).is_none());
+        assert!(k_shortest_paths(&walled, 0, 4, 3).is_empty());
+    }
+
+    #[test]
+    fn candidates_with_waits_and_the_wait_policy() {
+        let g = Grid::empty(7, 7);
+        let c = candidates(&g, 28, &[26], 2, 1, 8, &[]);
+        assert_eq!(c.len(), 5, "2 paths x (no delay, 1 wait) + wait");
+        assert!(c.iter().all(|x| x.moves.len() == 8 && x.cells.len() == 9));
+        assert_eq!(c[0].cells[6], 26);
+        assert_eq!(c[1].moves[0], Move::Wait);
+        assert_eq!(c[1].cells[7], 26, "delayed by one step");
+        assert_eq!(c.last().unwrap().name, "wait");
+        let s = synchronized(&g, 2, &[24, 26], 1, 6, &[]);
+        assert_eq!(s.len(), 3);
+        assert!(s[..2].iter().all(|x| x.cells[5] != x.cells[6] && [24, 26].contains(&x.cells[6])), "arrive at step 6");
+        let avoiding = candidates(&g, 28, &[26], 5, 0, 8, &[29]);
+        assert!(avoiding.iter().all(|x| !x.cells.contains(&29)));
+    }
+}

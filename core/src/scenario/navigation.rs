@@ -1,0 +1,198 @@
+//! The navigation model of the paper's section 5.1, for a robot and the
+//! peers it reasons about (pairwise in large teams, as the paper does).
+//!
+//! Factors: one position factor per robot (the cells of the grid; actions
+//! up, down, left, right, wait; B one-hot, a move into a wall or off the
+//! grid stays). Modalities: the robot's own position (accuracy `own`, the
+//! paper's 0.9952), each peer's position (accuracy `peer`, 0.904), both with
+//! the error mass on the free 4-neighbours as the world's sensors report
+//! it; and for each peer a result over (own, peer): success when both stand
+//! on different goals, failure on the same goal, null otherwise.
+//! C: goals 1 on every position modality, obstacles -1, the robot's own
+//! waypoints 2; result success 1.
+
+use crate::infer::{Error, FactorSpec, ModalitySpec, Model, Normalize, Policy, Tensor};
+use crate::plan::Candidate;
+use crate::world::{Grid, Move, Sensors};
+
+/// Outcomes of a result modality.
+pub const RESULT_OUTCOMES: [&str; 3] = ["success", "failure", "null"];
+
+/// What a navigation model is built from.
+#[derive(Clone, Debug)]
+pub struct Navigation<'a> {
+    /// The map (with the obstacles known now blocked).
+    pub grid: &'a Grid,
+    /// Robot ids, the deciding robot first.
+    pub robots: Vec<String>,
+    /// Goal cells.
+    pub goals: Vec<usize>,
+    /// Cells to avoid (C -1 on positions).
+    pub obstacles: Vec<usize>,
+    /// The deciding robot's waypoints (C 2 on its own position).
+    pub waypoints: Vec<usize>,
+    /// Sensor accuracies.
+    pub sensors: Sensors,
+}
+
+/// A built navigation model and its baseline preferences.
+#[derive(Clone, Debug)]
+pub struct NavigationModel {
+    /// A, B, D.
+    pub model: Model,
+    /// Baseline C per modality.
+    pub c: Vec<Vec<f64>>,
+}
+
+/// The position likelihood `A[o, s]`: `accuracy` on the diagonal, the rest
+/// spread over the free neighbours (all of it on the diagonal where a cell
+/// has none).
+pub fn position_likelihood(grid: &Grid, accuracy: f64) -> Tensor {
+    let n = grid.cells();
+    let mut a = Tensor::filled(vec![n, n], 0.0);
+    for s in 0..n {
+        let near: Vec<usize> = grid.neighbours(s).collect();
+        if near.is_empty() || !grid.is_free(s) {
+            a.set(s, s, 1.0);
+            continue;
+        }
+        a.set(s, s, accuracy);
+        for &o in &near {
+            a.set(o, s, (1.0 - accuracy) / near.len() as f64);
+        }
+    }
+    a
+}
+
+fn moves_b(grid: &Grid) -> Vec<(String, Tensor)> {
+    let n = grid.cells();
+    Move::ALL
+        .iter()
+        .map(|&m| {
+            let mut t = Tensor::filled(vec![n, n], 0.0);
+            for s in 0..n {
+                let to = grid.step(s, m).filter(|&q| grid.is_free(q)).unwrap_or(s);
+                t.set(to, s, 1.0);
+            }
+            (m.name().to_string(), t)
+        })
+        .collect()
+}
+
+fn result_likelihood(grid: &Grid, goals: &[usize]) -> Tensor {
+    let n = grid.cells();
+    let mut a = Tensor::filled(vec![3, n, n], 0.0);
+    for s1 in 0..n {
+        for s2 in 0..n {
+            let o = match (goals.contains(&s1), goals.contains(&s2)) {
+                (true, true) if s1 == s2 => 1,
+                (true, true) => 0,
+                _ => 2,
+            };
+            a.set(o, s1 * n + s2, 1.0);
+        }
+    }
+    a
+}
+
+impl Navigation<'_> {
+    /// Builds the model: factors in `robots` order, then the modalities
+    /// own position, each peer's position, each (own, peer) result.
+    pub fn build(&self) -> Result<NavigationModel, Error> {
+        let (factors, modalities, c) = self.specs();
+        Ok(NavigationModel { model: Model::new(factors, modalities, Normalize::Reject)?, c })
+    }
+
+    /// The model's parts before compilation, and C (to write as a model
+    /// file, say).
+    pub fn specs(&self) -> (Vec<FactorSpec>, Vec<ModalitySpec>, Vec<Vec<f64>>) {
+        let n = self.grid.cells();
+        let b = moves_b(self.grid);
+        let states: Vec<String> = (0..n).map(|p| format!("p{p}")).collect();
+        let factors = self
+            .robots
+            .iter()
+            .map(|r| FactorSpec { name: r.clone(), states: states.clone(), d: None, b: b.clone() })
+            .collect();
+        let mut modalities = Vec::new();
+        let mut c = Vec::new();
+        let position_c = |own: bool| -> Vec<f64> {
+            (0..n)
+                .map(|p| {
+                    let mut v = 0.0;
+                    if self.goals.contains(&p) {
+                        v += 1.0;
+                    }
+                    if self.obstacles.contains(&p) {
+                        v -= 1.0;
+                    }
+                    if own && self.waypoints.contains(&p) {
+                        v += 2.0;
+                    }
+                    v
+                })
+                .collect()
+        };
+        for (k, r) in self.robots.iter().enumerate() {
+            let acc = if k == 0 { self.sensors.own } else { self.sensors.peer };
+            modalities.push(ModalitySpec {
+                name: format!("pos_{r}"),
+                factors: vec![r.clone()],
+                a: position_likelihood(self.grid, acc),
+            });
+            c.push(position_c(k == 0));
+        }
+        let result = result_likelihood(self.grid, &self.goals);
+        for peer in self.robots.iter().skip(1) {
+            modalities.push(ModalitySpec {
+                name: format!("result_{}_{peer}", self.robots[0]),
+                factors: vec![self.robots[0].clone(), peer.clone()],
+                a: result.clone(),
+            });
+            c.push(vec![1.0, 0.0, 0.0]);
+        }
+        (factors, modalities, c)
+    }
+}
+
+/// The joint policies of a team: every combination of one candidate per
+/// robot (robot order as the model's factors), over the shortest horizon
+/// among them; named by their index.
+pub fn joint_policies(per_robot: &[Vec<Candidate>]) -> Vec<Policy> {
+    let horizon = per_robot.iter().flatten().map(|c| c.moves.len()).min().unwrap_or(0);
+    let mut out = Vec::new();
+    let mut idx = vec![0usize; per_robot.len()];
+    if per_robot.iter().any(Vec::is_empty) {
+        return out;
+    }
+    loop {
+        let steps = (0..horizon)
+            .map(|t| {
+                idx.iter()
+                    .enumerate()
+                    .map(|(r, &k)| Move::ALL.iter().position(|&m| m == per_robot[r][k].moves[t]).unwrap_or(4))
+                    .collect()
+            })
+            .collect();
+        out.push(Policy { name: format!("pi{}", out.len()), steps });
+        let mut r = per_robot.len();
+        loop {
+            if r == 0 {
+                return out;
+            }
+            r -= 1;
+            idx[r] += 1;
+            if idx[r] < per_robot[r].len() {
+                break;
+            }
+            idx[r] = 0;
+        }
+    }
+}
+
+/// A belief that is certain of one cell.
+pub fn at(grid: &Grid, cell: usize) -> Vec<f64> {
+    let mut b = vec![0.0; grid.cells()];
+    b[cell] = 1.0;
+    b
+}
