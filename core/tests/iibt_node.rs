@@ -101,7 +101,7 @@ fn manipulation(policies: &[usize]) -> TaskModel {
         e: vec![],
         gamma: 1.06,
         efe: file.decision.efe,
-        model: file.model,
+        model: Rc::new(file.model),
     }
 }
 

@@ -5,6 +5,8 @@
 //! specifications" and "Setting Strategy Priorities"), pi_stop and pi_wait.
 //! All of it is data: nothing here is code per task.
 
+use std::rc::Rc;
+
 use crate::infer::{Efe, Model, Policy};
 
 /// A logical variable, true or false after each belief update.
@@ -73,8 +75,10 @@ pub struct Rule {
 /// The task model of one IIBT node.
 #[derive(Clone, Debug)]
 pub struct TaskModel {
-    /// A, B, D over the joint factors.
-    pub model: Model,
+    /// A, B, D over the joint factors, shared: a robot compiles its model
+    /// once and may hand out a new TaskModel each tick (candidates rebuilt
+    /// from its position, say) without copying it.
+    pub model: Rc<Model>,
     /// The factor of the robot running the node (its own actions are the
     /// ones executed).
     pub own_factor: usize,
