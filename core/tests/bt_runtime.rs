@@ -340,3 +340,57 @@ fn halts_reach_rust_leaves_inside_subtrees() {
     let leaf = (0..t.len()).find(|&i| t.node(i).type_id == "Spin").unwrap();
     assert_eq!(t.node(leaf).path, "ReactiveSequence/S/Spin");
 }
+
+#[test]
+fn a_running_node_that_fails_on_an_error_halts_what_runs_below_it() {
+    // the inner Sequence's _while errors on the second tick: its Sleep must
+    // not stay RUNNING, and the third tick starts the inner Sequence over
+    let xml = wrap(
+        r#"<Sequence>
+             <RunOnce><Script code="w := '1'; runs := 0"/></RunOnce>
+             <Sequence _while="w == 1">
+               <Script code="runs += 1"/>
+               <Sleep msec="1000" _onHalted="w := 'oops'"/>
+             </Sequence>
+           </Sequence>"#,
+    );
+    let mut t = load(&xml, &Registry::<()>::with_builtins());
+    assert_eq!(t.tick_exactly_once(0, &mut ()), R);
+    t.blackboards_mut().set(Blackboards::ROOT, "w", Value::Str("not a number".into()));
+    assert_eq!(t.tick_exactly_once(10, &mut ()), F);
+    assert!(t.take_log().iter().any(|l| l.message.contains("_while")));
+    let sleep = (0..t.len()).find(|&i| t.node(i).type_id == "Sleep").unwrap();
+    assert_eq!(t.node(sleep).status, Status::Idle, "halted, not left RUNNING");
+    assert_eq!(t.blackboards().get(Blackboards::ROOT, "w"), Some(&Value::Str("oops".into())), "its _onHalted ran");
+    t.blackboards_mut().set(Blackboards::ROOT, "w", Value::Str("1".into()));
+    assert_eq!(t.tick_exactly_once(20, &mut ()), R);
+    assert_eq!(t.blackboards().get(Blackboards::ROOT, "runs"), Some(&Value::Int(2)), "started over");
+}
+
+#[test]
+fn halting_the_tree_runs_on_halted_of_idle_nodes_too() {
+    let mut t = load(
+        &wrap(r#"<Sequence><AlwaysSuccess _onHalted="a := 1"/><Sleep msec="10"/></Sequence>"#),
+        &Registry::<()>::with_builtins(),
+    );
+    t.tick_exactly_once(0, &mut ());
+    t.halt(1, &mut ());
+    assert_eq!(t.blackboards().get(Blackboards::ROOT, "a"), Some(&Value::Int(1)));
+}
+
+#[test]
+fn deep_or_empty_input_is_a_load_error_not_a_crash() {
+    let deep = wrap(&format!("{}<AlwaysSuccess/>{}", "<Inverter>".repeat(3000), "</Inverter>".repeat(3000)));
+    assert!(load_err(&deep).contains("nested deeper than 256"));
+    let code = format!("x := {}1{}", "(".repeat(3000), ")".repeat(3000));
+    assert!(load_err(&wrap(&format!(r#"<Script code="{code}"/>"#))).contains("nested deeper"));
+    assert!(load_err(&wrap(r#"<AlwaysSuccess _skipIf=""/>"#)).contains("_skipIf is an empty script"));
+    assert!(load_err(&wrap(r#"<Script code=" "/>"#)).contains("code is an empty script"));
+}
+
+#[test]
+fn switch_cases_may_be_left_out() {
+    let xml = wrap(r#"<Switch2 variable="1" case_2="2"><AlwaysFailure/><AlwaysFailure/><AlwaysSuccess/></Switch2>"#);
+    let mut t = load(&xml, &Registry::<()>::with_builtins());
+    assert_eq!(t.tick_exactly_once(0, &mut ()), S, "no case matches: the default");
+}

@@ -271,6 +271,17 @@ fn bad_task_names_and_observations_fail_with_a_reason() {
 }
 
 #[test]
+fn an_inconsistent_task_model_fails_the_tick_instead_of_panicking() {
+    let mut task = manipulation(&all16());
+    task.wait = 99;
+    let mut env =
+        Scripted { tasks: HashMap::from([("manip".to_string(), Rc::new(task))]), connected: 1, ..Scripted::default() };
+    let mut t = tree(r#"<IIBT task="manip"/>"#);
+    assert_eq!(t.tick_exactly_once(0, &mut env), Status::Failure);
+    assert!(t.take_log()[0].message.contains("task model \"manip\""));
+}
+
+#[test]
 fn check_rejects_inconsistent_tasks() {
     let mut task = manipulation(&all16());
     task.wait = 99;

@@ -101,10 +101,11 @@ pub struct StatefulLeaf<S>(pub S);
 
 impl<E, S: Stateful<E>> Leaf<E> for StatefulLeaf<S> {
     fn tick(&mut self, ctx: &mut LeafCtx<'_, E>) -> Status {
-        if ctx.status() == Status::Running {
-            self.0.on_running(ctx)
-        } else {
-            self.0.on_start(ctx)
+        match ctx.status() {
+            Status::Running => self.0.on_running(ctx),
+            Status::Idle | Status::Skipped => self.0.on_start(ctx),
+            // completed and not reset by its parent: as BT.CPP, the result stands
+            done => done,
         }
     }
 

@@ -163,11 +163,19 @@ impl<E> Tree<E> {
         status
     }
 
-    /// Halts every running node (BT.CPP's `haltTree`).
+    /// Halts the tree as BT.CPP's `haltTree`: the running nodes are halted
+    /// from the root down, then every other node is halted too (its
+    /// `_onHalted` runs, a completed child left by its parent goes IDLE).
     pub fn halt(&mut self, now_ms: u64, env: &mut E) {
         self.now_ms = now_ms;
+        let before: Vec<Status> = self.nodes.iter().map(|n| n.status).collect();
         let root = self.root;
         self.halt_child(root, env);
+        for (id, status) in before.into_iter().enumerate() {
+            if status != Status::Running {
+                self.halt_node(id, env);
+            }
+        }
     }
 
     /// The root node.
@@ -229,10 +237,20 @@ impl<E> Tree<E> {
     /// BT.CPP's `executeTick`: pre-conditions, else the node's own tick;
     /// post-conditions on completion; SKIPPED is returned, not stored.
     pub(crate) fn execute(&mut self, id: NodeId, env: &mut E) -> Status {
-        let status = match self.check_pre(id, env) {
-            Some(s) => s,
-            None => self.tick_node(id, env),
+        let was_running = self.nodes[id].status == Status::Running;
+        let mark = self.log.len();
+        let (status, from_pre) = match self.check_pre(id, env) {
+            Some(s) => (s, true),
+            None => (self.tick_node(id, env), false),
         };
+        // A running node that fails on an error (a script, a port that no
+        // longer reads) is halted, so that nothing below it stays RUNNING.
+        // A Rust leaf's own FAILURE is its own business.
+        let own_error = self.log[mark..].iter().any(|e| e.node == id);
+        let builtin = matches!(self.nodes[id].kind, Kind::Builtin(_));
+        if status == Status::Failure && was_running && own_error && (from_pre || builtin) {
+            self.halt_node(id, env);
+        }
         if status.is_completed() {
             let k = if status == Status::Success { 2 } else { 1 };
             self.run_post(id, k);

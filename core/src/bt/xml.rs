@@ -200,7 +200,7 @@ impl Forest {
                             kids.len()
                         )));
                     }
-                    let root = elem(&kids[0], &pos_of)?;
+                    let root = elem(&kids[0], &pos_of, 1)?;
                     self.trees.push((id, TreeDef { root, pos }));
                 }
                 _ => {}
@@ -296,8 +296,14 @@ fn model_ports(model: &roxmltree::Node, pos: &Pos) -> Result<Vec<PortSpec>, Load
     Ok(ports)
 }
 
-fn elem(node: &roxmltree::Node, pos_of: &dyn Fn(usize) -> Pos) -> Result<Elem, LoadError> {
+/// Deepest element nesting accepted (BT.CPP 4.10's limit).
+const MAX_DEPTH: usize = 256;
+
+fn elem(node: &roxmltree::Node, pos_of: &dyn Fn(usize) -> Pos, depth: usize) -> Result<Elem, LoadError> {
     let pos = pos_of(node.range().start);
+    if depth > MAX_DEPTH {
+        return Err(pos.error(format!("the tree is nested deeper than {MAX_DEPTH} levels")));
+    }
     let tag = node.tag_name().name().to_string();
     let attrs: Vec<(String, String)> =
         node.attributes().map(|a| (a.name().to_string(), a.value().to_string())).collect();
@@ -315,7 +321,8 @@ fn elem(node: &roxmltree::Node, pos_of: &dyn Fn(usize) -> Pos) -> Result<Elem, L
         }
         tag.clone()
     };
-    let children = node.children().filter(|n| n.is_element()).map(|c| elem(&c, pos_of)).collect::<Result<_, _>>()?;
+    let children =
+        node.children().filter(|n| n.is_element()).map(|c| elem(&c, pos_of, depth + 1)).collect::<Result<_, _>>()?;
     Ok(Elem { tag, type_id, attrs, children, pos })
 }
 
@@ -359,6 +366,9 @@ impl<E> Builder<'_, E> {
             for (k, name) in names.iter().enumerate() {
                 if let Some((_, code)) = e.attrs.iter().find(|(a, _)| a == name) {
                     let s = Script::parse(code).map_err(|err| e.pos.error(format!("{name}=\"{code}\": {err}")))?;
+                    if s.is_empty() {
+                        return Err(e.pos.error(format!("{name} is an empty script")));
+                    }
                     out[k] = Some(s);
                 }
             }
@@ -372,6 +382,9 @@ impl<E> Builder<'_, E> {
     }
 
     fn build(&mut self, e: &Elem, board: BoardId, prefix: &str) -> Result<usize, LoadError> {
+        if prefix.matches('/').count() > MAX_DEPTH {
+            return Err(e.pos.error(format!("the tree, SubTrees included, is nested deeper than {MAX_DEPTH} levels")));
+        }
         if e.tag == "SubTree" {
             return self.build_subtree(e, board, prefix);
         }
@@ -421,7 +434,10 @@ impl<E> Builder<'_, E> {
         for spec in &reg.ports {
             let given = e.attrs.iter().find(|(k, _)| *k == spec.name).map(|(_, v)| v.clone());
             let Some(text) = given.or_else(|| spec.default.clone()) else {
-                if builtin.is_some() && spec.direction != Direction::Output {
+                // Switch's variable and cases may be absent (BT.CPP: that case
+                // never matches; no variable selects the default)
+                let optional = matches!(builtin, Some(Builtin::Switch(_)));
+                if builtin.is_some() && spec.direction != Direction::Output && !optional {
                     return Err(e
                         .pos
                         .error(format!("{} needs the port {:?} ({})", e.type_id, spec.name, spec.description)));
@@ -452,8 +468,8 @@ impl<E> Builder<'_, E> {
                     _ => return Err(e.pos.error(format!("{} needs the port {port:?} as a script text", e.type_id))),
                 };
                 let s = Script::parse(&code).map_err(|err| e.pos.error(format!("{port}=\"{code}\": {err}")))?;
-                if s.is_empty() && builtin != Some(Builtin::Script) {
-                    return Err(e.pos.error(format!("{port} is empty, expected a condition")));
+                if s.is_empty() {
+                    return Err(e.pos.error(format!("{port} is an empty script")));
                 }
                 Some(s)
             }

@@ -191,6 +191,16 @@ impl IibtNode {
         let timeout_ms = ctx.input_i64("timeout_ms")?.max(0) as u64;
         let env = ctx.env();
         let Some(task) = env.task(&name) else { return Err(format!("no task model named {name:?}")) };
+        task.check().map_err(|e| format!("task model {name:?}: {e}"))?;
+        // a belief of another model (the task port changed) starts over from D
+        let fits = |b: &Vec<Vec<f64>>| {
+            b.len() == task.model.factor_count()
+                && b.iter().enumerate().all(|(f, x)| x.len() == task.model.states(f).len())
+        };
+        if !self.belief.as_ref().is_some_and(fits) {
+            self.belief = None;
+            self.last_step = None;
+        }
         let robot = env.robot();
         let now = env.now_ms();
         // lines 13-15 for a promotion made on the previous tick (line 38).
@@ -211,8 +221,11 @@ impl IibtNode {
             });
             return Ok(Status::Success);
         }
-        // lines 5-6: observe, update s^i_tau and L^i.
-        let holds = self.update_belief(&task, &name, env)?;
+        // lines 5-6: observe, update s^i_tau and L^i. The prior is B of the
+        // step executed last tick; a tick that executes nothing leaves none.
+        let holds = self.update_belief(&task, &name, env);
+        self.last_step = None;
+        let holds = holds?;
         // lines 7-11: Pi^i and the peers' intentions.
         let (pols, e) = Self::candidates(&task, env);
         // line 12: InteractiveInfer.
@@ -305,5 +318,6 @@ impl<E: IibtEnv> Leaf<E> for IibtNode {
 
     fn halt(&mut self, _ctx: &mut LeafCtx<'_, E>) {
         self.promoted = false;
+        self.last_step = None;
     }
 }

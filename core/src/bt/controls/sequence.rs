@@ -19,7 +19,7 @@ pub(crate) fn tick<E>(t: &mut Tree<E>, id: NodeId, env: &mut E) -> Status {
 /// Sequence (`stop_on` FAILURE) and Fallback (`stop_on` SUCCESS).
 pub(crate) fn sequence_like<E>(t: &mut Tree<E>, id: NodeId, env: &mut E, stop_on: Status) -> Status {
     let n = t.child_count(id);
-    if t.status_of(id) != Status::Running {
+    if t.status_of(id) == Status::Idle {
         t.state(id).count = 0;
     }
     t.set_status(id, Status::Running);

@@ -19,7 +19,7 @@ use crate::bt::tree::{NodeId, Tree};
 
 pub(crate) fn tick<E>(t: &mut Tree<E>, id: NodeId, env: &mut E) -> Status {
     let n = t.child_count(id);
-    if t.status_of(id) != Status::Running {
+    if t.status_of(id) == Status::Idle {
         t.state(id).count = 0;
     }
     t.set_status(id, Status::Running);

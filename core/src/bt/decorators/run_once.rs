@@ -9,10 +9,8 @@ use crate::bt::tree::{NodeId, Tree};
 use crate::bt::value::ValueType;
 
 pub(crate) fn tick<E>(t: &mut Tree<E>, id: NodeId, env: &mut E) -> Status {
-    let then_skip = match t.input(id, "then_skip", ValueType::Bool) {
-        Ok(v) => v.as_bool().unwrap_or(true),
-        Err(e) => return t.fail(id, e),
-    };
+    // as BT.CPP: a `then_skip` that cannot be read means the default, true
+    let then_skip = t.input(id, "then_skip", ValueType::Bool).ok().and_then(|v| v.as_bool()).unwrap_or(true);
     if t.state(id).flag {
         return if then_skip { Status::Skipped } else { t.state(id).remembered.unwrap_or(Status::Success) };
     }

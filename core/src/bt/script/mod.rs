@@ -112,6 +112,27 @@ pub fn condition(v: &Value) -> Result<bool, String> {
     }
 }
 
+/// A value as a number for comparisons and ternaries, as BT.CPP: numbers as
+/// they are, the strings `true`/`false` as 1/0, other strings parsed.
+fn string_number(v: &Value) -> Result<f64, String> {
+    if let Some(x) = as_number(v) {
+        return Ok(x);
+    }
+    match v {
+        Value::Str(s) if s == "true" => Ok(1.0),
+        Value::Str(s) if s == "false" => Ok(0.0),
+        _ => v.as_f64().ok_or_else(|| format!("{v:?} is not a number")),
+    }
+}
+
+/// BT.CPP's `std::to_string` of a value: doubles with six decimals.
+fn to_string(v: &Value) -> String {
+    match v {
+        Value::Double(d) => format!("{d:.6}"),
+        other => other.to_string(),
+    }
+}
+
 fn num(v: f64) -> Value {
     Value::Double(v)
 }
@@ -163,10 +184,7 @@ fn eval(e: &Expr, vars: &mut dyn Vars) -> Result<Value, String> {
         }
         Expr::If(c, t, f) => {
             let v = eval(c, vars)?;
-            let truthy = match &v {
-                Value::Str(s) => !s.is_empty(),
-                other => other.as_f64().is_some_and(|x| x != 0.0),
-            };
+            let truthy = string_number(&v)? != 0.0;
             eval(if truthy { t } else { f }, vars)
         }
         Expr::Assign(op, key, rhs) => {
@@ -215,6 +233,8 @@ fn assign_into(key: &str, old: &Value, value: Value) -> Result<Value, String> {
     let converted = match (old, &value) {
         (Value::Str(_), Value::Str(_)) => Some(value.clone()),
         (Value::Str(_), _) => None,
+        // a string into a numeric entry is parsed, and the entry holds a double
+        (Value::Int(_) | Value::Double(_), Value::Str(_)) => value.as_f64().map(Value::Double),
         (Value::Int(_), v) => v.as_i64().map(Value::Int),
         (Value::Double(_), v) => v.as_f64().map(Value::Double),
         (Value::Bool(_), v) => v.as_bool().map(Value::Bool),
@@ -229,8 +249,8 @@ fn binary(op: &str, l: &Value, r: &Value) -> Result<Value, String> {
             "-" => num(a - b),
             "*" => num(a * b),
             "/" => num(a / b),
-            "&&" => num(((a != 0.0) && (b != 0.0)) as i64 as f64),
-            "||" => num(((a != 0.0) || (b != 0.0)) as i64 as f64),
+            "&&" => num((condition(l)? && condition(r)?) as i64 as f64),
+            "||" => num((condition(l)? || condition(r)?) as i64 as f64),
             "&" | "|" | "^" => {
                 let (Some(x), Some(y)) = (l.as_i64(), r.as_i64()) else {
                     return Err(format!("operator '{op}' needs integers, got {l:?} and {r:?}"));
@@ -241,13 +261,15 @@ fn binary(op: &str, l: &Value, r: &Value) -> Result<Value, String> {
                     _ => x ^ y,
                 } as f64)
             }
-            ".." => Value::Str(format!("{l}{r}")),
+            ".." => return Err(format!("operator '..' joins strings, got the numbers {l:?} and {r:?}")),
             _ => return Err(format!("unknown operator '{op}'")),
         });
     }
     match (op, l, r) {
         ("+", Value::Str(a), Value::Str(b)) => Ok(Value::Str(format!("{a}{b}"))),
-        ("..", Value::Str(_), _) | ("..", _, Value::Str(_)) => Ok(Value::Str(format!("{l}{r}"))),
+        ("..", Value::Str(_), _) | ("..", _, Value::Str(_)) => {
+            Ok(Value::Str(format!("{}{}", to_string(l), to_string(r))))
+        }
         _ => Err(format!("operation '{op}' not permitted between {l:?} and {r:?}")),
     }
 }
@@ -263,12 +285,7 @@ fn compare(op: &str, l: &Value, r: &Value) -> Result<bool, String> {
             _ => a >= b,
         }
     }
-    let number = |v: &Value| -> Result<f64, String> {
-        if let Some(x) = as_number(v) {
-            return Ok(x);
-        }
-        v.as_f64().ok_or_else(|| format!("cannot compare {v:?} with a number"))
-    };
+    let number = string_number;
     match (l, r) {
         (Value::Str(a), Value::Str(b)) => Ok(ord(op, a, b, a == b)),
         _ => {
@@ -326,6 +343,13 @@ mod tests {
         assert_eq!(run("-x + 1", &mut v).unwrap(), Some(Value::Double(-4.0)));
         assert_eq!(run("6 & 3 | 8", &mut v).unwrap(), Some(Value::Double(10.0)));
         assert_eq!(run("'n' .. 3", &mut v).unwrap(), Some(Value::Str("n3".into())));
+        assert_eq!(run("1.5 .. 'q'", &mut v).unwrap(), Some(Value::Str("1.500000q".into())));
+        assert!(run("1 .. 2", &mut v).is_err(), "BT.CPP gives no value");
+        assert_eq!(run("'0' ? 1 : 2", &mut v).unwrap(), Some(Value::Int(2)));
+        assert!(run("'abc' ? 1 : 2", &mut v).is_err());
+        assert_eq!(run("t := 'true'; t == 1", &mut v).unwrap(), Some(Value::Double(1.0)));
+        assert!(run("2 && 1", &mut v).is_err(), "an integer other than 0 or 1 is not a condition");
+        assert_eq!(run("n := 1; n = '42'; n", &mut v).unwrap(), Some(Value::Double(42.0)));
         assert_eq!(run("s := '7'; s == 7", &mut v).unwrap(), Some(Value::Double(1.0)));
         assert_eq!(run("0.1 + 0.2 == 0.3", &mut v).unwrap(), Some(Value::Double(1.0)));
         assert_eq!(run("'abc' < 'abd'", &mut v).unwrap(), Some(Value::Double(1.0)));
@@ -341,5 +365,14 @@ mod tests {
         assert!(run("'a' - 1", &mut v).is_err());
         assert!(run("'a' < 1", &mut v).is_err());
         assert_eq!(Script::parse("").unwrap().eval(&mut v).unwrap(), None);
+        // deep nesting is an error, not a stack overflow
+        for deep in [
+            format!("x := {}1{}", "(".repeat(5000), ")".repeat(5000)),
+            format!("x := {}1", "-".repeat(5000)),
+            format!("x := 1{}", "+1".repeat(5000)),
+        ] {
+            assert!(Script::parse(&deep).unwrap_err().message.contains("nested deeper"));
+        }
+        assert!(Script::parse(&format!("x := 1{}", "+1".repeat(200))).is_ok());
     }
 }

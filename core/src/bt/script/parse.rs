@@ -133,7 +133,12 @@ fn tokenize(src: &str) -> Result<Vec<(Tok, usize)>, ScriptError> {
 struct Parser {
     toks: Vec<(Tok, usize)>,
     at: usize,
+    depth: usize,
 }
+
+/// Deepest expression accepted (nesting and operator chains together), so
+/// that neither parsing nor evaluation can exhaust the stack.
+pub(super) const MAX_DEPTH: usize = 256;
 
 const ASSIGN_BP: u8 = 2;
 const TERNARY_BP: u8 = 4;
@@ -190,7 +195,22 @@ impl Parser {
         }
     }
 
+    fn deeper(&mut self) -> Result<(), ScriptError> {
+        self.depth += 1;
+        if self.depth > MAX_DEPTH {
+            return Err(self.error(format!("the expression is nested deeper than {MAX_DEPTH} levels")));
+        }
+        Ok(())
+    }
+
     fn prefix(&mut self) -> Result<Expr, ScriptError> {
+        self.deeper()?;
+        let e = self.prefix_inner();
+        self.depth -= 1;
+        e
+    }
+
+    fn prefix_inner(&mut self) -> Result<Expr, ScriptError> {
         let pos = self.pos();
         match self.next() {
             Tok::Int(i) => Ok(Expr::Int(i)),
@@ -209,8 +229,17 @@ impl Parser {
     }
 
     fn expr(&mut self, min_bp: u8) -> Result<Expr, ScriptError> {
+        let start_depth = self.depth;
+        let e = self.expr_inner(min_bp);
+        self.depth = start_depth;
+        e
+    }
+
+    fn expr_inner(&mut self, min_bp: u8) -> Result<Expr, ScriptError> {
         let mut left = self.prefix()?;
         while let Some(bp) = left_bp(self.peek()) {
+            // every operator applied to `left` makes the tree one level deeper
+            self.deeper()?;
             if bp < min_bp {
                 break;
             }
@@ -264,7 +293,7 @@ fn describe(t: &Tok) -> String {
 
 /// Parses a script into its statements.
 pub(super) fn parse(src: &str) -> Result<Vec<Expr>, ScriptError> {
-    let mut p = Parser { toks: tokenize(src)?, at: 0 };
+    let mut p = Parser { toks: tokenize(src)?, at: 0, depth: 0 };
     let mut statements = Vec::new();
     while *p.peek() != Tok::End {
         statements.push(p.expr(0)?);
