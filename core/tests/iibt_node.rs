@@ -224,19 +224,29 @@ fn peer_intentions_enter_the_candidate_set() {
     // the task offers only (moveTo, idle) and (idle, idle); the peer announces (pick, idle)
     let mut env = env_with(manipulation(&[3, 15]));
     env.peers =
-        vec![Intention { robot: "r2".into(), policy: "pi7".into(), steps: vec![vec!["pick".into(), "idle".into()]] }];
+        // r2 orders its joint model with itself first: (r2 idle, r1 pick) is (pick, idle) here
+        vec![Intention {
+            robot: "r2".into(),
+            policy: "pi13".into(),
+            factors: vec!["r2".into(), "r1".into()],
+            steps: vec![vec!["idle".into(), "pick".into()]],
+        }];
     env.observations =
         VecDeque::from([vec![Some(FREE), Some(FREE)], vec![Some(LOC), Some(FREE)], vec![Some(LOC), Some(FREE)]]);
     let mut t = tree(r#"<IIBT task="manip"/>"#);
     assert_eq!(t.tick_exactly_once(0, &mut env), Status::Running);
-    assert_eq!(env.traces[0].candidates, ["pi3", "pi15", "r2:pi7"]);
+    assert_eq!(env.traces[0].candidates, ["pi3", "pi15", "r2:pi13"]);
     assert_eq!(env.traces[0].chosen, "pi3", "R1 is not at the goal yet: the peer's pick fails its precondition");
     assert_eq!(t.tick_exactly_once(100, &mut env), Status::Running);
-    assert_eq!(env.traces[1].chosen, "r2:pi7");
+    assert_eq!(env.traces[1].chosen, "r2:pi13");
     assert_eq!(env.executed, ["moveTo", "pick"]);
     // an intention this model cannot express is ignored
-    env.peers =
-        vec![Intention { robot: "r2".into(), policy: "x".into(), steps: vec![vec!["fly".into(), "idle".into()]] }];
+    env.peers = vec![Intention {
+        robot: "r2".into(),
+        policy: "x".into(),
+        factors: vec!["r1".into(), "r2".into()],
+        steps: vec![vec!["fly".into(), "idle".into()]],
+    }];
     t.tick_exactly_once(200, &mut env);
     assert_eq!(env.traces[2].candidates, ["pi3", "pi15"]);
 }

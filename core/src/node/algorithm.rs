@@ -62,20 +62,25 @@ fn intention(task: &TaskModel, robot: &str, p: &Policy) -> Intention {
     Intention {
         robot: robot.to_string(),
         policy: p.name.clone(),
+        factors: (0..m.factor_count()).map(|f| m.factor_name(f).to_string()).collect(),
         steps: p.steps.iter().map(|s| s.iter().enumerate().map(|(f, &a)| m.actions(f)[a].clone()).collect()).collect(),
     }
 }
 
-/// A peer's intention as a policy of this model, if its actions are known.
+/// A peer's intention as a policy of this model: every factor of the model
+/// must be among the intention's (matched by name) with a known action.
 fn as_policy(model: &Model, i: &Intention) -> Option<Policy> {
+    let column: Vec<usize> = (0..model.factor_count())
+        .map(|f| i.factors.iter().position(|n| n == model.factor_name(f)))
+        .collect::<Option<Vec<_>>>()?;
     let steps = i
         .steps
         .iter()
         .map(|s| {
-            if s.len() != model.factor_count() {
+            if s.len() != i.factors.len() {
                 return None;
             }
-            s.iter().enumerate().map(|(f, a)| model.action_index(f, a)).collect::<Option<Vec<usize>>>()
+            column.iter().enumerate().map(|(f, &k)| model.action_index(f, &s[k])).collect::<Option<Vec<usize>>>()
         })
         .collect::<Option<Vec<_>>>()?;
     (!steps.is_empty()).then(|| Policy { name: format!("{}:{}", i.robot, i.policy), steps })

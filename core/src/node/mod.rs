@@ -17,14 +17,17 @@ use std::rc::Rc;
 use crate::bt::{Category, PortSpec, Registry, ValueType};
 
 /// A robot's announced policy: its name and, per step, one action name per
-/// factor of the shared joint model.
+/// factor, the factors named (each robot orders its joint model with
+/// itself first, so a peer's intention is read by factor name).
 #[derive(Clone, Debug, PartialEq, Eq)]
 pub struct Intention {
     /// The announcing robot.
     pub robot: String,
     /// Its policy's name.
     pub policy: String,
-    /// `steps[t][f]`: the action of factor f at step t.
+    /// The factor each action of a step belongs to.
+    pub factors: Vec<String>,
+    /// `steps[t][k]`: the action of factor `factors[k]` at step t.
     pub steps: Vec<Vec<String>>,
 }
 
