@@ -98,6 +98,7 @@ fn manipulation(policies: &[usize]) -> TaskModel {
         stop: None,
         stop_prec: vec![],
         wait: policies.iter().position(|&k| k == 15).unwrap_or(0),
+        unknown_action: vec![],
         e: vec![],
         gamma: 1.06,
         efe: file.decision.efe,
@@ -278,6 +279,34 @@ fn bad_task_names_and_observations_fail_with_a_reason() {
     let mut t = tree(r#"<IIBT task="manip"/>"#);
     assert_eq!(t.tick_exactly_once(0, &mut env), Status::Failure);
     assert!(t.take_log()[0].message.contains("observation"));
+}
+
+#[test]
+fn a_peer_is_predicted_with_the_action_it_announced() {
+    let mut task = manipulation(&all16());
+    task.predicates.push(("PeerHolding".into(), Predicate::Belief { factor: 1, states: vec![HOLD], threshold: 0.5 }));
+    let picks = Intention {
+        robot: "r2".into(),
+        policy: "pi13".into(),
+        factors: vec!["r2".into(), "r1".into()],
+        steps: vec![vec!["pick".into(), "idle".into()]],
+    };
+    // r1's executed joint step assumed r2 idle; r2 said it picks: r2 is
+    // predicted to hold, though nothing observes it on the second tick
+    let mut env = env_with(task.clone());
+    env.observations = VecDeque::from([vec![Some(FREE), Some(FREE)], vec![Some(LOC), None]]);
+    let mut t = tree(r#"<IIBT task="manip"/>"#);
+    t.tick_exactly_once(0, &mut env);
+    env.peers = vec![picks];
+    t.tick_exactly_once(100, &mut env);
+    assert!(env.traces[1].holds.contains(&"PeerHolding".to_string()), "{:?}", env.traces[1].holds);
+    // without an intention, the joint step's assumption (idle) stands
+    let mut env = env_with(task);
+    env.observations = VecDeque::from([vec![Some(FREE), Some(FREE)], vec![Some(LOC), None]]);
+    let mut t = tree(r#"<IIBT task="manip"/>"#);
+    t.tick_exactly_once(0, &mut env);
+    t.tick_exactly_once(100, &mut env);
+    assert!(!env.traces[1].holds.contains(&"PeerHolding".to_string()));
 }
 
 #[test]

@@ -97,7 +97,10 @@ impl IibtNode {
     ) -> Result<BTreeSet<String>, String> {
         let m = &task.model;
         let prior = match (&self.belief, &self.last_step) {
-            (Some(b), Some(step)) => m.predict_states(b, step).map_err(|e| e.to_string())?,
+            (Some(b), Some(step)) => {
+                let taken = Self::taken_step(task, step, env);
+                m.predict_states(b, &taken).map_err(|e| e.to_string())?
+            }
             (Some(b), None) => b.clone(),
             _ => (0..m.factor_count()).map(|f| m.prior(f).to_vec()).collect(),
         };
@@ -117,6 +120,32 @@ impl IibtNode {
         }
         self.belief = Some(post.beliefs);
         Ok(holds)
+    }
+
+    /// The step each factor took since the last tick: this robot's own
+    /// executed action; a peer's from the first step of its latest
+    /// intention (the factor named like the peer); else the task's
+    /// `unknown_action`; else what the executed joint step assumed.
+    fn taken_step<E: IibtEnv>(task: &TaskModel, executed: &[usize], env: &mut E) -> Vec<usize> {
+        let m = &task.model;
+        let intentions = env.peer_intentions();
+        (0..m.factor_count())
+            .map(|f| {
+                if f == task.own_factor {
+                    return executed[f];
+                }
+                let name = m.factor_name(f);
+                intentions
+                    .iter()
+                    .filter(|i| i.robot == name)
+                    .find_map(|i| {
+                        let k = i.factors.iter().position(|n| n == name)?;
+                        m.action_index(f, i.steps.first()?.get(k)?)
+                    })
+                    .or(task.unknown_action.get(f).copied().flatten())
+                    .unwrap_or(executed[f])
+            })
+            .collect()
     }
 
     /// Lines 7-11 (and 20-24): the task's candidates, then each peer's

@@ -99,6 +99,11 @@ pub struct TaskModel {
     pub stop_prec: Vec<usize>,
     /// Index of pi_wait in `policies`.
     pub wait: usize,
+    /// Per factor, the action whose B predicts a peer's factor when the
+    /// peer's move is not known (no intention from it): a diffuse "any move"
+    /// on a grid, "idle" for a manipulation robot. Empty or `None`: the
+    /// executed joint step's assumption.
+    pub unknown_action: Vec<Option<usize>>,
     /// Prior over the task's policies (empty: uniform); peers' intentions
     /// added to the candidate set get the mean of it.
     pub e: Vec<f64>,
@@ -159,6 +164,11 @@ impl TaskModel {
         let n = self.policies.len();
         if self.wait >= n || self.stop.is_some_and(|s| s >= n) || self.stop_prec.iter().any(|&s| s >= n) {
             return Err("stop, stop_prec and wait must be indices of the candidate policies".into());
+        }
+        if self.unknown_action.len() > m.factor_count()
+            || self.unknown_action.iter().enumerate().any(|(f, a)| a.is_some_and(|a| a >= m.actions(f).len()))
+        {
+            return Err("unknown_action must name one action per factor".into());
         }
         if !self.e.is_empty() && self.e.len() != n {
             return Err(format!("E has {} entries, expected {n}", self.e.len()));

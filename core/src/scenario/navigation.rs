@@ -3,7 +3,8 @@
 //!
 //! Factors: one position factor per robot (the cells of the grid; actions
 //! up, down, left, right, wait; B one-hot, a move into a wall or off the
-//! grid stays). Modalities: the robot's own position (accuracy `own`, the
+//! grid stays; and `any`, their mean, to predict a peer whose move is not
+//! known). Modalities: the robot's own position (accuracy `own`, the
 //! paper's 0.9952), each peer's position (accuracy `peer`, 0.904), both with
 //! the error mass on the free 4-neighbours as the world's sensors report
 //! it; and for each peer a result over (own, peer): success when both stand
@@ -64,9 +65,13 @@ pub fn position_likelihood(grid: &Grid, accuracy: f64) -> Tensor {
     a
 }
 
+/// Index of the action `any` (the mean of the five moves), for predicting
+/// a peer whose move is not known.
+pub const ANY_MOVE: usize = 5;
+
 fn moves_b(grid: &Grid) -> Vec<(String, Tensor)> {
     let n = grid.cells();
-    Move::ALL
+    let mut b: Vec<(String, Tensor)> = Move::ALL
         .iter()
         .map(|&m| {
             let mut t = Tensor::filled(vec![n, n], 0.0);
@@ -76,7 +81,15 @@ fn moves_b(grid: &Grid) -> Vec<(String, Tensor)> {
             }
             (m.name().to_string(), t)
         })
-        .collect()
+        .collect();
+    let mut any = Tensor::filled(vec![n, n], 0.0);
+    for (_, t) in &b {
+        for (x, y) in any.data.iter_mut().zip(&t.data) {
+            *x += y / Move::ALL.len() as f64;
+        }
+    }
+    b.push(("any".to_string(), any));
+    b
 }
 
 fn result_likelihood(grid: &Grid, goals: &[usize]) -> Tensor {
