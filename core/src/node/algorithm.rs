@@ -322,8 +322,8 @@ impl IibtNode {
         }
         // lines 31-36: execute pi if every peer is connected, else wait.
         let everyone = env.connected_peers() + 1 >= env.team_size();
-        let (run, outcome) = if everyone { (chosen, Outcome::Execute) } else { (usize::MAX, Outcome::Wait) };
-        let policy = if run == usize::MAX { &task.policies[task.wait] } else { &pols[run] };
+        let (policy, outcome) =
+            if everyone { (&pols[chosen], Outcome::Execute) } else { (&task.policies[task.wait], Outcome::Wait) };
         let own = &task.model.actions(task.own_factor)[policy.steps[0][task.own_factor]];
         env.execute(own, &intention(&task, &robot, policy));
         self.last_step = Some(policy.steps[0].clone());
