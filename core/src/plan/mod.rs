@@ -57,6 +57,16 @@ pub struct Candidate {
     pub cells: Vec<usize>,
 }
 
+/// `(goal, rank, path)` for the `k` shortest paths to each goal that avoid
+/// every cell of `avoid`.
+fn goal_paths(grid: &Grid, at: usize, goals: &[usize], k: usize, avoid: &[usize]) -> Vec<(usize, usize, Vec<usize>)> {
+    goals
+        .iter()
+        .flat_map(|&goal| k_shortest_paths(grid, at, goal, k).into_iter().enumerate().map(move |(n, p)| (goal, n, p)))
+        .filter(|(_, _, p)| !p.iter().any(|c| avoid.contains(c)))
+        .collect()
+}
+
 /// `path` after `delay` waits, cut or padded with waits to `horizon` steps.
 fn delayed(grid: &Grid, path: &[usize], delay: usize, horizon: usize, name: String) -> Candidate {
     let at = path[0];
@@ -124,11 +134,8 @@ pub fn synchronized(
     avoid: &[usize],
 ) -> Vec<Candidate> {
     let mut out = Vec::new();
-    for &goal in goals {
-        for (n, path) in k_shortest_paths(grid, at, goal, k).into_iter().enumerate() {
-            if path.len() > horizon + 1 || path.iter().any(|p| avoid.contains(p)) {
-                continue;
-            }
+    for (goal, n, path) in goal_paths(grid, at, goals, k, avoid) {
+        if path.len() <= horizon + 1 {
             let delay = horizon + 1 - path.len();
             out.push(delayed(grid, &path, delay, horizon, format!("goal p{goal} path {n} wait {delay}")));
         }
