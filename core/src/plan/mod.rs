@@ -5,9 +5,13 @@
 //! that team members can arrive at the same step, and the pure wait policy.
 //! Paths that cross a known obstacle are dropped.
 
+mod central;
+
 use pathfinding::prelude::{astar, yen};
 
 use crate::world::{Grid, Move};
+
+pub use central::{centralized, CentralPlan};
 
 fn manhattan(grid: &Grid, p: usize, q: usize) -> usize {
     let ((px, py), (qx, qy)) = (grid.coords(p), grid.coords(q));

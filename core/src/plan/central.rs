@@ -1,0 +1,118 @@
+//! The centralized baseline of `iibt bench coord`: goals assigned by
+//! Kuhn-Munkres on shortest-path lengths (least total), then robots planned
+//! one after another on a space-time grid that reserves the cells and edges
+//! of the robots planned before (prioritized planning), each entering its
+//! goal no earlier than the team's makespan bound so that all arrive at the
+//! same step, and staying there.
+
+use std::collections::HashSet;
+
+use pathfinding::prelude::{astar, kuhn_munkres_min, Matrix};
+
+use super::shortest_path;
+use crate::world::Grid;
+
+/// A plan for the whole team.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct CentralPlan {
+    /// The goal index of each robot.
+    pub assignment: Vec<usize>,
+    /// Each robot's cell per step, start included; all the same length.
+    pub paths: Vec<Vec<usize>>,
+    /// Steps until the last robot is at its goal.
+    pub makespan: usize,
+}
+
+struct Reservations {
+    cells: HashSet<(usize, usize)>,
+    edges: HashSet<(usize, usize, usize)>,
+    /// Cells occupied for good from a step on (robots parked at goals).
+    parked: Vec<(usize, usize)>,
+}
+
+impl Reservations {
+    fn blocked(&self, from: usize, to: usize, t: usize) -> bool {
+        self.cells.contains(&(to, t + 1))
+            || self.edges.contains(&(to, from, t))
+            || self.parked.iter().any(|&(c, since)| c == to && t + 1 >= since)
+    }
+
+    fn add(&mut self, path: &[usize]) {
+        for (t, &c) in path.iter().enumerate() {
+            self.cells.insert((c, t));
+            if t + 1 < path.len() {
+                self.edges.insert((c, path[t + 1], t));
+            }
+        }
+        if let Some(&last) = path.last() {
+            self.parked.push((last, path.len() - 1));
+        }
+    }
+}
+
+/// Plans every robot from `starts` to a distinct goal of `goals` (at least
+/// as many goals as robots), or `None` when a robot cannot reach any goal
+/// or no conflict-free schedule is found within `max_steps`.
+pub fn centralized(grid: &Grid, starts: &[usize], goals: &[usize], max_steps: usize) -> Option<CentralPlan> {
+    let n = starts.len();
+    if n == 0 || goals.len() < n {
+        return None;
+    }
+    let unreachable = (grid.cells() * 4) as i64;
+    let lengths: Vec<Vec<i64>> = starts
+        .iter()
+        .map(|&s| {
+            goals.iter().map(|&g| shortest_path(grid, s, g).map_or(unreachable, |p| p.len() as i64 - 1)).collect()
+        })
+        .collect();
+    let weights = Matrix::from_rows(lengths.clone()).ok()?;
+    let (_, assignment) = kuhn_munkres_min(&weights);
+    if assignment.iter().enumerate().any(|(i, &g)| lengths[i][g] >= unreachable) {
+        return None;
+    }
+    let bound = (0..n).map(|i| lengths[i][assignment[i]] as usize).max().unwrap_or(0);
+    // the longest first: they have the least slack
+    let mut order: Vec<usize> = (0..n).collect();
+    order.sort_by_key(|&i| std::cmp::Reverse(lengths[i][assignment[i]]));
+    let mut res = Reservations { cells: HashSet::new(), edges: HashSet::new(), parked: Vec::new() };
+    // no robot may enter another's start before that robot has left: the
+    // start is reserved at step 0 by the robot standing there
+    for &s in starts {
+        res.cells.insert((s, 0));
+    }
+    let mut paths = vec![Vec::new(); n];
+    for &i in &order {
+        let goal = goals[assignment[i]];
+        let start = (starts[i], 0usize);
+        let successors = |&(c, t): &(usize, usize)| -> Vec<((usize, usize), usize)> {
+            if t >= max_steps {
+                return Vec::new();
+            }
+            std::iter::once(c)
+                .chain(grid.neighbours(c))
+                .filter(|&q| !res.blocked(c, q, t))
+                .filter(|&q| q != goal || t + 1 >= bound || c == goal)
+                .map(|q| ((q, t + 1), 1))
+                .collect()
+        };
+        let heuristic = |&(c, t): &(usize, usize)| {
+            let (x, y) = grid.coords(c);
+            let (gx, gy) = grid.coords(goal);
+            (x.abs_diff(gx) + y.abs_diff(gy)).max(bound.saturating_sub(t))
+        };
+        // at the goal, not earlier than the bound, and free to stay there
+        let done = |&(c, t): &(usize, usize)| {
+            c == goal && t >= bound && !res.cells.iter().any(|&(rc, rt)| rc == goal && rt > t)
+        };
+        let (states, _) = astar(&start, successors, heuristic, done)?;
+        let path: Vec<usize> = states.into_iter().map(|(c, _)| c).collect();
+        res.add(&path);
+        paths[i] = path;
+    }
+    let makespan = paths.iter().map(|p| p.len() - 1).max().unwrap_or(0);
+    for p in &mut paths {
+        let last = *p.last().unwrap_or(&0);
+        p.resize(makespan + 1, last);
+    }
+    Some(CentralPlan { assignment, paths, makespan })
+}
