@@ -99,6 +99,7 @@ fn manipulation(policies: &[usize]) -> TaskModel {
         stop_prec: vec![],
         wait: policies.iter().position(|&k| k == 15).unwrap_or(0),
         unknown_action: vec![],
+        intention_prior: 1.0,
         e: vec![],
         gamma: 1.06,
         efe: file.decision.efe,
@@ -279,6 +280,30 @@ fn bad_task_names_and_observations_fail_with_a_reason() {
     let mut t = tree(r#"<IIBT task="manip"/>"#);
     assert_eq!(t.tick_exactly_once(0, &mut env), Status::Failure);
     assert!(t.take_log()[0].message.contains("observation"));
+}
+
+#[test]
+fn followers_lean_to_a_leaders_intention() {
+    // r0 sorts before r1, so r1 follows: r0 announced (idle, idle) in r1's
+    // frame; at loc, r1 would pick (pi7), but with intention_prior 50 the
+    // leader's plan wins; with 1 (the paper's plain union) it does not
+    let leader = Intention {
+        robot: "r0".into(),
+        policy: "hold".into(),
+        factors: vec!["r1".into(), "r2".into()],
+        steps: vec![vec!["idle".into(), "idle".into()]],
+    };
+    for (prior, expect) in [(1.0, "pi7"), (50.0, "pi15")] {
+        let mut task = manipulation(&all16());
+        task.intention_prior = prior;
+        let mut env = env_with(task);
+        env.observations = VecDeque::from([vec![Some(FREE), Some(FREE)], vec![Some(LOC), Some(FREE)]]);
+        let mut t = tree(r#"<IIBT task="manip"/>"#);
+        t.tick_exactly_once(0, &mut env);
+        env.peers = vec![leader.clone()];
+        t.tick_exactly_once(100, &mut env);
+        assert_eq!(env.traces[1].chosen, expect, "intention_prior {prior}");
+    }
 }
 
 #[test]

@@ -154,11 +154,16 @@ impl IibtNode {
         let mut pols = task.policies.clone();
         let mean_e = if task.e.is_empty() { 1.0 } else { task.e.iter().sum::<f64>() / task.e.len() as f64 };
         let mut e = if task.e.is_empty() { vec![1.0; pols.len()] } else { task.e.clone() };
+        let me = env.robot();
         for i in env.peer_intentions() {
+            let weight = if i.robot < me { task.intention_prior } else { 1.0 };
             if let Some(p) = as_policy(&task.model, &i) {
-                if !pols.iter().any(|q| q.steps == p.steps) {
-                    pols.push(p);
-                    e.push(mean_e);
+                match pols.iter().position(|q| q.steps == p.steps) {
+                    Some(k) => e[k] *= weight,
+                    None => {
+                        pols.push(p);
+                        e.push(mean_e * weight);
+                    }
                 }
             }
         }

@@ -107,6 +107,11 @@ pub struct TaskModel {
     /// Prior over the task's policies (empty: uniform); peers' intentions
     /// added to the candidate set get the mean of it.
     pub e: Vec<f64>,
+    /// Weight on the prior E of a candidate that a leading peer (one whose
+    /// id sorts before this robot's) announced: 1 is the paper's plain union
+    /// (Algorithm 1 lines 8-11); above 1, followers lean to the leader's
+    /// joint policy, so that near-ties do not split the team.
+    pub intention_prior: f64,
     /// Precision gamma.
     pub gamma: f64,
     /// Which G.
@@ -169,6 +174,9 @@ impl TaskModel {
             || self.unknown_action.iter().enumerate().any(|(f, a)| a.is_some_and(|a| a >= m.actions(f).len()))
         {
             return Err("unknown_action must name one action per factor".into());
+        }
+        if !self.intention_prior.is_finite() || self.intention_prior <= 0.0 {
+            return Err(format!("intention_prior is {}, expected a positive number", self.intention_prior));
         }
         if !self.e.is_empty() && self.e.len() != n {
             return Err(format!("E has {} entries, expected {n}", self.e.len()));
