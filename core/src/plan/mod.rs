@@ -96,27 +96,16 @@ pub fn candidates(
     avoid: &[usize],
 ) -> Vec<Candidate> {
     let mut out = Vec::new();
-    for &goal in goals {
-        for (n, path) in k_shortest_paths(grid, at, goal, k).into_iter().enumerate() {
-            if path.iter().any(|p| avoid.contains(p)) {
-                continue;
-            }
-            for delay in 0..=max_delay {
-                let mut cells = vec![at; delay];
-                cells.extend(&path);
-                cells.truncate(horizon + 1);
-                let last = *cells.last().unwrap_or(&at);
-                cells.resize(horizon + 1, last);
-                let moves = moves_of(grid, &cells);
-                let name = if delay == 0 {
-                    format!("goal p{goal} path {n}")
-                } else {
-                    format!("goal p{goal} path {n} wait {delay}")
-                };
-                let c = Candidate { name, moves, cells };
-                if !out.iter().any(|o: &Candidate| o.moves == c.moves) {
-                    out.push(c);
-                }
+    for (goal, n, path) in goal_paths(grid, at, goals, k, avoid) {
+        for delay in 0..=max_delay {
+            let name = if delay == 0 {
+                format!("goal p{goal} path {n}")
+            } else {
+                format!("goal p{goal} path {n} wait {delay}")
+            };
+            let c = delayed(grid, &path, delay, horizon, name);
+            if !out.iter().any(|o: &Candidate| o.moves == c.moves) {
+                out.push(c);
             }
         }
     }
@@ -125,10 +114,11 @@ pub fn candidates(
 }
 
 /// Candidates that all arrive exactly at the last step of the horizon: for
-/// each goal the `k` shortest paths, each delayed by `horizon - length`
-/// waits at the start (the paper's waits inserted so team members arrive at
-/// the same step), paths longer than the horizon left out; then the pure
-/// wait.
+/// each goal the `k` shortest paths, each holding `horizon - length` waits
+/// on the cell before the goal (the paper's waits inserted so team members
+/// arrive at the same step; held at the end, not the start, so that a
+/// robot replanning every tick keeps moving), paths longer than the horizon
+/// left out; then the pure wait.
 pub fn synchronized(
     grid: &Grid,
     at: usize,
@@ -141,7 +131,18 @@ pub fn synchronized(
     for (goal, n, path) in goal_paths(grid, at, goals, k, avoid) {
         if path.len() <= horizon + 1 {
             let delay = horizon + 1 - path.len();
-            out.push(delayed(grid, &path, delay, horizon, format!("goal p{goal} path {n} wait {delay}")));
+            let mut cells = path.clone();
+            if cells.len() >= 2 {
+                let before = cells[cells.len() - 2];
+                cells.splice(cells.len() - 1..cells.len() - 1, std::iter::repeat(before).take(delay));
+            } else {
+                cells.resize(horizon + 1, at);
+            }
+            out.push(Candidate {
+                name: format!("goal p{goal} path {n} hold {delay}"),
+                moves: moves_of(grid, &cells),
+                cells,
+            });
         }
     }
     out.push(Candidate { name: "wait".into(), moves: vec![Move::Wait; horizon], cells: vec![at; horizon + 1] });
