@@ -394,3 +394,19 @@ fn switch_cases_may_be_left_out() {
     let mut t = load(&xml, &Registry::<()>::with_builtins());
     assert_eq!(t.tick_exactly_once(0, &mut ()), S, "no case matches: the default");
 }
+
+#[test]
+fn retry_reads_num_attempts_again_after_each_failure() {
+    // the child itself raises the limit: BT.CPP re-reads the port
+    let xml = wrap(
+        r#"<Sequence>
+             <Script code="n := 1; tries := 0"/>
+             <RetryUntilSuccessful num_attempts="{n}">
+               <ScriptCondition code="tries += 1; n := 3; tries >= 3"/>
+             </RetryUntilSuccessful>
+           </Sequence>"#,
+    );
+    let mut t = load(&xml, &Registry::<()>::with_builtins());
+    assert_eq!(t.tick_once(0, &mut ()), S);
+    assert_eq!(t.blackboards().get(Blackboards::ROOT, "tries"), Some(&Value::Int(3)));
+}

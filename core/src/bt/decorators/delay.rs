@@ -26,7 +26,8 @@ pub(crate) fn tick<E>(t: &mut Tree<E>, id: NodeId, env: &mut E) -> Status {
         t.state(id).flag = true;
     }
     let s = t.tick_only_child(id, env);
-    if s != Status::Running {
+    // as BT.CPP, a SKIPPED child keeps the clock running
+    if s.is_completed() {
         *t.state(id) = Default::default();
     }
     s

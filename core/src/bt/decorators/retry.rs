@@ -5,7 +5,8 @@
 //! - child FAILURE: another attempt. If the child failed within this tick
 //!   (it was IDLE before), the node yields (RUNNING) and the next attempt is
 //!   on the next tick; after a child that had been RUNNING it is at once;
-//! - attempts used up: FAILURE (`num_attempts="0"`: FAILURE without a tick).
+//! - attempts used up: FAILURE (`num_attempts="0"`: FAILURE without a tick);
+//!   `num_attempts` is read again after each failure.
 //!
 //! State: `count` the failed attempts.
 
@@ -13,7 +14,7 @@ use crate::bt::status::Status;
 use crate::bt::tree::{NodeId, Tree};
 
 pub(crate) fn tick<E>(t: &mut Tree<E>, id: NodeId, env: &mut E) -> Status {
-    let max = match t.input_i64(id, "num_attempts") {
+    let mut max = match t.input_i64(id, "num_attempts") {
         Ok(v) => v,
         Err(e) => return t.fail(id, e),
     };
@@ -28,6 +29,11 @@ pub(crate) fn tick<E>(t: &mut Tree<E>, id: NodeId, env: &mut E) -> Status {
             }
             Status::Failure => {
                 t.state(id).count += 1;
+                // as BT.CPP, the number of attempts is read again after each failure
+                max = match t.input_i64(id, "num_attempts") {
+                    Ok(v) => v,
+                    Err(e) => return t.fail(id, e),
+                };
                 let more = t.state(id).count < max || max == -1;
                 if before == Status::Idle && more {
                     t.wake_up = true;

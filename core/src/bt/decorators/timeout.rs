@@ -23,7 +23,8 @@ pub(crate) fn tick<E>(t: &mut Tree<E>, id: NodeId, env: &mut E) -> Status {
         return Status::Failure;
     }
     let s = t.tick_only_child(id, env);
-    if s != Status::Running {
+    // as BT.CPP, a SKIPPED child keeps the clock running
+    if s.is_completed() {
         t.state(id).since_ms = None;
     }
     s
