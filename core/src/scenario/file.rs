@@ -1,0 +1,722 @@
+//! Scenario files (TOML): the map, the team, goals, objects, the event
+//! timeline, sensors, planner and inference settings, the trees and the
+//! message bus of a run. Validated on load: every error names the file, the
+//! line and the key, such as
+//! `factory.toml:12:9: robots[1].start: cell 60 is outside the 7x7 grid (cells 0 to 48)`.
+//!
+//! A cell is written as its index `p = y * width + x` (the paper's p0..p48)
+//! or as `[x, y]`. The map is inline `rows`, a MovingAI `file` (read through
+//! the caller's callback: the core reads no file), or `generate`d.
+
+use std::collections::HashSet;
+use std::fmt;
+
+use serde::Deserialize;
+use toml::Spanned;
+
+use crate::infer::Efe;
+use crate::world::{generate, Battery, Event, Grid, MapStyle, Object, Place, Sensors};
+
+/// A scenario that could not be read.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct ScenarioError {
+    /// The file.
+    pub file: String,
+    /// 1-based line.
+    pub line: usize,
+    /// 1-based column.
+    pub column: usize,
+    /// The key, `robots[1].start` (empty for the whole file).
+    pub key: String,
+    /// What is wrong and what was expected.
+    pub message: String,
+}
+
+impl fmt::Display for ScenarioError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        if self.key.is_empty() {
+            write!(f, "{}:{}:{}: {}", self.file, self.line, self.column, self.message)
+        } else {
+            write!(f, "{}:{}:{}: {}: {}", self.file, self.line, self.column, self.key, self.message)
+        }
+    }
+}
+
+impl std::error::Error for ScenarioError {}
+
+#[derive(Deserialize)]
+#[serde(untagged)]
+enum CellFile {
+    Index(u64),
+    Xy([u64; 2]),
+}
+
+type Cell = Spanned<CellFile>;
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct File {
+    name: String,
+    #[serde(default)]
+    description: String,
+    #[serde(default)]
+    seed: u64,
+    #[serde(default = "default_max_steps")]
+    max_steps: u64,
+    #[serde(default = "default_tick_ms")]
+    tick_ms: u64,
+    map: Spanned<MapFile>,
+    #[serde(default)]
+    sensors: Option<Spanned<SensorsFile>>,
+    goals: Spanned<Vec<Cell>>,
+    robots: Spanned<Vec<Spanned<RobotFile>>>,
+    #[serde(default)]
+    objects: Vec<ObjectFile>,
+    #[serde(default)]
+    events: Vec<Spanned<EventFile>>,
+    #[serde(default)]
+    planner: PlannerFile,
+    inference: Option<Spanned<InferenceFile>>,
+    task: Spanned<TaskFile>,
+    #[serde(default)]
+    trees: Trees,
+    bus: Option<Spanned<BusFile>>,
+}
+
+fn default_max_steps() -> u64 {
+    100
+}
+
+fn default_tick_ms() -> u64 {
+    100
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct MapFile {
+    rows: Option<Vec<String>>,
+    file: Option<String>,
+    generate: Option<GenerateFile>,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct GenerateFile {
+    style: String,
+    width: usize,
+    height: usize,
+    #[serde(default)]
+    density: f64,
+    #[serde(default = "default_room")]
+    room: usize,
+    #[serde(default)]
+    seed: u64,
+}
+
+fn default_room() -> usize {
+    4
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct SensorsFile {
+    own: f64,
+    peer: f64,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RobotFile {
+    id: String,
+    start: Cell,
+    charger: Option<Cell>,
+    #[serde(default)]
+    battery: Option<Spanned<BatteryFile>>,
+    #[serde(default)]
+    waypoints: Vec<WaypointFile>,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct BatteryFile {
+    capacity: f64,
+    level: Option<f64>,
+    drain: f64,
+    low: f64,
+    charge: f64,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct WaypointFile {
+    cell: Cell,
+    #[serde(default = "default_waypoint_preference")]
+    preference: f64,
+}
+
+fn default_waypoint_preference() -> f64 {
+    2.0
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct ObjectFile {
+    name: String,
+    at: Cell,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct EventFile {
+    at_step: Option<u64>,
+    when: Option<toml::Table>,
+    add_obstacle: Option<Cell>,
+    remove_obstacle: Option<Cell>,
+    set_battery: Option<RobotLevel>,
+    add_waypoint: Option<RobotCell>,
+    move_object: Option<ObjectCell>,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RobotLevel {
+    robot: String,
+    level: f64,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RobotCell {
+    robot: String,
+    cell: Cell,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct ObjectCell {
+    object: String,
+    cell: Cell,
+}
+
+#[derive(Deserialize, Default)]
+#[serde(deny_unknown_fields)]
+struct PlannerFile {
+    k: Option<usize>,
+    max_delay: Option<usize>,
+    horizon: Option<usize>,
+}
+
+#[derive(Deserialize, Default)]
+#[serde(deny_unknown_fields)]
+struct InferenceFile {
+    gamma: Option<f64>,
+    efe: Option<String>,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct TaskFile {
+    kind: String,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct BusFile {
+    #[serde(default)]
+    delay_steps: u64,
+    #[serde(default)]
+    drop: f64,
+    #[serde(default)]
+    partitions: Vec<PartitionFile>,
+}
+
+impl Default for BusFile {
+    fn default() -> Self {
+        BusFile { delay_steps: 0, drop: 0.0, partitions: Vec::new() }
+    }
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct PartitionFile {
+    from_step: u64,
+    until_step: u64,
+    groups: Vec<Vec<String>>,
+}
+
+/// The behavior trees a scenario runs (paths relative to the scenario).
+#[derive(Clone, Debug, Default, PartialEq, Eq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Trees {
+    /// The IIBT tree.
+    pub iibt: Option<String>,
+    /// The traditional tree doing the same job.
+    pub traditional: Option<String>,
+}
+
+/// A robot of the scenario.
+#[derive(Clone, Debug, PartialEq)]
+pub struct RobotSpec {
+    /// Its id (a key-expression chunk).
+    pub id: String,
+    /// Its start cell.
+    pub start: usize,
+    /// Its charger's cell.
+    pub charger: Option<usize>,
+    /// Its battery.
+    pub battery: Battery,
+    /// Its waypoints and the preference of each (the paper's l = 2).
+    pub waypoints: Vec<(usize, f64)>,
+}
+
+/// When a timeline event happens.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub enum Trigger {
+    /// Before this step.
+    AtStep(u64),
+    /// Once every named robot (by index) stands on its cell.
+    When(Vec<(usize, usize)>),
+}
+
+/// What a scenario's bus does to messages.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Bus {
+    /// Steps a message takes.
+    pub delay_steps: u64,
+    /// Probability a message is lost.
+    pub drop: f64,
+    /// `(from, until, groups of robot indices)`: during those steps only
+    /// robots of the same group hear each other.
+    pub partitions: Vec<(u64, u64, Vec<Vec<usize>>)>,
+}
+
+/// What the robots do.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum TaskKind {
+    /// Reach goals (section 5).
+    Navigation,
+    /// Pick and place objects (section 6.2).
+    Manipulation,
+}
+
+/// A validated scenario.
+#[derive(Clone, Debug)]
+pub struct Scenario {
+    /// Its name.
+    pub name: String,
+    /// What it shows.
+    pub description: String,
+    /// Seed of the world's noise and of generated maps.
+    pub seed: u64,
+    /// Steps before a run gives up.
+    pub max_steps: u64,
+    /// Milliseconds per step.
+    pub tick_ms: u64,
+    /// The map.
+    pub grid: Grid,
+    /// Sensor accuracies (default the paper's 0.9952 and 0.904).
+    pub sensors: Sensors,
+    /// Goal cells.
+    pub goals: Vec<usize>,
+    /// The team.
+    pub robots: Vec<RobotSpec>,
+    /// Objects.
+    pub objects: Vec<Object>,
+    /// The timeline.
+    pub events: Vec<(Trigger, Event)>,
+    /// k shortest paths per goal.
+    pub k: usize,
+    /// Most waits inserted.
+    pub max_delay: usize,
+    /// Steps of each policy (default: the longest shortest path to a goal).
+    pub horizon: Option<usize>,
+    /// gamma.
+    pub gamma: f64,
+    /// Which G.
+    pub efe: Efe,
+    /// What the robots do.
+    pub task: TaskKind,
+    /// The trees.
+    pub trees: Trees,
+    /// The message bus.
+    pub bus: Bus,
+}
+
+struct Ctx<'a> {
+    file: &'a str,
+    text: &'a str,
+}
+
+impl Ctx<'_> {
+    fn at(&self, span: std::ops::Range<usize>, key: impl Into<String>, message: impl Into<String>) -> ScenarioError {
+        let pos = span.start.min(self.text.len());
+        let before = &self.text[..pos];
+        let line = before.matches('\n').count() + 1;
+        let column = before.rsplit('\n').next().map_or(0, |l| l.chars().count()) + 1;
+        ScenarioError { file: self.file.to_string(), line, column, key: key.into(), message: message.into() }
+    }
+
+    fn cell(&self, grid: &Grid, c: &Cell, key: &str) -> Result<usize, ScenarioError> {
+        let p = match c.get_ref() {
+            CellFile::Index(p) => *p as usize,
+            CellFile::Xy([x, y]) => {
+                if *x as usize >= grid.width() || *y as usize >= grid.height() {
+                    return Err(self.at(
+                        c.span(),
+                        key,
+                        format!("[{x}, {y}] is outside the {}x{} grid", grid.width(), grid.height()),
+                    ));
+                }
+                grid.index(*x as usize, *y as usize)
+            }
+        };
+        if p >= grid.cells() {
+            return Err(self.at(
+                c.span(),
+                key,
+                format!(
+                    "cell {p} is outside the {}x{} grid (cells 0 to {})",
+                    grid.width(),
+                    grid.height(),
+                    grid.cells() - 1
+                ),
+            ));
+        }
+        if !grid.is_free(p) {
+            let (x, y) = grid.coords(p);
+            return Err(self.at(c.span(), key, format!("cell {p} ({x}, {y}) is blocked on the map")));
+        }
+        Ok(p)
+    }
+}
+
+fn probability(v: f64) -> bool {
+    (0.0..=1.0).contains(&v)
+}
+
+/// Whether `id` can name a robot in key expressions.
+fn is_valid_id(id: &str) -> bool {
+    !id.is_empty() && !id.contains(['/', '*', '$', '?', '#', ' '])
+}
+
+impl Scenario {
+    /// Parses and validates a scenario's text. `read_map` reads a MovingAI
+    /// map named by `map.file` (relative to the scenario file).
+    pub fn parse(
+        text: &str,
+        file: &str,
+        read_map: &mut dyn FnMut(&str) -> Result<String, String>,
+    ) -> Result<Scenario, ScenarioError> {
+        let cx = Ctx { file, text };
+        let de = toml::Deserializer::parse(text)
+            .map_err(|e| cx.at(e.span().unwrap_or(0..0), "", e.message().to_string()))?;
+        let f: File = serde_path_to_error::deserialize(de).map_err(|e| {
+            let key = e.path().to_string().replace(".$__serde_spanned_private_value", "");
+            let key = if key == "." { String::new() } else { key };
+            let inner = e.into_inner();
+            cx.at(inner.span().unwrap_or(0..0), key, inner.message().to_string())
+        })?;
+
+        let map = f.map.get_ref();
+        let grid = match (&map.rows, &map.file, &map.generate) {
+            (Some(rows), None, None) => {
+                let rows: Vec<&str> = rows.iter().map(String::as_str).collect();
+                Grid::from_rows(&rows)
+                    .map_err(|e| cx.at(f.map.span(), format!("map.rows[{}]", e.line - 1), e.message))?
+            }
+            (None, Some(path), None) => {
+                let text = read_map(path).map_err(|e| cx.at(f.map.span(), "map.file", e))?;
+                Grid::parse_movingai(&text).map_err(|e| cx.at(f.map.span(), "map.file", format!("{path}: {e}")))?
+            }
+            (None, None, Some(g)) => {
+                let style = match g.style.as_str() {
+                    "empty" => MapStyle::Empty,
+                    "random" if (0.0..0.9).contains(&g.density) => MapStyle::Random(g.density),
+                    "random" => {
+                        return Err(cx.at(
+                            f.map.span(),
+                            "map.generate.density",
+                            format!("{} is not in [0, 0.9)", g.density),
+                        ))
+                    }
+                    "rooms" if g.room >= 1 => MapStyle::Rooms(g.room),
+                    other => return Err(cx.at(
+                        f.map.span(),
+                        "map.generate.style",
+                        format!(
+                            "{other:?} (with room >= 1) is not a style, expected \"empty\", \"random\" or \"rooms\""
+                        ),
+                    )),
+                };
+                if g.width == 0 || g.height == 0 {
+                    return Err(cx.at(f.map.span(), "map.generate", "width and height must be at least 1"));
+                }
+                generate(g.width, g.height, style, g.seed)
+            }
+            _ => return Err(cx.at(f.map.span(), "map", "give exactly one of rows, file or generate")),
+        };
+
+        let sensors = match &f.sensors {
+            None => Sensors { own: 0.9952, peer: 0.904 },
+            Some(s) => {
+                let v = s.get_ref();
+                if !probability(v.own) || !probability(v.peer) {
+                    return Err(cx.at(
+                        s.span(),
+                        "sensors",
+                        "own and peer are probabilities, expected values in [0, 1]",
+                    ));
+                }
+                Sensors { own: v.own, peer: v.peer }
+            }
+        };
+        let goals = f
+            .goals
+            .get_ref()
+            .iter()
+            .enumerate()
+            .map(|(i, c)| cx.cell(&grid, c, &format!("goals[{i}]")))
+            .collect::<Result<Vec<_>, _>>()?;
+        if goals.is_empty() {
+            return Err(cx.at(f.goals.span(), "goals", "is empty, expected one or more goal cells"));
+        }
+
+        let mut robots = Vec::new();
+        let mut ids = HashSet::new();
+        let mut starts = HashSet::new();
+        for (i, r) in f.robots.get_ref().iter().enumerate() {
+            let key = format!("robots[{i}]");
+            let rf = r.get_ref();
+            if !is_valid_id(&rf.id) {
+                return Err(cx.at(
+                    r.span(),
+                    format!("{key}.id"),
+                    format!("{:?} cannot name a robot: expected a non-empty id without / * $ ? # or spaces", rf.id),
+                ));
+            }
+            if !ids.insert(rf.id.clone()) {
+                return Err(cx.at(r.span(), format!("{key}.id"), format!("robot {:?} is defined twice", rf.id)));
+            }
+            let start = cx.cell(&grid, &rf.start, &format!("{key}.start"))?;
+            if !starts.insert(start) {
+                return Err(cx.at(
+                    rf.start.span(),
+                    format!("{key}.start"),
+                    format!("cell {start} is another robot's start"),
+                ));
+            }
+            let charger = rf.charger.as_ref().map(|c| cx.cell(&grid, c, &format!("{key}.charger"))).transpose()?;
+            let battery = match &rf.battery {
+                None => Battery { capacity: 100.0, level: 100.0, drain_per_move: 0.0, low: 0.0, charge_per_step: 0.0 },
+                Some(b) => {
+                    let v = b.get_ref();
+                    let level = v.level.unwrap_or(v.capacity);
+                    let all = [v.capacity, level, v.drain, v.low, v.charge];
+                    if all.iter().any(|x| !x.is_finite() || *x < 0.0) || level > v.capacity || v.low > v.capacity {
+                        return Err(cx.at(
+                            b.span(),
+                            format!("{key}.battery"),
+                            "expected finite numbers >= 0 with level and low at most capacity",
+                        ));
+                    }
+                    Battery {
+                        capacity: v.capacity,
+                        level,
+                        drain_per_move: v.drain,
+                        low: v.low,
+                        charge_per_step: v.charge,
+                    }
+                }
+            };
+            let waypoints = rf
+                .waypoints
+                .iter()
+                .enumerate()
+                .map(|(k, w)| Ok((cx.cell(&grid, &w.cell, &format!("{key}.waypoints[{k}].cell"))?, w.preference)))
+                .collect::<Result<Vec<_>, ScenarioError>>()?;
+            robots.push(RobotSpec { id: rf.id.clone(), start, charger, battery, waypoints });
+        }
+        if robots.is_empty() {
+            return Err(cx.at(f.robots.span(), "robots", "is empty, expected one or more robots"));
+        }
+        let robot_index = |name: &str| robots.iter().position(|r| r.id == name);
+
+        let mut objects = Vec::new();
+        for (i, o) in f.objects.iter().enumerate() {
+            let at = cx.cell(&grid, &o.at, &format!("objects[{i}].at"))?;
+            if objects.iter().any(|x: &Object| x.name == o.name) {
+                return Err(cx.at(
+                    o.at.span(),
+                    format!("objects[{i}].name"),
+                    format!("object {:?} is defined twice", o.name),
+                ));
+            }
+            objects.push(Object { name: o.name.clone(), at: Place::Cell(at) });
+        }
+
+        let mut events = Vec::new();
+        for (i, e) in f.events.iter().enumerate() {
+            let key = format!("events[{i}]");
+            let ev = e.get_ref();
+            let trigger = match (&ev.at_step, &ev.when) {
+                (Some(s), None) => Trigger::AtStep(*s),
+                (None, Some(when)) => {
+                    let mut conds = Vec::new();
+                    for (robot, v) in when {
+                        let Some(r) = robot_index(robot) else {
+                            return Err(cx.at(e.span(), format!("{key}.when.{robot}"), format!("no robot {robot:?}")));
+                        };
+                        let cell = v.as_integer().and_then(|c| usize::try_from(c).ok()).filter(|&c| grid.is_free(c));
+                        let Some(cell) = cell else {
+                            return Err(cx.at(
+                                e.span(),
+                                format!("{key}.when.{robot}"),
+                                format!("{v} is not a free cell of the map"),
+                            ));
+                        };
+                        conds.push((r, cell));
+                    }
+                    if conds.is_empty() {
+                        return Err(cx.at(e.span(), format!("{key}.when"), "is empty, expected robot = cell pairs"));
+                    }
+                    Trigger::When(conds)
+                }
+                _ => return Err(cx.at(e.span(), key, "give exactly one of at_step or when")),
+            };
+            let robot_of = |name: &str, k: &str| {
+                robot_index(name)
+                    .ok_or_else(|| cx.at(e.span(), format!("{key}.{k}.robot"), format!("no robot {name:?}")))
+            };
+            let mut what = Vec::new();
+            if let Some(c) = &ev.add_obstacle {
+                what.push(Event::AddObstacle(cx.cell(&grid, c, &format!("{key}.add_obstacle"))?));
+            }
+            if let Some(c) = &ev.remove_obstacle {
+                what.push(Event::RemoveObstacle(cx.cell(&grid, c, &format!("{key}.remove_obstacle")).or_else(
+                    |_| {
+                        // removing an obstacle of the map itself is allowed: only the range matters
+                        match c.get_ref() {
+                            CellFile::Index(p) if (*p as usize) < grid.cells() => Ok(*p as usize),
+                            _ => Err(cx.at(c.span(), format!("{key}.remove_obstacle"), "is outside the grid")),
+                        }
+                    },
+                )?));
+            }
+            if let Some(b) = &ev.set_battery {
+                let r = robot_of(&b.robot, "set_battery")?;
+                if !b.level.is_finite() || b.level < 0.0 {
+                    return Err(cx.at(e.span(), format!("{key}.set_battery.level"), "expected a number >= 0"));
+                }
+                what.push(Event::SetBattery(r, b.level));
+            }
+            if let Some(w) = &ev.add_waypoint {
+                let r = robot_of(&w.robot, "add_waypoint")?;
+                what.push(Event::AddWaypoint(r, cx.cell(&grid, &w.cell, &format!("{key}.add_waypoint.cell"))?));
+            }
+            if let Some(m) = &ev.move_object {
+                if !objects.iter().any(|o| o.name == m.object) {
+                    return Err(cx.at(
+                        e.span(),
+                        format!("{key}.move_object.object"),
+                        format!("no object {:?}", m.object),
+                    ));
+                }
+                what.push(Event::MoveObject(
+                    m.object.clone(),
+                    cx.cell(&grid, &m.cell, &format!("{key}.move_object.cell"))?,
+                ));
+            }
+            if what.len() != 1 {
+                return Err(cx.at(
+                    e.span(),
+                    key,
+                    "give exactly one of add_obstacle, remove_obstacle, set_battery, add_waypoint, move_object",
+                ));
+            }
+            events.push((trigger, what.remove(0)));
+        }
+
+        let inference_span = f.inference.as_ref().map_or(0..0, |i| i.span());
+        let inference = f.inference.map(Spanned::into_inner).unwrap_or_default();
+        let gamma = inference.gamma.unwrap_or(1.0);
+        if !gamma.is_finite() || gamma < 0.0 {
+            return Err(cx.at(inference_span, "inference.gamma", format!("is {gamma}, expected a finite number >= 0")));
+        }
+        let efe = match inference.efe.as_deref() {
+            None | Some("standard") => Efe::Standard,
+            Some("risk") => Efe::Risk,
+            Some(other) => {
+                return Err(cx.at(
+                    inference_span,
+                    "inference.efe",
+                    format!("is {other:?}, expected \"standard\" or \"risk\""),
+                ))
+            }
+        };
+        let task = match f.task.get_ref().kind.as_str() {
+            "navigation" => TaskKind::Navigation,
+            "manipulation" => TaskKind::Manipulation,
+            other => {
+                return Err(cx.at(
+                    f.task.span(),
+                    "task.kind",
+                    format!("is {other:?}, expected \"navigation\" or \"manipulation\""),
+                ))
+            }
+        };
+        let bus_span = f.bus.as_ref().map_or(0..0, |b| b.span());
+        let bus = f.bus.map(Spanned::into_inner).unwrap_or_default();
+        if !probability(bus.drop) {
+            return Err(cx.at(
+                bus_span.clone(),
+                "bus.drop",
+                format!("is {}, expected a probability in [0, 1]", bus.drop),
+            ));
+        }
+        let mut partitions = Vec::new();
+        for (i, p) in bus.partitions.iter().enumerate() {
+            let groups = p
+                .groups
+                .iter()
+                .map(|g| {
+                    g.iter()
+                        .map(|name| {
+                            robot_index(name).ok_or_else(|| {
+                                cx.at(
+                                    bus_span.clone(),
+                                    format!("bus.partitions[{i}].groups"),
+                                    format!("no robot {name:?}"),
+                                )
+                            })
+                        })
+                        .collect::<Result<Vec<_>, _>>()
+                })
+                .collect::<Result<Vec<_>, _>>()?;
+            if p.until_step < p.from_step {
+                return Err(cx.at(bus_span.clone(), format!("bus.partitions[{i}]"), "until_step is before from_step"));
+            }
+            partitions.push((p.from_step, p.until_step, groups));
+        }
+        Ok(Scenario {
+            name: f.name,
+            description: f.description,
+            seed: f.seed,
+            max_steps: f.max_steps,
+            tick_ms: f.tick_ms,
+            grid,
+            sensors,
+            goals,
+            robots,
+            objects,
+            events,
+            k: f.planner.k.unwrap_or(2),
+            max_delay: f.planner.max_delay.unwrap_or(2),
+            horizon: f.planner.horizon,
+            gamma,
+            efe,
+            task,
+            trees: f.trees,
+            bus: Bus { delay_steps: bus.delay_steps, drop: bus.drop, partitions },
+        })
+    }
+}
