@@ -15,6 +15,7 @@ const FREE: usize = 3;
 
 #[derive(Default)]
 struct Scripted {
+    me: String,
     tasks: HashMap<String, Rc<TaskModel>>,
     clock: u64,
     clock_step: u64,
@@ -28,7 +29,11 @@ struct Scripted {
 
 impl IibtEnv for Scripted {
     fn robot(&self) -> String {
-        "r1".into()
+        if self.me.is_empty() {
+            "r1".into()
+        } else {
+            self.me.clone()
+        }
     }
     fn task(&self, name: &str) -> Option<Rc<TaskModel>> {
         self.tasks.get(name).cloned()
@@ -53,7 +58,7 @@ impl IibtEnv for Scripted {
         2
     }
     fn execute(&mut self, action: &str, policy: &Intention) {
-        assert_eq!(policy.robot, "r1");
+        assert_eq!(policy.robot, self.robot());
         self.executed.push(action.to_string());
     }
     fn trace(&mut self, decision: DecisionTrace) {
@@ -100,6 +105,7 @@ fn manipulation(policies: &[usize]) -> TaskModel {
         wait: policies.iter().position(|&k| k == 15).unwrap_or(0),
         unknown_action: vec![],
         intention_prior: 1.0,
+        follow_leader: false,
         e: vec![],
         gamma: 1.06,
         efe: file.decision.efe,
@@ -304,6 +310,44 @@ fn followers_lean_to_a_leaders_intention() {
         t.tick_exactly_once(100, &mut env);
         assert_eq!(env.traces[1].chosen, expect, "intention_prior {prior}");
     }
+}
+
+#[test]
+fn a_follower_keeps_the_candidates_where_the_leader_does_what_it_announced() {
+    // r2 decides; r1 (the leader by id) announced it moves. With
+    // follow_leader only joint policies with r1 moving remain.
+    let mut task = manipulation(&all16());
+    task.follow_leader = true;
+    let mut env = env_with(task);
+    env.observations = VecDeque::from([vec![Some(FREE), Some(FREE)]]);
+    env.peers = vec![Intention {
+        robot: "r0".into(),
+        policy: "go".into(),
+        factors: vec!["r0".into()],
+        steps: vec![vec!["moveTo".into()]],
+    }];
+    // "r0" names no factor of this model: nothing is filtered
+    let mut t = tree(r#"<IIBT task="manip"/>"#);
+    t.tick_exactly_once(0, &mut env);
+    assert_eq!(env.traces[0].candidates.len(), 16);
+    // r1 is the robot of this env, so build a task where r2 decides:
+    // factors (r1, r2) with own_factor 1 and the leader r1 announcing pick
+    let mut task = manipulation(&all16());
+    task.follow_leader = true;
+    task.own_factor = 1;
+    let mut env = env_with(task);
+    env.me = "r2".into();
+    env.observations = VecDeque::from([vec![Some(FREE), Some(FREE)]]);
+    env.peers = vec![Intention {
+        robot: "r1".into(),
+        policy: "pick".into(),
+        factors: vec!["r1".into(), "r2".into()],
+        steps: vec![vec!["moveTo".into(), "idle".into()]],
+    }];
+    let mut t = tree(r#"<IIBT task="manip"/>"#);
+    t.tick_exactly_once(0, &mut env);
+    let d = &env.traces[0];
+    assert_eq!(d.candidates, ["pi0", "pi1", "pi2", "pi3"], "r1 moves in each");
 }
 
 #[test]

@@ -51,3 +51,24 @@ fn two_robots_take_different_goals_and_arrive_together() {
         "both arrive at step 6"
     );
 }
+
+#[test]
+fn clashing_joint_candidates_are_left_out() {
+    use iibt::plan::candidates;
+    use iibt::scenario::navigation::{clash, clash_free_joint_policies};
+    assert!(clash(&[1, 2, 3], &[3, 2, 1]), "the same cell at step 1");
+    assert!(clash(&[1, 2], &[2, 1]), "a swap");
+    assert!(!clash(&[1, 2, 3], &[2, 3, 4]), "following is fine");
+    // head-on in a corridor: any move runs into the other; both waiting is
+    // the only clash-free joint candidate
+    let grid = Grid::from_rows(&["....."]).unwrap();
+    let per_robot = vec![candidates(&grid, 0, &[4], 1, 0, 4, &[]), candidates(&grid, 4, &[0], 1, 0, 4, &[])];
+    assert_eq!(joint_policies(&per_robot).len(), 4);
+    let free = clash_free_joint_policies(&per_robot);
+    assert_eq!(free.len(), 1);
+    assert!(free[0].steps.iter().all(|s| s == &vec![4, 4]), "wait, wait");
+    let open = Grid::empty(3, 3);
+    let per_robot = vec![candidates(&open, 0, &[2], 2, 0, 2, &[]), candidates(&open, 2, &[0], 2, 0, 2, &[])];
+    let free = clash_free_joint_policies(&per_robot);
+    assert!(!free.is_empty() && free.len() < joint_policies(&per_robot).len());
+}

@@ -86,6 +86,21 @@ fn as_policy(model: &Model, i: &Intention) -> Option<Policy> {
     (!steps.is_empty()).then(|| Policy { name: format!("{}:{}", i.robot, i.policy), steps })
 }
 
+/// The leader (the first peer by id, before this robot, whose factor is in
+/// the model and whose intention names its actions): its factor and the
+/// actions it announced for itself, step by step.
+fn leader_steps(model: &Model, intentions: &[Intention], me: &str) -> Option<(usize, Vec<usize>)> {
+    let mut leaders: Vec<&Intention> = intentions.iter().filter(|i| i.robot.as_str() < me).collect();
+    leaders.sort_by(|a, b| a.robot.cmp(&b.robot));
+    leaders.into_iter().find_map(|i| {
+        let f = (0..model.factor_count()).find(|&f| model.factor_name(f) == i.robot)?;
+        let k = i.factors.iter().position(|n| *n == i.robot)?;
+        let steps =
+            i.steps.iter().map(|s| s.get(k).and_then(|a| model.action_index(f, a))).collect::<Option<Vec<_>>>()?;
+        Some((f, steps))
+    })
+}
+
 impl IibtNode {
     /// Line 6: update the belief from the observation (prior: B of the
     /// last executed step applied to the belief, or D) and evaluate L^i.
@@ -155,7 +170,18 @@ impl IibtNode {
         let mean_e = if task.e.is_empty() { 1.0 } else { task.e.iter().sum::<f64>() / task.e.len() as f64 };
         let mut e = if task.e.is_empty() { vec![1.0; pols.len()] } else { task.e.clone() };
         let me = env.robot();
-        for i in env.peer_intentions() {
+        let intentions = env.peer_intentions();
+        if task.follow_leader {
+            if let Some((f, steps)) = leader_steps(&task.model, &intentions, &me) {
+                let keep: Vec<usize> =
+                    (0..pols.len()).filter(|&k| pols[k].steps.iter().zip(&steps).all(|(s, &a)| s[f] == a)).collect();
+                if !keep.is_empty() {
+                    pols = keep.iter().map(|&k| pols[k].clone()).collect();
+                    e = keep.iter().map(|&k| e[k]).collect();
+                }
+            }
+        }
+        for i in intentions {
             let weight = if i.robot < me { task.intention_prior } else { 1.0 };
             if let Some(p) = as_policy(&task.model, &i) {
                 match pols.iter().position(|q| q.steps == p.steps) {

@@ -112,6 +112,12 @@ pub struct TaskModel {
     /// (Algorithm 1 lines 8-11); above 1, followers lean to the leader's
     /// joint policy, so that near-ties do not split the team.
     pub intention_prior: f64,
+    /// Follow the leading peer: keep only the candidates in which the
+    /// leader's own factor does what the leader announced (the first peer
+    /// by id that announced an intention this robot can read), so that the
+    /// team acts on one plan for the leader and this robot chooses its best
+    /// response. Off: the paper's union.
+    pub follow_leader: bool,
     /// Precision gamma.
     pub gamma: f64,
     /// Which G.

@@ -440,13 +440,15 @@ impl Scenario {
                         ))
                     }
                     "rooms" if g.room >= 1 => MapStyle::Rooms(g.room),
-                    other => return Err(cx.at(
-                        f.map.span(),
-                        "map.generate.style",
-                        format!(
+                    other => {
+                        return Err(cx.at(
+                            f.map.span(),
+                            "map.generate.style",
+                            format!(
                             "{other:?} (with room >= 1) is not a style, expected \"empty\", \"random\" or \"rooms\""
                         ),
-                    )),
+                        ))
+                    }
                 };
                 if g.width == 0 || g.height == 0 {
                     return Err(cx.at(f.map.span(), "map.generate", "width and height must be at least 1"));

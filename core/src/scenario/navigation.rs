@@ -203,6 +203,37 @@ pub fn joint_policies(per_robot: &[Vec<Candidate>]) -> Vec<Policy> {
     }
 }
 
+/// Whether two robots' cell sequences meet: the same cell at a step
+/// (vertex) or a swap between two steps (edge).
+pub fn clash(a: &[usize], b: &[usize]) -> bool {
+    let n = a.len().min(b.len());
+    (0..n).any(|t| a[t] == b[t]) || (0..n.saturating_sub(1)).any(|t| a[t] == b[t + 1] && a[t + 1] == b[t])
+}
+
+/// Like [`joint_policies`], leaving out every combination in which two
+/// robots clash (over the shortest horizon). Empty when every one does.
+pub fn clash_free_joint_policies(per_robot: &[Vec<Candidate>]) -> Vec<Policy> {
+    let all = joint_policies(per_robot);
+    let sizes: Vec<usize> = per_robot.iter().map(Vec::len).collect();
+    let horizon = all.first().map_or(0, |p| p.steps.len());
+    all.into_iter()
+        .enumerate()
+        .filter(|(k, _)| {
+            // recover each robot's candidate from the policy index (mixed radix)
+            let mut rest = *k;
+            let mut idx = vec![0; sizes.len()];
+            for r in (0..sizes.len()).rev() {
+                idx[r] = rest % sizes[r];
+                rest /= sizes[r];
+            }
+            let cells: Vec<&[usize]> =
+                idx.iter().enumerate().map(|(r, &i)| &per_robot[r][i].cells[..=horizon]).collect();
+            !(0..cells.len()).any(|i| (i + 1..cells.len()).any(|j| clash(cells[i], cells[j])))
+        })
+        .map(|(_, p)| p)
+        .collect()
+}
+
 /// A belief that is certain of one cell.
 pub fn at(grid: &Grid, cell: usize) -> Vec<f64> {
     let mut b = vec![0.0; grid.cells()];
