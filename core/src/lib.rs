@@ -12,5 +12,7 @@ pub mod bt;
 pub mod infer;
 pub mod node;
 pub mod plan;
+pub mod robot;
 pub mod scenario;
+pub mod sim;
 pub mod world;

@@ -32,7 +32,7 @@ fn the_shipped_scenarios_load() {
                 assert!(s.events.contains(&(Trigger::AtStep(12), Event::AddObstacle(31))));
             }
             if s.name == "conflict-obstacle" {
-                assert_eq!(s.events, [(Trigger::When(vec![(0, 29), (1, 8)]), Event::AddObstacle(30))]);
+                assert_eq!(s.events, [(Trigger::When(vec![(0, 29)]), Event::AddObstacle(30))]);
             }
             if s.name == "manipulation" {
                 assert_eq!(s.task, TaskKind::Manipulation);

@@ -182,6 +182,11 @@ impl IibtNode {
             }
         }
         for i in intentions {
+            // following a leader, the team acts on the leader's plan: a
+            // follower's proposals (made from its view of us) are not ours
+            if task.follow_leader && i.robot.as_str() > me.as_str() {
+                continue;
+            }
             let weight = if i.robot < me { task.intention_prior } else { 1.0 };
             if let Some(p) = as_policy(&task.model, &i) {
                 match pols.iter().position(|q| q.steps == p.steps) {

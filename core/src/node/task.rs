@@ -116,7 +116,8 @@ pub struct TaskModel {
     /// leader's own factor does what the leader announced (the first peer
     /// by id that announced an intention this robot can read), so that the
     /// team acts on one plan for the leader and this robot chooses its best
-    /// response. Off: the paper's union.
+    /// response; the intentions of followers (ids after this robot's) are
+    /// then not added to the candidate set. Off: the paper's union.
     pub follow_leader: bool,
     /// Precision gamma.
     pub gamma: f64,

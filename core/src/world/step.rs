@@ -205,6 +205,11 @@ impl World {
         &self.objects
     }
 
+    /// Cells blocked by events, in the order they appeared.
+    pub fn obstacles(&self) -> &[usize] {
+        &self.obstacles
+    }
+
     /// Steps done.
     pub fn steps(&self) -> u64 {
         self.step

@@ -1,0 +1,60 @@
+//! The in-process simulator on the paper's navigation scenarios, through
+//! Robot::tick and World::step, over many world seeds: every run ends with
+//! the robots on different goals, their trees in pi_stop and no violation.
+//! (What each ingredient of the Robot's navigation task fixed is in
+//! core/src/robot.rs.)
+
+use std::path::Path;
+
+use iibt::bt::Forest;
+use iibt::robot::DEFAULT_TREE;
+use iibt::scenario::Scenario;
+use iibt::sim::run;
+use iibt::world::{Event, WorldEvent};
+
+fn scenario(name: &str) -> Scenario {
+    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../scenarios").join(format!("{name}.toml"));
+    let text = std::fs::read_to_string(&path).unwrap();
+    Scenario::parse(&text, &path.display().to_string(), &mut |p| Err(format!("no map {p}"))).unwrap()
+}
+
+fn forest() -> Forest {
+    Forest::parse(DEFAULT_TREE, "default.xml", &mut |p, _| Err(format!("no {p}"))).unwrap()
+}
+
+#[test]
+fn two_robot_goals_succeeds_for_every_seed() {
+    let mut s = scenario("two-robot-goals");
+    let mut makespans = Vec::new();
+    for seed in 0..100 {
+        s.seed = seed;
+        let r = run(&s, &forest(), 4.0).unwrap();
+        assert!(r.success, "seed {seed}: {:?} violations {} log {:?}", r.paths, r.violations, r.log);
+        assert_ne!(r.goals[0], r.goals[1]);
+        makespans.push(r.makespan);
+    }
+    println!("makespans {makespans:?}");
+    assert!(makespans.iter().all(|&m| m <= 8), "{makespans:?}");
+}
+
+#[test]
+fn conflict_obstacle_detours_and_still_succeeds() {
+    let mut s = scenario("conflict-obstacle");
+    let mut fired = 0;
+    for seed in 0..30 {
+        s.seed = seed;
+        let r = run(&s, &forest(), 4.0).unwrap();
+        assert!(r.success, "seed {seed}: {:?} violations {} events {:?}", r.paths, r.violations, r.events);
+        // once the obstacle is there, nobody stands on it
+        let appeared =
+            r.events.iter().find(|(_, e)| *e == WorldEvent::Applied(Event::AddObstacle(30))).map(|(s, _)| *s);
+        if let Some(at) = appeared {
+            fired += 1;
+            for p in &r.paths {
+                assert!(p[at as usize + 1..].iter().all(|&c| c != 30), "seed {seed}: {p:?}");
+            }
+        }
+    }
+    println!("the obstacle appeared in {fired} of 30 runs");
+    assert!(fired >= 25, "the obstacle appeared in {fired} of 30 runs");
+}
