@@ -7,6 +7,7 @@ use clap::{Parser, Subcommand};
 
 mod error;
 mod infer;
+mod sim;
 mod tree;
 
 use error::BadInput;
@@ -27,6 +28,8 @@ enum Command {
     Infer(infer::Args),
     /// Behavior trees in BehaviorTree.CPP v4 XML: run, stats, show, model.
     Tree(tree::Args),
+    /// Run a scenario's world and robots in one process, deterministically.
+    Sim(sim::Args),
 }
 
 fn main() -> ExitCode {
@@ -34,6 +37,7 @@ fn main() -> ExitCode {
     let result = match cli.command {
         Command::Infer(args) => infer::run(&args),
         Command::Tree(args) => tree::run(&args),
+        Command::Sim(args) => sim::run(&args),
     };
     match result {
         Ok(code) => code,

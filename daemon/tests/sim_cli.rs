@@ -1,0 +1,59 @@
+//! `iibt sim` as a user runs it.
+
+use std::path::PathBuf;
+use std::process::{Command, Output};
+
+fn scenario(name: &str) -> String {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../scenarios").join(name).display().to_string()
+}
+
+fn iibt(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_iibt")).args(args).output().expect("the iibt binary runs")
+}
+
+#[test]
+fn json_has_the_documented_keys() {
+    let out = iibt(&["sim", &scenario("two-robot-goals.toml"), "--json", "--seed", "5"]);
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(v["success"], true);
+    assert_eq!(v["violations"], 0);
+    assert!(v["makespan"].as_u64().unwrap() >= 6);
+    let goals: Vec<u64> = ["r1", "r2"].iter().map(|r| v["robots"][r]["goal"].as_u64().unwrap()).collect();
+    assert!(goals.contains(&24) && goals.contains(&26));
+    assert_eq!(v["robots"]["r1"]["path"][0], 28);
+    let d = &v["decisions"][0];
+    assert!(d["robot"].is_string() && d["step"] == 0 && d["node"] == "navigate" && d["policy"].is_string());
+    assert!(d["p"].as_f64().unwrap() > 0.0);
+}
+
+#[test]
+fn the_same_seed_gives_the_same_run() {
+    let a = iibt(&["sim", &scenario("conflict-obstacle.toml"), "--json", "--seed", "9"]);
+    let b = iibt(&["sim", &scenario("conflict-obstacle.toml"), "--json", "--seed", "9"]);
+    assert!(a.status.success());
+    assert_eq!(a.stdout, b.stdout);
+}
+
+#[test]
+fn the_summary_names_goals_and_paths() {
+    let out = iibt(&["sim", &scenario("two-robot-goals.toml")]);
+    let text = String::from_utf8_lossy(&out.stdout);
+    assert!(text.starts_with("two-robot-goals (seed 1): success"), "{text}");
+    assert!(text.contains("0 violations") && text.contains("  r1: goal p2"), "{text}");
+}
+
+#[test]
+fn bad_scenarios_exit_2_and_unsupported_tasks_say_so() {
+    let dir = std::env::temp_dir().join(format!("iibt-sim-cli-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let bad = dir.join("bad.toml");
+    std::fs::write(&bad, "name = \"x\"\ngoals = [99]\n[map]\nrows = [\"..\"]\n[[robots]]\nid = \"a\"\nstart = 0\n[task]\nkind = \"navigation\"\n").unwrap();
+    let out = iibt(&["sim", bad.to_str().unwrap()]);
+    assert_eq!(out.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("bad.toml:2:"), "{}", String::from_utf8_lossy(&out.stderr));
+    let out = iibt(&["sim", &scenario("manipulation.toml")]);
+    assert_eq!(out.status.code(), Some(1));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("navigation tasks so far"));
+    std::fs::remove_dir_all(&dir).ok();
+}
