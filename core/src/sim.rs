@@ -59,126 +59,147 @@ pub struct SimResult {
 
 /// Runs a navigation scenario with the tree of `forest` on every robot.
 pub fn run(scenario: &Scenario, forest: &Forest, gamma: f64) -> Result<SimResult, SetupError> {
-    let world_robots = scenario
-        .robots
-        .iter()
-        .map(|r| WorldRobot {
-            id: r.id.clone(),
-            at: r.start,
-            battery: r.battery.clone(),
-            charger: r.charger,
-            holding: None,
-            waypoints: r.waypoints.iter().map(|&(c, _)| c).collect(),
-        })
-        .collect();
-    let timeline = scenario
-        .events
-        .iter()
-        .filter_map(|(t, e)| if let Trigger::AtStep(s) = t { Some((*s, e.clone())) } else { None })
-        .collect();
-    let mut world = World::new(
-        scenario.grid.clone(),
-        world_robots,
-        scenario.objects.clone(),
-        timeline,
-        scenario.sensors,
-        scenario.seed,
-    );
-    let mut robots: Vec<Robot> =
-        (0..scenario.robots.len()).map(|i| Robot::new(scenario, i, forest, gamma)).collect::<Result<_, _>>()?;
-    let mut order: Vec<usize> = (0..robots.len()).collect();
-    order.sort_by(|&a, &b| robots[a].id().cmp(robots[b].id()));
-    let mut fired = vec![false; scenario.events.len()];
-    let mut paths: Vec<Vec<usize>> = scenario.robots.iter().map(|r| vec![r.start]).collect();
-    let mut observations: Vec<_> = (0..robots.len()).map(|i| world.observe(i)).collect();
-    let (mut decisions, mut traces, mut log) = (Vec::new(), Vec::new(), Vec::new());
-    let mut messages = 0;
-    let mut events = Vec::new();
-    let mut makespan = 0;
-    for step in 0..scenario.max_steps {
-        for (i, r) in robots.iter_mut().enumerate() {
-            r.handle_observation(observations[i].clone());
-        }
-        let mut actions = vec![None; robots.len()];
-        for &i in &order {
-            if robots[i].is_done() {
-                continue;
+    Ok(Sim::new(scenario, forest, gamma)?.run())
+}
+
+/// A prepared run: the world and the robots built (their models compiled),
+/// nothing stepped yet.
+pub struct Sim<'a> {
+    scenario: &'a Scenario,
+    world: World,
+    robots: Vec<Robot>,
+}
+
+impl<'a> Sim<'a> {
+    /// Builds the world and a Robot per robot of the scenario.
+    pub fn new(scenario: &'a Scenario, forest: &Forest, gamma: f64) -> Result<Sim<'a>, SetupError> {
+        let world_robots = scenario
+            .robots
+            .iter()
+            .map(|r| WorldRobot {
+                id: r.id.clone(),
+                at: r.start,
+                battery: r.battery.clone(),
+                charger: r.charger,
+                holding: None,
+                waypoints: r.waypoints.iter().map(|&(c, _)| c).collect(),
+            })
+            .collect();
+        let timeline = scenario
+            .events
+            .iter()
+            .filter_map(|(t, e)| if let Trigger::AtStep(s) = t { Some((*s, e.clone())) } else { None })
+            .collect();
+        let world = World::new(
+            scenario.grid.clone(),
+            world_robots,
+            scenario.objects.clone(),
+            timeline,
+            scenario.sensors,
+            scenario.seed,
+        );
+        let robots: Vec<Robot> =
+            (0..scenario.robots.len()).map(|i| Robot::new(scenario, i, forest, gamma)).collect::<Result<_, _>>()?;
+        Ok(Sim { scenario, world, robots })
+    }
+
+    /// Runs until every tree is done or the scenario's step limit.
+    pub fn run(self) -> SimResult {
+        let Sim { scenario, mut world, mut robots } = self;
+        let mut order: Vec<usize> = (0..robots.len()).collect();
+        order.sort_by(|&a, &b| robots[a].id().cmp(robots[b].id()));
+        let mut fired = vec![false; scenario.events.len()];
+        let mut paths: Vec<Vec<usize>> = scenario.robots.iter().map(|r| vec![r.start]).collect();
+        let mut observations: Vec<_> = (0..robots.len()).map(|i| world.observe(i)).collect();
+        let (mut decisions, mut traces, mut log) = (Vec::new(), Vec::new(), Vec::new());
+        let mut messages = 0;
+        let mut events = Vec::new();
+        let mut makespan = 0;
+        for step in 0..scenario.max_steps {
+            for (i, r) in robots.iter_mut().enumerate() {
+                r.handle_observation(observations[i].clone());
             }
-            robots[i].tick(step * scenario.tick_ms);
-            actions[i] = robots[i].poll_action();
-            while let Some(t) = robots[i].poll_trace() {
-                let p = t
-                    .candidates
-                    .iter()
-                    .position(|c| *c == t.chosen)
-                    .map_or(0.0, |k| t.q.get(k).copied().unwrap_or(0.0));
-                decisions.push(Decision {
-                    robot: robots[i].id().to_string(),
-                    step,
-                    node: t.task.clone(),
-                    policy: t.chosen.clone(),
-                    p,
-                });
-                traces.push((robots[i].id().to_string(), step, t));
-            }
-            log.extend(robots[i].take_log().into_iter().map(|m| format!("{} step {step}: {m}", robots[i].id())));
-            let done = robots[i].is_done();
-            let intention = robots[i].poll_intention();
-            let id = robots[i].id().to_string();
-            for j in (0..robots.len()).filter(|&j| j != i) {
-                if done {
-                    robots[j].handle_peer_stopped(&id);
-                } else if let Some(int) = &intention {
-                    robots[j].handle_intention(int.clone());
-                    messages += 1;
+            let mut actions = vec![None; robots.len()];
+            for &i in &order {
+                if robots[i].is_done() {
+                    continue;
                 }
-            }
-        }
-        if robots.iter().all(Robot::is_done) {
-            makespan = step;
-            break;
-        }
-        let (obs, evs) = world.step(&actions);
-        events.extend(evs.into_iter().map(|ev| (step, ev)));
-        observations = obs;
-        // the "when" triggers of the timeline: once every named robot is
-        // there, before anyone decides the next step
-        for (k, (t, e)) in scenario.events.iter().enumerate() {
-            if let Trigger::When(conds) = t {
-                if !fired[k] && conds.iter().all(|&(r, c)| world.robots()[r].at == c) {
-                    fired[k] = true;
-                    events.extend(world.apply(e.clone()).into_iter().map(|ev| (step + 1, ev)));
-                    for o in &mut observations {
-                        o.obstacles = world.obstacles().to_vec();
+                robots[i].tick(step * scenario.tick_ms);
+                actions[i] = robots[i].poll_action();
+                while let Some(t) = robots[i].poll_trace() {
+                    let p = t
+                        .candidates
+                        .iter()
+                        .position(|c| *c == t.chosen)
+                        .map_or(0.0, |k| t.q.get(k).copied().unwrap_or(0.0));
+                    decisions.push(Decision {
+                        robot: robots[i].id().to_string(),
+                        step,
+                        node: t.task.clone(),
+                        policy: t.chosen.clone(),
+                        p,
+                    });
+                    traces.push((robots[i].id().to_string(), step, t));
+                }
+                log.extend(robots[i].take_log().into_iter().map(|m| format!("{} step {step}: {m}", robots[i].id())));
+                let done = robots[i].is_done();
+                let intention = robots[i].poll_intention();
+                let id = robots[i].id().to_string();
+                for j in (0..robots.len()).filter(|&j| j != i) {
+                    if done {
+                        robots[j].handle_peer_stopped(&id);
+                    } else if let Some(int) = &intention {
+                        robots[j].handle_intention(int.clone());
+                        messages += 1;
                     }
                 }
             }
+            if robots.iter().all(Robot::is_done) {
+                makespan = step;
+                break;
+            }
+            let (obs, evs) = world.step(&actions);
+            events.extend(evs.into_iter().map(|ev| (step, ev)));
+            observations = obs;
+            // the "when" triggers of the timeline: once every named robot is
+            // there, before anyone decides the next step
+            for (k, (t, e)) in scenario.events.iter().enumerate() {
+                if let Trigger::When(conds) = t {
+                    if !fired[k] && conds.iter().all(|&(r, c)| world.robots()[r].at == c) {
+                        fired[k] = true;
+                        events.extend(world.apply(e.clone()).into_iter().map(|ev| (step + 1, ev)));
+                        for o in &mut observations {
+                            o.obstacles = world.obstacles().to_vec();
+                        }
+                    }
+                }
+            }
+            for (i, r) in world.robots().iter().enumerate() {
+                paths[i].push(r.at);
+            }
+            makespan = step + 1;
         }
-        for (i, r) in world.robots().iter().enumerate() {
-            paths[i].push(r.at);
+        let ends: Vec<usize> = world.robots().iter().map(|r| r.at).collect();
+        let goals: Vec<Option<usize>> = ends.iter().map(|c| scenario.goals.contains(c).then_some(*c)).collect();
+        let mut distinct = ends.clone();
+        distinct.sort_unstable();
+        distinct.dedup();
+        let success = robots.iter().all(Robot::is_done)
+            && goals.iter().all(Option::is_some)
+            && distinct.len() == ends.len()
+            && world.violations() == 0;
+        SimResult {
+            success,
+            makespan,
+            violations: world.violations(),
+            robots: scenario.robots.iter().map(|r| r.id.clone()).collect(),
+            paths,
+            goals,
+            decisions,
+            traces,
+            messages,
+            events,
+            log,
         }
-        makespan = step + 1;
     }
-    let ends: Vec<usize> = world.robots().iter().map(|r| r.at).collect();
-    let goals: Vec<Option<usize>> = ends.iter().map(|c| scenario.goals.contains(c).then_some(*c)).collect();
-    let mut distinct = ends.clone();
-    distinct.sort_unstable();
-    distinct.dedup();
-    let success = robots.iter().all(Robot::is_done)
-        && goals.iter().all(Option::is_some)
-        && distinct.len() == ends.len()
-        && world.violations() == 0;
-    Ok(SimResult {
-        success,
-        makespan,
-        violations: world.violations(),
-        robots: scenario.robots.iter().map(|r| r.id.clone()).collect(),
-        paths,
-        goals,
-        decisions,
-        traces,
-        messages,
-        events,
-        log,
-    })
 }
