@@ -15,14 +15,10 @@ fn bench(c: &mut Criterion) {
         let path = format!("{}/../scenarios/{name}.toml", env!("CARGO_MANIFEST_DIR"));
         let text = std::fs::read_to_string(&path).unwrap();
         let scenario = Scenario::parse(&text, &path, &mut |p| Err(format!("no map {p}"))).unwrap();
-        let ticks = iibt::sim::run(&scenario, &forest, 4.0).unwrap().decisions.len() as u64;
+        let ticks = iibt::sim::run(&scenario, &forest).unwrap().decisions.len() as u64;
         g.throughput(Throughput::Elements(ticks));
         g.bench_function(name, |b| {
-            b.iter_batched(
-                || iibt::sim::Sim::new(&scenario, &forest, 4.0).unwrap(),
-                |sim| sim.run(),
-                BatchSize::SmallInput,
-            )
+            b.iter_batched(|| iibt::sim::Sim::new(&scenario, &forest).unwrap(), |sim| sim.run(), BatchSize::SmallInput)
         });
     }
     g.finish();

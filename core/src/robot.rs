@@ -93,6 +93,8 @@ pub struct RobotEnv {
     c: Vec<Vec<f64>>,
     likelihoods: Vec<crate::infer::Tensor>,
     k: usize,
+    max_delay: usize,
+    horizon: Option<usize>,
     gamma: f64,
     efe: Efe,
     filters: Vec<Vec<f64>>,
@@ -125,9 +127,9 @@ impl IibtEnv for RobotEnv {
         let at = self.estimates();
         let dist =
             |p: usize| self.goals.iter().filter_map(|&g| shortest_path(&self.grid, p, g)).map(|q| q.len() - 1).max();
-        let horizon = at.iter().filter_map(|&p| dist(p)).max().unwrap_or(1).max(1);
+        let horizon = self.horizon.unwrap_or_else(|| at.iter().filter_map(|&p| dist(p)).max().unwrap_or(1)).max(1);
         let per_robot: Vec<_> =
-            at.iter().map(|&p| candidates(&self.grid, p, &self.goals, self.k, 0, horizon, &[])).collect();
+            at.iter().map(|&p| candidates(&self.grid, p, &self.goals, self.k, self.max_delay, horizon, &[])).collect();
         let mut policies = clash_free_joint_policies(&per_robot);
         if policies.is_empty() {
             // every combination clashes (the estimates disagree with the
@@ -233,7 +235,7 @@ impl std::error::Error for SetupError {}
 
 impl Robot {
     /// Robot `index` of a navigation scenario, running the tree of `forest`.
-    pub fn new(scenario: &Scenario, index: usize, forest: &Forest, gamma: f64) -> Result<Robot, SetupError> {
+    pub fn new(scenario: &Scenario, index: usize, forest: &Forest) -> Result<Robot, SetupError> {
         if scenario.task != crate::scenario::TaskKind::Navigation {
             return Err(SetupError::Model(format!(
                 "scenario {:?} is a {:?} task; the Robot runs navigation tasks so far",
@@ -283,7 +285,9 @@ impl Robot {
             c: built.c,
             likelihoods,
             k: scenario.k,
-            gamma,
+            max_delay: scenario.max_delay,
+            horizon: scenario.horizon,
+            gamma: scenario.gamma,
             efe: scenario.efe,
             filters,
             obs: None,

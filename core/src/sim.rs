@@ -8,7 +8,11 @@
 //! follower sees its leader's intention of this step); the world applies
 //! the actions; triggers of the timeline fire.
 
+use rand::{RngExt, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+
 use crate::bt::Forest;
+use crate::node::Intention;
 use crate::robot::{Robot, SetupError};
 use crate::scenario::{Scenario, Trigger};
 use crate::world::{Robot as WorldRobot, World, WorldEvent};
@@ -57,9 +61,66 @@ pub struct SimResult {
     pub log: Vec<String>,
 }
 
-/// Runs a navigation scenario with the tree of `forest` on every robot.
-pub fn run(scenario: &Scenario, forest: &Forest, gamma: f64) -> Result<SimResult, SetupError> {
-    Ok(Sim::new(scenario, forest, gamma)?.run())
+/// The in-memory bus: intentions delayed by `delay_steps`, lost with
+/// probability `drop` (seeded), and not delivered between groups of a
+/// partition.
+struct Bus {
+    delay: u64,
+    drop: f64,
+    partitions: Vec<(u64, u64, Vec<Vec<usize>>)>,
+    robots: usize,
+    rng: ChaCha8Rng,
+    queue: Vec<(u64, usize, Intention)>,
+}
+
+impl Bus {
+    fn new(s: &Scenario) -> Bus {
+        Bus {
+            delay: s.bus.delay_steps,
+            drop: s.bus.drop,
+            partitions: s.bus.partitions.clone(),
+            robots: s.robots.len(),
+            rng: ChaCha8Rng::seed_from_u64(s.seed ^ 0x6275_735f_7365_6564),
+            queue: Vec::new(),
+        }
+    }
+
+    /// Whether robots `a` and `b` hear each other at `step`.
+    fn linked(&self, step: u64, a: usize, b: usize) -> bool {
+        self.partitions
+            .iter()
+            .filter(|(from, until, _)| (*from..*until).contains(&step))
+            .all(|(_, _, groups)| groups.iter().any(|g| g.contains(&a) && g.contains(&b)))
+    }
+
+    /// How many peers robot `i` hears at `step` (countConnectedRobot).
+    fn reachable(&self, step: u64, i: usize) -> usize {
+        (0..self.robots).filter(|&j| j != i && self.linked(step, i, j)).count()
+    }
+
+    /// Sends an intention; false when the partition or the drop loses it.
+    fn send(&mut self, step: u64, from: usize, to: usize, intention: Intention) -> bool {
+        if !self.linked(step, from, to) || (self.drop > 0.0 && self.rng.random::<f64>() < self.drop) {
+            return false;
+        }
+        // with no delay it arrives within the step, before later robots tick
+        self.queue.push((step + self.delay, to, intention));
+        true
+    }
+
+    /// The intentions due for robot `to` at `step`, oldest first.
+    fn due(&mut self, step: u64, to: usize) -> Vec<Intention> {
+        let (now, later): (Vec<_>, Vec<_>) =
+            std::mem::take(&mut self.queue).into_iter().partition(|(at, t, _)| *t == to && *at <= step);
+        self.queue = later;
+        now.into_iter().map(|(_, _, i)| i).collect()
+    }
+}
+
+/// Runs a navigation scenario with the tree of `forest` on every robot
+/// (gamma and the planner's settings are the scenario's).
+pub fn run(scenario: &Scenario, forest: &Forest) -> Result<SimResult, SetupError> {
+    Ok(Sim::new(scenario, forest)?.run())
 }
 
 /// A prepared run: the world and the robots built (their models compiled),
@@ -72,7 +133,7 @@ pub struct Sim<'a> {
 
 impl<'a> Sim<'a> {
     /// Builds the world and a Robot per robot of the scenario.
-    pub fn new(scenario: &'a Scenario, forest: &Forest, gamma: f64) -> Result<Sim<'a>, SetupError> {
+    pub fn new(scenario: &'a Scenario, forest: &Forest) -> Result<Sim<'a>, SetupError> {
         let world_robots = scenario
             .robots
             .iter()
@@ -99,7 +160,7 @@ impl<'a> Sim<'a> {
             scenario.seed,
         );
         let robots: Vec<Robot> =
-            (0..scenario.robots.len()).map(|i| Robot::new(scenario, i, forest, gamma)).collect::<Result<_, _>>()?;
+            (0..scenario.robots.len()).map(|i| Robot::new(scenario, i, forest)).collect::<Result<_, _>>()?;
         Ok(Sim { scenario, world, robots })
     }
 
@@ -115,14 +176,24 @@ impl<'a> Sim<'a> {
         let mut messages = 0;
         let mut events = Vec::new();
         let mut makespan = 0;
+        let mut bus = Bus::new(scenario);
         for step in 0..scenario.max_steps {
+            // what peers announced last step (the moves they made) before
+            // the observation that those moves explain
             for (i, r) in robots.iter_mut().enumerate() {
+                for int in bus.due(step, i) {
+                    r.handle_intention(int);
+                }
                 r.handle_observation(observations[i].clone());
+                r.handle_alive(bus.reachable(step, i));
             }
             let mut actions = vec![None; robots.len()];
             for &i in &order {
                 if robots[i].is_done() {
                     continue;
+                }
+                for int in bus.due(step, i) {
+                    robots[i].handle_intention(int);
                 }
                 robots[i].tick(step * scenario.tick_ms);
                 actions[i] = robots[i].poll_action();
@@ -149,8 +220,9 @@ impl<'a> Sim<'a> {
                     if done {
                         robots[j].handle_peer_stopped(&id);
                     } else if let Some(int) = &intention {
-                        robots[j].handle_intention(int.clone());
-                        messages += 1;
+                        if bus.send(step, i, j, int.clone()) {
+                            messages += 1;
+                        }
                     }
                 }
             }

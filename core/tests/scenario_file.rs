@@ -75,7 +75,7 @@ fn a_good_scenario_and_its_defaults() {
     assert_eq!(s.goals, [4, 4]);
     assert_eq!(s.robots[1].start, 8);
     assert_eq!((s.sensors.own, s.sensors.peer), (0.9952, 0.904));
-    assert_eq!((s.k, s.max_delay, s.gamma, s.max_steps, s.tick_ms), (2, 2, 1.0, 100, 100));
+    assert_eq!((s.k, s.max_delay, s.gamma, s.max_steps, s.tick_ms), (2, 0, 1.0, 100, 100));
 }
 
 #[test]

@@ -28,7 +28,7 @@ fn two_robot_goals_succeeds_for_every_seed() {
     let mut makespans = Vec::new();
     for seed in 0..100 {
         s.seed = seed;
-        let r = run(&s, &forest(), 4.0).unwrap();
+        let r = run(&s, &forest()).unwrap();
         assert!(r.success, "seed {seed}: {:?} violations {} log {:?}", r.paths, r.violations, r.log);
         assert_ne!(r.goals[0], r.goals[1]);
         makespans.push(r.makespan);
@@ -43,7 +43,7 @@ fn conflict_obstacle_detours_and_still_succeeds() {
     let mut fired = 0;
     for seed in 0..30 {
         s.seed = seed;
-        let r = run(&s, &forest(), 4.0).unwrap();
+        let r = run(&s, &forest()).unwrap();
         assert!(r.success, "seed {seed}: {:?} violations {} events {:?}", r.paths, r.violations, r.events);
         // once the obstacle is there, nobody stands on it
         let appeared =
@@ -57,4 +57,19 @@ fn conflict_obstacle_detours_and_still_succeeds() {
     }
     println!("the obstacle appeared in {fired} of 30 runs");
     assert!(fired >= 25, "the obstacle appeared in {fired} of 30 runs");
+}
+
+#[test]
+fn a_partition_makes_the_team_wait_then_finish() {
+    let mut s = scenario("two-robot-goals");
+    s.bus.partitions = vec![(0, 3, vec![vec![0], vec![1]])];
+    for seed in 0..10 {
+        s.seed = seed;
+        let r = run(&s, &forest()).unwrap();
+        assert!(r.success, "seed {seed}: {:?}", r.paths);
+        for p in &r.paths {
+            assert_eq!(&p[..4], &[p[0]; 4], "nobody moves while the peers cannot hear each other: {p:?}");
+        }
+        assert!(r.makespan >= 9, "{}", r.makespan);
+    }
 }

@@ -21,9 +21,10 @@ pub struct Args {
     /// Seed of the world's sensor noise (default: the scenario's).
     #[arg(long)]
     seed: Option<u64>,
-    /// Precision gamma of the robots' decisions.
-    #[arg(long, default_value_t = 4.0)]
-    gamma: f64,
+    /// Precision gamma of the robots' decisions (default: the scenario's
+    /// `[inference] gamma`).
+    #[arg(long)]
+    gamma: Option<f64>,
     /// Print one JSON object: success, makespan, violations, robots, decisions.
     #[arg(long)]
     json: bool,
@@ -46,8 +47,11 @@ pub fn run(args: &Args) -> Result<ExitCode> {
     if let Some(seed) = args.seed {
         scenario.seed = seed;
     }
-    if !args.gamma.is_finite() || args.gamma < 0.0 {
-        return Err(BadInput(format!("--gamma is {}, expected a finite number >= 0", args.gamma)).into());
+    if let Some(g) = args.gamma {
+        if !g.is_finite() || g < 0.0 {
+            return Err(BadInput(format!("--gamma is {g}, expected a finite number >= 0")).into());
+        }
+        scenario.gamma = g;
     }
     let (tree_name, tree_text) = match &scenario.trees.iibt {
         Some(t) => {
@@ -63,7 +67,7 @@ pub fn run(args: &Args) -> Result<ExitCode> {
             .map_err(|e| format!("cannot read {}: {e}", full.display()))
     };
     let forest = Forest::parse(&tree_text, &tree_name, &mut include).map_err(|e| BadInput(e.to_string()))?;
-    let r = match iibt::sim::run(&scenario, &forest, args.gamma) {
+    let r = match iibt::sim::run(&scenario, &forest) {
         Ok(r) => r,
         Err(SetupError::Tree(e)) => return Err(BadInput(e.to_string()).into()),
         Err(SetupError::Model(e)) => return Err(anyhow!("{name}: {e}")),

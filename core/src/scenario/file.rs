@@ -326,9 +326,11 @@ pub struct Scenario {
     pub events: Vec<(Trigger, Event)>,
     /// k shortest paths per goal.
     pub k: usize,
-    /// Most waits inserted.
+    /// Most waits inserted at the start of a candidate path (default 0: the
+    /// robots replan every tick and arrive as early as they can).
     pub max_delay: usize,
-    /// Steps of each policy (default: the longest shortest path to a goal).
+    /// Steps of each policy (default: the longest shortest path from a
+    /// robot to a goal, recomputed every tick).
     pub horizon: Option<usize>,
     /// gamma.
     pub gamma: f64,
@@ -712,7 +714,7 @@ impl Scenario {
             objects,
             events,
             k: f.planner.k.unwrap_or(2),
-            max_delay: f.planner.max_delay.unwrap_or(2),
+            max_delay: f.planner.max_delay.unwrap_or(0),
             horizon: f.planner.horizon,
             gamma,
             efe,
