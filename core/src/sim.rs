@@ -178,6 +178,19 @@ impl<'a> Sim<'a> {
         let mut makespan = 0;
         let mut bus = Bus::new(scenario);
         for step in 0..scenario.max_steps {
+            // the "when" triggers of the timeline: once every named robot is
+            // there, before anyone decides this step
+            for (k, (t, e)) in scenario.events.iter().enumerate() {
+                if let Trigger::When(conds) = t {
+                    if !fired[k] && conds.iter().all(|&(r, c)| world.robots()[r].at == c) {
+                        fired[k] = true;
+                        events.extend(world.apply(e.clone()).into_iter().map(|ev| (step, ev)));
+                        for o in &mut observations {
+                            o.obstacles = world.obstacles().to_vec();
+                        }
+                    }
+                }
+            }
             // what peers announced last step (the moves they made) before
             // the observation that those moves explain
             for (i, r) in robots.iter_mut().enumerate() {
@@ -233,19 +246,6 @@ impl<'a> Sim<'a> {
             let (obs, evs) = world.step(&actions);
             events.extend(evs.into_iter().map(|ev| (step, ev)));
             observations = obs;
-            // the "when" triggers of the timeline: once every named robot is
-            // there, before anyone decides the next step
-            for (k, (t, e)) in scenario.events.iter().enumerate() {
-                if let Trigger::When(conds) = t {
-                    if !fired[k] && conds.iter().all(|&(r, c)| world.robots()[r].at == c) {
-                        fired[k] = true;
-                        events.extend(world.apply(e.clone()).into_iter().map(|ev| (step + 1, ev)));
-                        for o in &mut observations {
-                            o.obstacles = world.obstacles().to_vec();
-                        }
-                    }
-                }
-            }
             for (i, r) in world.robots().iter().enumerate() {
                 paths[i].push(r.at);
             }
