@@ -109,6 +109,16 @@ pub struct RobotEnv {
     traces: Vec<DecisionTrace>,
 }
 
+/// The cell the observation reports for each robot, in factor order
+/// (`world_index[k]` is factor k's robot in the world).
+fn cells_seen(obs: &Observation, world_index: &[usize]) -> Vec<Option<usize>> {
+    world_index
+        .iter()
+        .enumerate()
+        .map(|(k, &w)| if k == 0 { Some(obs.own) } else { obs.peers.iter().find(|(j, _)| *j == w).map(|&(_, c)| c) })
+        .collect()
+}
+
 impl RobotEnv {
     fn estimates(&self) -> Vec<usize> {
         self.filters.iter().map(|b| argmax(b)).collect()
@@ -170,11 +180,13 @@ impl IibtEnv for RobotEnv {
     }
 
     fn observe(&mut self, _task: &str) -> Vec<Option<usize>> {
+        // the position modalities come first, one per robot in factor
+        // order; the result modalities are not observed
         let mut out = vec![None; self.model.modality_count()];
-        let Some(o) = &self.obs else { return out };
-        out[0] = Some(o.own);
-        for (k, &w) in self.world_index.iter().enumerate().skip(1) {
-            out[k] = o.peers.iter().find(|(j, _)| *j == w).map(|&(_, c)| c);
+        if let Some(o) = &self.obs {
+            for (k, c) in cells_seen(o, &self.world_index).into_iter().enumerate() {
+                out[k] = c;
+            }
         }
         out
     }
@@ -325,12 +337,7 @@ impl Robot {
         for &c in &obs.obstacles {
             env.grid.set_blocked(c, true);
         }
-        for k in 0..env.order.len() {
-            let seen = if k == 0 {
-                Some(obs.own)
-            } else {
-                obs.peers.iter().find(|(j, _)| *j == env.world_index[k]).map(|&(_, c)| c)
-            };
+        for (k, seen) in cells_seen(&obs, &env.world_index).into_iter().enumerate() {
             env.filters[k] = track(&env.grid, &env.likelihoods[k], &env.filters[k], env.pending_moves[k], seen);
             env.pending_moves[k] = None;
         }
