@@ -46,6 +46,8 @@ pub struct SimResult {
     pub robots: Vec<String>,
     /// Each robot's cell per step, start included.
     pub paths: Vec<Vec<usize>>,
+    /// Each robot's battery level per step, start included.
+    pub batteries: Vec<Vec<f64>>,
     /// The goal each robot ended on, if any.
     pub goals: Vec<Option<usize>>,
     /// Every decision.
@@ -171,6 +173,7 @@ impl<'a> Sim<'a> {
         order.sort_by(|&a, &b| robots[a].id().cmp(robots[b].id()));
         let mut fired = vec![false; scenario.events.len()];
         let mut paths: Vec<Vec<usize>> = scenario.robots.iter().map(|r| vec![r.start]).collect();
+        let mut batteries: Vec<Vec<f64>> = world.robots().iter().map(|r| vec![r.battery.level]).collect();
         let mut observations: Vec<_> = (0..robots.len()).map(|i| world.observe(i)).collect();
         let (mut decisions, mut traces, mut log) = (Vec::new(), Vec::new(), Vec::new());
         let mut messages = 0;
@@ -248,6 +251,7 @@ impl<'a> Sim<'a> {
             observations = obs;
             for (i, r) in world.robots().iter().enumerate() {
                 paths[i].push(r.at);
+                batteries[i].push(r.battery.level);
             }
             makespan = step + 1;
         }
@@ -266,6 +270,7 @@ impl<'a> Sim<'a> {
             violations: world.violations(),
             robots: scenario.robots.iter().map(|r| r.id.clone()).collect(),
             paths,
+            batteries,
             goals,
             decisions,
             traces,
