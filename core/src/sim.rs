@@ -95,9 +95,9 @@ impl Bus {
             .all(|(_, _, groups)| groups.iter().any(|g| g.contains(&a) && g.contains(&b)))
     }
 
-    /// How many peers robot `i` hears at `step` (countConnectedRobot).
-    fn reachable(&self, step: u64, i: usize) -> usize {
-        (0..self.robots).filter(|&j| j != i && self.linked(step, i, j)).count()
+    /// The peers robot `i` hears at `step`.
+    fn reachable(&self, step: u64, i: usize) -> Vec<usize> {
+        (0..self.robots).filter(|&j| j != i && self.linked(step, i, j)).collect()
     }
 
     /// Sends an intention; false when the partition or the drop loses it.
@@ -201,8 +201,8 @@ impl<'a> Sim<'a> {
                     r.handle_intention(int);
                 }
                 r.handle_observation(observations[i].clone());
-                r.handle_alive(bus.reachable(step, i));
             }
+            let ids: Vec<String> = robots.iter().map(|r| r.id().to_string()).collect();
             let mut actions = vec![None; robots.len()];
             for &i in &order {
                 if robots[i].is_done() {
@@ -211,6 +211,15 @@ impl<'a> Sim<'a> {
                 for int in bus.due(step, i) {
                     robots[i].handle_intention(int);
                 }
+                // countConnectedRobot: the peers it hears that are in the
+                // team now (one that left to charge this step is not)
+                let alive: Vec<String> = bus
+                    .reachable(step, i)
+                    .into_iter()
+                    .filter(|&j| robots[j].is_engaged())
+                    .map(|j| ids[j].clone())
+                    .collect();
+                robots[i].handle_alive(&alive);
                 robots[i].tick(step * scenario.tick_ms);
                 actions[i] = robots[i].poll_action();
                 while let Some(t) = robots[i].poll_trace() {

@@ -9,6 +9,7 @@ use anyhow::{anyhow, Result};
 use iibt::bt::Forest;
 use iibt::robot::{SetupError, DEFAULT_TREE};
 use iibt::scenario::Scenario;
+use iibt::world::{Event, WorldEvent};
 use serde_json::{json, Map, Value};
 
 use crate::error::{read_input, BadInput};
@@ -25,9 +26,36 @@ pub struct Args {
     /// `[inference] gamma`).
     #[arg(long)]
     gamma: Option<f64>,
+    /// Which of the scenario's trees every robot runs.
+    #[arg(long, value_enum, default_value_t = TreeKind::Iibt)]
+    tree: TreeKind,
     /// Print one JSON object: success, makespan, violations, robots, decisions.
     #[arg(long)]
     json: bool,
+}
+
+/// The scenario's two trees (`[trees]`).
+#[derive(clap::ValueEnum, Clone, Copy, Debug, PartialEq, Eq)]
+pub enum TreeKind {
+    /// The IIBT tree.
+    Iibt,
+    /// The traditional tree doing the same job.
+    Traditional,
+}
+
+/// A world event in words.
+pub fn describe(e: &WorldEvent, robots: &[String]) -> String {
+    let id = |i: &usize| robots.get(*i).map_or_else(|| format!("robot {i}"), Clone::clone);
+    match e {
+        WorldEvent::Applied(Event::AddObstacle(p)) => format!("obstacle added at p{p}"),
+        WorldEvent::Applied(Event::RemoveObstacle(p)) => format!("obstacle removed at p{p}"),
+        WorldEvent::Applied(Event::SetBattery(i, l)) => format!("{} battery set to {l}", id(i)),
+        WorldEvent::Applied(Event::AddWaypoint(i, p)) => format!("{} waypoint added at p{p}", id(i)),
+        WorldEvent::Applied(Event::MoveObject(o, p)) => format!("{o} moved to p{p}"),
+        WorldEvent::Rejected(i, v) => format!("{} action rejected: {v:?}", id(i)),
+        WorldEvent::BatteryLow(i) => format!("{} battery low", id(i)),
+        WorldEvent::Waypoint(i, p) => format!("{} reached waypoint p{p}", id(i)),
+    }
 }
 
 /// Reads a file named relative to the scenario's folder.
@@ -53,12 +81,19 @@ pub fn run(args: &Args) -> Result<ExitCode> {
         }
         scenario.gamma = g;
     }
-    let (tree_name, tree_text) = match &scenario.trees.iibt {
-        Some(t) => {
+    let chosen = match args.tree {
+        TreeKind::Iibt => &scenario.trees.iibt,
+        TreeKind::Traditional => &scenario.trees.traditional,
+    };
+    let (tree_name, tree_text) = match (chosen, args.tree) {
+        (Some(t), _) => {
             let p = beside(&args.scenario, t);
             (p.display().to_string(), read_input(&p)?)
         }
-        None => ("the built-in navigation tree".to_string(), DEFAULT_TREE.to_string()),
+        (None, TreeKind::Iibt) => ("the built-in navigation tree".to_string(), DEFAULT_TREE.to_string()),
+        (None, TreeKind::Traditional) => {
+            return Err(BadInput(format!("{name}: [trees] names no traditional tree for --tree traditional")).into())
+        }
     };
     let mut include = |path: &str, from: &str| -> Result<(String, String), String> {
         let full = Path::new(from).parent().unwrap_or(Path::new(".")).join(path);
@@ -94,6 +129,8 @@ pub fn run(args: &Args) -> Result<ExitCode> {
             "robots": robots,
             "decisions": decisions,
             "messages": r.messages,
+            "events": r.events.iter().map(|(step, e)| json!({"step": step, "event": describe(e, &r.robots)})).collect::<Vec<_>>(),
+            "log": r.log,
         });
         writeln!(out, "{v}")?;
     } else {

@@ -40,10 +40,14 @@ enum Command {
         #[arg(long)]
         json: bool,
     },
-    /// The node counts of the paper's complexity tables and the depth.
+    /// The node counts of the paper's complexity tables and the depth; with
+    /// two files, the paper's comparison table (the first is the baseline:
+    /// absolute and relative reduction of the second).
     Stats {
         /// The XML file.
         file: PathBuf,
+        /// A second tree to compare with the first (same `--id` rules).
+        other: Option<PathBuf>,
         /// The tree (default: the main tree).
         #[arg(long)]
         id: Option<String>,
@@ -86,6 +90,7 @@ fn load_forest(file: &Path) -> Result<Forest> {
 fn palette(forest: Option<&Forest>) -> Registry<()> {
     let mut r = Registry::with_builtins();
     iibt::node::declare(&mut r);
+    iibt::robot::declare_leaves(&mut r);
     if let Some(f) = forest {
         for (id, category, ports) in f.declared() {
             r.declare(id, *category, ports.clone(), "declared in the file's TreeNodesModel");
@@ -126,15 +131,15 @@ pub fn run(args: &Args) -> Result<ExitCode> {
                 writeln!(out, "{}", json!({"statuses": statuses, "blackboard": bb}))?;
             }
         }
-        Command::Stats { file, id, json } => {
-            let forest = load_forest(file)?;
-            let tree = instantiate(&forest, &palette(Some(&forest)), id.as_deref())?;
-            let s = TreeStats::of(&tree);
-            if *json {
-                writeln!(out, "{}", serde_json::to_string(&s)?)?;
-            } else {
-                writeln!(out, "{:<10} {:>5}", "component", "nodes")?;
-                for (name, n) in [
+        Command::Stats { file, other, id, json } => {
+            let stats = |f: &Path| -> Result<TreeStats> {
+                let forest = load_forest(f)?;
+                Ok(TreeStats::of(&instantiate(&forest, &palette(Some(&forest)), id.as_deref())?))
+            };
+            let s = stats(file)?;
+            let o = other.as_deref().map(stats).transpose()?;
+            let rows = |s: &TreeStats| {
+                [
                     ("sequence", s.sequence),
                     ("fallback", s.fallback),
                     ("condition", s.condition),
@@ -142,10 +147,31 @@ pub fn run(args: &Args) -> Result<ExitCode> {
                     ("decorator", s.decorator),
                     ("other", s.other),
                     ("total", s.total),
-                ] {
-                    writeln!(out, "{name:<10} {n:>5}")?;
+                    ("depth", s.depth),
+                ]
+            };
+            match (&o, *json) {
+                (None, true) => writeln!(out, "{}", serde_json::to_string(&s)?)?,
+                (Some(o), true) => writeln!(out, "{}", json!({"baseline": s, "other": o}))?,
+                (None, false) => {
+                    writeln!(out, "{:<10} {:>5}", "component", "nodes")?;
+                    for (name, n) in rows(&s) {
+                        writeln!(out, "{name:<10} {n:>5}")?;
+                    }
                 }
-                writeln!(out, "{:<10} {:>5}", "depth", s.depth)?;
+                (Some(o), false) => {
+                    let stem = |p: &Path| p.file_stem().map_or("?".into(), |x| x.to_string_lossy().into_owned());
+                    let (a, b) = (stem(file), stem(other.as_deref().unwrap_or(file)));
+                    writeln!(out, "{:<10} {a:>26} {b:>26} {:>9} {:>9}", "component", "absolute", "relative")?;
+                    for ((name, x), (_, y)) in rows(&s).into_iter().zip(rows(o)) {
+                        let rel = if x == 0 {
+                            "-".to_string()
+                        } else {
+                            format!("{:.1}%", 100.0 * (x as f64 - y as f64) / x as f64)
+                        };
+                        writeln!(out, "{name:<10} {x:>26} {y:>26} {:>9} {rel:>9}", x as i64 - y as i64)?;
+                    }
+                }
             }
         }
         Command::Show { file, id } => {

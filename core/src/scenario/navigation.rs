@@ -170,7 +170,7 @@ impl Navigation<'_> {
 
 /// The joint policies of a team: every combination of one candidate per
 /// robot (robot order as the model's factors), over the shortest horizon
-/// among them; named by their index.
+/// among them; named by their candidates' names joined by " | ".
 pub fn joint_policies(per_robot: &[Vec<Candidate>]) -> Vec<Policy> {
     let horizon = per_robot.iter().flatten().map(|c| c.moves.len()).min().unwrap_or(0);
     let mut out = Vec::new();
@@ -187,7 +187,8 @@ pub fn joint_policies(per_robot: &[Vec<Candidate>]) -> Vec<Policy> {
                     .collect()
             })
             .collect();
-        out.push(Policy { name: format!("pi{}", out.len()), steps });
+        let name = idx.iter().enumerate().map(|(r, &k)| per_robot[r][k].name.as_str()).collect::<Vec<_>>().join(" | ");
+        out.push(Policy { name, steps });
         let mut r = per_robot.len();
         loop {
             if r == 0 {

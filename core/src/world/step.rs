@@ -150,6 +150,10 @@ pub struct Observation {
     pub holding: Option<String>,
     /// Its remaining waypoints.
     pub waypoints: Vec<usize>,
+    /// Each other robot's remaining waypoints (robot index order): tasks
+    /// the world hands out are known to the whole team, which plans the
+    /// detours together (the paper's l^1_r3(p35) in R1's C).
+    pub peer_waypoints: Vec<(usize, Vec<usize>)>,
 }
 
 /// The world.
@@ -394,6 +398,10 @@ impl World {
             battery: r.battery.level,
             holding: r.holding.clone(),
             waypoints: r.waypoints.clone(),
+            peer_waypoints: (0..self.robots.len())
+                .filter(|&j| j != i)
+                .map(|j| (j, self.robots[j].waypoints.clone()))
+                .collect(),
         }
     }
 }

@@ -5,21 +5,33 @@
 //! in-process simulator and the daemons drive the same code.
 //!
 //! Order per step: `handle_observation` (the world's observation of this
-//! step), `handle_intention` for whatever peers announced, `tick`, then
-//! `poll_action`, `poll_intention` and `poll_trace` until they return
-//! `None`.
+//! step), `handle_intention` for whatever peers announced, `handle_alive`
+//! (the peers connected and in the team), `tick`, then `poll_action`,
+//! `poll_intention` and `poll_trace` until they return `None`.
 //!
-//! The navigation task (section 5.1) is built here each tick:
+//! The parts: `filter` (where every robot is), `navigate` (the navigation
+//! task of section 5.1, rebuilt each tick), `env` (what the leaves see) and
+//! `leaves` (section 6.1's BatteryEnough and MoveToCharger, and the
+//! traditional tree's leaves).
+//!
+//! The navigation task:
 //! - positions come from a Bayes filter per robot over the cells: the last
-//!   move (executed by this robot, announced by a peer), with some mass for
-//!   a move the world rejected, weighed by the sensor's likelihood of the
-//!   observation;
+//!   move (executed by this robot, announced by a peer; spread over the
+//!   neighbours when a peer's move is not known), with some mass for a move
+//!   the world rejected, weighed by the sensor's likelihood;
 //! - each robot's candidates are its k shortest paths to every goal padded
-//!   with waits; joint candidates where two robots clash are left out;
-//! - a follower keeps only the candidates in which the leader (the first
-//!   id) does what it announced (`follow_leader`);
-//! - pi_stop (everyone waits) is offered once every robot stands on a
+//!   with waits, or while it has a waypoint the paths through it (the
+//!   paper: waypoints "take precedence over pi_goal"), and wait; a leader
+//!   (a peer whose id sorts first) that announced counts with its plan
+//!   only; joint candidates where two robots clash are left out;
+//! - C: goals 1, each robot's remaining waypoints their l (the team knows
+//!   them all: the world hands them out), result success 1;
+//! - pi_stop (this robot waits) is offered once every robot stands on a
 //!   different goal; a robot in pi_stop announces nothing more.
+//!
+//! A robot whose battery runs low leaves the team (`is_engaged` is false)
+//! while its MoveToCharger runs; its peers count one robot fewer connected
+//! and their IIBT nodes execute pi_wait until it is back (section 6.1).
 //!
 //! What each choice fixed, found in closed-loop runs against the world:
 //! raw observations let one wrong reading of its own cell send a robot
@@ -28,86 +40,33 @@
 //! near-ties (their sensors differ, so they score the same joint policy
 //! differently) until followers kept to the leader's announced moves; a
 //! follower's proposals, made from its view of the leader, once sent the
-//! leader off the grid. With all of them, `core/tests/sim.rs` runs the
-//! paper's two-robot scenario for 100 seeds without a failure.
+//! leader off the grid; a stay-put prediction for a peer that said nothing
+//! (away charging) kept it on its old cell against the sensor. With all of
+//! them, `core/tests/sim.rs` runs the paper's scenarios for many seeds
+//! without a failure.
 
-use std::collections::BTreeMap;
+mod env;
+mod filter;
+mod leaves;
+mod navigate;
+
+use std::collections::{BTreeMap, BTreeSet};
 use std::rc::Rc;
 
-use crate::bt::{Forest, LoadError, Registry, Status, Tree};
-use crate::infer::{Efe, Model};
-use crate::node::{self, DecisionTrace, IibtEnv, Intention, TaskModel};
-use crate::plan::{candidates, shortest_path};
-use crate::scenario::navigation::{
-    clash_free_joint_policies, joint_policies, position_likelihood, Navigation, ANY_MOVE,
-};
-use crate::scenario::Scenario;
-use crate::world::{Action, Grid, Move, Observation};
+pub use env::{Power, RobotEnv, Settings};
+pub use filter::Known;
+pub use leaves::declare as declare_leaves;
 
-/// Probability that a robot's move was carried out (the rest: rejected, it
-/// stayed).
-const MOVE_SUCCEEDS: f64 = 0.9;
+use crate::bt::{Forest, LoadError, Registry, Status, Tree};
+use crate::node::{self, DecisionTrace, Intention};
+use crate::scenario::navigation::{position_likelihood, Navigation};
+use crate::scenario::Scenario;
+use crate::world::{Action, Move, Observation};
+use filter::track;
 
 /// The tree a navigation scenario runs when it names none.
 pub const DEFAULT_TREE: &str =
     r#"<root BTCPP_format="4"><BehaviorTree ID="Navigate"><IIBT task="navigate"/></BehaviorTree></root>"#;
-
-/// A Bayes filter over one robot's cell.
-fn track(grid: &Grid, a: &crate::infer::Tensor, belief: &[f64], mv: Option<Move>, observed: Option<usize>) -> Vec<f64> {
-    let mut prior = vec![0.0; grid.cells()];
-    for (s, &p) in belief.iter().enumerate() {
-        if p == 0.0 {
-            continue;
-        }
-        let to = mv.and_then(|m| grid.step(s, m)).filter(|&q| grid.is_free(q)).unwrap_or(s);
-        prior[to] += MOVE_SUCCEEDS * p;
-        prior[s] += (1.0 - MOVE_SUCCEEDS) * p;
-    }
-    let Some(o) = observed else { return prior };
-    let mut post: Vec<f64> = prior.iter().enumerate().map(|(s, &p)| p * a.at(o, s)).collect();
-    if post.iter().sum::<f64>() <= 0.0 {
-        // the observation contradicts the prediction: start from it
-        post = (0..grid.cells()).map(|s| a.at(o, s)).collect();
-    }
-    let z: f64 = post.iter().sum();
-    post.iter_mut().for_each(|x| *x /= z);
-    post
-}
-
-fn argmax(p: &[f64]) -> usize {
-    (0..p.len()).fold(0, |b, i| if p[i] > p[b] { i } else { b })
-}
-
-/// What the IIBT nodes of a robot see.
-pub struct RobotEnv {
-    id: String,
-    /// Team ids in factor order: this robot first, then the others by id.
-    order: Vec<String>,
-    /// World index of each robot in factor order.
-    world_index: Vec<usize>,
-    /// The scenario's map, and the map with the obstacles observed now.
-    base_grid: Grid,
-    grid: Grid,
-    goals: Vec<usize>,
-    model: Rc<Model>,
-    c: Vec<Vec<f64>>,
-    likelihoods: Vec<crate::infer::Tensor>,
-    k: usize,
-    max_delay: usize,
-    horizon: Option<usize>,
-    gamma: f64,
-    efe: Efe,
-    filters: Vec<Vec<f64>>,
-    /// The move each robot (factor order) made since the last observation.
-    pending_moves: Vec<Option<Move>>,
-    obs: Option<Observation>,
-    now_ms: u64,
-    intentions: BTreeMap<String, Intention>,
-    alive: usize,
-    out_action: Option<Action>,
-    out_intention: Option<Intention>,
-    traces: Vec<DecisionTrace>,
-}
 
 /// The cell the observation reports for each robot, in factor order
 /// (`world_index[k]` is factor k's robot in the world).
@@ -119,103 +78,13 @@ fn cells_seen(obs: &Observation, world_index: &[usize]) -> Vec<Option<usize>> {
         .collect()
 }
 
-impl RobotEnv {
-    fn estimates(&self) -> Vec<usize> {
-        self.filters.iter().map(|b| argmax(b)).collect()
-    }
-}
-
-impl IibtEnv for RobotEnv {
-    fn robot(&self) -> String {
-        self.id.clone()
-    }
-
-    fn task(&self, name: &str) -> Option<Rc<TaskModel>> {
-        if name != "navigate" {
-            return None;
-        }
-        let at = self.estimates();
-        let dist =
-            |p: usize| self.goals.iter().filter_map(|&g| shortest_path(&self.grid, p, g)).map(|q| q.len() - 1).max();
-        let horizon = self.horizon.unwrap_or_else(|| at.iter().filter_map(|&p| dist(p)).max().unwrap_or(1)).max(1);
-        let per_robot: Vec<_> =
-            at.iter().map(|&p| candidates(&self.grid, p, &self.goals, self.k, self.max_delay, horizon, &[])).collect();
-        let mut policies = clash_free_joint_policies(&per_robot);
-        if policies.is_empty() {
-            // every combination clashes (the estimates disagree with the
-            // world): deciding on a clash beats deciding nothing
-            policies = joint_policies(&per_robot);
-        }
-        let n = policies.len();
-        let everyone_home = at.iter().all(|p| self.goals.contains(p)) && {
-            let mut cells = at.clone();
-            cells.sort_unstable();
-            cells.windows(2).all(|w| w[0] != w[1])
-        };
-        let mut unknown = vec![Some(ANY_MOVE); self.order.len()];
-        unknown[0] = None;
-        Some(Rc::new(TaskModel {
-            model: self.model.clone(),
-            own_factor: 0,
-            c: self.c.clone(),
-            policies,
-            prec: vec![],
-            predicates: vec![],
-            rules: vec![],
-            // every robot's last candidate is "wait": the last joint policy waits
-            stop: everyone_home.then_some(n - 1),
-            stop_prec: vec![],
-            wait: n - 1,
-            unknown_action: unknown,
-            intention_prior: 1.0,
-            follow_leader: true,
-            e: vec![],
-            gamma: self.gamma,
-            efe: self.efe,
-        }))
-    }
-
-    fn now_ms(&mut self) -> u64 {
-        self.now_ms
-    }
-
-    fn observe(&mut self, _task: &str) -> Vec<Option<usize>> {
-        // the position modalities come first, one per robot in factor
-        // order; the result modalities are not observed
-        let mut out = vec![None; self.model.modality_count()];
-        if let Some(o) = &self.obs {
-            for (k, c) in cells_seen(o, &self.world_index).into_iter().enumerate() {
-                out[k] = c;
-            }
-        }
-        out
-    }
-
-    fn predicate(&mut self, _name: &str) -> Option<bool> {
-        None
-    }
-
-    fn peer_intentions(&mut self) -> Vec<Intention> {
-        self.intentions.values().cloned().collect()
-    }
-
-    fn connected_peers(&mut self) -> usize {
-        self.alive
-    }
-
-    fn team_size(&self) -> usize {
-        self.order.len()
-    }
-
-    fn execute(&mut self, action: &str, policy: &Intention) {
-        self.out_action = Move::from_name(action).map(Action::Move);
-        self.pending_moves[0] = Move::from_name(action);
-        self.out_intention = Some(policy.clone());
-    }
-
-    fn trace(&mut self, decision: DecisionTrace) {
-        self.traces.push(decision);
-    }
+/// The registry a robot's trees are built with: BT.CPP's nodes, the IIBT
+/// node and the robot's leaves.
+pub fn registry() -> Registry<RobotEnv> {
+    let mut registry = Registry::with_builtins();
+    node::register(&mut registry);
+    leaves::register(&mut registry);
+    registry
 }
 
 /// One robot: its tree and its environment.
@@ -267,7 +136,8 @@ impl Robot {
             robots: order.clone(),
             goals: scenario.goals.clone(),
             obstacles: vec![],
-            waypoints: me.waypoints.iter().map(|&(c, _)| c).collect(),
+            // added per tick while they remain (RobotEnv::waypoints)
+            waypoints: vec![],
             sensors,
         };
         let built = nav.build().map_err(|e| SetupError::Model(e.to_string()))?;
@@ -282,30 +152,41 @@ impl Robot {
                 b
             })
             .collect();
-        let mut registry = Registry::with_builtins();
-        node::register(&mut registry);
-        let tree = forest.instantiate(&registry, None).map_err(SetupError::Tree)?;
+        let tree = forest.instantiate(&registry(), None).map_err(SetupError::Tree)?;
+        let waypoint_prefs = world_index.iter().map(|&j| scenario.robots[j].waypoints.clone()).collect();
         let env = RobotEnv {
             id: me.id.clone(),
-            pending_moves: vec![None; order.len()],
+            pending: vec![Known::Move(Move::Wait); order.len()],
+            alive: order[1..].iter().cloned().collect(),
             order,
             world_index,
             base_grid: scenario.grid.clone(),
             grid: scenario.grid.clone(),
             goals: scenario.goals.clone(),
             model: Rc::new(built.model),
-            c: built.c,
+            base_c: built.c,
             likelihoods,
-            k: scenario.k,
-            max_delay: scenario.max_delay,
-            horizon: scenario.horizon,
-            gamma: scenario.gamma,
-            efe: scenario.efe,
+            settings: Settings {
+                k: scenario.k,
+                max_delay: scenario.max_delay,
+                horizon: scenario.horizon,
+                gamma: scenario.gamma,
+                efe: scenario.efe,
+            },
             filters,
             obs: None,
             now_ms: 0,
             intentions: BTreeMap::new(),
-            alive: scenario.robots.len() - 1,
+            stopped: BTreeSet::new(),
+            power: Power {
+                capacity: me.battery.capacity,
+                low: me.battery.low,
+                level: me.battery.level,
+                charger: me.charger,
+                charging: false,
+            },
+            waypoint_prefs,
+            claim: None,
             out_action: None,
             out_intention: None,
             traces: Vec::new(),
@@ -338,9 +219,13 @@ impl Robot {
             env.grid.set_blocked(c, true);
         }
         for (k, seen) in cells_seen(&obs, &env.world_index).into_iter().enumerate() {
-            env.filters[k] = track(&env.grid, &env.likelihoods[k], &env.filters[k], env.pending_moves[k], seen);
-            env.pending_moves[k] = None;
+            env.filters[k] = track(&env.grid, &env.likelihoods[k], &env.filters[k], env.pending[k], seen);
+            // until told otherwise: this robot stays, a stopped peer stays,
+            // any other peer's move is unknown
+            env.pending[k] =
+                if k == 0 || env.stopped.contains(&env.order[k]) { Known::Move(Move::Wait) } else { Known::Unknown };
         }
+        env.power.level = obs.battery;
         env.obs = Some(obs);
     }
 
@@ -349,12 +234,15 @@ impl Robot {
         let env = &mut self.env;
         if let Some(k) = env.order.iter().position(|id| *id == intention.robot) {
             if k > 0 {
-                env.pending_moves[k] = intention
+                let first = intention
                     .factors
                     .iter()
                     .position(|f| *f == intention.robot)
                     .and_then(|f| intention.steps.first().and_then(|s| s.get(f)))
                     .and_then(|a| Move::from_name(a));
+                if let Some(m) = first {
+                    env.pending[k] = Known::Move(m);
+                }
                 env.intentions.insert(intention.robot.clone(), intention);
             }
         }
@@ -364,11 +252,30 @@ impl Robot {
     /// stays where it is.
     pub fn handle_peer_stopped(&mut self, robot: &str) {
         self.env.intentions.remove(robot);
+        self.env.stopped.insert(robot.to_string());
+        if let Some(k) = self.env.order.iter().position(|id| id == robot) {
+            self.env.pending[k] = Known::Move(Move::Wait);
+        }
     }
 
-    /// How many peers are alive now (countConnectedRobot).
-    pub fn handle_alive(&mut self, peers: usize) {
-        self.env.alive = peers;
+    /// The peers connected and in the team now (countConnectedRobot): the
+    /// intentions of the others are dropped (they are not acting on them).
+    pub fn handle_alive(&mut self, peers: &[String]) {
+        let env = &mut self.env;
+        env.alive = peers.iter().filter(|p| env.order[1..].contains(p)).cloned().collect();
+        let alive = &env.alive;
+        env.intentions.retain(|id, _| alive.contains(id));
+    }
+
+    /// Whether it is in the team: false while it is away charging (the
+    /// paper's disconnection), so that its peers wait.
+    pub fn is_engaged(&self) -> bool {
+        !self.env.power.charging
+    }
+
+    /// Its battery level, as last observed.
+    pub fn battery(&self) -> f64 {
+        self.env.power.level
     }
 
     /// Ticks the tree once at `now_ms`.

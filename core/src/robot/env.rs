@@ -1,0 +1,295 @@
+//! `RobotEnv`: what a robot's behavior-tree leaves see: its estimates of
+//! every robot's cell, the world's last observation, peers' intentions and
+//! the alive set, its battery, and the action the tick chose.
+
+use std::collections::{BTreeMap, BTreeSet};
+use std::rc::Rc;
+
+use super::filter::{argmax, track, Known};
+use super::navigate;
+use crate::infer::{Efe, Model, Tensor};
+use crate::node::{DecisionTrace, IibtEnv, Intention, TaskModel};
+use crate::plan::shortest_path;
+use crate::world::{Action, Grid, Move, Observation};
+
+/// The probability above which a cell counts as taken by a peer.
+pub const RISK: f64 = 0.05;
+
+/// The planner's and the inference's settings (the scenario's).
+#[derive(Clone, Debug)]
+pub struct Settings {
+    /// Shortest paths per goal.
+    pub k: usize,
+    /// Waits inserted at the start of a path, at most.
+    pub max_delay: usize,
+    /// Steps of a candidate (`None`: the longest path the team needs).
+    pub horizon: Option<usize>,
+    /// Precision.
+    pub gamma: f64,
+    /// Which G.
+    pub efe: Efe,
+}
+
+/// The robot's battery as it knows it, and its charger.
+#[derive(Clone, Debug)]
+pub struct Power {
+    /// Full charge.
+    pub capacity: f64,
+    /// At or below this the robot leaves to charge.
+    pub low: f64,
+    /// The level last observed.
+    pub level: f64,
+    /// Its charger's cell.
+    pub charger: Option<usize>,
+    /// Set when the level went low, cleared when it is full again: the
+    /// robot is away charging (detached from the team).
+    pub charging: bool,
+}
+
+/// What the leaves of a robot's tree see and do.
+pub struct RobotEnv {
+    pub(super) id: String,
+    /// Team ids in factor order: this robot first, then the others by id.
+    pub(super) order: Vec<String>,
+    /// World index of each robot in factor order.
+    pub(super) world_index: Vec<usize>,
+    /// The scenario's map, and the map with the obstacles observed now.
+    pub(super) base_grid: Grid,
+    pub(super) grid: Grid,
+    pub(super) goals: Vec<usize>,
+    pub(super) model: Rc<Model>,
+    /// C without this robot's waypoints (added while they remain).
+    pub(super) base_c: Vec<Vec<f64>>,
+    pub(super) likelihoods: Vec<Tensor>,
+    pub(super) settings: Settings,
+    pub(super) filters: Vec<Vec<f64>>,
+    /// What is known of each robot's move (factor order) since the last
+    /// observation.
+    pub(super) pending: Vec<Known>,
+    pub(super) obs: Option<Observation>,
+    pub(super) now_ms: u64,
+    pub(super) intentions: BTreeMap<String, Intention>,
+    /// Peers connected and in the team now (countConnectedRobot).
+    pub(super) alive: BTreeSet<String>,
+    /// Peers whose trees are done: they stay where they are.
+    pub(super) stopped: BTreeSet<String>,
+    pub(super) power: Power,
+    /// The preference of each robot's waypoints (the paper's l = 2),
+    /// factor order.
+    pub(super) waypoint_prefs: Vec<Vec<(usize, f64)>>,
+    /// The goal the traditional tree's SelectGoal chose.
+    pub(super) claim: Option<usize>,
+    pub(super) out_action: Option<Action>,
+    pub(super) out_intention: Option<Intention>,
+    pub(super) traces: Vec<DecisionTrace>,
+}
+
+impl RobotEnv {
+    /// The most probable cell of each robot, factor order.
+    pub fn estimates(&self) -> Vec<usize> {
+        self.filters.iter().map(|b| argmax(b)).collect()
+    }
+
+    /// This robot's cell as it believes.
+    pub fn here(&self) -> usize {
+        argmax(&self.filters[0])
+    }
+
+    /// The map with the obstacles the world reports.
+    pub fn grid(&self) -> &Grid {
+        &self.grid
+    }
+
+    /// The goal cells.
+    pub fn goals(&self) -> &[usize] {
+        &self.goals
+    }
+
+    /// The waypoints this robot still has to visit, with their preferences.
+    pub fn waypoints(&self) -> Vec<(usize, f64)> {
+        self.waypoints_of(0)
+    }
+
+    /// The waypoints robot `k` (factor order) still has to visit.
+    pub fn waypoints_of(&self, k: usize) -> Vec<(usize, f64)> {
+        let Some(o) = &self.obs else { return Vec::new() };
+        let remaining = if k == 0 {
+            &o.waypoints[..]
+        } else {
+            let w = self.world_index[k];
+            o.peer_waypoints.iter().find(|(j, _)| *j == w).map_or(&[][..], |(_, v)| &v[..])
+        };
+        let prefs = &self.waypoint_prefs[k];
+        remaining.iter().map(|&w| (w, prefs.iter().find(|(c, _)| *c == w).map_or(2.0, |&(_, p)| p))).collect()
+    }
+
+    /// The battery and charger.
+    pub fn power(&mut self) -> &mut Power {
+        &mut self.power
+    }
+
+    /// Team ids, factor order (this robot first).
+    pub fn team(&self) -> &[String] {
+        &self.order
+    }
+
+    /// The latest intention of a peer.
+    pub fn intention_of(&self, robot: &str) -> Option<&Intention> {
+        self.intentions.get(robot)
+    }
+
+    /// Whether a peer is connected and in the team.
+    pub fn is_alive(&self, robot: &str) -> bool {
+        self.alive.contains(robot)
+    }
+
+    /// Whether a peer's tree is done.
+    pub fn has_stopped(&self, robot: &str) -> bool {
+        self.stopped.contains(robot)
+    }
+
+    /// Sends `action` to the world this step; a move is remembered for the
+    /// filter of this robot's cell.
+    pub fn act(&mut self, action: Action) {
+        if let Action::Move(m) = action {
+            self.pending[0] = Known::Move(m);
+        }
+        self.out_action = Some(action);
+    }
+
+    /// Whether every robot stands on a different goal (as estimated).
+    pub fn team_at_goals(&self) -> bool {
+        let mut at = self.estimates();
+        at.sort_unstable();
+        at.iter().all(|p| self.goals.contains(p)) && at.windows(2).all(|w| w[0] != w[1])
+    }
+
+    /// The first move of a shortest path to `to` around the peers' cells
+    /// (through them when there is no other way); `None` when unreachable
+    /// or already there.
+    pub fn step_towards(&self, to: usize) -> Option<Move> {
+        let path = self.path_to(to)?;
+        (path.len() >= 2).then(|| self.grid.move_between(path[0], path[1])).flatten()
+    }
+
+    fn path_to(&self, to: usize) -> Option<Vec<usize>> {
+        let here = self.here();
+        let mut around = self.grid.clone();
+        for &p in &self.estimates()[1..] {
+            if p != to && p != here {
+                around.set_blocked(p, true);
+            }
+        }
+        shortest_path(&around, here, to).or_else(|| shortest_path(&self.grid, here, to))
+    }
+
+    /// Whether a leading peer (id before this robot's) plans to enter
+    /// `next` this step, or to swap cells with this robot: its filter moved
+    /// by its announced move puts more than [`RISK`] on `next` (or on this
+    /// robot's cell while it may stand on `next`).
+    pub fn reserved(&self, next: usize) -> bool {
+        let here = self.here();
+        self.order.iter().enumerate().skip(1).filter(|(_, id)| *id < &self.order[0]).any(|(k, id)| {
+            let Some(i) = self.intentions.get(id) else { return false };
+            let m = i
+                .factors
+                .iter()
+                .position(|f| f == id)
+                .and_then(|f| i.steps.first()?.get(f))
+                .and_then(|a| Move::from_name(a))
+                .unwrap_or(Move::Wait);
+            let after = track(&self.grid, &self.likelihoods[k], &self.filters[k], Known::Move(m), None);
+            after[next] > RISK || (after[here] > RISK && self.filters[k][next] > RISK)
+        })
+    }
+
+    /// Whether a peer may stand on `cell` now (its filter puts more than
+    /// [`RISK`] there).
+    pub fn occupied(&self, cell: usize) -> bool {
+        self.filters[1..].iter().any(|b| b[cell] > RISK)
+    }
+
+    /// Whether the move's target is free of peers and reservations.
+    pub fn free_move(&self, m: Move) -> bool {
+        let here = self.here();
+        match self.grid.step(here, m) {
+            Some(next) if next != here => !self.occupied(next) && !self.reserved(next),
+            _ => true,
+        }
+    }
+
+    /// Announces the path to `to` (its own moves only) under `name`.
+    pub fn announce_path(&mut self, name: String, to: usize) {
+        let path = self.path_to(to).unwrap_or_else(|| vec![self.here()]);
+        let me = self.order[0].clone();
+        let mut steps: Vec<Vec<String>> = path
+            .windows(2)
+            .map(|w| vec![self.grid.move_between(w[0], w[1]).unwrap_or(Move::Wait).name().to_string()])
+            .collect();
+        if let Some(Action::Move(Move::Wait)) = self.out_action {
+            steps.insert(0, vec!["wait".into()]);
+        }
+        if steps.is_empty() {
+            steps.push(vec!["wait".into()]);
+        }
+        self.announce(Intention { robot: me.clone(), policy: name, factors: vec![me], steps });
+    }
+
+    /// Announces a plan to the peers.
+    pub fn announce(&mut self, intention: Intention) {
+        self.out_intention = Some(intention);
+    }
+}
+
+impl IibtEnv for RobotEnv {
+    fn robot(&self) -> String {
+        self.id.clone()
+    }
+
+    fn task(&self, name: &str) -> Option<Rc<TaskModel>> {
+        (name == navigate::TASK).then(|| Rc::new(navigate::task(self)))
+    }
+
+    fn now_ms(&mut self) -> u64 {
+        self.now_ms
+    }
+
+    fn observe(&mut self, _task: &str) -> Vec<Option<usize>> {
+        // the position modalities come first, one per robot in factor
+        // order; the result modalities are not observed
+        let mut out = vec![None; self.model.modality_count()];
+        if let Some(o) = &self.obs {
+            for (k, c) in super::cells_seen(o, &self.world_index).into_iter().enumerate() {
+                out[k] = c;
+            }
+        }
+        out
+    }
+
+    fn predicate(&mut self, _name: &str) -> Option<bool> {
+        None
+    }
+
+    fn peer_intentions(&mut self) -> Vec<Intention> {
+        self.intentions.values().cloned().collect()
+    }
+
+    fn connected_peers(&mut self) -> usize {
+        self.alive.len()
+    }
+
+    fn team_size(&self) -> usize {
+        self.order.len()
+    }
+
+    fn execute(&mut self, action: &str, policy: &Intention) {
+        if let Some(m) = Move::from_name(action) {
+            self.act(Action::Move(m));
+        }
+        self.announce(policy.clone());
+    }
+
+    fn trace(&mut self, decision: DecisionTrace) {
+        self.traces.push(decision);
+    }
+}

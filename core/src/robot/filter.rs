@@ -1,0 +1,83 @@
+//! A Bayes filter over one robot's cell: the belief moves by the robot's
+//! last move (or spreads when the move is not known), then weighs the
+//! sensor's observation (section 5.1's A: 0.9952 own, 0.904 peer).
+
+use crate::infer::Tensor;
+use crate::world::{Grid, Move};
+
+/// Probability that a robot's move was carried out (the rest: rejected, it
+/// stayed).
+const MOVE_SUCCEEDS: f64 = 0.9;
+
+/// What is known of a robot's move since the last observation.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Known {
+    /// It executed or announced this move.
+    Move(Move),
+    /// Nothing: it may have stayed or gone to any free neighbour (a peer
+    /// whose intention was lost, or one that left the team to charge).
+    Unknown,
+}
+
+/// The prediction of `belief` after `known`, then the posterior given the
+/// cell the sensor `a` reported (`None`: the prediction alone).
+pub fn track(grid: &Grid, a: &Tensor, belief: &[f64], known: Known, observed: Option<usize>) -> Vec<f64> {
+    let mut prior = vec![0.0; grid.cells()];
+    for (s, &p) in belief.iter().enumerate() {
+        if p == 0.0 {
+            continue;
+        }
+        match known {
+            Known::Move(m) => {
+                let to = grid.step(s, m).filter(|&q| grid.is_free(q)).unwrap_or(s);
+                prior[to] += MOVE_SUCCEEDS * p;
+                prior[s] += (1.0 - MOVE_SUCCEEDS) * p;
+            }
+            Known::Unknown => {
+                let near: Vec<usize> = grid.neighbours(s).collect();
+                let share = p / (near.len() + 1) as f64;
+                prior[s] += share;
+                for q in near {
+                    prior[q] += share;
+                }
+            }
+        }
+    }
+    let Some(o) = observed else { return prior };
+    let mut post: Vec<f64> = prior.iter().enumerate().map(|(s, &p)| p * a.at(o, s)).collect();
+    if post.iter().sum::<f64>() <= 0.0 {
+        // the observation contradicts the prediction: start from it
+        post = (0..grid.cells()).map(|s| a.at(o, s)).collect();
+    }
+    let z: f64 = post.iter().sum();
+    post.iter_mut().for_each(|x| *x /= z);
+    post
+}
+
+/// The most probable cell (the first of equals).
+pub fn argmax(p: &[f64]) -> usize {
+    (0..p.len()).fold(0, |b, i| if p[i] > p[b] { i } else { b })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::scenario::navigation::position_likelihood;
+
+    #[test]
+    fn a_known_move_is_followed_and_an_unknown_one_is_found_by_the_sensor() {
+        let g = Grid::empty(5, 5);
+        let a = position_likelihood(&g, 0.904);
+        let mut b = vec![0.0; 25];
+        b[12] = 1.0;
+        let moved = track(&g, &a, &b, Known::Move(Move::Right), Some(13));
+        assert_eq!(argmax(&moved), 13);
+        // without the move, a stay-put prior would keep it on 12 against
+        // the sensor; the spread prior lets the sensor find it on 13
+        let unknown = track(&g, &a, &b, Known::Unknown, Some(13));
+        assert_eq!(argmax(&unknown), 13);
+        assert!((unknown.iter().sum::<f64>() - 1.0).abs() < 1e-12);
+        let stayed = track(&g, &a, &b, Known::Move(Move::Wait), Some(13));
+        assert_eq!(argmax(&stayed), 12, "a robot known to wait is not moved by one noisy reading");
+    }
+}

@@ -1,0 +1,172 @@
+//! The navigation task of section 5.1 as a robot builds it each tick:
+//! candidates from its estimates of every robot's cell, the leaders'
+//! announced plans held fixed, clash-free joint policies, C with the
+//! robot's remaining waypoints, and pi_stop once the team is home.
+
+use super::env::RobotEnv;
+use crate::node::{Intention, TaskModel};
+use crate::plan::{candidates, moves_of, shortest_path, Candidate};
+use crate::scenario::navigation::{clash_free_joint_policies, joint_policies, ANY_MOVE};
+use crate::world::{Grid, Move};
+
+/// The task's name in `<IIBT task="navigate"/>`.
+pub const TASK: &str = "navigate";
+
+/// Joint candidates at most: past this the followers' candidate lists are
+/// cut (their best path per goal kept first), as the paper cuts its joint
+/// space with pairwise interactions.
+const MAX_JOINT: usize = 4096;
+
+/// The index of `wait` among a position factor's actions.
+const WAIT: usize = 4;
+
+/// Length in moves of the shortest path, if any.
+fn distance(grid: &Grid, from: usize, to: usize) -> Option<usize> {
+    shortest_path(grid, from, to).map(|p| p.len() - 1)
+}
+
+/// A path of cells padded with waits (or cut) to `horizon` moves.
+fn padded(grid: &Grid, name: String, mut cells: Vec<usize>, horizon: usize) -> Candidate {
+    cells.truncate(horizon + 1);
+    let last = *cells.last().unwrap_or(&0);
+    cells.resize(horizon + 1, last);
+    Candidate { name, moves: moves_of(grid, &cells), cells }
+}
+
+/// The paths through waypoint `w` to each goal: the paper's waypoints "take
+/// precedence over pi_goal", so while one remains these (and wait) are the
+/// robot's own candidates.
+fn via(grid: &Grid, at: usize, w: usize, goals: &[usize], horizon: usize) -> Vec<Candidate> {
+    let Some(first) = shortest_path(grid, at, w) else { return Vec::new() };
+    goals
+        .iter()
+        .filter_map(|&g| {
+            let rest = shortest_path(grid, w, g)?;
+            let mut cells = first.clone();
+            cells.extend_from_slice(&rest[1..]);
+            Some(padded(grid, format!("via p{w} goal p{g}"), cells, horizon))
+        })
+        .collect()
+}
+
+/// A leader's announced moves for itself, as one candidate from `at`.
+fn announced(grid: &Grid, at: usize, intention: &Intention, horizon: usize) -> Option<Candidate> {
+    let k = intention.factors.iter().position(|f| *f == intention.robot)?;
+    let mut cells = vec![at];
+    for s in &intention.steps {
+        let m = Move::from_name(s.get(k)?)?;
+        let here = *cells.last()?;
+        cells.push(grid.step(here, m).filter(|&q| grid.is_free(q)).unwrap_or(here));
+    }
+    Some(padded(grid, format!("announced {}", intention.policy), cells, horizon))
+}
+
+/// Puts each goal's best path first, so that cutting a list keeps every
+/// goal reachable as long as possible (the wait stays last).
+fn best_first(mut c: Vec<Candidate>) -> Vec<Candidate> {
+    let wait = c.pop();
+    let rank = |x: &Candidate| x.name.split(" path ").nth(1).and_then(|r| r.split(' ').next()?.parse().ok());
+    c.sort_by_key(|x| (rank(x).unwrap_or(usize::MAX), x.moves.iter().filter(|&&m| m == Move::Wait).count()));
+    c.extend(wait);
+    c
+}
+
+/// Builds the task from the robot's view now.
+pub fn task(env: &RobotEnv) -> TaskModel {
+    let grid = env.grid();
+    let goals = env.goals();
+    let at = env.estimates();
+    let waypoints: Vec<Vec<(usize, f64)>> = (0..at.len()).map(|k| env.waypoints_of(k)).collect();
+    let far = |p: usize| goals.iter().filter_map(|&g| distance(grid, p, g)).max();
+    let mut horizon = at.iter().filter_map(|&p| far(p)).max().unwrap_or(1);
+    for (k, w) in waypoints.iter().enumerate() {
+        if let Some(&(w, _)) = w.first() {
+            horizon = horizon.max(distance(grid, at[k], w).unwrap_or(0) + far(w).unwrap_or(0));
+        }
+    }
+    let horizon = env.settings.horizon.unwrap_or(horizon).max(1);
+    let s = &env.settings;
+    let me = &env.team()[0];
+    let mut per_robot: Vec<Vec<Candidate>> = Vec::with_capacity(at.len());
+    for (k, id) in env.team().iter().enumerate() {
+        let wait =
+            || Candidate { name: "wait".into(), moves: vec![Move::Wait; horizon], cells: vec![at[k]; horizon + 1] };
+        // a leader (id before this robot's) that announced: its plan
+        let leader = env.intention_of(id).filter(|_| k > 0 && id < me);
+        let list = if k > 0 && env.has_stopped(id) {
+            vec![wait()]
+        } else if let Some(i) = leader {
+            announced(grid, at[k], i, horizon).into_iter().collect()
+        } else if let Some(&(w, _)) = waypoints[k].first() {
+            let mut v = via(grid, at[k], w, goals, horizon);
+            v.push(wait());
+            v
+        } else if k == 0 {
+            candidates(grid, at[0], goals, s.k, s.max_delay, horizon, &[])
+        } else {
+            best_first(candidates(grid, at[k], goals, s.k, s.max_delay, horizon, &[]))
+        };
+        per_robot.push(list);
+    }
+    // keep the joint space bounded: cut the longest follower list
+    while per_robot.iter().map(Vec::len).product::<usize>() > MAX_JOINT {
+        let Some((r, _)) =
+            per_robot.iter().enumerate().skip(1).filter(|(_, v)| v.len() > 2).max_by_key(|(_, v)| v.len())
+        else {
+            break;
+        };
+        let wait = per_robot[r].pop();
+        let keep = per_robot[r].len().div_ceil(2);
+        per_robot[r].truncate(keep);
+        per_robot[r].extend(wait);
+    }
+    let mut policies = clash_free_joint_policies(&per_robot);
+    if policies.is_empty() {
+        // every combination clashes (the estimates disagree with the
+        // world): deciding on a clash beats deciding nothing
+        policies = joint_policies(&per_robot);
+    }
+    // pi_wait: this robot waits (the others as the first such policy says)
+    let own_waits = |p: &crate::infer::Policy| p.steps.iter().all(|s| s[0] == WAIT);
+    let wait = match policies.iter().position(own_waits) {
+        Some(w) => w,
+        None => {
+            policies.push(crate::infer::Policy { name: "wait".into(), steps: vec![vec![WAIT; at.len()]; horizon] });
+            policies.len() - 1
+        }
+    };
+    let everyone_home = at.iter().all(|p| goals.contains(p)) && {
+        let mut cells = at.clone();
+        cells.sort_unstable();
+        cells.windows(2).all(|w| w[0] != w[1])
+    };
+    // the waypoints' preferences on each robot's position modality
+    let mut c = env.base_c.clone();
+    for (k, list) in waypoints.iter().enumerate() {
+        for &(w, pref) in list {
+            if let Some(x) = c[k].get_mut(w) {
+                *x += pref;
+            }
+        }
+    }
+    let mut unknown = vec![Some(ANY_MOVE); at.len()];
+    unknown[0] = None;
+    TaskModel {
+        model: env.model.clone(),
+        own_factor: 0,
+        c,
+        policies,
+        prec: vec![],
+        predicates: vec![],
+        rules: vec![],
+        stop: everyone_home.then_some(wait),
+        stop_prec: vec![],
+        wait,
+        unknown_action: unknown,
+        intention_prior: 1.0,
+        follow_leader: true,
+        e: vec![],
+        gamma: s.gamma,
+        efe: s.efe,
+    }
+}
