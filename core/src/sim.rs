@@ -14,8 +14,8 @@ use rand_chacha::ChaCha8Rng;
 use crate::bt::Forest;
 use crate::node::Intention;
 use crate::robot::{Robot, SetupError};
-use crate::scenario::{Scenario, Trigger};
-use crate::world::{Robot as WorldRobot, World, WorldEvent};
+use crate::scenario::{Scenario, TaskKind, Trigger};
+use crate::world::{Place, Robot as WorldRobot, World, WorldEvent};
 
 /// One decision of one robot.
 #[derive(Clone, Debug, PartialEq)]
@@ -35,8 +35,9 @@ pub struct Decision {
 /// What a run did.
 #[derive(Clone, Debug, PartialEq)]
 pub struct SimResult {
-    /// Every tree ended in SUCCESS with the robots on different goals and
-    /// the world counted no violation.
+    /// Every tree ended in SUCCESS, the task is done (navigation: the
+    /// robots on different goals; manipulation: the first object on the
+    /// second) and the world counted no violation.
     pub success: bool,
     /// Steps until the last tree finished (or the steps run).
     pub makespan: u64,
@@ -269,10 +270,16 @@ impl<'a> Sim<'a> {
         let mut distinct = ends.clone();
         distinct.sort_unstable();
         distinct.dedup();
-        let success = robots.iter().all(Robot::is_done)
-            && goals.iter().all(Option::is_some)
-            && distinct.len() == ends.len()
-            && world.violations() == 0;
+        let reached = match scenario.task {
+            // every robot on a different goal
+            TaskKind::Navigation => goals.iter().all(Option::is_some) && distinct.len() == ends.len(),
+            // the first object on the second
+            TaskKind::Manipulation { .. } => match (world.objects().first(), world.objects().get(1)) {
+                (Some(a), Some(b)) => a.at == Place::On(b.name.clone()),
+                _ => false,
+            },
+        };
+        let success = robots.iter().all(Robot::is_done) && reached && world.violations() == 0;
         SimResult {
             success,
             makespan,

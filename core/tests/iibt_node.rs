@@ -106,6 +106,8 @@ fn manipulation(policies: &[usize]) -> TaskModel {
         unknown_action: vec![],
         intention_prior: 1.0,
         follow_leader: false,
+        prune: false,
+        underway: None,
         e: vec![],
         gamma: 1.06,
         efe: file.decision.efe,

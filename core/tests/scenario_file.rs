@@ -35,7 +35,7 @@ fn the_shipped_scenarios_load() {
                 assert_eq!(s.events, [(Trigger::When(vec![(0, 29)]), Event::AddObstacle(30))]);
             }
             if s.name == "manipulation" {
-                assert_eq!(s.task, TaskKind::Manipulation);
+                assert_eq!(s.task, TaskKind::Manipulation { rendezvous: 38 });
                 assert_eq!(s.objects.len(), 2);
             }
         }

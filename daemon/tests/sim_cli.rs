@@ -44,7 +44,7 @@ fn the_summary_names_goals_and_paths() {
 }
 
 #[test]
-fn bad_scenarios_exit_2_and_unsupported_tasks_say_so() {
+fn bad_scenarios_and_missing_trees_exit_2() {
     let dir = std::env::temp_dir().join(format!("iibt-sim-cli-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
     let bad = dir.join("bad.toml");
@@ -52,8 +52,45 @@ fn bad_scenarios_exit_2_and_unsupported_tasks_say_so() {
     let out = iibt(&["sim", bad.to_str().unwrap()]);
     assert_eq!(out.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&out.stderr).contains("bad.toml:2:"), "{}", String::from_utf8_lossy(&out.stderr));
-    let out = iibt(&["sim", &scenario("manipulation.toml")]);
-    assert_eq!(out.status.code(), Some(1));
-    assert!(String::from_utf8_lossy(&out.stderr).contains("navigation tasks so far"));
+    let plain = dir.join("plain.toml");
+    std::fs::write(&plain, "name = \"x\"\ngoals = [1]\n[map]\nrows = [\"..\"]\n[[robots]]\nid = \"a\"\nstart = 0\n[task]\nkind = \"navigation\"\n").unwrap();
+    let out = iibt(&["sim", plain.to_str().unwrap(), "--tree", "traditional"]);
+    assert_eq!(out.status.code(), Some(2));
+    assert!(
+        String::from_utf8_lossy(&out.stderr).contains("names no traditional tree"),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let out = iibt(&["sim", plain.to_str().unwrap()]);
+    assert_eq!(out.status.code(), Some(0), "one robot, one goal, the built-in tree");
     std::fs::remove_dir_all(&dir).ok();
+}
+
+#[test]
+fn both_trees_of_every_scenario_reach_the_same_outcome() {
+    for name in ["two-robot-goals", "conflict-obstacle", "factory", "manipulation"] {
+        let mut outcomes = Vec::new();
+        for tree in ["iibt", "traditional"] {
+            let out = iibt(&["sim", &scenario(&format!("{name}.toml")), "--tree", tree, "--json"]);
+            assert_eq!(out.status.code(), Some(0), "{name} --tree {tree}: {}", String::from_utf8_lossy(&out.stdout));
+            let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+            assert_eq!(v["success"], true);
+            assert_eq!(v["violations"], 0);
+            outcomes.push(v);
+        }
+        // the same job done: every goal taken (navigation), the same
+        // object on the same other (manipulation)
+        let goals = |v: &serde_json::Value| {
+            let mut g: Vec<u64> =
+                v["robots"].as_object().unwrap().values().filter_map(|r| r["goal"].as_u64()).collect();
+            g.sort_unstable();
+            g
+        };
+        if name != "manipulation" {
+            assert_eq!(goals(&outcomes[0]).len(), outcomes[0]["robots"].as_object().unwrap().len(), "{name}");
+            assert_eq!(goals(&outcomes[1]).len(), goals(&outcomes[0]).len(), "{name}");
+        }
+        assert!(outcomes[1]["decisions"].as_array().unwrap().is_empty(), "the traditional tree infers nothing");
+        assert!(!outcomes[0]["decisions"].as_array().unwrap().is_empty());
+    }
 }

@@ -147,7 +147,12 @@ impl IibtNode {
         (0..m.factor_count())
             .map(|f| {
                 if f == task.own_factor {
-                    return executed[f];
+                    // a durative action still under way has not changed the
+                    // task's state yet
+                    return match task.underway {
+                        Some(a) if env.underway() => a,
+                        _ => executed[f],
+                    };
                 }
                 let name = m.factor_name(f);
                 intentions
@@ -325,13 +330,22 @@ impl IibtNode {
                 outcome,
             })
         };
-        // lines 13-15: pi_stop chosen.
-        if task.stop.is_some_and(|s| pols[chosen].steps == task.policies[s].steps) {
+        // lines 13-15: pi_stop chosen (its own part: a robot stops itself;
+        // what the joint policy predicts for the peers does not matter).
+        let own = task.own_factor;
+        let stops = |p: &Policy| {
+            task.stop.is_some_and(|s| {
+                let stop = &task.policies[s];
+                p.steps.len() == stop.steps.len() && p.steps.iter().zip(&stop.steps).all(|(a, b)| a[own] == b[own])
+            })
+        };
+        if stops(&pols[chosen]) {
             trace(env, &c, &l_total, &pols, &q, chosen, rounds, Outcome::Stop);
             return Ok(Status::Success);
         }
         // lines 17-30: while the preconditions of pi fail.
         let max_rounds = pols.len() + task.rules.len() + 1;
+        let mut pruned: Vec<Vec<Vec<usize>>> = Vec::new();
         loop {
             let unmet = Self::unmet(&task, &pols[chosen], &holds);
             if unmet.is_empty() {
@@ -345,6 +359,11 @@ impl IibtNode {
             }
             // lines 18-19: L^i = f_L(pi.prec); C^i += L^i.
             let l = Self::f_l(&task, &unmet, &c);
+            if task.prune && l.iter().flatten().all(|&x| x == 0.0) {
+                // no row of f_L can meet these preconditions: line 20
+                // rebuilds Pi^i_task without the policy
+                pruned.push(pols[chosen].steps.clone());
+            }
             for (m, row) in l.iter().enumerate() {
                 for (o, x) in row.iter().enumerate() {
                     c[m][o] += x;
@@ -352,9 +371,24 @@ impl IibtNode {
                 }
             }
             // lines 20-24: rebuild Pi^i_task, refresh the peers' intentions.
-            let (p2, e2) = Self::candidates(&task, env);
+            let (mut p2, mut e2) = Self::candidates(&task, env);
+            if !pruned.is_empty() {
+                let keep: Vec<bool> = p2.iter().map(|p| !pruned.contains(&p.steps)).collect();
+                let mut k = keep.iter();
+                p2.retain(|_| *k.next().unwrap_or(&false));
+                let mut k = keep.iter();
+                e2.retain(|_| *k.next().unwrap_or(&false));
+            }
+            if p2.is_empty() {
+                trace(env, &c, &l_total, &pols, &q, chosen, rounds, Outcome::Timeout);
+                return Ok(Status::Failure);
+            }
             // line 25: InteractiveInfer again.
             (pols, q, chosen) = self.infer(&task, &c, p2, e2)?;
+            if stops(&pols[chosen]) {
+                trace(env, &c, &l_total, &pols, &q, chosen, rounds, Outcome::Stop);
+                return Ok(Status::Success);
+            }
         }
         // lines 31-36: execute pi if every peer is connected, else wait.
         let everyone = env.connected_peers() + 1 >= env.team_size();

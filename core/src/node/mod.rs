@@ -55,6 +55,11 @@ pub trait IibtEnv {
     fn execute(&mut self, action: &str, policy: &Intention);
     /// Every decision, for reports and the daemons' state queryable.
     fn trace(&mut self, decision: DecisionTrace);
+    /// Whether the action executed on the last tick is still under way (a
+    /// durative action; see `TaskModel::underway`).
+    fn underway(&mut self) -> bool {
+        false
+    }
 }
 
 /// The IIBT node's XML name.

@@ -119,6 +119,17 @@ pub struct TaskModel {
     /// response; the intentions of followers (ids after this robot's) are
     /// then not added to the candidate set. Off: the paper's union.
     pub follow_leader: bool,
+    /// Beyond the paper: in the precondition loop, a policy whose unmet
+    /// preconditions no row of f_L can help is left out of Pi^i_task when
+    /// line 20 rebuilds it (the paper's loop would choose it again until
+    /// the timeout). Off: the paper's loop.
+    pub prune: bool,
+    /// Beyond the paper: the action whose B predicts this robot's factor
+    /// after a tick whose executed action is still under way (the
+    /// environment says so through `IibtEnv::underway`): a moveTo across
+    /// many cells is one step of the model but many ticks of the world.
+    /// `None`: the executed action's B, always.
+    pub underway: Option<usize>,
     /// Precision gamma.
     pub gamma: f64,
     /// Which G.
@@ -181,6 +192,9 @@ impl TaskModel {
             || self.unknown_action.iter().enumerate().any(|(f, a)| a.is_some_and(|a| a >= m.actions(f).len()))
         {
             return Err("unknown_action must name one action per factor".into());
+        }
+        if self.underway.is_some_and(|a| a >= m.actions(self.own_factor).len()) {
+            return Err("underway must name an action of this robot's factor".into());
         }
         if !self.intention_prior.is_finite() || self.intention_prior <= 0.0 {
             return Err(format!("intention_prior is {}, expected a positive number", self.intention_prior));

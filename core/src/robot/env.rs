@@ -6,6 +6,7 @@ use std::collections::{BTreeMap, BTreeSet};
 use std::rc::Rc;
 
 use super::filter::{argmax, track, Known};
+use super::manipulate::{holds, lying, Manip};
 use super::navigate;
 use crate::infer::{Efe, Model, Tensor};
 use crate::node::{DecisionTrace, IibtEnv, Intention, TaskModel};
@@ -77,6 +78,14 @@ pub struct RobotEnv {
     /// The preference of each robot's waypoints (the paper's l = 2),
     /// factor order.
     pub(super) waypoint_prefs: Vec<Vec<(usize, f64)>>,
+    /// The manipulation task's roles and model (section 6.2), if that is
+    /// the scenario's task.
+    pub(super) manip: Option<Manip>,
+    /// The IIBT task that observed last (its moveTo goes to that task's
+    /// target).
+    pub(super) current_task: String,
+    /// Where the manipulation task's moveTo executed last tick is going.
+    pub(super) walking: Option<usize>,
     /// The goal the traditional tree's SelectGoal chose.
     pub(super) claim: Option<usize>,
     pub(super) out_action: Option<Action>,
@@ -235,6 +244,60 @@ impl RobotEnv {
         self.announce(Intention { robot: me.clone(), policy: name, factors: vec![me], steps });
     }
 
+    /// The objects as last observed.
+    pub fn objects(&self) -> &[crate::world::Object] {
+        self.obs.as_ref().map_or(&[][..], |o| &o.objects[..])
+    }
+
+    /// The estimated cell of the robot with world index `w`.
+    fn cell_of_world(&self, w: usize) -> Option<usize> {
+        let k = self.world_index.iter().position(|&j| j == w)?;
+        Some(self.estimates()[k])
+    }
+
+    /// Where `at` is for this robot: `meet` (its rendezvous cell) or
+    /// `object` (where its object lies).
+    pub fn target(&self, at: &str) -> Result<Option<usize>, String> {
+        let Some(m) = &self.manip else { return Err("this scenario has no manipulation task".into()) };
+        match at {
+            "meet" => Ok(Some(m.meet[m.role])),
+            "object" => Ok(lying(self.objects(), &m.objects[m.role])),
+            other => Err(format!("at is {other:?}, expected \"meet\" or \"object\"")),
+        }
+    }
+
+    /// Whether this robot holds its object.
+    pub fn holding_own(&self) -> bool {
+        self.manip.as_ref().is_some_and(|m| holds(self.objects(), &m.objects[m.role], m.world[m.role]))
+    }
+
+    /// Whether the placement is done.
+    pub fn placed(&self) -> bool {
+        self.manip.as_ref().is_some_and(|m| m.placed(self.objects()))
+    }
+
+    /// Whether the receiver holds its object at the rendezvous.
+    pub fn peer_ready(&self) -> bool {
+        self.manip.as_ref().is_some_and(|m| {
+            holds(self.objects(), &m.objects[1], m.world[1]) && self.cell_of_world(m.world[1]) == Some(m.meet[1])
+        })
+    }
+
+    fn manip_action(&self, action: &str) -> Option<Action> {
+        let m = self.manip.as_ref()?;
+        Some(match action {
+            "moveTo" => {
+                let at = if self.current_task == "hold" { "object" } else { "meet" };
+                let to = self.target(at).ok().flatten();
+                Action::Move(to.and_then(|t| self.step_towards(t).filter(|&m| self.free_move(m))).unwrap_or(Move::Wait))
+            }
+            "pick" => Action::Pick(m.objects[m.role].clone()),
+            "place" if m.role == 0 => Action::PlaceOn(m.objects[1].clone()),
+            "place" => Action::Place,
+            _ => Action::Move(Move::Wait),
+        })
+    }
+
     /// Announces a plan to the peers.
     pub fn announce(&mut self, intention: Intention) {
         self.out_intention = Some(intention);
@@ -247,14 +310,28 @@ impl IibtEnv for RobotEnv {
     }
 
     fn task(&self, name: &str) -> Option<Rc<TaskModel>> {
-        (name == navigate::TASK).then(|| Rc::new(navigate::task(self)))
+        match &self.manip {
+            Some(m) => {
+                let done = if name == "hold" { self.holding_own() } else { self.placed() };
+                m.task(name, done, self.settings.gamma, self.settings.efe).map(Rc::new)
+            }
+            None => (name == navigate::TASK).then(|| Rc::new(navigate::task(self))),
+        }
     }
 
     fn now_ms(&mut self) -> u64 {
         self.now_ms
     }
 
-    fn observe(&mut self, _task: &str) -> Vec<Option<usize>> {
+    fn observe(&mut self, task: &str) -> Vec<Option<usize>> {
+        self.current_task = task.to_string();
+        if let Some(m) = &self.manip {
+            // each robot's state as the task names it, from the cells and
+            // where the objects are
+            return (0..2)
+                .map(|k| self.cell_of_world(m.world[k]).map(|c| m.state(task, k, c, self.objects())))
+                .collect();
+        }
         // the position modalities come first, one per robot in factor
         // order; the result modalities are not observed
         let mut out = vec![None; self.model.modality_count()];
@@ -266,8 +343,13 @@ impl IibtEnv for RobotEnv {
         out
     }
 
-    fn predicate(&mut self, _name: &str) -> Option<bool> {
-        None
+    fn predicate(&mut self, name: &str) -> Option<bool> {
+        match name {
+            "IsHolding" => Some(self.holding_own()),
+            "PeerReady" => Some(self.peer_ready()),
+            "Never" => Some(false),
+            _ => None,
+        }
     }
 
     fn peer_intentions(&mut self) -> Vec<Intention> {
@@ -282,8 +364,19 @@ impl IibtEnv for RobotEnv {
         self.order.len()
     }
 
+    fn underway(&mut self) -> bool {
+        self.walking.is_some_and(|t| self.here() != t)
+    }
+
     fn execute(&mut self, action: &str, policy: &Intention) {
-        if let Some(m) = Move::from_name(action) {
+        self.walking = None;
+        if action == "moveTo" && self.manip.is_some() {
+            let at = if self.current_task == "hold" { "object" } else { "meet" };
+            self.walking = self.target(at).ok().flatten();
+        }
+        if let Some(a) = self.manip_action(action) {
+            self.act(a);
+        } else if let Some(m) = Move::from_name(action) {
             self.act(Action::Move(m));
         }
         self.announce(policy.clone());

@@ -24,6 +24,7 @@ fn status(ok: bool) -> Status {
 /// Every leaf: id, category, ports, description.
 fn specs() -> Vec<(&'static str, Category, Vec<PortSpec>, &'static str)> {
     let goal_in = || vec![PortSpec::input("goal", ValueType::Int, "the goal cell")];
+    let at_in = || vec![PortSpec::input("at", ValueType::Str, "meet (its rendezvous cell) or object (its object)")];
     vec![
         ("BatteryEnough", Category::Condition, vec![], "the battery is above its low threshold (not away charging)"),
         ("MoveToCharger", Category::Action, vec![], "leaves the team, goes to its charger and charges until full"),
@@ -42,6 +43,14 @@ fn specs() -> Vec<(&'static str, Category, Vec<PortSpec>, &'static str)> {
         ("NoReservation", Category::Condition, goal_in(), "no leading peer plans the next cell (or a swap)"),
         ("MoveToGoal", Category::Action, goal_in(), "one step along the A* path, announcing path and goal"),
         ("Wait", Category::Action, vec![], "stays this step, announcing the claim"),
+        // section 6.2's conventional nodes
+        ("IsReached", Category::Condition, at_in(), "the robot stands on the target"),
+        ("MoveTo", Category::Action, at_in(), "one A* step towards the target; SUCCESS there"),
+        ("IsHolding", Category::Condition, vec![], "the robot holds its object"),
+        ("Pick", Category::Action, vec![], "picks its object up where it stands; SUCCESS once held"),
+        ("IsPlaced", Category::Condition, vec![], "the first object is on the second"),
+        ("PeerReady", Category::Condition, vec![], "the receiver holds its object at the rendezvous"),
+        ("PlaceOnto", Category::Action, vec![], "places its object onto the receiver's; SUCCESS once placed"),
     ]
 }
 
@@ -73,6 +82,16 @@ pub fn register(registry: &mut Registry<RobotEnv>) {
             "CellFree" => |c| next_check(c, |e, next| !e.occupied(next)),
             "NoReservation" => |c| next_check(c, |e, next| !e.reserved(next)),
             "MoveToGoal" => move_to_goal,
+            "IsReached" => |c| match target(c) {
+                Ok(t) => status(t == Some(c.env().here())),
+                Err(e) => fail(c, e),
+            },
+            "MoveTo" => move_to,
+            "IsHolding" => |c| status(c.env().holding_own()),
+            "Pick" => |c| manipulate(c, |e| e.holding_own(), Action::Pick),
+            "IsPlaced" => |c| status(c.env().placed()),
+            "PeerReady" => |c| status(c.env().peer_ready()),
+            "PlaceOnto" => |c| manipulate(c, |e| e.placed(), |_| Action::PlaceOn(String::new())),
             _ => wait,
         };
         registry.register(id, cat, ports, desc, move || Box::new(FnLeaf(run)));
@@ -209,5 +228,43 @@ fn wait(ctx: &mut Ctx<'_>) -> Status {
     let me = env.order[0].clone();
     let name = env.claim.map_or("wait".to_string(), |g| format!("goal p{g} wait"));
     env.announce(Intention { robot: me.clone(), policy: name, factors: vec![me], steps: vec![vec!["wait".into()]] });
+    Status::Running
+}
+
+fn target(ctx: &mut Ctx<'_>) -> Result<Option<usize>, String> {
+    let at = ctx.input_str("at")?;
+    ctx.env().target(&at)
+}
+
+fn move_to(ctx: &mut Ctx<'_>) -> Status {
+    let to = match target(ctx) {
+        Ok(Some(t)) => t,
+        Ok(None) => return fail(ctx, "MoveTo: the target is not on a cell now".into()),
+        Err(e) => return fail(ctx, e),
+    };
+    let env = ctx.env();
+    if env.here() == to {
+        return Status::Success;
+    }
+    let m = env.step_towards(to).filter(|&m| env.free_move(m)).unwrap_or(Move::Wait);
+    env.act(Action::Move(m));
+    Status::Running
+}
+
+/// Pick or PlaceOnto: SUCCESS once `done` holds, else the action (built
+/// from this robot's object for Pick, the receiver's for PlaceOnto).
+fn manipulate(ctx: &mut Ctx<'_>, done: fn(&RobotEnv) -> bool, action: fn(String) -> Action) -> Status {
+    let env = ctx.env();
+    if done(env) {
+        return Status::Success;
+    }
+    let Some(m) = env.manip.as_ref() else {
+        return fail(ctx, "this scenario has no manipulation task".into());
+    };
+    let a = match action(m.objects[m.role].clone()) {
+        Action::PlaceOn(_) => Action::PlaceOn(m.objects[1].clone()),
+        other => other,
+    };
+    env.act(a);
     Status::Running
 }

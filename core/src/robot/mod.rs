@@ -48,6 +48,7 @@
 mod env;
 mod filter;
 mod leaves;
+mod manipulate;
 mod navigate;
 
 use std::collections::{BTreeMap, BTreeSet};
@@ -59,10 +60,13 @@ pub use leaves::declare as declare_leaves;
 
 use crate::bt::{Forest, LoadError, Registry, Status, Tree};
 use crate::node::{self, DecisionTrace, Intention};
+use crate::plan::shortest_path;
 use crate::scenario::navigation::{position_likelihood, Navigation};
-use crate::scenario::Scenario;
+use crate::scenario::{Scenario, TaskKind};
+use crate::world::Place;
 use crate::world::{Action, Move, Observation};
 use filter::track;
+use manipulate::Manip;
 
 /// The tree a navigation scenario runs when it names none.
 pub const DEFAULT_TREE: &str =
@@ -76,6 +80,35 @@ fn cells_seen(obs: &Observation, world_index: &[usize]) -> Vec<Option<usize>> {
         .enumerate()
         .map(|(k, &w)| if k == 0 { Some(obs.own) } else { obs.peers.iter().find(|(j, _)| *j == w).map(|&(_, c)| c) })
         .collect()
+}
+
+/// The roles of section 6.2: the first robot places the first object onto
+/// the second, which the second robot holds at the rendezvous; the placer
+/// stands on the free neighbour of the rendezvous nearest to its object.
+fn manipulation(scenario: &Scenario, index: usize, rendezvous: usize) -> Result<Manip, SetupError> {
+    let (Some(r), Some(o)) = (scenario.robots.get(..2), scenario.objects.get(..2)) else {
+        return Err(SetupError::Model("a manipulation task needs two robots and two objects".into()));
+    };
+    let g = &scenario.grid;
+    let from = match o[0].at {
+        Place::Cell(c) => c,
+        _ => r[0].start,
+    };
+    let side = g
+        .neighbours(rendezvous)
+        .filter_map(|n| shortest_path(g, from, n).map(|p| (p.len(), n)))
+        .min()
+        .map(|(_, n)| n)
+        .ok_or_else(|| SetupError::Model(format!("no free cell next to the rendezvous p{rendezvous} is reachable")))?;
+    let ids = [r[0].id.clone(), r[1].id.clone()];
+    let model = manipulate::model(&ids).map_err(|e| SetupError::Model(e.to_string()))?;
+    Ok(Manip {
+        role: index.min(1),
+        world: [0, 1],
+        objects: [o[0].name.clone(), o[1].name.clone()],
+        meet: [side, rendezvous],
+        model: Rc::new(model),
+    })
 }
 
 /// The registry a robot's trees are built with: BT.CPP's nodes, the IIBT
@@ -115,14 +148,9 @@ impl std::fmt::Display for SetupError {
 impl std::error::Error for SetupError {}
 
 impl Robot {
-    /// Robot `index` of a navigation scenario, running the tree of `forest`.
+    /// Robot `index` of a scenario, running the tree of `forest` whose ID
+    /// is the robot's id if there is one, else the main tree.
     pub fn new(scenario: &Scenario, index: usize, forest: &Forest) -> Result<Robot, SetupError> {
-        if scenario.task != crate::scenario::TaskKind::Navigation {
-            return Err(SetupError::Model(format!(
-                "scenario {:?} is a {:?} task; the Robot runs navigation tasks so far",
-                scenario.name, scenario.task
-            )));
-        }
         let Some(me) = scenario.robots.get(index) else {
             return Err(SetupError::Model(format!("the scenario has no robot {index}")));
         };
@@ -140,7 +168,16 @@ impl Robot {
             waypoints: vec![],
             sensors,
         };
-        let built = nav.build().map_err(|e| SetupError::Model(e.to_string()))?;
+        let (model, base_c, manip) = match scenario.task {
+            TaskKind::Navigation => {
+                let built = nav.build().map_err(|e| SetupError::Model(e.to_string()))?;
+                (Rc::new(built.model), built.c, None)
+            }
+            TaskKind::Manipulation { rendezvous } => {
+                let m = manipulation(scenario, index, rendezvous)?;
+                (m.model.clone(), Vec::new(), Some(m))
+            }
+        };
         let likelihoods = (0..order.len())
             .map(|k| position_likelihood(&scenario.grid, if k == 0 { sensors.own } else { sensors.peer }))
             .collect();
@@ -152,7 +189,8 @@ impl Robot {
                 b
             })
             .collect();
-        let tree = forest.instantiate(&registry(), None).map_err(SetupError::Tree)?;
+        let own_tree = forest.tree_ids().contains(&me.id.as_str()).then_some(me.id.as_str());
+        let tree = forest.instantiate(&registry(), own_tree).map_err(SetupError::Tree)?;
         let waypoint_prefs = world_index.iter().map(|&j| scenario.robots[j].waypoints.clone()).collect();
         let env = RobotEnv {
             id: me.id.clone(),
@@ -163,8 +201,11 @@ impl Robot {
             base_grid: scenario.grid.clone(),
             grid: scenario.grid.clone(),
             goals: scenario.goals.clone(),
-            model: Rc::new(built.model),
-            base_c: built.c,
+            model,
+            base_c,
+            manip,
+            current_task: String::new(),
+            walking: None,
             likelihoods,
             settings: Settings {
                 k: scenario.k,

@@ -165,6 +165,8 @@ pub fn task(env: &RobotEnv) -> TaskModel {
         unknown_action: unknown,
         intention_prior: 1.0,
         follow_leader: true,
+        prune: false,
+        underway: None,
         e: vec![],
         gamma: s.gamma,
         efe: s.efe,

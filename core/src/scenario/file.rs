@@ -217,6 +217,7 @@ struct InferenceFile {
 #[serde(deny_unknown_fields)]
 struct TaskFile {
     kind: String,
+    rendezvous: Option<Cell>,
 }
 
 #[derive(Deserialize)]
@@ -295,8 +296,13 @@ pub struct Bus {
 pub enum TaskKind {
     /// Reach goals (section 5).
     Navigation,
-    /// Pick and place objects (section 6.2).
-    Manipulation,
+    /// Pick and place objects (section 6.2): the first robot fetches the
+    /// first object and places it onto the second, which the second robot
+    /// fetches and holds at the rendezvous cell (the paper's Goal C).
+    Manipulation {
+        /// Where the second robot holds its object.
+        rendezvous: usize,
+    },
 }
 
 /// A validated scenario.
@@ -657,9 +663,35 @@ impl Scenario {
                 ))
             }
         };
-        let task = match f.task.get_ref().kind.as_str() {
+        let task_file = f.task.get_ref();
+        let task = match task_file.kind.as_str() {
             "navigation" => TaskKind::Navigation,
-            "manipulation" => TaskKind::Manipulation,
+            "manipulation" => {
+                let Some(c) = &task_file.rendezvous else {
+                    return Err(cx.at(
+                        f.task.span(),
+                        "task.rendezvous",
+                        "is missing, expected the cell where the second robot holds its object",
+                    ));
+                };
+                let rendezvous = cx.cell(&grid, c, "task.rendezvous")?;
+                if robots.len() != 2 || objects.len() != 2 {
+                    return Err(cx.at(
+                        f.task.span(),
+                        "task.kind",
+                        format!(
+                            "manipulation needs 2 robots and 2 objects (the first robot places the first object \
+                             onto the second), found {} and {}",
+                            robots.len(),
+                            objects.len()
+                        ),
+                    ));
+                }
+                if grid.neighbours(rendezvous).next().is_none() {
+                    return Err(cx.at(c.span(), "task.rendezvous", "has no free neighbour to place from"));
+                }
+                TaskKind::Manipulation { rendezvous }
+            }
             other => {
                 return Err(cx.at(
                     f.task.span(),

@@ -55,6 +55,8 @@ pub enum Place {
     Cell(usize),
     /// Held by robot i.
     Held(usize),
+    /// Put onto the named object (the bottle on the plate).
+    On(String),
 }
 
 /// An object that can be picked and placed.
@@ -75,6 +77,9 @@ pub enum Action {
     Pick(String),
     /// Put down the object it holds.
     Place,
+    /// Put the object it holds onto the named object, which must be on its
+    /// cell or a neighbouring one (lying there or held by a robot there).
+    PlaceOn(String),
     /// Charge, at its charger.
     Charge,
 }
@@ -150,6 +155,8 @@ pub struct Observation {
     pub holding: Option<String>,
     /// Its remaining waypoints.
     pub waypoints: Vec<usize>,
+    /// Where every object is (cameras: exact).
+    pub objects: Vec<Object>,
     /// Each other robot's remaining waypoints (robot index order): tasks
     /// the world hands out are known to the whole team, which plans the
     /// detours together (the paper's l^1_r3(p35) in R1's C).
@@ -303,6 +310,24 @@ impl World {
                     }
                     None => rejected[i] = Some(Violation::Invalid),
                 },
+                Some(Action::PlaceOn(target)) => {
+                    let reach = |c: usize| c == from[i] || self.grid.neighbours(from[i]).any(|q| q == c);
+                    let there = self.objects.iter().find(|o| o.name == target).and_then(|o| match &o.at {
+                        Place::Cell(c) => Some(*c),
+                        Place::Held(j) => Some(from[*j]),
+                        Place::On(_) => None,
+                    });
+                    match (&self.robots[i].holding, there) {
+                        (Some(name), Some(c)) if reach(c) && *name != target => {
+                            let name = name.clone();
+                            if let Some(o) = self.objects.iter_mut().find(|o| o.name == name) {
+                                o.at = Place::On(target);
+                            }
+                            self.robots[i].holding = None;
+                        }
+                        _ => rejected[i] = Some(Violation::Invalid),
+                    }
+                }
                 Some(Action::Charge) => {
                     let r = &mut self.robots[i];
                     if r.charger == Some(from[i]) {
@@ -398,6 +423,7 @@ impl World {
             battery: r.battery.level,
             holding: r.holding.clone(),
             waypoints: r.waypoints.clone(),
+            objects: self.objects.clone(),
             peer_waypoints: (0..self.robots.len())
                 .filter(|&j| j != i)
                 .map(|j| (j, self.robots[j].waypoints.clone()))
