@@ -85,17 +85,19 @@ fn load_forest(file: &Path) -> Result<Forest> {
     Forest::parse(&text, &file.display().to_string(), &mut include).map_err(|e| BadInput(e.to_string()).into())
 }
 
-/// The built-in nodes, the IIBT node and whatever the file's
-/// TreeNodesModel declares, known by name and ports.
+/// The built-in nodes, the IIBT node, whatever the file's TreeNodesModel
+/// declares and the robot's leaves (BatteryEnough, MoveTo, ...), known by
+/// name and ports.
 fn palette(forest: Option<&Forest>) -> Registry<()> {
     let mut r = Registry::with_builtins();
     iibt::node::declare(&mut r);
-    iibt::robot::declare_leaves(&mut r);
     if let Some(f) = forest {
         for (id, category, ports) in f.declared() {
             r.declare(id, *category, ports.clone(), "declared in the file's TreeNodesModel");
         }
     }
+    // the robot's leaves, unless the file declares its own under that name
+    iibt::robot::declare_leaves(&mut r);
     r
 }
 
