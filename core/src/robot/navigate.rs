@@ -58,7 +58,9 @@ fn announced(grid: &Grid, at: usize, intention: &Intention, horizon: usize) -> O
         let here = *cells.last()?;
         cells.push(grid.step(here, m).filter(|&q| grid.is_free(q)).unwrap_or(here));
     }
-    Some(padded(grid, format!("announced {}", intention.policy), cells, horizon))
+    // its own part of its joint policy's name comes first
+    let own = intention.policy.split(" | ").next().unwrap_or(&intention.policy);
+    Some(padded(grid, format!("{own} (announced)"), cells, horizon))
 }
 
 /// Puts each goal's best path first, so that cutting a list keeps every
