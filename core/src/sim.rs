@@ -169,6 +169,12 @@ impl<'a> Sim<'a> {
 
     /// Runs until every tree is done or the scenario's step limit.
     pub fn run(self) -> SimResult {
+        self.run_observed(&mut |_, _| {})
+    }
+
+    /// Like [`Sim::run`], calling `on_step(step, max_steps)` after each
+    /// step (for a progress bar).
+    pub fn run_observed(self, on_step: &mut dyn FnMut(u64, u64)) -> SimResult {
         let Sim { scenario, mut world, mut robots } = self;
         let mut order: Vec<usize> = (0..robots.len()).collect();
         order.sort_by(|&a, &b| robots[a].id().cmp(robots[b].id()));
@@ -264,6 +270,7 @@ impl<'a> Sim<'a> {
                 batteries[i].push(r.battery.level);
             }
             makespan = step + 1;
+            on_step(step + 1, scenario.max_steps);
         }
         let ends: Vec<usize> = world.robots().iter().map(|r| r.at).collect();
         let goals: Vec<Option<usize>> = ends.iter().map(|c| scenario.goals.contains(c).then_some(*c)).collect();

@@ -41,6 +41,14 @@ fn main() -> ExitCode {
     };
     match result {
         Ok(code) => code,
+        // `iibt sim ... | head`: the reader left, nothing more to say
+        Err(err)
+            if err.chain().any(|e| {
+                e.downcast_ref::<std::io::Error>().is_some_and(|io| io.kind() == std::io::ErrorKind::BrokenPipe)
+            }) =>
+        {
+            ExitCode::SUCCESS
+        }
         Err(err) => {
             eprintln!("error: {err:#}");
             if err.chain().any(|e| e.is::<BadInput>()) {

@@ -9,7 +9,9 @@ use anyhow::{anyhow, Result};
 use iibt::bt::Forest;
 use iibt::robot::{SetupError, DEFAULT_TREE};
 use iibt::scenario::Scenario;
+use iibt::sim::{Sim, SimResult};
 use iibt::world::{Event, WorldEvent};
+use indicatif::{ProgressBar, ProgressStyle};
 use serde_json::{json, Map, Value};
 
 use crate::error::{read_input, BadInput};
@@ -41,6 +43,26 @@ pub enum TreeKind {
     Iibt,
     /// The traditional tree doing the same job.
     Traditional,
+}
+
+/// How many times a robot's decision changed its own goal (the first
+/// part of a navigation policy's name, `goal p24 ...` or `via p4 goal p24`).
+pub fn replans(r: &SimResult) -> usize {
+    let goal = |policy: &str| {
+        let own = policy.split(" | ").next().unwrap_or("");
+        own.split("goal ").nth(1).map(|g| g.split(' ').next().unwrap_or("").to_string())
+    };
+    let mut last: std::collections::BTreeMap<&str, String> = Default::default();
+    let mut n = 0;
+    for d in &r.decisions {
+        if let Some(g) = goal(&d.policy) {
+            if last.get(d.robot.as_str()).is_some_and(|prev| *prev != g) {
+                n += 1;
+            }
+            last.insert(&d.robot, g);
+        }
+    }
+    n
 }
 
 /// A world event in words.
@@ -102,11 +124,22 @@ pub fn run(args: &Args) -> Result<ExitCode> {
             .map_err(|e| format!("cannot read {}: {e}", full.display()))
     };
     let forest = Forest::parse(&tree_text, &tree_name, &mut include).map_err(|e| BadInput(e.to_string()))?;
-    let r = match iibt::sim::run(&scenario, &forest) {
-        Ok(r) => r,
+    let sim = match Sim::new(&scenario, &forest) {
+        Ok(s) => s,
         Err(SetupError::Tree(e)) => return Err(BadInput(e.to_string()).into()),
         Err(SetupError::Model(e)) => return Err(anyhow!("{name}: {e}")),
     };
+    // on stderr, drawn only when it is a terminal
+    let bar = ProgressBar::new(scenario.max_steps);
+    bar.set_style(
+        ProgressStyle::with_template("{spinner} {msg} step {pos}/{len} [{bar:30}] {elapsed}")
+            .unwrap_or_else(|_| ProgressStyle::default_bar())
+            .progress_chars("=> "),
+    );
+    bar.set_message(scenario.name.clone());
+    let r = sim.run_observed(&mut |step, _| bar.set_position(step));
+    bar.finish_and_clear();
+    let replans = replans(&r);
     let mut out = std::io::stdout().lock();
     if args.json {
         let robots: Map<String, Value> = r
@@ -129,6 +162,7 @@ pub fn run(args: &Args) -> Result<ExitCode> {
             "robots": robots,
             "decisions": decisions,
             "messages": r.messages,
+            "replans": replans,
             "events": r.events.iter().map(|(step, e)| json!({"step": step, "event": describe(e, &r.robots)})).collect::<Vec<_>>(),
             "log": r.log,
         });
@@ -137,10 +171,11 @@ pub fn run(args: &Args) -> Result<ExitCode> {
         writeln!(out, "{} (seed {}): {}", scenario.name, scenario.seed, if r.success { "success" } else { "FAILED" })?;
         writeln!(
             out,
-            "makespan {} steps, {} violations, {} decisions, {} messages",
+            "makespan {} steps, {} violations, {} decisions, {} replans, {} messages",
             r.makespan,
             r.violations,
             r.decisions.len(),
+            replans,
             r.messages
         )?;
         for (i, id) in r.robots.iter().enumerate() {
