@@ -9,6 +9,7 @@
 #![deny(missing_docs)]
 
 pub mod bt;
+pub mod coord;
 pub mod infer;
 pub mod node;
 pub mod plan;

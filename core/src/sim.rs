@@ -149,21 +149,23 @@ impl<'a> Sim<'a> {
                 waypoints: r.waypoints.iter().map(|&(c, _)| c).collect(),
             })
             .collect();
-        let timeline = scenario
-            .events
-            .iter()
-            .filter_map(|(t, e)| if let Trigger::AtStep(s) = t { Some((*s, e.clone())) } else { None })
-            .collect();
+        // the simulator runs the timeline itself, before the robots decide
         let world = World::new(
             scenario.grid.clone(),
             world_robots,
             scenario.objects.clone(),
-            timeline,
+            Vec::new(),
             scenario.sensors,
             scenario.seed,
         );
-        let robots: Vec<Robot> =
-            (0..scenario.robots.len()).map(|i| Robot::new(scenario, i, forest)).collect::<Result<_, _>>()?;
+        // the team's navigation model, compiled once for every robot
+        let template = match scenario.task {
+            TaskKind::Navigation => Some(crate::robot::navigation_template(scenario)?),
+            TaskKind::Manipulation { .. } => None,
+        };
+        let robots: Vec<Robot> = (0..scenario.robots.len())
+            .map(|i| Robot::with_template(scenario, i, forest, template.as_ref()))
+            .collect::<Result<_, _>>()?;
         Ok(Sim { scenario, world, robots })
     }
 
@@ -188,17 +190,31 @@ impl<'a> Sim<'a> {
         let mut makespan = 0;
         let mut bus = Bus::new(scenario);
         for step in 0..scenario.max_steps {
-            // the "when" triggers of the timeline: once every named robot is
-            // there, before anyone decides this step
+            // the timeline: an event "at step s" happens before the world's
+            // step s (this loop's step s - 1), a "when" once every named
+            // robot is there; both before anyone decides, and the robots
+            // see what they changed in this step's observation
+            let mut changed = false;
             for (k, (t, e)) in scenario.events.iter().enumerate() {
-                if let Trigger::When(conds) = t {
-                    if !fired[k] && conds.iter().all(|&(r, c)| world.robots()[r].at == c) {
-                        fired[k] = true;
-                        events.extend(world.apply(e.clone()).into_iter().map(|ev| (step, ev)));
-                        for o in &mut observations {
-                            o.obstacles = world.obstacles().to_vec();
-                        }
-                    }
+                let due = match t {
+                    Trigger::AtStep(s) => *s == step + 1,
+                    Trigger::When(conds) => !fired[k] && conds.iter().all(|&(r, c)| world.robots()[r].at == c),
+                };
+                if due {
+                    fired[k] = true;
+                    changed = true;
+                    events.extend(world.apply(e.clone()).into_iter().map(|ev| (step, ev)));
+                }
+            }
+            if changed {
+                for (i, o) in observations.iter_mut().enumerate() {
+                    let fresh = world.observe_state(i);
+                    o.obstacles = fresh.obstacles;
+                    o.battery = fresh.battery;
+                    o.holding = fresh.holding;
+                    o.waypoints = fresh.waypoints;
+                    o.objects = fresh.objects;
+                    o.peer_waypoints = fresh.peer_waypoints;
                 }
             }
             // what peers announced last step (the moves they made) before

@@ -5,6 +5,7 @@ use std::process::ExitCode;
 
 use clap::{Parser, Subcommand};
 
+mod bench;
 mod error;
 mod infer;
 mod sim;
@@ -30,6 +31,9 @@ enum Command {
     Tree(tree::Args),
     /// Run a scenario's world and robots in one process, deterministically.
     Sim(sim::Args),
+    /// Benchmarks: `coord`, coordination quality against a centralized
+    /// controller.
+    Bench(bench::Args),
 }
 
 fn main() -> ExitCode {
@@ -38,6 +42,7 @@ fn main() -> ExitCode {
         Command::Infer(args) => infer::run(&args),
         Command::Tree(args) => tree::run(&args),
         Command::Sim(args) => sim::run(&args),
+        Command::Bench(args) => bench::run(&args),
     };
     match result {
         Ok(code) => code,

@@ -2,7 +2,7 @@
 //! compiled once; C, beliefs and policies change per decision and travel in
 //! a [`Decision`].
 
-use super::error::Error;
+use super::error::{Error, ErrorKind};
 use super::likelihood::Likelihood;
 use super::tensor::Tensor;
 use super::transition::Transition;
@@ -329,6 +329,41 @@ impl Model {
     /// Name of factor `f`.
     pub fn factor_name(&self, f: usize) -> &str {
         &self.factors[f].name
+    }
+
+    /// The same model with its factors and modalities named anew (in index
+    /// order): compiling a large model once and handing it to robots that
+    /// name the same structure differently costs a copy of the compiled
+    /// (small) form, not a second compilation.
+    pub fn renamed(&self, factors: Vec<String>, modalities: Vec<String>) -> Result<Model, Error> {
+        if factors.len() != self.factors.len() || modalities.len() != self.modalities.len() {
+            return Err(Error::new(
+                ErrorKind::Invalid,
+                "renamed",
+                format!(
+                    "{} factor and {} modality names for a model of {} and {}",
+                    factors.len(),
+                    modalities.len(),
+                    self.factors.len(),
+                    self.modalities.len()
+                ),
+            ));
+        }
+        for names in [&factors, &modalities] {
+            let mut sorted: Vec<&String> = names.iter().collect();
+            sorted.sort();
+            if let Some(w) = sorted.windows(2).find(|w| w[0] == w[1]) {
+                return Err(Error::new(ErrorKind::Invalid, "renamed", format!("the name {:?} is given twice", w[0])));
+            }
+        }
+        let mut m = self.clone();
+        for (f, name) in m.factors.iter_mut().zip(factors) {
+            f.name = name;
+        }
+        for (x, name) in m.modalities.iter_mut().zip(modalities) {
+            x.name = name;
+        }
+        Ok(m)
     }
 
     /// State names of factor `f`.

@@ -54,15 +54,38 @@ impl Reservations {
 /// as many goals as robots), or `None` when a robot cannot reach any goal
 /// or no conflict-free schedule is found within `max_steps`.
 pub fn centralized(grid: &Grid, starts: &[usize], goals: &[usize], max_steps: usize) -> Option<CentralPlan> {
+    centralized_with(grid, starts, goals, &vec![None; starts.len()], max_steps)
+}
+
+/// A stop on the way to the goal: the cell, and how many steps to stay
+/// there (a robot that must charge first).
+pub type Detour = Option<(usize, usize)>;
+
+/// Like [`centralized`], robot i first going to `detours[i]` and staying
+/// there for its steps when it has one; those robots are planned first
+/// (the others move around them).
+pub fn centralized_with(
+    grid: &Grid,
+    starts: &[usize],
+    goals: &[usize],
+    detours: &[Detour],
+    max_steps: usize,
+) -> Option<CentralPlan> {
     let n = starts.len();
-    if n == 0 || goals.len() < n {
+    if n == 0 || goals.len() < n || detours.len() != n {
         return None;
     }
     let unreachable = (grid.cells() * 4) as i64;
-    let lengths: Vec<Vec<i64>> = starts
-        .iter()
-        .map(|&s| {
-            goals.iter().map(|&g| shortest_path(grid, s, g).map_or(unreachable, |p| p.len() as i64 - 1)).collect()
+    let dist = |a: usize, b: usize| shortest_path(grid, a, b).map_or(unreachable, |p| p.len() as i64 - 1);
+    let lengths: Vec<Vec<i64>> = (0..n)
+        .map(|i| {
+            goals
+                .iter()
+                .map(|&g| match detours[i] {
+                    Some((d, hold)) => dist(starts[i], d).saturating_add(hold as i64).saturating_add(dist(d, g)),
+                    None => dist(starts[i], g),
+                })
+                .collect()
         })
         .collect();
     let weights = Matrix::from_rows(lengths.clone()).ok()?;
@@ -71,9 +94,9 @@ pub fn centralized(grid: &Grid, starts: &[usize], goals: &[usize], max_steps: us
         return None;
     }
     let bound = (0..n).map(|i| lengths[i][assignment[i]] as usize).max().unwrap_or(0);
-    // the longest first: they have the least slack
+    // detours first, then the longest first: they have the least slack
     let mut order: Vec<usize> = (0..n).collect();
-    order.sort_by_key(|&i| std::cmp::Reverse(lengths[i][assignment[i]]));
+    order.sort_by_key(|&i| (detours[i].is_none(), std::cmp::Reverse(lengths[i][assignment[i]])));
     let mut res = Reservations { cells: HashSet::new(), edges: HashSet::new(), parked: Vec::new() };
     // no robot may enter another's start before that robot has left: the
     // start is reserved at step 0 by the robot standing there
@@ -83,29 +106,21 @@ pub fn centralized(grid: &Grid, starts: &[usize], goals: &[usize], max_steps: us
     let mut paths = vec![Vec::new(); n];
     for &i in &order {
         let goal = goals[assignment[i]];
-        let start = (starts[i], 0usize);
-        let successors = |&(c, t): &(usize, usize)| -> Vec<((usize, usize), usize)> {
-            if t >= max_steps {
-                return Vec::new();
+        let mut path = vec![starts[i]];
+        if let Some((d, hold)) = detours[i] {
+            let leg = leg(grid, &res, (starts[i], 0), d, 0, max_steps, false)?;
+            path.extend_from_slice(&leg[1..]);
+            for _ in 0..hold {
+                let t = path.len() - 1;
+                if res.blocked(d, d, t) {
+                    return None;
+                }
+                path.push(d);
             }
-            std::iter::once(c)
-                .chain(grid.neighbours(c))
-                .filter(|&q| !res.blocked(c, q, t))
-                .filter(|&q| q != goal || t + 1 >= bound || c == goal)
-                .map(|q| ((q, t + 1), 1))
-                .collect()
-        };
-        let heuristic = |&(c, t): &(usize, usize)| {
-            let (x, y) = grid.coords(c);
-            let (gx, gy) = grid.coords(goal);
-            (x.abs_diff(gx) + y.abs_diff(gy)).max(bound.saturating_sub(t))
-        };
-        // at the goal, not earlier than the bound, and free to stay there
-        let done = |&(c, t): &(usize, usize)| {
-            c == goal && t >= bound && !res.cells.iter().any(|&(rc, rt)| rc == goal && rt > t)
-        };
-        let (states, _) = astar(&start, successors, heuristic, done)?;
-        let path: Vec<usize> = states.into_iter().map(|(c, _)| c).collect();
+        }
+        let t0 = path.len() - 1;
+        let leg = leg(grid, &res, (*path.last()?, t0), goal, bound, max_steps, true)?;
+        path.extend_from_slice(&leg[1..]);
         res.add(&path);
         paths[i] = path;
     }
@@ -115,4 +130,39 @@ pub fn centralized(grid: &Grid, starts: &[usize], goals: &[usize], max_steps: us
         p.resize(makespan + 1, last);
     }
     Some(CentralPlan { assignment, paths, makespan })
+}
+
+/// A space-time A* leg from `start` (cell, step) to `to`, around the
+/// reservations; at the goal (`park`) not before step `bound` and free to
+/// stay there.
+fn leg(
+    grid: &Grid,
+    res: &Reservations,
+    start: (usize, usize),
+    to: usize,
+    bound: usize,
+    max_steps: usize,
+    park: bool,
+) -> Option<Vec<usize>> {
+    let successors = |&(c, t): &(usize, usize)| -> Vec<((usize, usize), usize)> {
+        if t >= max_steps {
+            return Vec::new();
+        }
+        std::iter::once(c)
+            .chain(grid.neighbours(c))
+            .filter(|&q| !res.blocked(c, q, t))
+            .filter(|&q| !park || q != to || t + 1 >= bound || c == to)
+            .map(|q| ((q, t + 1), 1))
+            .collect()
+    };
+    let heuristic = |&(c, t): &(usize, usize)| {
+        let (x, y) = grid.coords(c);
+        let (gx, gy) = grid.coords(to);
+        (x.abs_diff(gx) + y.abs_diff(gy)).max(bound.saturating_sub(t))
+    };
+    let done = |&(c, t): &(usize, usize)| {
+        c == to && t >= bound && (!park || !res.cells.iter().any(|&(rc, rt)| rc == to && rt > t))
+    };
+    let (states, _) = astar(&start, successors, heuristic, done)?;
+    Some(states.into_iter().map(|(c, _)| c).collect())
 }

@@ -11,7 +11,7 @@ use pathfinding::prelude::{astar, yen};
 
 use crate::world::{Grid, Move};
 
-pub use central::{centralized, CentralPlan};
+pub use central::{centralized, centralized_with, CentralPlan, Detour};
 
 fn manhattan(grid: &Grid, p: usize, q: usize) -> usize {
     let ((px, py), (qx, qy)) = (grid.coords(p), grid.coords(q));
@@ -19,8 +19,10 @@ fn manhattan(grid: &Grid, p: usize, q: usize) -> usize {
 }
 
 /// A shortest 4-connected path from `from` to `to` (both included), by A*.
+/// `from` may be blocked (an obstacle appeared under the robot: it can
+/// still leave).
 pub fn shortest_path(grid: &Grid, from: usize, to: usize) -> Option<Vec<usize>> {
-    if !grid.is_free(from) || !grid.is_free(to) {
+    if from >= grid.cells() || !grid.is_free(to) {
         return None;
     }
     astar(
@@ -35,7 +37,7 @@ pub fn shortest_path(grid: &Grid, from: usize, to: usize) -> Option<Vec<usize>> 
 /// Up to `k` shortest loopless paths from `from` to `to`, shortest first
 /// (Yen's algorithm); ties in the crate's deterministic order.
 pub fn k_shortest_paths(grid: &Grid, from: usize, to: usize, k: usize) -> Vec<Vec<usize>> {
-    if k == 0 || !grid.is_free(from) || !grid.is_free(to) {
+    if k == 0 || from >= grid.cells() || !grid.is_free(to) {
         return Vec::new();
     }
     yen(&from, |&p| grid.neighbours(p).map(|q| (q, 1usize)).collect::<Vec<_>>(), |&p| p == to, k)

@@ -61,7 +61,7 @@ pub use leaves::declare as declare_leaves;
 use crate::bt::{Forest, LoadError, Registry, Status, Tree};
 use crate::node::{self, DecisionTrace, Intention};
 use crate::plan::shortest_path;
-use crate::scenario::navigation::{position_likelihood, Navigation};
+use crate::scenario::navigation::{position_likelihood, Navigation, NavigationModel};
 use crate::scenario::{Scenario, TaskKind};
 use crate::world::Place;
 use crate::world::{Action, Move, Observation};
@@ -111,6 +111,20 @@ fn manipulation(scenario: &Scenario, index: usize, rendezvous: usize) -> Result<
     })
 }
 
+/// The navigation model of a scenario's team, compiled once (factors named
+/// `f0`, `f1`, ...) for [`Robot::with_template`].
+pub fn navigation_template(scenario: &Scenario) -> Result<NavigationModel, SetupError> {
+    let nav = Navigation {
+        grid: &scenario.grid,
+        robots: (0..scenario.robots.len()).map(|k| format!("f{k}")).collect(),
+        goals: scenario.goals.clone(),
+        obstacles: vec![],
+        waypoints: vec![],
+        sensors: scenario.sensors,
+    };
+    nav.build().map_err(|e| SetupError::Model(e.to_string()))
+}
+
 /// The registry a robot's trees are built with: BT.CPP's nodes, the IIBT
 /// node and the robot's leaves.
 pub fn registry() -> Registry<RobotEnv> {
@@ -151,6 +165,18 @@ impl Robot {
     /// Robot `index` of a scenario, running the tree of `forest` whose ID
     /// is the robot's id if there is one, else the main tree.
     pub fn new(scenario: &Scenario, index: usize, forest: &Forest) -> Result<Robot, SetupError> {
+        Robot::with_template(scenario, index, forest, None)
+    }
+
+    /// Like [`Robot::new`], the navigation model renamed from `template`
+    /// (see [`navigation_template`]) instead of compiled again: every robot
+    /// of a team has the same model up to the names of its factors.
+    pub fn with_template(
+        scenario: &Scenario,
+        index: usize,
+        forest: &Forest,
+        template: Option<&NavigationModel>,
+    ) -> Result<Robot, SetupError> {
         let Some(me) = scenario.robots.get(index) else {
             return Err(SetupError::Model(format!("the scenario has no robot {index}")));
         };
@@ -170,7 +196,16 @@ impl Robot {
         };
         let (model, base_c, manip) = match scenario.task {
             TaskKind::Navigation => {
-                let built = nav.build().map_err(|e| SetupError::Model(e.to_string()))?;
+                let built = match template {
+                    Some(t) => {
+                        let mut names: Vec<String> = order.iter().map(|r| format!("pos_{r}")).collect();
+                        names.extend(order[1..].iter().map(|p| format!("result_{}_{p}", order[0])));
+                        let model =
+                            t.model.renamed(order.clone(), names).map_err(|e| SetupError::Model(e.to_string()))?;
+                        NavigationModel { model, c: t.c.clone() }
+                    }
+                    None => nav.build().map_err(|e| SetupError::Model(e.to_string()))?,
+                };
                 (Rc::new(built.model), built.c, None)
             }
             TaskKind::Manipulation { rendezvous } => {

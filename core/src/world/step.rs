@@ -414,11 +414,17 @@ impl World {
                 (j, self.sense(at, self.sensors.peer))
             })
             .collect();
+        Observation { own, peers, ..self.observe_state(i) }
+    }
+
+    /// Robot i's observation without the position sensors (no draw): the
+    /// cells are the true ones.
+    pub fn observe_state(&self, i: usize) -> Observation {
         let r = &self.robots[i];
         Observation {
             step: self.step,
-            own,
-            peers,
+            own: r.at,
+            peers: (0..self.robots.len()).filter(|&j| j != i).map(|j| (j, self.robots[j].at)).collect(),
             obstacles: self.obstacles.clone(),
             battery: r.battery.level,
             holding: r.holding.clone(),

@@ -1,0 +1,248 @@
+//! The coordination benchmark behind `iibt bench coord`: random instances
+//! on a map (robots, goals, an obstacle injected mid-run on a robot's way,
+//! a battery drop), run by the IIBT trees, the traditional trees (both in
+//! the simulator, through `Robot::tick` and `World::step`) and a
+//! centralized controller that sees the true state: Kuhn-Munkres goal
+//! assignment plus prioritized space-time A* with waits so that all arrive
+//! together, replanned whenever the world changes (an obstacle, a robot
+//! that must charge first). Deterministic for a seed.
+
+use std::collections::VecDeque;
+
+use rand::{RngExt, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+
+use crate::bt::Forest;
+use crate::infer::Efe;
+use crate::plan::{centralized_with, shortest_path, Detour};
+use crate::robot::SetupError;
+use crate::scenario::{Bus, RobotSpec, Scenario, TaskKind, Trees, Trigger};
+use crate::world::{Action, Battery, Event, Grid, Move, Robot as WorldRobot, Sensors, World, WorldEvent};
+
+/// The step before which the obstacle appears.
+pub const OBSTACLE_STEP: u64 = 3;
+/// The step before which one robot's battery drops below its threshold.
+pub const BATTERY_STEP: u64 = 6;
+
+/// How one run ended.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Outcome {
+    /// Every robot on a different goal, every tree done (or the plan
+    /// complete), no violation, within the step limit.
+    pub success: bool,
+    /// Steps until done (or the limit).
+    pub makespan: u64,
+    /// Rejected actions.
+    pub violations: u64,
+}
+
+/// The free cells connected to the most others.
+fn largest_component(grid: &Grid) -> Vec<usize> {
+    let mut seen = vec![false; grid.cells()];
+    let mut best = Vec::new();
+    for s in 0..grid.cells() {
+        if seen[s] || !grid.is_free(s) {
+            continue;
+        }
+        let mut part = vec![s];
+        let mut queue = VecDeque::from([s]);
+        seen[s] = true;
+        while let Some(p) = queue.pop_front() {
+            for q in grid.neighbours(p) {
+                if !seen[q] {
+                    seen[q] = true;
+                    part.push(q);
+                    queue.push_back(q);
+                }
+            }
+        }
+        if part.len() > best.len() {
+            best = part;
+        }
+    }
+    best
+}
+
+/// Whether every cell of `cells` reaches every other on `grid`.
+fn connected(grid: &Grid, cells: &[usize]) -> bool {
+    cells.iter().skip(1).all(|&c| shortest_path(grid, cells[0], c).is_some())
+}
+
+/// A random instance: `robots` robots and as many goals on distinct free
+/// cells of the largest connected part of `grid`; every robot's charger
+/// is its start; before step [`OBSTACLE_STEP`] an obstacle appears on the
+/// middle of robot 0's shortest path to its nearest goal (when that keeps
+/// the cells connected); before step [`BATTERY_STEP`] the last robot's
+/// battery drops below its threshold. `None` when the map is too small.
+pub fn instance(name: &str, grid: &Grid, robots: usize, seed: u64) -> Option<Scenario> {
+    let mut rng = ChaCha8Rng::seed_from_u64(seed);
+    let mut free = largest_component(grid);
+    if free.len() < 2 * robots + 1 || robots == 0 {
+        return None;
+    }
+    // a partial Fisher-Yates shuffle: the first 2 * robots cells
+    for i in 0..2 * robots {
+        let j = rng.random_range(i..free.len());
+        free.swap(i, j);
+    }
+    let starts = free[..robots].to_vec();
+    let goals = free[robots..2 * robots].to_vec();
+    let mut events = Vec::new();
+    let nearest = goals.iter().filter_map(|&g| shortest_path(grid, starts[0], g)).min_by_key(Vec::len);
+    if let Some(path) = nearest.filter(|p| p.len() > 4) {
+        let cell = path[path.len() / 2];
+        let mut blocked = grid.clone();
+        blocked.set_blocked(cell, true);
+        let ends: Vec<usize> = starts.iter().chain(&goals).copied().collect();
+        if !ends.contains(&cell) && connected(&blocked, &ends) {
+            events.push((Trigger::AtStep(OBSTACLE_STEP), Event::AddObstacle(cell)));
+        }
+    }
+    events.push((Trigger::AtStep(BATTERY_STEP), Event::SetBattery(robots - 1, 15.0)));
+    let longest = starts
+        .iter()
+        .flat_map(|&s| goals.iter().filter_map(move |&g| shortest_path(grid, s, g)))
+        .map(|p| p.len())
+        .max()
+        .unwrap_or(1) as u64;
+    let battery = Battery { capacity: 100.0, level: 100.0, drain_per_move: 1.0, low: 20.0, charge_per_step: 25.0 };
+    Some(Scenario {
+        name: format!("{name} {robots} robots seed {seed}"),
+        description: String::new(),
+        seed,
+        max_steps: 3 * longest + 60,
+        tick_ms: 100,
+        grid: grid.clone(),
+        sensors: Sensors { own: 0.9952, peer: 0.904 },
+        goals,
+        robots: (0..robots)
+            .map(|i| RobotSpec {
+                id: format!("r{:02}", i + 1),
+                start: starts[i],
+                charger: Some(starts[i]),
+                battery: battery.clone(),
+                waypoints: Vec::new(),
+            })
+            .collect(),
+        objects: Vec::new(),
+        events,
+        k: 1,
+        max_delay: 0,
+        horizon: None,
+        gamma: 1.0,
+        efe: Efe::Standard,
+        task: TaskKind::Navigation,
+        trees: Trees::default(),
+        bus: Bus { delay_steps: 0, drop: 0.0, partitions: Vec::new() },
+    })
+}
+
+/// Runs the instance with `forest` on every robot (the simulator).
+pub fn run_trees(s: &Scenario, forest: &Forest) -> Result<Outcome, SetupError> {
+    let r = crate::sim::run(s, forest)?;
+    Ok(Outcome { success: r.success, makespan: r.makespan, violations: r.violations })
+}
+
+/// Runs the instance with the centralized controller.
+pub fn run_central(s: &Scenario) -> Outcome {
+    let robots: Vec<WorldRobot> = s
+        .robots
+        .iter()
+        .map(|r| WorldRobot {
+            id: r.id.clone(),
+            at: r.start,
+            battery: r.battery.clone(),
+            charger: r.charger,
+            holding: None,
+            waypoints: Vec::new(),
+        })
+        .collect();
+    let n = robots.len();
+    let mut world = World::new(s.grid.clone(), robots, Vec::new(), Vec::new(), s.sensors, s.seed);
+    let mut charging = vec![false; n];
+    let horizon = s.max_steps as usize;
+    let plan = |world: &World, charging: &[bool]| {
+        let starts: Vec<usize> = world.robots().iter().map(|r| r.at).collect();
+        let detours: Vec<Detour> = world
+            .robots()
+            .iter()
+            .zip(charging)
+            .map(|(r, &c)| {
+                let charger = r.charger.filter(|_| c)?;
+                let way = shortest_path(world.grid(), r.at, charger)?.len() - 1;
+                let b = &r.battery;
+                let arriving = (b.level - b.drain_per_move * way as f64).max(0.0);
+                let hold = ((b.capacity - arriving) / b.charge_per_step).ceil().max(0.0) as usize;
+                Some((charger, hold))
+            })
+            .collect();
+        centralized_with(world.grid(), &starts, &s.goals, &detours, horizon)
+    };
+    let mut current = plan(&world, &charging);
+    let mut t = 0;
+    for step in 0..s.max_steps {
+        let mut changed = false;
+        for (trigger, e) in &s.events {
+            if *trigger == Trigger::AtStep(step + 1) {
+                for ev in world.apply(e.clone()) {
+                    if let WorldEvent::BatteryLow(i) = ev {
+                        charging[i] = true;
+                    }
+                }
+                changed = true;
+            }
+        }
+        if changed {
+            current = plan(&world, &charging);
+            t = 0;
+        }
+        let Some(p) = &current else { break };
+        if t >= p.makespan {
+            let violations = world.violations();
+            return Outcome { success: violations == 0, makespan: step, violations };
+        }
+        let actions: Vec<Option<Action>> = (0..n)
+            .map(|i| {
+                let (from, to) = (p.paths[i][t], p.paths[i][t + 1]);
+                let r = &world.robots()[i];
+                if from == to && charging[i] && r.charger == Some(from) {
+                    Some(Action::Charge)
+                } else {
+                    Some(Action::Move(world.grid().move_between(from, to).unwrap_or(Move::Wait)))
+                }
+            })
+            .collect();
+        world.step(&actions);
+        for (i, r) in world.robots().iter().enumerate() {
+            if charging[i] && r.battery.level >= r.battery.capacity {
+                charging[i] = false;
+            }
+        }
+        t += 1;
+    }
+    Outcome { success: false, makespan: s.max_steps, violations: world.violations() }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::world::{generate, MapStyle};
+
+    #[test]
+    fn instances_are_seeded_and_the_centralized_controller_solves_them() {
+        let g = generate(16, 16, MapStyle::Random(0.1), 3);
+        let a = instance("random-16-16", &g, 4, 7).unwrap();
+        let b = instance("random-16-16", &g, 4, 7).unwrap();
+        assert_eq!(a.goals, b.goals);
+        assert_eq!(a.robots, b.robots);
+        assert!(a.events.iter().any(|(_, e)| matches!(e, Event::SetBattery(3, _))));
+        let o = run_central(&a);
+        assert!(o.success, "{o:?}");
+        assert_eq!(o.violations, 0);
+        // the robot that charges goes home first: longer than the plain plan
+        let starts: Vec<usize> = a.robots.iter().map(|r| r.start).collect();
+        let plain = crate::plan::centralized(&g, &starts, &a.goals, 200).unwrap();
+        assert!(o.makespan as usize >= plain.makespan, "{} vs {}", o.makespan, plain.makespan);
+        assert!(instance("tiny", &Grid::empty(2, 2), 3, 0).is_none());
+    }
+}

@@ -1,0 +1,196 @@
+//! `iibt bench coord`: coordination quality of the IIBT trees against the
+//! traditional trees and a centralized controller on random instances of
+//! MovingAI maps (or the generator's maps of the same styles); the table
+//! that docs/COORDINATION.md keeps.
+
+use std::io::Write;
+use std::path::{Path, PathBuf};
+use std::process::ExitCode;
+
+use anyhow::Result;
+use iibt::bt::Forest;
+use iibt::coord::{instance, run_central, run_trees, Outcome};
+use iibt::robot::SetupError;
+use iibt::world::{generate, Grid, MapStyle};
+use indicatif::{ProgressBar, ProgressStyle};
+use serde_json::json;
+
+use crate::error::{read_input, BadInput};
+
+/// The IIBT tree of every robot: battery branch and one IIBT node.
+const IIBT_TREE: &str = include_str!("../../scenarios/trees/factory-iibt.xml");
+/// The traditional tree doing the same job.
+const TRADITIONAL_TREE: &str = include_str!("../../scenarios/trees/navigation-traditional.xml");
+
+/// Arguments of `iibt bench`.
+#[derive(clap::Args, Debug)]
+pub struct Args {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(clap::Subcommand, Debug)]
+enum Command {
+    /// Success, makespan and violations of the IIBT trees, the traditional
+    /// trees and a centralized controller on random instances: robots and
+    /// goals at random, an obstacle injected on a robot's way, a battery drop.
+    Coord {
+        /// Folder of MovingAI maps with empty-8-8.map, random-32-32-10.map and
+        /// room-32-32-4.map (default ../shared/data/maps when it exists, else
+        /// the generator's maps of the same styles).
+        #[arg(long)]
+        maps: Option<PathBuf>,
+        /// Team sizes.
+        #[arg(long, value_delimiter = ',', default_values_t = [3, 5, 8, 10])]
+        robots: Vec<usize>,
+        /// Instances per map and team size.
+        #[arg(long, default_value_t = 10)]
+        instances: u64,
+        /// Seed of the first instance.
+        #[arg(long, default_value_t = 0)]
+        seed: u64,
+        /// Print one JSON object per row.
+        #[arg(long)]
+        json: bool,
+    },
+}
+
+/// The benchmark's maps: name and grid.
+fn maps(dir: Option<&Path>) -> Result<(Vec<(String, Grid)>, String)> {
+    let styles = [
+        ("empty-8-8", 8, MapStyle::Empty),
+        ("random-32-32-10", 32, MapStyle::Random(0.10)),
+        ("room-32-32-4", 32, MapStyle::Rooms(4)),
+    ];
+    let default = Path::new("../shared/data/maps");
+    let dir = dir.or_else(|| default.join("empty-8-8.map").exists().then_some(default));
+    let mut out = Vec::new();
+    let source = match dir {
+        Some(d) => {
+            for (name, _, _) in styles {
+                let path = d.join(format!("{name}.map"));
+                let text = read_input(&path)?;
+                let g = Grid::parse_movingai(&text).map_err(|e| BadInput(format!("{}: {e}", path.display())))?;
+                out.push((name.to_string(), g));
+            }
+            format!("MovingAI maps from {}", d.display())
+        }
+        None => {
+            for (name, side, style) in styles {
+                out.push((format!("{name} (generated)"), generate(side, side, style, 1)));
+            }
+            "the generator's maps (no MovingAI folder found)".to_string()
+        }
+    };
+    Ok((out, source))
+}
+
+fn forest(text: &str, name: &str) -> Result<Forest> {
+    Forest::parse(text, name, &mut |p, _| Err(format!("{name} includes {p}, which the benchmark does not ship")))
+        .map_err(|e| anyhow::anyhow!("{e}"))
+}
+
+/// Aggregates of one method on one row.
+#[derive(Default)]
+struct Tally {
+    runs: u64,
+    successes: u64,
+    violations: u64,
+    makespans: Vec<u64>,
+}
+
+impl Tally {
+    fn add(&mut self, o: Outcome) {
+        self.runs += 1;
+        self.violations += o.violations;
+        if o.success {
+            self.successes += 1;
+        }
+        self.makespans.push(o.makespan);
+    }
+}
+
+/// Runs `iibt bench`.
+pub fn run(args: &Args) -> Result<ExitCode> {
+    let Command::Coord { maps: dir, robots, instances, seed, json } = &args.command;
+    if robots.contains(&0) || *instances == 0 {
+        return Err(BadInput("--robots and --instances must be at least 1".into()).into());
+    }
+    let (maps, source) = maps(dir.as_deref())?;
+    let iibt = forest(IIBT_TREE, "factory-iibt.xml")?;
+    let traditional = forest(TRADITIONAL_TREE, "navigation-traditional.xml")?;
+    let total = maps.len() as u64 * robots.len() as u64 * instances;
+    let bar = ProgressBar::new(total);
+    bar.set_style(
+        ProgressStyle::with_template("{msg} [{bar:30}] {pos}/{len} instances {elapsed}")
+            .unwrap_or_else(|_| ProgressStyle::default_bar())
+            .progress_chars("=> "),
+    );
+    let mut out = std::io::stdout().lock();
+    if !json {
+        writeln!(out, "coordination on {source}; {instances} instances per row, seeds {seed}..")?;
+        writeln!(
+            out,
+            "events: an obstacle before step {} on a robot's way, a battery drop before step {}",
+            iibt::coord::OBSTACLE_STEP,
+            iibt::coord::BATTERY_STEP
+        )?;
+        writeln!(out)?;
+        writeln!(
+            out,
+            "| map | robots | method | success | mean makespan | makespan / centralized | violations |\n|---|---:|---|---:|---:|---:|---:|"
+        )?;
+    }
+    for (name, grid) in &maps {
+        for &n in robots {
+            bar.set_message(format!("{name}, {n} robots"));
+            let (mut a, mut b, mut c) = (Tally::default(), Tally::default(), Tally::default());
+            // makespan ratios over the instances all three solved
+            let (mut ra, mut rb) = (Vec::new(), Vec::new());
+            for k in 0..*instances {
+                bar.inc(1);
+                let Some(s) = instance(name, grid, n, seed + k) else { continue };
+                let setup = |e: SetupError| anyhow::anyhow!("{}: {e}", s.name);
+                let oa = run_trees(&s, &iibt).map_err(setup)?;
+                let ob = run_trees(&s, &traditional).map_err(setup)?;
+                let oc = run_central(&s);
+                if oa.success && ob.success && oc.success && oc.makespan > 0 {
+                    ra.push(oa.makespan as f64 / oc.makespan as f64);
+                    rb.push(ob.makespan as f64 / oc.makespan as f64);
+                }
+                a.add(oa);
+                b.add(ob);
+                c.add(oc);
+            }
+            let mean = |v: &[f64]| if v.is_empty() { f64::NAN } else { v.iter().sum::<f64>() / v.len() as f64 };
+            let mean_u = |v: &[u64]| mean(&v.iter().map(|&x| x as f64).collect::<Vec<_>>());
+            for (method, t, ratio) in
+                [("IIBT", &a, mean(&ra)), ("traditional", &b, mean(&rb)), ("centralized", &c, 1.0)]
+            {
+                if t.runs == 0 {
+                    continue;
+                }
+                let rate = 100.0 * t.successes as f64 / t.runs as f64;
+                if *json {
+                    let row = json!({
+                        "map": name, "robots": n, "method": method, "runs": t.runs,
+                        "success_rate": rate / 100.0, "mean_makespan": mean_u(&t.makespans),
+                        "makespan_ratio": ratio, "violations": t.violations, "compared": ra.len(),
+                    });
+                    writeln!(out, "{row}")?;
+                } else {
+                    writeln!(
+                        out,
+                        "| {name} | {n} | {method} | {rate:.0}% ({}/{}) | {:.1} | {ratio:.3} | {} |",
+                        t.successes,
+                        t.runs,
+                        mean_u(&t.makespans),
+                        t.violations
+                    )?;
+                }
+            }
+        }
+    }
+    bar.finish_and_clear();
+    Ok(ExitCode::SUCCESS)
+}
