@@ -137,10 +137,11 @@ pub fn instance(name: &str, grid: &Grid, robots: usize, seed: u64) -> Option<Sce
     })
 }
 
-/// Runs the instance with `forest` on every robot (the simulator).
-pub fn run_trees(s: &Scenario, forest: &Forest) -> Result<Outcome, SetupError> {
+/// Runs the instance with `forest` on every robot (the simulator); the
+/// outcome and the run.
+pub fn run_trees(s: &Scenario, forest: &Forest) -> Result<(Outcome, crate::sim::SimResult), SetupError> {
     let r = crate::sim::run(s, forest)?;
-    Ok(Outcome { success: r.success, makespan: r.makespan, violations: r.violations })
+    Ok((Outcome { success: r.success, makespan: r.makespan, violations: r.violations }, r))
 }
 
 /// Runs the instance with the centralized controller.

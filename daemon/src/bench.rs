@@ -11,9 +11,12 @@ use anyhow::Result;
 use iibt::bt::Forest;
 use iibt::coord::{instance, run_central, run_trees, Outcome};
 use iibt::robot::SetupError;
+use iibt::world::WorldEvent;
 use iibt::world::{generate, Grid, MapStyle};
 use indicatif::{ProgressBar, ProgressStyle};
 use serde_json::json;
+
+use crate::sim::describe;
 
 use crate::error::{read_input, BadInput};
 
@@ -151,8 +154,21 @@ pub fn run(args: &Args) -> Result<ExitCode> {
                 bar.inc(1);
                 let Some(s) = instance(name, grid, n, seed + k) else { continue };
                 let setup = |e: SetupError| anyhow::anyhow!("{}: {e}", s.name);
-                let oa = run_trees(&s, &iibt).map_err(setup)?;
-                let ob = run_trees(&s, &traditional).map_err(setup)?;
+                let (oa, sa) = run_trees(&s, &iibt).map_err(setup)?;
+                let (ob, sb) = run_trees(&s, &traditional).map_err(setup)?;
+                for (method, o, r) in [("IIBT", oa, &sa), ("traditional", ob, &sb)] {
+                    if !o.success {
+                        let what: Vec<String> = r
+                            .events
+                            .iter()
+                            .filter(|(_, e)| matches!(e, WorldEvent::Rejected(..)))
+                            .map(|(t, e)| format!("step {t}: {}", describe(e, &r.robots)))
+                            .collect();
+                        bar.suspend(|| {
+                            eprintln!("{} with {method}: failed in {} steps; {}", s.name, o.makespan, what.join(", "))
+                        });
+                    }
+                }
                 let oc = run_central(&s);
                 if oa.success && ob.success && oc.success && oc.makespan > 0 {
                     ra.push(oa.makespan as f64 / oc.makespan as f64);

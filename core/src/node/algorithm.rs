@@ -86,19 +86,27 @@ fn as_policy(model: &Model, i: &Intention) -> Option<Policy> {
     (!steps.is_empty()).then(|| Policy { name: format!("{}:{}", i.robot, i.policy), steps })
 }
 
-/// The leader (the first peer by id, before this robot, whose factor is in
-/// the model and whose intention names its actions): its factor and the
-/// actions it announced for itself, step by step.
-fn leader_steps(model: &Model, intentions: &[Intention], me: &str) -> Option<(usize, Vec<usize>)> {
+/// The leaders (peers whose ids sort before this robot's, whose factor is
+/// in the model and whose intention names its actions): each one's factor
+/// and the actions it announced for itself, step by step.
+fn leader_steps(model: &Model, intentions: &[Intention], me: &str) -> Vec<(usize, Vec<usize>)> {
     let mut leaders: Vec<&Intention> = intentions.iter().filter(|i| i.robot.as_str() < me).collect();
     leaders.sort_by(|a, b| a.robot.cmp(&b.robot));
-    leaders.into_iter().find_map(|i| {
-        let f = (0..model.factor_count()).find(|&f| model.factor_name(f) == i.robot)?;
-        let k = i.factors.iter().position(|n| *n == i.robot)?;
-        let steps =
-            i.steps.iter().map(|s| s.get(k).and_then(|a| model.action_index(f, a))).collect::<Option<Vec<_>>>()?;
-        Some((f, steps))
-    })
+    leaders
+        .into_iter()
+        .filter_map(|i| {
+            let f = (0..model.factor_count()).find(|&f| model.factor_name(f) == i.robot)?;
+            let k = i.factors.iter().position(|n| *n == i.robot)?;
+            let steps =
+                i.steps.iter().map(|s| s.get(k).and_then(|a| model.action_index(f, a))).collect::<Option<Vec<_>>>()?;
+            Some((f, steps))
+        })
+        .collect()
+}
+
+/// Whether policy `p` has every leader do what it announced.
+fn obeys(p: &Policy, leaders: &[(usize, Vec<usize>)]) -> bool {
+    leaders.iter().all(|(f, steps)| p.steps.iter().zip(steps).all(|(s, &a)| s[*f] == a))
 }
 
 impl IibtNode {
@@ -176,24 +184,30 @@ impl IibtNode {
         let mut e = if task.e.is_empty() { vec![1.0; pols.len()] } else { task.e.clone() };
         let me = env.robot();
         let intentions = env.peer_intentions();
-        if task.follow_leader {
-            if let Some((f, steps)) = leader_steps(&task.model, &intentions, &me) {
-                let keep: Vec<usize> =
-                    (0..pols.len()).filter(|&k| pols[k].steps.iter().zip(&steps).all(|(s, &a)| s[f] == a)).collect();
-                if !keep.is_empty() {
-                    pols = keep.iter().map(|&k| pols[k].clone()).collect();
-                    e = keep.iter().map(|&k| e[k]).collect();
-                }
+        let leaders = if task.follow_leader { leader_steps(&task.model, &intentions, &me) } else { Vec::new() };
+        if !leaders.is_empty() {
+            let keep: Vec<usize> = (0..pols.len()).filter(|&k| obeys(&pols[k], &leaders)).collect();
+            if !keep.is_empty() {
+                pols = keep.iter().map(|&k| pols[k].clone()).collect();
+                e = keep.iter().map(|&k| e[k]).collect();
             }
         }
+        let own = task.own_factor;
+        let own_of = |p: &Policy| p.steps.iter().map(|s| s[own]).collect::<Vec<_>>();
+        let own_options: Vec<Vec<usize>> = pols.iter().map(own_of).collect();
         for i in intentions {
-            // following a leader, the team acts on the leader's plan: a
-            // follower's proposals (made from its view of us) are not ours
+            // following leaders, the team acts on the leaders' plans: a
+            // follower's proposals (made from its view of us) are not ours,
+            // and a leader's proposal counts only if it keeps every leader's
+            // announced moves and gives this robot a move of its own task
             if task.follow_leader && i.robot.as_str() > me.as_str() {
                 continue;
             }
             let weight = if i.robot < me { task.intention_prior } else { 1.0 };
             if let Some(p) = as_policy(&task.model, &i) {
+                if task.follow_leader && (!obeys(&p, &leaders) || !own_options.contains(&own_of(&p))) {
+                    continue;
+                }
                 match pols.iter().position(|q| q.steps == p.steps) {
                     Some(k) => e[k] *= weight,
                     None => {

@@ -4,18 +4,18 @@
 //! robot's remaining waypoints, and pi_stop once the team is home.
 
 use super::env::RobotEnv;
+use crate::infer::{Decision, Policy};
 use crate::node::{Intention, TaskModel};
 use crate::plan::{candidates, moves_of, shortest_path, Candidate};
-use crate::scenario::navigation::{clash_free_joint_policies, joint_policies, ANY_MOVE};
+use crate::scenario::navigation::{clash, clash_free_joint_policies, joint_policies, ANY_MOVE};
 use crate::world::{Grid, Move};
 
 /// The task's name in `<IIBT task="navigate"/>`.
 pub const TASK: &str = "navigate";
 
-/// Joint candidates at most: past this the followers' candidate lists are
-/// cut (their best path per goal kept first), as the paper cuts its joint
-/// space with pairwise interactions.
-const MAX_JOINT: usize = 4096;
+/// Above this many joint candidates the robot reasons pairwise, as the
+/// paper does "to reduce computational load" (R1 with R2, then R1 with R3).
+const PAIRWISE_ABOVE: usize = 512;
 
 /// The index of `wait` among a position factor's actions.
 const WAIT: usize = 4;
@@ -75,9 +75,16 @@ fn best_first(mut c: Vec<Candidate>) -> Vec<Candidate> {
 
 /// Builds the task from the robot's view now.
 pub fn task(env: &RobotEnv) -> TaskModel {
-    let grid = env.grid();
     let goals = env.goals();
     let at = env.estimates();
+    // plan around the robots that stay where they are (their trees done)
+    let mut around = env.grid().clone();
+    for (k, id) in env.team().iter().enumerate().skip(1) {
+        if env.has_stopped(id) && at[k] != at[0] {
+            around.set_blocked(at[k], true);
+        }
+    }
+    let grid = &around;
     let waypoints: Vec<Vec<(usize, f64)>> = (0..at.len()).map(|k| env.waypoints_of(k)).collect();
     let far = |p: usize| goals.iter().filter_map(|&g| distance(grid, p, g)).max();
     let mut horizon = at.iter().filter_map(|&p| far(p)).max().unwrap_or(1);
@@ -110,38 +117,22 @@ pub fn task(env: &RobotEnv) -> TaskModel {
         };
         per_robot.push(list);
     }
-    // keep the joint space bounded: cut the longest follower list
-    while per_robot.iter().map(Vec::len).product::<usize>() > MAX_JOINT {
-        let Some((r, _)) =
-            per_robot.iter().enumerate().skip(1).filter(|(_, v)| v.len() > 2).max_by_key(|(_, v)| v.len())
-        else {
-            break;
-        };
-        let wait = per_robot[r].pop();
-        let keep = per_robot[r].len().div_ceil(2);
-        per_robot[r].truncate(keep);
-        per_robot[r].extend(wait);
-    }
-    let mut policies = clash_free_joint_policies(&per_robot);
-    if policies.is_empty() {
-        // every combination clashes (the estimates disagree with the
-        // world): deciding on a clash beats deciding nothing
-        policies = joint_policies(&per_robot);
-    }
-    // pi_wait: this robot waits (the others as the first such policy says)
-    let own_waits = |p: &crate::infer::Policy| p.steps.iter().all(|s| s[0] == WAIT);
-    let wait = match policies.iter().position(own_waits) {
-        Some(w) => w,
-        None => {
-            policies.push(crate::infer::Policy { name: "wait".into(), steps: vec![vec![WAIT; at.len()]; horizon] });
-            policies.len() - 1
-        }
-    };
-    let everyone_home = at.iter().all(|p| goals.contains(p)) && {
-        let mut cells = at.clone();
-        cells.sort_unstable();
-        cells.windows(2).all(|w| w[0] != w[1])
-    };
+    // this robot's first move must be safe beyond the estimates: no leader
+    // may be about to enter that cell (its filter moved by its announced
+    // move) and no peer that stays put (stopped, away, silent) may be
+    // there; the joint candidates' clash test only sees the most probable
+    // cells
+    let here = at[0];
+    let silent: Vec<usize> = (1..at.len())
+        .filter(|&k| {
+            let id = &env.team()[k];
+            env.has_stopped(id) || env.intention_of(id).is_none() && id < me
+        })
+        .collect();
+    per_robot[0].retain(|cand| {
+        let next = cand.cells.get(1).copied().unwrap_or(here);
+        next == here || !env.reserved(next) && !silent.iter().any(|&k| env.filters[k][next] > super::env::RISK)
+    });
     // the waypoints' preferences on each robot's position modality
     let mut c = env.base_c.clone();
     for (k, list) in waypoints.iter().enumerate() {
@@ -151,6 +142,34 @@ pub fn task(env: &RobotEnv) -> TaskModel {
             }
         }
     }
+    let product = per_robot.iter().map(Vec::len).try_fold(1usize, |p, n| p.checked_mul(n)).unwrap_or(usize::MAX);
+    let mut policies =
+        if product > PAIRWISE_ABOVE { pairwise(env, &per_robot, &c) } else { clash_free_joint_policies(&per_robot) };
+    if policies.is_empty() {
+        // every combination clashes (the estimates disagree with the
+        // world): deciding on a clash beats deciding nothing
+        // (this robot waits, the others as they are first listed)
+        let fallback: Vec<Vec<Candidate>> = per_robot
+            .iter()
+            .enumerate()
+            .map(|(r, l)| if r == 0 { l[l.len() - 1..].to_vec() } else { l[..1].to_vec() })
+            .collect();
+        policies = joint_policies(&fallback);
+    }
+    // pi_wait: this robot waits (the others as the first such policy says)
+    let own_waits = |p: &Policy| p.steps.iter().all(|s| s[0] == WAIT);
+    let wait = match policies.iter().position(own_waits) {
+        Some(w) => w,
+        None => {
+            policies.push(Policy { name: "wait".into(), steps: vec![vec![WAIT; at.len()]; horizon] });
+            policies.len() - 1
+        }
+    };
+    let everyone_home = at.iter().all(|p| goals.contains(p)) && {
+        let mut cells = at.clone();
+        cells.sort_unstable();
+        cells.windows(2).all(|w| w[0] != w[1])
+    };
     let mut unknown = vec![Some(ANY_MOVE); at.len()];
     unknown[0] = None;
     TaskModel {
@@ -173,4 +192,67 @@ pub fn task(env: &RobotEnv) -> TaskModel {
         gamma: s.gamma,
         efe: s.efe,
     }
+}
+
+/// The pairwise joint candidates: for each of this robot's candidates, each
+/// follower (a peer that has not announced) takes its best response to it,
+/// scored by G over the pair's modalities with the other followers waiting
+/// (the result modalities are pairwise, so the pair's terms decide); a
+/// response that clashes with this robot, a leader or an earlier
+/// follower's response is passed over. One joint policy per own candidate.
+fn pairwise(env: &RobotEnv, per_robot: &[Vec<Candidate>], c: &[Vec<f64>]) -> Vec<Policy> {
+    let n = per_robot.len();
+    let single = |choice: &[usize]| {
+        joint_policies(&choice.iter().enumerate().map(|(r, &k)| vec![per_robot[r][k].clone()]).collect::<Vec<_>>())
+            .pop()
+    };
+    let free: Vec<usize> = (1..n).filter(|&r| per_robot[r].len() > 1).collect();
+    let waiting: Vec<usize> = per_robot.iter().map(|l| l.len() - 1).collect();
+    let mut g = vec![Vec::new(); n];
+    for &j in &free {
+        let mut pols = Vec::new();
+        for a in 0..per_robot[0].len() {
+            for b in 0..per_robot[j].len() {
+                let mut choice = waiting.clone();
+                choice[0] = a;
+                choice[j] = b;
+                pols.extend(single(&choice));
+            }
+        }
+        let d = Decision {
+            beliefs: env.filters.clone(),
+            c: c.to_vec(),
+            observations: vec![None; env.model.modality_count()],
+            policies: pols,
+            e: Vec::new(),
+            gamma: env.settings.gamma,
+            efe: env.settings.efe,
+        };
+        // a model that cannot score the pair leaves the follower waiting
+        g[j] = env.model.infer_policies(&d).map(|r| r.g).unwrap_or_default();
+    }
+    let cells = |r: usize, k: usize| &per_robot[r][k].cells[..];
+    let mut out = Vec::new();
+    for a in 0..per_robot[0].len() {
+        let mut choice = waiting.clone();
+        choice[0] = a;
+        let mut taken: Vec<usize> = (0..n).filter(|r| !free.contains(r)).collect();
+        if taken.iter().any(|&r| r > 0 && clash(cells(0, a), cells(r, 0))) {
+            continue;
+        }
+        for &j in &free {
+            let m = per_robot[j].len();
+            let mut order: Vec<usize> = (0..m).collect();
+            order.sort_by(|&x, &y| {
+                let gx = g[j].get(a * m + x).copied().unwrap_or(f64::INFINITY);
+                let gy = g[j].get(a * m + y).copied().unwrap_or(f64::INFINITY);
+                gx.total_cmp(&gy)
+            });
+            let fits = |b: usize| taken.iter().all(|&r| !clash(cells(r, choice[r]), cells(j, b)));
+            choice[j] = order.into_iter().find(|&b| fits(b)).unwrap_or(m - 1);
+            taken.push(j);
+        }
+        out.extend(single(&choice));
+    }
+    out
 }
