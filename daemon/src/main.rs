@@ -7,6 +7,7 @@ use clap::{Parser, Subcommand};
 
 mod error;
 mod infer;
+mod report;
 mod sim;
 mod tree;
 

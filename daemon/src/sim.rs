@@ -28,6 +28,10 @@ pub struct Args {
     /// Print one JSON object: success, makespan, violations, robots, decisions.
     #[arg(long)]
     json: bool,
+    /// Also write a report into this folder: index.html, trajectory.svg,
+    /// battery.svg, one Q(pi) chart per decision and trace.jsonl.
+    #[arg(long)]
+    report: Option<PathBuf>,
 }
 
 /// Reads a file named relative to the scenario's folder.
@@ -72,6 +76,10 @@ pub fn run(args: &Args) -> Result<ExitCode> {
         Err(SetupError::Tree(e)) => return Err(BadInput(e.to_string()).into()),
         Err(SetupError::Model(e)) => return Err(anyhow!("{name}: {e}")),
     };
+    if let Some(dir) = &args.report {
+        crate::report::write(dir, &scenario, &r)?;
+        eprintln!("report: {}", dir.join("index.html").display());
+    }
     let mut out = std::io::stdout().lock();
     if args.json {
         let robots: Map<String, Value> = r
