@@ -8,6 +8,7 @@ use clap::{Parser, Subcommand};
 mod bench;
 mod error;
 mod infer;
+mod report;
 mod sim;
 mod tree;
 

@@ -34,6 +34,10 @@ pub struct Args {
     /// Print one JSON object: success, makespan, violations, robots, decisions.
     #[arg(long)]
     json: bool,
+    /// Also write a report into this folder: index.html, trajectory.svg,
+    /// battery.svg, one Q(pi) chart per decision and trace.jsonl.
+    #[arg(long)]
+    report: Option<PathBuf>,
 }
 
 /// The scenario's two trees (`[trees]`).
@@ -186,6 +190,12 @@ pub fn run(args: &Args) -> Result<ExitCode> {
         for line in &r.log {
             writeln!(out, "  log: {line}")?;
         }
+    }
+    // after the summary, so that a report that cannot be written loses nothing
+    if let Some(dir) = &args.report {
+        drop(out);
+        crate::report::write(dir, &scenario, &r)?;
+        eprintln!("report: {}", dir.join("index.html").display());
     }
     Ok(if r.success { ExitCode::SUCCESS } else { ExitCode::from(1) })
 }
