@@ -11,7 +11,32 @@ use super::{outcome_name, svg, truncate};
 /// Most bars in one chart; beyond, the largest Q (and the chosen policy).
 pub(super) const MAX_BARS: usize = 24;
 /// Longest label drawn, in characters.
-const MAX_LABEL: usize = 22;
+const MAX_LABEL: usize = 30;
+
+/// A navigation policy's name in short: `via p4 goal p26 | goal p24 path 1
+/// (announced)` reads `p4>p26 | p24#1*`; other names stay as they are.
+pub(super) fn short(name: &str) -> String {
+    name.split(" | ")
+        .map(|part| {
+            let announced = part.ends_with(" (announced)");
+            let part = part.trim_end_matches(" (announced)");
+            let words: Vec<&str> = part.split(' ').collect();
+            let s = match words.as_slice() {
+                ["via", w, "goal", g] => format!("{w}>{g}"),
+                ["goal", g, "path", "0"] => g.to_string(),
+                ["goal", g, "path", n] => format!("{g}#{n}"),
+                ["goal", g, "path", n, "wait", d] => format!("{g}#{n}+{d}w"),
+                _ => part.to_string(),
+            };
+            if announced {
+                format!("{s}*")
+            } else {
+                s
+            }
+        })
+        .collect::<Vec<_>>()
+        .join(" | ")
+}
 
 const BAR: RGBColor = RGBColor(0x9b, 0xb4, 0xcc);
 const CHOSEN: RGBColor = RGBColor(0xd6, 0x27, 0x28);
@@ -46,11 +71,11 @@ pub(super) fn chart(robot: &str, step: u64, t: &DecisionTrace) -> Result<String>
     let (bars, total) = bars(t);
     let m = bars.len();
     let p = bars.iter().find(|b| b.2).map_or(0.0, |b| b.1);
-    let mut title = format!("{robot} step {step} {}: {} P={p:.3}", t.task, truncate(&t.chosen, 24));
+    let mut title = format!("{robot} step {step} {}: {} P={p:.3}", t.task, truncate(&short(&t.chosen), 40));
     if total > m {
         title.push_str(&format!(" (top {m} of {total})"));
     }
-    let labels: Vec<String> = bars.iter().map(|b| truncate(&b.0, MAX_LABEL)).collect();
+    let labels: Vec<String> = bars.iter().map(|b| truncate(&short(&b.0), MAX_LABEL)).collect();
     let longest = labels.iter().map(|l| l.chars().count()).max().unwrap_or(1);
     // upright labels while they fit under their bar, else read bottom-up
     let width = (90 + 36 * m as u32).max(480).max(40 + 9 * title.chars().count() as u32);
@@ -125,6 +150,13 @@ pub(super) fn chart(robot: &str, step: u64, t: &DecisionTrace) -> Result<String>
 mod tests {
     use super::super::tests::dummy;
     use super::*;
+
+    #[test]
+    fn navigation_names_are_shortened() {
+        assert_eq!(short("via p4 goal p26 | goal p24 path 1 (announced) | wait"), "p4>p26 | p24#1* | wait");
+        assert_eq!(short("goal p24 path 0 wait 2"), "p24#0+2w");
+        assert_eq!(short("pi3 (moveTo,idle)"), "pi3 (moveTo,idle)");
+    }
 
     #[test]
     fn many_candidates_keep_the_largest_and_the_chosen() {
