@@ -68,13 +68,25 @@ fn connected(grid: &Grid, cells: &[usize]) -> bool {
     cells.iter().skip(1).all(|&c| shortest_path(grid, cells[0], c).is_some())
 }
 
+/// What happens during an instance.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Events {
+    /// The obstacle and the battery drop.
+    All,
+    /// The obstacle only.
+    Obstacle,
+    /// Nothing: coordination alone.
+    None,
+}
+
 /// A random instance: `robots` robots and as many goals on distinct free
 /// cells of the largest connected part of `grid`; every robot's charger
 /// is its start; before step [`OBSTACLE_STEP`] an obstacle appears on the
 /// middle of robot 0's shortest path to its nearest goal (when that keeps
 /// the cells connected); before step [`BATTERY_STEP`] the last robot's
 /// battery drops below its threshold. `None` when the map is too small.
-pub fn instance(name: &str, grid: &Grid, robots: usize, seed: u64) -> Option<Scenario> {
+/// The same seed gives the same robots and goals whatever `events` is.
+pub fn instance(name: &str, grid: &Grid, robots: usize, seed: u64, events_kind: Events) -> Option<Scenario> {
     let mut rng = ChaCha8Rng::seed_from_u64(seed);
     let mut free = largest_component(grid);
     if free.len() < 2 * robots + 1 || robots == 0 {
@@ -88,7 +100,11 @@ pub fn instance(name: &str, grid: &Grid, robots: usize, seed: u64) -> Option<Sce
     let starts = free[..robots].to_vec();
     let goals = free[robots..2 * robots].to_vec();
     let mut events = Vec::new();
-    let nearest = goals.iter().filter_map(|&g| shortest_path(grid, starts[0], g)).min_by_key(Vec::len);
+    let nearest = goals
+        .iter()
+        .filter_map(|&g| shortest_path(grid, starts[0], g))
+        .min_by_key(Vec::len)
+        .filter(|_| events_kind != Events::None);
     if let Some(path) = nearest.filter(|p| p.len() > 4) {
         let cell = path[path.len() / 2];
         let mut blocked = grid.clone();
@@ -98,7 +114,9 @@ pub fn instance(name: &str, grid: &Grid, robots: usize, seed: u64) -> Option<Sce
             events.push((Trigger::AtStep(OBSTACLE_STEP), Event::AddObstacle(cell)));
         }
     }
-    events.push((Trigger::AtStep(BATTERY_STEP), Event::SetBattery(robots - 1, 15.0)));
+    if events_kind == Events::All {
+        events.push((Trigger::AtStep(BATTERY_STEP), Event::SetBattery(robots - 1, 15.0)));
+    }
     let longest = starts
         .iter()
         .flat_map(|&s| goals.iter().filter_map(move |&g| shortest_path(grid, s, g)))
@@ -232,8 +250,8 @@ mod tests {
     #[test]
     fn instances_are_seeded_and_the_centralized_controller_solves_them() {
         let g = generate(16, 16, MapStyle::Random(0.1), 3);
-        let a = instance("random-16-16", &g, 4, 7).unwrap();
-        let b = instance("random-16-16", &g, 4, 7).unwrap();
+        let a = instance("random-16-16", &g, 4, 7, Events::All).unwrap();
+        let b = instance("random-16-16", &g, 4, 7, Events::All).unwrap();
         assert_eq!(a.goals, b.goals);
         assert_eq!(a.robots, b.robots);
         assert!(a.events.iter().any(|(_, e)| matches!(e, Event::SetBattery(3, _))));
@@ -244,6 +262,9 @@ mod tests {
         let starts: Vec<usize> = a.robots.iter().map(|r| r.start).collect();
         let plain = crate::plan::centralized(&g, &starts, &a.goals, 200).unwrap();
         assert!(o.makespan as usize >= plain.makespan, "{} vs {}", o.makespan, plain.makespan);
-        assert!(instance("tiny", &Grid::empty(2, 2), 3, 0).is_none());
+        assert!(instance("tiny", &Grid::empty(2, 2), 3, 0, Events::All).is_none());
+        let quiet = instance("random-16-16", &g, 4, 7, Events::None).unwrap();
+        assert!(quiet.events.is_empty());
+        assert_eq!(quiet.goals, a.goals, "the same robots and goals");
     }
 }

@@ -9,7 +9,7 @@ use std::process::ExitCode;
 
 use anyhow::Result;
 use iibt::bt::Forest;
-use iibt::coord::{instance, run_central, run_trees, Outcome};
+use iibt::coord::{instance, run_central, run_trees, Events, Outcome};
 use iibt::robot::SetupError;
 use iibt::world::WorldEvent;
 use iibt::world::{generate, Grid, MapStyle};
@@ -41,8 +41,14 @@ enum Command {
         /// Folder of MovingAI maps with empty-8-8.map, random-32-32-10.map and
         /// room-32-32-4.map (default ../shared/data/maps when it exists, else
         /// the generator's maps of the same styles).
-        #[arg(long)]
+        #[arg(long, conflicts_with = "generate")]
         maps: Option<PathBuf>,
+        /// Use the generator's maps even where the MovingAI files exist.
+        #[arg(long)]
+        generate: bool,
+        /// Only these maps (empty-8-8, random-32-32-10, room-32-32-4).
+        #[arg(long = "map")]
+        only: Vec<String>,
         /// Team sizes.
         #[arg(long, value_delimiter = ',', default_values_t = [3, 5, 8, 10])]
         robots: Vec<usize>,
@@ -52,21 +58,36 @@ enum Command {
         /// Seed of the first instance.
         #[arg(long, default_value_t = 0)]
         seed: u64,
+        /// What happens during a run: the obstacle and the battery drop,
+        /// the obstacle only, or nothing (coordination alone).
+        #[arg(long, value_enum, default_value_t = EventsArg::All)]
+        events: EventsArg,
         /// Print one JSON object per row.
         #[arg(long)]
         json: bool,
     },
 }
 
+#[derive(clap::ValueEnum, Clone, Copy, Debug, PartialEq, Eq)]
+enum EventsArg {
+    All,
+    Obstacle,
+    None,
+}
+
 /// The benchmark's maps: name and grid.
-fn maps(dir: Option<&Path>) -> Result<(Vec<(String, Grid)>, String)> {
-    let styles = [
+fn maps(dir: Option<&Path>, generate_only: bool, only: &[String]) -> Result<(Vec<(String, Grid)>, String)> {
+    let all = [
         ("empty-8-8", 8, MapStyle::Empty),
         ("random-32-32-10", 32, MapStyle::Random(0.10)),
         ("room-32-32-4", 32, MapStyle::Rooms(4)),
     ];
+    if let Some(bad) = only.iter().find(|m| !all.iter().any(|(n, _, _)| n == m)) {
+        return Err(BadInput(format!("--map {bad}: expected empty-8-8, random-32-32-10 or room-32-32-4")).into());
+    }
+    let styles: Vec<_> = all.into_iter().filter(|(n, _, _)| only.is_empty() || only.iter().any(|m| m == n)).collect();
     let default = Path::new("../shared/data/maps");
-    let dir = dir.or_else(|| default.join("empty-8-8.map").exists().then_some(default));
+    let dir = dir.or_else(|| (!generate_only && default.join("empty-8-8.map").exists()).then_some(default));
     let mut out = Vec::new();
     let source = match dir {
         Some(d) => {
@@ -115,11 +136,16 @@ impl Tally {
 
 /// Runs `iibt bench`.
 pub fn run(args: &Args) -> Result<ExitCode> {
-    let Command::Coord { maps: dir, robots, instances, seed, json } = &args.command;
+    let Command::Coord { maps: dir, generate, only, robots, instances, seed, events, json } = &args.command;
+    let events = match events {
+        EventsArg::All => Events::All,
+        EventsArg::Obstacle => Events::Obstacle,
+        EventsArg::None => Events::None,
+    };
     if robots.contains(&0) || *instances == 0 {
         return Err(BadInput("--robots and --instances must be at least 1".into()).into());
     }
-    let (maps, source) = maps(dir.as_deref())?;
+    let (maps, source) = maps(dir.as_deref(), *generate, only)?;
     let iibt = forest(IIBT_TREE, "factory-iibt.xml")?;
     let traditional = forest(TRADITIONAL_TREE, "navigation-traditional.xml")?;
     let total = maps.len() as u64 * robots.len() as u64 * instances;
@@ -132,12 +158,16 @@ pub fn run(args: &Args) -> Result<ExitCode> {
     let mut out = std::io::stdout().lock();
     if !json {
         writeln!(out, "coordination on {source}; {instances} instances per row, seeds {seed}..")?;
-        writeln!(
-            out,
-            "events: an obstacle before step {} on a robot's way, a battery drop before step {}",
-            iibt::coord::OBSTACLE_STEP,
-            iibt::coord::BATTERY_STEP
-        )?;
+        let what = match events {
+            Events::All => format!(
+                "an obstacle before step {} on a robot's way, a battery drop before step {}",
+                iibt::coord::OBSTACLE_STEP,
+                iibt::coord::BATTERY_STEP
+            ),
+            Events::Obstacle => format!("an obstacle before step {} on a robot's way", iibt::coord::OBSTACLE_STEP),
+            Events::None => "none".to_string(),
+        };
+        writeln!(out, "events: {what}")?;
         writeln!(out)?;
         writeln!(
             out,
@@ -152,7 +182,7 @@ pub fn run(args: &Args) -> Result<ExitCode> {
             let (mut ra, mut rb) = (Vec::new(), Vec::new());
             for k in 0..*instances {
                 bar.inc(1);
-                let Some(s) = instance(name, grid, n, seed + k) else { continue };
+                let Some(s) = instance(name, grid, n, seed + k, events) else { continue };
                 let setup = |e: SetupError| anyhow::anyhow!("{}: {e}", s.name);
                 let (oa, sa) = run_trees(&s, &iibt).map_err(setup)?;
                 let (ob, sb) = run_trees(&s, &traditional).map_err(setup)?;
@@ -189,7 +219,7 @@ pub fn run(args: &Args) -> Result<ExitCode> {
                 let rate = 100.0 * t.successes as f64 / t.runs as f64;
                 if *json {
                     let row = json!({
-                        "map": name, "robots": n, "method": method, "runs": t.runs,
+                        "map": name, "robots": n, "method": method, "runs": t.runs, "events": format!("{events:?}"),
                         "success_rate": rate / 100.0, "mean_makespan": mean_u(&t.makespans),
                         "makespan_ratio": ratio, "violations": t.violations, "compared": ra.len(),
                     });

@@ -130,7 +130,9 @@ fn move_to_charger(ctx: &mut Ctx<'_>) -> Status {
     if env.here() == charger {
         env.act(Action::Charge);
     } else {
-        let m = env.step_towards(charger).unwrap_or(Move::Wait);
+        // the team waits for it: it goes around them, and waits where it
+        // cannot (a robot on its way never moves out of it)
+        let m = env.step_towards(charger).filter(|&m| env.free_move(m)).unwrap_or(Move::Wait);
         env.act(Action::Move(m));
     }
     Status::Running

@@ -119,19 +119,13 @@ pub fn task(env: &RobotEnv) -> TaskModel {
     }
     // this robot's first move must be safe beyond the estimates: no leader
     // may be about to enter that cell (its filter moved by its announced
-    // move) and no peer that stays put (stopped, away, silent) may be
-    // there; the joint candidates' clash test only sees the most probable
-    // cells
+    // move) and no robot may stand there now (a follower that cannot get
+    // out of the way would make the move fail); the joint candidates'
+    // clash test only sees the most probable cells
     let here = at[0];
-    let silent: Vec<usize> = (1..at.len())
-        .filter(|&k| {
-            let id = &env.team()[k];
-            env.has_stopped(id) || env.intention_of(id).is_none() && id < me
-        })
-        .collect();
     per_robot[0].retain(|cand| {
         let next = cand.cells.get(1).copied().unwrap_or(here);
-        next == here || !env.reserved(next) && !silent.iter().any(|&k| env.filters[k][next] > super::env::RISK)
+        next == here || !env.reserved(next) && !env.occupied(next)
     });
     // the waypoints' preferences on each robot's position modality
     let mut c = env.base_c.clone();

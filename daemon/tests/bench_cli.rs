@@ -1,0 +1,70 @@
+//! `iibt bench coord` end to end on small instances: every method reports
+//! a row, the centralized controller and the IIBT trees solve them, and bad
+//! flags exit 2.
+
+use std::path::Path;
+use std::process::{Command, Output};
+
+fn iibt(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_iibt")).args(args).output().unwrap()
+}
+
+fn rows(out: &Output) -> Vec<serde_json::Value> {
+    String::from_utf8_lossy(&out.stdout).lines().map(|l| serde_json::from_str(l).unwrap()).collect()
+}
+
+#[test]
+fn generated_empty_map_three_robots() {
+    let out =
+        iibt(&["bench", "coord", "--generate", "--map", "empty-8-8", "--robots", "3", "--instances", "2", "--json"]);
+    assert_eq!(out.status.code(), Some(0), "{}", String::from_utf8_lossy(&out.stderr));
+    let rows = rows(&out);
+    let methods: Vec<&str> = rows.iter().map(|r| r["method"].as_str().unwrap()).collect();
+    assert_eq!(methods, ["IIBT", "traditional", "centralized"]);
+    for r in &rows {
+        assert_eq!(r["runs"], 2);
+        assert_eq!(r["violations"], 0, "{r}");
+        assert_eq!(r["success_rate"], 1.0, "{r}");
+        assert!(r["mean_makespan"].as_f64().unwrap() > 0.0);
+    }
+    assert!(rows[0]["makespan_ratio"].as_f64().unwrap() >= 1.0, "no one beats the centralized controller here");
+}
+
+#[test]
+fn the_movingai_maps_load_when_present() {
+    let maps = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../shared/data/maps");
+    if !maps.join("empty-8-8.map").exists() {
+        eprintln!("SKIPPED: {} is absent (the MovingAI maps are not part of the project)", maps.display());
+        return;
+    }
+    let out = iibt(&[
+        "bench",
+        "coord",
+        "--maps",
+        maps.to_str().unwrap(),
+        "--map",
+        "empty-8-8",
+        "--robots",
+        "3",
+        "--instances",
+        "1",
+        "--events",
+        "none",
+    ]);
+    assert_eq!(out.status.code(), Some(0), "{}", String::from_utf8_lossy(&out.stderr));
+    let text = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        text.contains("MovingAI maps from") && text.contains("| empty-8-8 | 3 | centralized | 100% (1/1)"),
+        "{text}"
+    );
+}
+
+#[test]
+fn bad_flags_exit_2() {
+    let out = iibt(&["bench", "coord", "--map", "nowhere-1-1"]);
+    assert_eq!(out.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("--map nowhere-1-1"));
+    let out = iibt(&["bench", "coord", "--maps", "/nonexistent", "--map", "empty-8-8"]);
+    assert_eq!(out.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("/nonexistent/empty-8-8.map"));
+}
