@@ -57,6 +57,8 @@ pub struct SimResult {
     pub traces: Vec<(String, u64, crate::node::DecisionTrace)>,
     /// Intentions delivered.
     pub messages: u64,
+    /// Robot ticks (one per robot per step until its tree is done).
+    pub ticks: u64,
     /// What the world did, with the step (events applied, actions rejected,
     /// batteries low, waypoints reached).
     pub events: Vec<(u64, WorldEvent)>,
@@ -186,6 +188,7 @@ impl<'a> Sim<'a> {
         let mut observations: Vec<_> = (0..robots.len()).map(|i| world.observe(i)).collect();
         let (mut decisions, mut traces, mut log) = (Vec::new(), Vec::new(), Vec::new());
         let mut messages = 0;
+        let mut ticks = 0;
         let mut events = Vec::new();
         let mut makespan = 0;
         let mut bus = Bus::new(scenario);
@@ -244,6 +247,7 @@ impl<'a> Sim<'a> {
                     .collect();
                 robots[i].handle_alive(&alive);
                 robots[i].tick(step * scenario.tick_ms);
+                ticks += 1;
                 actions[i] = robots[i].poll_action();
                 while let Some(t) = robots[i].poll_trace() {
                     let p = t
@@ -314,6 +318,7 @@ impl<'a> Sim<'a> {
             decisions,
             traces,
             messages,
+            ticks,
             events,
             log,
         }

@@ -86,6 +86,8 @@ pub struct RobotEnv {
     pub(super) current_task: String,
     /// Where the manipulation task's moveTo executed last tick is going.
     pub(super) walking: Option<usize>,
+    /// Paths planned on the current map, for the navigation task.
+    pub(super) plans: std::cell::RefCell<navigate::PlanCache>,
     /// The goal the traditional tree's SelectGoal chose.
     pub(super) claim: Option<usize>,
     pub(super) out_action: Option<Action>,

@@ -241,6 +241,7 @@ impl Robot {
             manip,
             current_task: String::new(),
             walking: None,
+            plans: Default::default(),
             likelihoods,
             settings: Settings {
                 k: scenario.k,

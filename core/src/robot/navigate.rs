@@ -3,6 +3,8 @@
 //! announced plans held fixed, clash-free joint policies, C with the
 //! robot's remaining waypoints, and pi_stop once the team is home.
 
+use std::collections::HashMap;
+
 use super::env::RobotEnv;
 use crate::infer::{Decision, Policy};
 use crate::node::{Intention, TaskModel};
@@ -20,9 +22,33 @@ const PAIRWISE_ABOVE: usize = 512;
 /// The index of `wait` among a position factor's actions.
 const WAIT: usize = 4;
 
-/// Length in moves of the shortest path, if any.
-fn distance(grid: &Grid, from: usize, to: usize) -> Option<usize> {
-    shortest_path(grid, from, to).map(|p| p.len() - 1)
+/// Paths already planned on the current map: robots that stand still (and
+/// the peers every robot plans for) ask for the same ones tick after tick.
+/// Cleared whenever the blocked cells change.
+#[derive(Debug, Default)]
+pub struct PlanCache {
+    blocked: Vec<usize>,
+    dist: HashMap<(usize, usize), Option<usize>>,
+    cands: HashMap<(usize, usize), Vec<Candidate>>,
+    vias: HashMap<(usize, usize, usize), Vec<Candidate>>,
+}
+
+/// Entries kept at most before the cache starts over.
+const CACHE_LIMIT: usize = 4096;
+
+impl PlanCache {
+    fn sync(&mut self, grid: &Grid) {
+        let blocked: Vec<usize> = (0..grid.cells()).filter(|&p| !grid.is_free(p)).collect();
+        let full = self.dist.len() + self.cands.len() + self.vias.len() > CACHE_LIMIT;
+        if blocked != self.blocked || full {
+            *self = PlanCache { blocked, ..PlanCache::default() };
+        }
+    }
+
+    /// Length in moves of the shortest path, if any.
+    fn distance(&mut self, grid: &Grid, from: usize, to: usize) -> Option<usize> {
+        *self.dist.entry((from, to)).or_insert_with(|| shortest_path(grid, from, to).map(|p| p.len() - 1))
+    }
 }
 
 /// A path of cells padded with waits (or cut) to `horizon` moves.
@@ -86,11 +112,14 @@ pub fn task(env: &RobotEnv) -> TaskModel {
     }
     let grid = &around;
     let waypoints: Vec<Vec<(usize, f64)>> = (0..at.len()).map(|k| env.waypoints_of(k)).collect();
-    let far = |p: usize| goals.iter().filter_map(|&g| distance(grid, p, g)).max();
-    let mut horizon = at.iter().filter_map(|&p| far(p)).max().unwrap_or(1);
+    let mut cache = env.plans.borrow_mut();
+    cache.sync(grid);
+    let far = |cache: &mut PlanCache, p: usize| goals.iter().filter_map(|&g| cache.distance(grid, p, g)).max();
+    let mut horizon = at.iter().filter_map(|&p| far(&mut cache, p)).max().unwrap_or(1);
     for (k, w) in waypoints.iter().enumerate() {
         if let Some(&(w, _)) = w.first() {
-            horizon = horizon.max(distance(grid, at[k], w).unwrap_or(0) + far(w).unwrap_or(0));
+            let to_w = cache.distance(grid, at[k], w).unwrap_or(0);
+            horizon = horizon.max(to_w + far(&mut cache, w).unwrap_or(0));
         }
     }
     let horizon = env.settings.horizon.unwrap_or(horizon).max(1);
@@ -107,13 +136,21 @@ pub fn task(env: &RobotEnv) -> TaskModel {
         } else if let Some(i) = leader {
             announced(grid, at[k], i, horizon).into_iter().collect()
         } else if let Some(&(w, _)) = waypoints[k].first() {
-            let mut v = via(grid, at[k], w, goals, horizon);
+            let mut v =
+                cache.vias.entry((at[k], w, horizon)).or_insert_with(|| via(grid, at[k], w, goals, horizon)).clone();
             v.push(wait());
             v
-        } else if k == 0 {
-            candidates(grid, at[0], goals, s.k, s.max_delay, horizon, &[])
         } else {
-            best_first(candidates(grid, at[k], goals, s.k, s.max_delay, horizon, &[]))
+            let list = cache
+                .cands
+                .entry((at[k], horizon))
+                .or_insert_with(|| candidates(grid, at[k], goals, s.k, s.max_delay, horizon, &[]))
+                .clone();
+            if k == 0 {
+                list
+            } else {
+                best_first(list)
+            }
         };
         per_robot.push(list);
     }

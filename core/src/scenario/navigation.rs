@@ -168,27 +168,34 @@ impl Navigation<'_> {
     }
 }
 
-/// The joint policies of a team: every combination of one candidate per
-/// robot (robot order as the model's factors), over the shortest horizon
-/// among them; named by their candidates' names joined by " | ".
-pub fn joint_policies(per_robot: &[Vec<Candidate>]) -> Vec<Policy> {
+/// The joint policy of one candidate per robot (`idx[r]` of robot r) over
+/// `horizon` steps, named by the candidates' names joined by " | ".
+fn joint(per_robot: &[Vec<Candidate>], idx: &[usize], horizon: usize) -> Policy {
+    let steps = (0..horizon)
+        .map(|t| {
+            idx.iter()
+                .enumerate()
+                .map(|(r, &k)| Move::ALL.iter().position(|&m| m == per_robot[r][k].moves[t]).unwrap_or(4))
+                .collect()
+        })
+        .collect();
+    let name = idx.iter().enumerate().map(|(r, &k)| per_robot[r][k].name.as_str()).collect::<Vec<_>>().join(" | ");
+    Policy { name, steps }
+}
+
+/// Every combination of one candidate per robot, in mixed-radix order (the
+/// last robot's index turning fastest), those `keep` accepts.
+fn combinations(per_robot: &[Vec<Candidate>], mut keep: impl FnMut(&[usize]) -> bool) -> Vec<Policy> {
     let horizon = per_robot.iter().flatten().map(|c| c.moves.len()).min().unwrap_or(0);
     let mut out = Vec::new();
-    let mut idx = vec![0usize; per_robot.len()];
-    if per_robot.iter().any(Vec::is_empty) {
+    if per_robot.is_empty() || per_robot.iter().any(Vec::is_empty) {
         return out;
     }
+    let mut idx = vec![0usize; per_robot.len()];
     loop {
-        let steps = (0..horizon)
-            .map(|t| {
-                idx.iter()
-                    .enumerate()
-                    .map(|(r, &k)| Move::ALL.iter().position(|&m| m == per_robot[r][k].moves[t]).unwrap_or(4))
-                    .collect()
-            })
-            .collect();
-        let name = idx.iter().enumerate().map(|(r, &k)| per_robot[r][k].name.as_str()).collect::<Vec<_>>().join(" | ");
-        out.push(Policy { name, steps });
+        if keep(&idx) {
+            out.push(joint(per_robot, &idx, horizon));
+        }
         let mut r = per_robot.len();
         loop {
             if r == 0 {
@@ -204,6 +211,13 @@ pub fn joint_policies(per_robot: &[Vec<Candidate>]) -> Vec<Policy> {
     }
 }
 
+/// The joint policies of a team: every combination of one candidate per
+/// robot (robot order as the model's factors), over the shortest horizon
+/// among them; named by their candidates' names joined by " | ".
+pub fn joint_policies(per_robot: &[Vec<Candidate>]) -> Vec<Policy> {
+    combinations(per_robot, |_| true)
+}
+
 /// Whether two robots' cell sequences meet: the same cell at a step
 /// (vertex) or a swap between two steps (edge).
 pub fn clash(a: &[usize], b: &[usize]) -> bool {
@@ -213,26 +227,29 @@ pub fn clash(a: &[usize], b: &[usize]) -> bool {
 
 /// Like [`joint_policies`], leaving out every combination in which two
 /// robots clash (over the shortest horizon). Empty when every one does.
+/// The clashes of each pair of candidates are found once.
 pub fn clash_free_joint_policies(per_robot: &[Vec<Candidate>]) -> Vec<Policy> {
-    let all = joint_policies(per_robot);
-    let sizes: Vec<usize> = per_robot.iter().map(Vec::len).collect();
-    let horizon = all.first().map_or(0, |p| p.steps.len());
-    all.into_iter()
-        .enumerate()
-        .filter(|(k, _)| {
-            // recover each robot's candidate from the policy index (mixed radix)
-            let mut rest = *k;
-            let mut idx = vec![0; sizes.len()];
-            for r in (0..sizes.len()).rev() {
-                idx[r] = rest % sizes[r];
-                rest /= sizes[r];
-            }
-            let cells: Vec<&[usize]> =
-                idx.iter().enumerate().map(|(r, &i)| &per_robot[r][i].cells[..=horizon]).collect();
-            !(0..cells.len()).any(|i| (i + 1..cells.len()).any(|j| clash(cells[i], cells[j])))
+    let horizon = per_robot.iter().flatten().map(|c| c.moves.len()).min().unwrap_or(0);
+    let n = per_robot.len();
+    // table[a][b][i][j] for robots a < b: candidate i of a clashes with j of b
+    let table: Vec<Vec<Vec<Vec<bool>>>> = (0..n)
+        .map(|a| {
+            (0..n)
+                .map(|b| {
+                    if b <= a {
+                        return Vec::new();
+                    }
+                    per_robot[a]
+                        .iter()
+                        .map(|x| {
+                            per_robot[b].iter().map(|y| clash(&x.cells[..=horizon], &y.cells[..=horizon])).collect()
+                        })
+                        .collect()
+                })
+                .collect()
         })
-        .map(|(_, p)| p)
-        .collect()
+        .collect();
+    combinations(per_robot, |idx| !(0..n).any(|a| (a + 1..n).any(|b| table[a][b][idx[a]][idx[b]])))
 }
 
 /// A belief that is certain of one cell.
