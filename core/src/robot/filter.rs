@@ -9,6 +9,12 @@ use crate::world::{Grid, Move};
 /// stayed).
 const MOVE_SUCCEEDS: f64 = 0.9;
 
+/// Mass of a known move's prediction spread as if the move were unknown:
+/// without it a cell the prediction rules out could never be believed
+/// again, however often the sensor reports it (a robot once sure of the
+/// wrong cell stayed sure of it for a hundred steps).
+const SLACK: f64 = 0.01;
+
 /// What is known of a robot's move since the last observation.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Known {
@@ -27,20 +33,20 @@ pub fn track(grid: &Grid, a: &Tensor, belief: &[f64], known: Known, observed: Op
         if p == 0.0 {
             continue;
         }
-        match known {
+        let spread = match known {
             Known::Move(m) => {
                 let to = grid.step(s, m).filter(|&q| grid.is_free(q)).unwrap_or(s);
-                prior[to] += MOVE_SUCCEEDS * p;
-                prior[s] += (1.0 - MOVE_SUCCEEDS) * p;
+                prior[to] += (1.0 - SLACK) * MOVE_SUCCEEDS * p;
+                prior[s] += (1.0 - SLACK) * (1.0 - MOVE_SUCCEEDS) * p;
+                SLACK * p
             }
-            Known::Unknown => {
-                let near: Vec<usize> = grid.neighbours(s).collect();
-                let share = p / (near.len() + 1) as f64;
-                prior[s] += share;
-                for q in near {
-                    prior[q] += share;
-                }
-            }
+            Known::Unknown => p,
+        };
+        let near: Vec<usize> = grid.neighbours(s).collect();
+        let share = spread / (near.len() + 1) as f64;
+        prior[s] += share;
+        for q in near {
+            prior[q] += share;
         }
     }
     let Some(o) = observed else { return prior };
@@ -79,5 +85,11 @@ mod tests {
         assert!((unknown.iter().sum::<f64>() - 1.0).abs() < 1e-12);
         let stayed = track(&g, &a, &b, Known::Move(Move::Wait), Some(13));
         assert_eq!(argmax(&stayed), 12, "a robot known to wait is not moved by one noisy reading");
+        // but a wrong belief gives way to readings that keep contradicting it
+        let mut wrong = b.clone();
+        for _ in 0..3 {
+            wrong = track(&g, &a, &wrong, Known::Move(Move::Wait), Some(7));
+        }
+        assert_eq!(argmax(&wrong), 7, "three readings of p7 win over certainty of p12");
     }
 }

@@ -75,6 +75,22 @@ fn via(grid: &Grid, at: usize, w: usize, goals: &[usize], horizon: usize) -> Vec
         .collect()
 }
 
+/// For a robot on a goal: step aside to a free neighbour, stay there for
+/// `hold` steps and come back (a robot parked in a corridor otherwise
+/// blocks the others' only way for good).
+fn asides(grid: &Grid, at: usize, horizon: usize) -> Vec<Candidate> {
+    let mut out = Vec::new();
+    for n in grid.neighbours(at) {
+        for hold in [2, 5] {
+            let mut cells = vec![at];
+            cells.extend(std::iter::repeat(n).take(hold));
+            cells.push(at);
+            out.push(padded(grid, format!("aside p{n} {hold}"), cells, horizon));
+        }
+    }
+    out
+}
+
 /// A leader's announced moves for itself, as one candidate from `at`.
 fn announced(grid: &Grid, at: usize, intention: &Intention, horizon: usize) -> Option<Candidate> {
     let k = intention.factors.iter().position(|f| *f == intention.robot)?;
@@ -103,10 +119,17 @@ fn best_first(mut c: Vec<Candidate>) -> Vec<Candidate> {
 pub fn task(env: &RobotEnv) -> TaskModel {
     let goals = env.goals();
     let at = env.estimates();
-    // plan around the robots that stay where they are (their trees done)
+    // plan around the robots that stay where they are: trees done, or
+    // leaders that announced to wait (parked on their goals, say)
     let mut around = env.grid().clone();
+    let me = &env.team()[0];
     for (k, id) in env.team().iter().enumerate().skip(1) {
-        if env.has_stopped(id) && at[k] != at[0] {
+        let parked = id < me
+            && env.intention_of(id).is_some_and(|i| {
+                let f = i.factors.iter().position(|f| f == id);
+                f.is_some_and(|f| i.steps.iter().all(|s| s.get(f).is_some_and(|a| a == "wait")))
+            });
+        if (env.has_stopped(id) || parked) && at[k] != at[0] {
             around.set_blocked(at[k], true);
         }
     }
@@ -124,7 +147,6 @@ pub fn task(env: &RobotEnv) -> TaskModel {
     }
     let horizon = env.settings.horizon.unwrap_or(horizon).max(1);
     let s = &env.settings;
-    let me = &env.team()[0];
     let mut per_robot: Vec<Vec<Candidate>> = Vec::with_capacity(at.len());
     for (k, id) in env.team().iter().enumerate() {
         let wait =
@@ -144,7 +166,15 @@ pub fn task(env: &RobotEnv) -> TaskModel {
             let list = cache
                 .cands
                 .entry((at[k], horizon))
-                .or_insert_with(|| candidates(grid, at[k], goals, s.k, s.max_delay, horizon, &[]))
+                .or_insert_with(|| {
+                    let mut c = candidates(grid, at[k], goals, s.k, s.max_delay, horizon, &[]);
+                    if goals.contains(&at[k]) {
+                        let wait = c.pop();
+                        c.extend(asides(grid, at[k], horizon));
+                        c.extend(wait);
+                    }
+                    c
+                })
                 .clone();
             if k == 0 {
                 list
