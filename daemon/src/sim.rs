@@ -1,5 +1,7 @@
-//! `iibt sim SCENARIO`: the scenario's World and Robots in one process, in
-//! lockstep, deterministic for the seed; a summary or JSON at the end.
+//! `iibt sim [SCENARIO]`: the scenario's World and Robots in one process,
+//! in lockstep, deterministic for the seed; a progress bar, then a summary
+//! or JSON, and a report on request. Without a scenario: the paper's
+//! factory scenario, built in.
 
 use std::io::Write;
 use std::path::{Path, PathBuf};
@@ -19,8 +21,9 @@ use crate::error::{read_input, BadInput};
 /// Arguments of `iibt sim`.
 #[derive(clap::Args, Debug)]
 pub struct Args {
-    /// The scenario file (TOML).
-    scenario: PathBuf,
+    /// The scenario file (TOML); default: the paper's factory scenario
+    /// (scenarios/factory.toml), built in.
+    scenario: Option<PathBuf>,
     /// Seed of the world's sensor noise (default: the scenario's).
     #[arg(long)]
     seed: Option<u64>,
@@ -84,6 +87,48 @@ pub fn describe(e: &WorldEvent, robots: &[String]) -> String {
     }
 }
 
+/// The built-in scenario and the files it names.
+const BUILT_IN: &[(&str, &str)] = &[
+    ("factory.toml", include_str!("../../scenarios/factory.toml")),
+    ("trees/factory-iibt.xml", include_str!("../../scenarios/trees/factory-iibt.xml")),
+    ("trees/navigation-traditional.xml", include_str!("../../scenarios/trees/navigation-traditional.xml")),
+];
+
+/// Where the scenario and the files it names come from.
+enum Source<'a> {
+    /// A file; what it names is relative to its folder.
+    File(&'a Path),
+    /// [`BUILT_IN`].
+    BuiltIn,
+}
+
+impl Source<'_> {
+    /// The scenario's own text and name.
+    fn scenario(&self) -> Result<(String, String)> {
+        match self {
+            Source::File(p) => Ok((p.display().to_string(), read_input(p)?)),
+            Source::BuiltIn => Ok(("factory (built in)".to_string(), BUILT_IN[0].1.to_string())),
+        }
+    }
+
+    /// A file the scenario names (a map, a tree): its display name and text.
+    fn named(&self, name: &str) -> Result<(String, String), String> {
+        match self {
+            Source::File(p) => {
+                let full = beside(p, name);
+                std::fs::read_to_string(&full)
+                    .map(|t| (full.display().to_string(), t))
+                    .map_err(|e| format!("cannot read {}: {e}", full.display()))
+            }
+            Source::BuiltIn => BUILT_IN
+                .iter()
+                .find(|(n, _)| *n == name)
+                .map(|(n, t)| (format!("{n} (built in)"), t.to_string()))
+                .ok_or_else(|| format!("the built-in scenario has no file {name}")),
+        }
+    }
+}
+
 /// Reads a file named relative to the scenario's folder.
 fn beside(scenario: &Path, name: &str) -> PathBuf {
     scenario.parent().unwrap_or(Path::new(".")).join(name)
@@ -91,12 +136,12 @@ fn beside(scenario: &Path, name: &str) -> PathBuf {
 
 /// Runs `iibt sim`.
 pub fn run(args: &Args) -> Result<ExitCode> {
-    let text = read_input(&args.scenario)?;
-    let name = args.scenario.display().to_string();
-    let mut read_map = |m: &str| {
-        let p = beside(&args.scenario, m);
-        std::fs::read_to_string(&p).map_err(|e| format!("cannot read {}: {e}", p.display()))
+    let source = match &args.scenario {
+        Some(p) => Source::File(p),
+        None => Source::BuiltIn,
     };
+    let (name, text) = source.scenario()?;
+    let mut read_map = |m: &str| source.named(m).map(|(_, t)| t);
     let mut scenario = Scenario::parse(&text, &name, &mut read_map).map_err(|e| BadInput(e.to_string()))?;
     if let Some(seed) = args.seed {
         scenario.seed = seed;
@@ -112,20 +157,22 @@ pub fn run(args: &Args) -> Result<ExitCode> {
         TreeKind::Traditional => &scenario.trees.traditional,
     };
     let (tree_name, tree_text) = match (chosen, args.tree) {
-        (Some(t), _) => {
-            let p = beside(&args.scenario, t);
-            (p.display().to_string(), read_input(&p)?)
-        }
+        (Some(t), _) => source.named(t).map_err(BadInput)?,
         (None, TreeKind::Iibt) => ("the built-in navigation tree".to_string(), DEFAULT_TREE.to_string()),
         (None, TreeKind::Traditional) => {
             return Err(BadInput(format!("{name}: [trees] names no traditional tree for --tree traditional")).into())
         }
     };
     let mut include = |path: &str, from: &str| -> Result<(String, String), String> {
-        let full = Path::new(from).parent().unwrap_or(Path::new(".")).join(path);
-        std::fs::read_to_string(&full)
-            .map(|t| (full.display().to_string(), t))
-            .map_err(|e| format!("cannot read {}: {e}", full.display()))
+        match &source {
+            Source::File(_) => {
+                let full = Path::new(from).parent().unwrap_or(Path::new(".")).join(path);
+                std::fs::read_to_string(&full)
+                    .map(|t| (full.display().to_string(), t))
+                    .map_err(|e| format!("cannot read {}: {e}", full.display()))
+            }
+            Source::BuiltIn => source.named(path),
+        }
     };
     let forest = Forest::parse(&tree_text, &tree_name, &mut include).map_err(|e| BadInput(e.to_string()))?;
     let sim = match Sim::new(&scenario, &forest) {

@@ -94,3 +94,13 @@ fn both_trees_of_every_scenario_reach_the_same_outcome() {
         assert!(!outcomes[0]["decisions"].as_array().unwrap().is_empty());
     }
 }
+
+#[test]
+fn without_a_scenario_the_built_in_factory_runs() {
+    let built_in = iibt(&["sim", "--json"]);
+    assert_eq!(built_in.status.code(), Some(0), "{}", String::from_utf8_lossy(&built_in.stderr));
+    let file = iibt(&["sim", &scenario("factory.toml"), "--json"]);
+    assert_eq!(built_in.stdout, file.stdout, "the built-in scenario is scenarios/factory.toml");
+    let traditional = iibt(&["sim", "--tree", "traditional"]);
+    assert_eq!(traditional.status.code(), Some(0));
+}
