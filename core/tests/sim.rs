@@ -73,3 +73,27 @@ fn a_partition_makes_the_team_wait_then_finish() {
         assert!(r.makespan >= 9, "{}", r.makespan);
     }
 }
+
+#[test]
+fn lost_and_late_intentions_cost_time_not_safety() {
+    // a lost or late plan is aged, not trusted as the plan for now: a
+    // follower that lacks its leader's plan keeps clear of every cell the
+    // leader could enter
+    let mut s = scenario("two-robot-goals");
+    s.bus.drop = 0.3;
+    for seed in 0..20 {
+        s.seed = seed;
+        let r = run(&s, &forest()).unwrap();
+        assert_eq!(r.violations, 0, "drop 0.3, seed {seed}: {:?}", r.paths);
+        assert!(r.success, "drop 0.3, seed {seed}: {:?}", r.paths);
+    }
+    s.bus.drop = 0.0;
+    s.bus.delay_steps = 1;
+    let ok = (0..20)
+        .filter(|&seed| {
+            s.seed = seed;
+            run(&s, &forest()).unwrap().success
+        })
+        .count();
+    assert!(ok >= 18, "delay 1: {ok} of 20");
+}

@@ -151,7 +151,7 @@ impl IibtNode {
     /// `unknown_action`; else what the executed joint step assumed.
     fn taken_step<E: IibtEnv>(task: &TaskModel, executed: &[usize], env: &mut E) -> Vec<usize> {
         let m = &task.model;
-        let intentions = env.peer_intentions();
+        let intentions = env.peer_moves();
         (0..m.factor_count())
             .map(|f| {
                 if f == task.own_factor {

@@ -45,8 +45,15 @@ pub trait IibtEnv {
     fn observe(&mut self, task: &str) -> Vec<Option<usize>>;
     /// The truth of an external logical variable (Exist(obstacle), ...).
     fn predicate(&mut self, name: &str) -> Option<bool>;
-    /// The latest intention of each peer (Algorithm 1 lines 8-11, 21-24).
+    /// The latest intention of each peer (Algorithm 1 lines 8-11, 21-24),
+    /// from the step now on.
     fn peer_intentions(&mut self) -> Vec<Intention>;
+    /// The plans the peers followed during the last step, whose first
+    /// steps are the moves the belief update predicts them with (line 6);
+    /// by default the latest intentions.
+    fn peer_moves(&mut self) -> Vec<Intention> {
+        self.peer_intentions()
+    }
     /// countConnectedRobot: peers alive now.
     fn connected_peers(&mut self) -> usize;
     /// N, the team size (this robot included).

@@ -13,6 +13,11 @@ use crate::node::{DecisionTrace, IibtEnv, Intention, TaskModel};
 use crate::plan::shortest_path;
 use crate::world::{Action, Grid, Move, Observation};
 
+/// `i` without its first `age` steps, if any remain.
+pub fn shifted(i: &Intention, age: usize) -> Option<Intention> {
+    (age < i.steps.len()).then(|| Intention { steps: i.steps[age..].to_vec(), ..i.clone() })
+}
+
 /// The probability above which a cell counts as taken by a peer.
 pub const RISK: f64 = 0.05;
 
@@ -69,7 +74,15 @@ pub struct RobotEnv {
     pub(super) pending: Vec<Known>,
     pub(super) obs: Option<Observation>,
     pub(super) now_ms: u64,
-    pub(super) intentions: BTreeMap<String, Intention>,
+    /// Each peer's latest intention and its age: the observations since it
+    /// arrived (0: its plan starts with the move the peer makes now; 1: it
+    /// was last step's plan, which this step continues; lost or late
+    /// messages make it older).
+    pub(super) intentions: BTreeMap<String, (Intention, usize)>,
+    /// The plans that were in force during the last step (each peer's
+    /// latest intention shifted to start at that step), for the IIBT
+    /// nodes' belief update.
+    pub(super) explained: Vec<Intention>,
     /// Peers connected and in the team now (countConnectedRobot).
     pub(super) alive: BTreeSet<String>,
     /// Peers whose trees are done: they stay where they are.
@@ -144,9 +157,16 @@ impl RobotEnv {
         &self.order
     }
 
-    /// The latest intention of a peer.
-    pub fn intention_of(&self, robot: &str) -> Option<&Intention> {
-        self.intentions.get(robot)
+    /// A peer's plan from this step on: its latest intention without the
+    /// steps already past (none when they all are).
+    pub fn intention_of(&self, robot: &str) -> Option<Intention> {
+        let (i, age) = self.intentions.get(robot)?;
+        shifted(i, *age)
+    }
+
+    /// The plans in force now, every peer's.
+    pub fn current_plans(&self) -> Vec<Intention> {
+        self.intentions.keys().filter_map(|id| self.intention_of(id)).collect()
     }
 
     /// Whether a peer is connected and in the team.
@@ -197,19 +217,24 @@ impl RobotEnv {
     /// Whether a leading peer (id before this robot's) plans to enter
     /// `next` this step, or to swap cells with this robot: its filter moved
     /// by its announced move puts more than [`RISK`] on `next` (or on this
-    /// robot's cell while it may stand on `next`).
+    /// robot's cell while it may stand on `next`). A leader in the team
+    /// whose plan for this step did not arrive may go anywhere next to it.
     pub fn reserved(&self, next: usize) -> bool {
         let here = self.here();
         self.order.iter().enumerate().skip(1).filter(|(_, id)| *id < &self.order[0]).any(|(k, id)| {
-            let Some(i) = self.intentions.get(id) else { return false };
-            let m = i
-                .factors
-                .iter()
-                .position(|f| f == id)
-                .and_then(|f| i.steps.first()?.get(f))
-                .and_then(|a| Move::from_name(a))
-                .unwrap_or(Move::Wait);
-            let after = track(&self.grid, &self.likelihoods[k], &self.filters[k], Known::Move(m), None);
+            let known = match self.intention_of(id) {
+                Some(i) => Known::Move(
+                    i.factors
+                        .iter()
+                        .position(|f| f == id)
+                        .and_then(|f| i.steps.first()?.get(f))
+                        .and_then(|a| Move::from_name(a))
+                        .unwrap_or(Move::Wait),
+                ),
+                None if self.alive.contains(id) && !self.stopped.contains(id) => Known::Unknown,
+                None => return false,
+            };
+            let after = track(&self.grid, &self.likelihoods[k], &self.filters[k], known, None);
             after[next] > RISK || (after[here] > RISK && self.filters[k][next] > RISK)
         })
     }
@@ -355,7 +380,11 @@ impl IibtEnv for RobotEnv {
     }
 
     fn peer_intentions(&mut self) -> Vec<Intention> {
-        self.intentions.values().cloned().collect()
+        self.current_plans()
+    }
+
+    fn peer_moves(&mut self) -> Vec<Intention> {
+        self.explained.clone()
     }
 
     fn connected_peers(&mut self) -> usize {

@@ -155,10 +155,15 @@ fn select_goal(ctx: &mut Ctx<'_>) -> Status {
     let at = env.estimates();
     // the goals of the robots before it, and the goals a peer already
     // holds (standing on the goal it claims, or done there)
-    let mut claimed: Vec<usize> =
-        env.intentions.values().filter(|i| i.robot < me && env.alive.contains(&i.robot)).filter_map(claim_of).collect();
+    let mut claimed: Vec<usize> = env
+        .intentions
+        .values()
+        .map(|(i, _)| i)
+        .filter(|i| i.robot < me && env.alive.contains(&i.robot))
+        .filter_map(claim_of)
+        .collect();
     for (k, id) in env.order.iter().enumerate().skip(1) {
-        let holds = env.stopped.contains(id) || env.intentions.get(id).and_then(claim_of) == Some(at[k]);
+        let holds = env.stopped.contains(id) || env.intentions.get(id).and_then(|(i, _)| claim_of(i)) == Some(at[k]);
         if holds && env.goals.contains(&at[k]) {
             claimed.push(at[k]);
         }

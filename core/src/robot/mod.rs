@@ -254,6 +254,7 @@ impl Robot {
             obs: None,
             now_ms: 0,
             intentions: BTreeMap::new(),
+            explained: Vec::new(),
             stopped: BTreeSet::new(),
             power: Power {
                 capacity: me.battery.capacity,
@@ -304,6 +305,12 @@ impl Robot {
         }
         env.power.level = obs.battery;
         env.obs = Some(obs);
+        // a step has passed: every plan is a step older; what was in force
+        // during that step explains this observation
+        env.explained = env.intentions.values().filter_map(|(i, age)| env::shifted(i, *age)).collect();
+        for (_, age) in env.intentions.values_mut() {
+            *age += 1;
+        }
     }
 
     /// A peer's announced policy; its first step is the move it makes now.
@@ -320,7 +327,7 @@ impl Robot {
                 if let Some(m) = first {
                     env.pending[k] = Known::Move(m);
                 }
-                env.intentions.insert(intention.robot.clone(), intention);
+                env.intentions.insert(intention.robot.clone(), (intention, 0));
             }
         }
     }

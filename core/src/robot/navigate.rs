@@ -156,7 +156,7 @@ pub fn task(env: &RobotEnv) -> TaskModel {
         let list = if k > 0 && env.has_stopped(id) {
             vec![wait()]
         } else if let Some(i) = leader {
-            announced(grid, at[k], i, horizon).into_iter().collect()
+            announced(grid, at[k], &i, horizon).into_iter().collect()
         } else if let Some(&(w, _)) = waypoints[k].first() {
             let mut v =
                 cache.vias.entry((at[k], w, horizon)).or_insert_with(|| via(grid, at[k], w, goals, horizon)).clone();
