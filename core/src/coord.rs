@@ -164,18 +164,7 @@ pub fn run_trees(s: &Scenario, forest: &Forest) -> Result<(Outcome, crate::sim::
 
 /// Runs the instance with the centralized controller.
 pub fn run_central(s: &Scenario) -> Outcome {
-    let robots: Vec<WorldRobot> = s
-        .robots
-        .iter()
-        .map(|r| WorldRobot {
-            id: r.id.clone(),
-            at: r.start,
-            battery: r.battery.clone(),
-            charger: r.charger,
-            holding: None,
-            waypoints: Vec::new(),
-        })
-        .collect();
+    let robots: Vec<WorldRobot> = s.robots.iter().map(RobotSpec::world_robot).collect();
     let n = robots.len();
     let mut world = World::new(s.grid.clone(), robots, Vec::new(), Vec::new(), s.sensors, s.seed);
     let mut charging = vec![false; n];

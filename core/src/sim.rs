@@ -14,8 +14,8 @@ use rand_chacha::ChaCha8Rng;
 use crate::bt::Forest;
 use crate::node::Intention;
 use crate::robot::{Robot, SetupError};
-use crate::scenario::{Scenario, TaskKind, Trigger};
-use crate::world::{Place, Robot as WorldRobot, World, WorldEvent};
+use crate::scenario::{RobotSpec, Scenario, TaskKind, Trigger};
+use crate::world::{Place, World, WorldEvent};
 
 /// One decision of one robot.
 #[derive(Clone, Debug, PartialEq)]
@@ -139,18 +139,7 @@ pub struct Sim<'a> {
 impl<'a> Sim<'a> {
     /// Builds the world and a Robot per robot of the scenario.
     pub fn new(scenario: &'a Scenario, forest: &Forest) -> Result<Sim<'a>, SetupError> {
-        let world_robots = scenario
-            .robots
-            .iter()
-            .map(|r| WorldRobot {
-                id: r.id.clone(),
-                at: r.start,
-                battery: r.battery.clone(),
-                charger: r.charger,
-                holding: None,
-                waypoints: r.waypoints.iter().map(|&(c, _)| c).collect(),
-            })
-            .collect();
+        let world_robots = scenario.robots.iter().map(RobotSpec::world_robot).collect();
         // the simulator runs the timeline itself, before the robots decide
         let world = World::new(
             scenario.grid.clone(),

@@ -175,3 +175,11 @@ fn the_benchmark_maps_parse() {
     }
     assert!(n >= 8, "found {n} maps");
 }
+
+#[test]
+fn events_are_told_in_words_with_robot_ids() {
+    let robots = ["r1".to_string(), "r2".to_string()];
+    assert_eq!(WorldEvent::BatteryLow(1).describe(&robots), "r2's battery is low");
+    assert_eq!(WorldEvent::Applied(Event::AddObstacle(30)).describe(&robots), "obstacle added at p30");
+    assert_eq!(WorldEvent::Rejected(7, Violation::Vertex).describe(&robots), "robot 7's action rejected: Vertex");
+}

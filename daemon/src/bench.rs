@@ -16,8 +16,6 @@ use iibt::world::{generate, Grid, MapStyle};
 use indicatif::{ProgressBar, ProgressStyle};
 use serde_json::json;
 
-use crate::sim::describe;
-
 use crate::error::{read_input, BadInput};
 
 /// The IIBT tree of every robot: battery branch and one IIBT node.
@@ -192,7 +190,7 @@ pub fn run(args: &Args) -> Result<ExitCode> {
                             .events
                             .iter()
                             .filter(|(_, e)| matches!(e, WorldEvent::Rejected(..)))
-                            .map(|(t, e)| format!("step {t}: {}", describe(e, &r.robots)))
+                            .map(|(t, e)| format!("step {t}: {}", e.describe(&r.robots)))
                             .collect();
                         bar.suspend(|| {
                             eprintln!("{} with {method}: failed in {} steps; {}", s.name, o.makespan, what.join(", "))

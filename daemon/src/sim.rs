@@ -12,7 +12,6 @@ use iibt::bt::Forest;
 use iibt::robot::{SetupError, DEFAULT_TREE};
 use iibt::scenario::Scenario;
 use iibt::sim::{Sim, SimResult};
-use iibt::world::{Event, WorldEvent};
 use indicatif::{ProgressBar, ProgressStyle};
 use serde_json::{json, Map, Value};
 
@@ -70,21 +69,6 @@ pub fn replans(r: &SimResult) -> usize {
         }
     }
     n
-}
-
-/// A world event in words.
-pub fn describe(e: &WorldEvent, robots: &[String]) -> String {
-    let id = |i: &usize| robots.get(*i).map_or_else(|| format!("robot {i}"), Clone::clone);
-    match e {
-        WorldEvent::Applied(Event::AddObstacle(p)) => format!("obstacle added at p{p}"),
-        WorldEvent::Applied(Event::RemoveObstacle(p)) => format!("obstacle removed at p{p}"),
-        WorldEvent::Applied(Event::SetBattery(i, l)) => format!("{} battery set to {l}", id(i)),
-        WorldEvent::Applied(Event::AddWaypoint(i, p)) => format!("{} waypoint added at p{p}", id(i)),
-        WorldEvent::Applied(Event::MoveObject(o, p)) => format!("{o} moved to p{p}"),
-        WorldEvent::Rejected(i, v) => format!("{} action rejected: {v:?}", id(i)),
-        WorldEvent::BatteryLow(i) => format!("{} battery low", id(i)),
-        WorldEvent::Waypoint(i, p) => format!("{} reached waypoint p{p}", id(i)),
-    }
 }
 
 /// The built-in scenario and the files it names.
@@ -214,7 +198,7 @@ pub fn run(args: &Args) -> Result<ExitCode> {
             "decisions": decisions,
             "messages": r.messages,
             "replans": replans,
-            "events": r.events.iter().map(|(step, e)| json!({"step": step, "event": describe(e, &r.robots)})).collect::<Vec<_>>(),
+            "events": r.events.iter().map(|(step, e)| json!({"step": step, "event": e.describe(&r.robots)})).collect::<Vec<_>>(),
             "log": r.log,
         });
         writeln!(out, "{v}")?;

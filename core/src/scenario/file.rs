@@ -270,6 +270,20 @@ pub struct RobotSpec {
     pub waypoints: Vec<(usize, f64)>,
 }
 
+impl RobotSpec {
+    /// The robot as the world holds it at the start.
+    pub fn world_robot(&self) -> crate::world::Robot {
+        crate::world::Robot {
+            id: self.id.clone(),
+            at: self.start,
+            battery: self.battery.clone(),
+            charger: self.charger,
+            holding: None,
+            waypoints: self.waypoints.iter().map(|&(c, _)| c).collect(),
+        }
+    }
+}
+
 /// When a timeline event happens.
 #[derive(Clone, Debug, PartialEq, Eq)]
 pub enum Trigger {

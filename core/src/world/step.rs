@@ -127,6 +127,23 @@ pub enum WorldEvent {
     Waypoint(usize, usize),
 }
 
+impl WorldEvent {
+    /// The event in words, robots named by `robots` (their ids by index).
+    pub fn describe(&self, robots: &[String]) -> String {
+        let id = |i: &usize| robots.get(*i).cloned().unwrap_or_else(|| format!("robot {i}"));
+        match self {
+            WorldEvent::Applied(Event::AddObstacle(p)) => format!("obstacle added at p{p}"),
+            WorldEvent::Applied(Event::RemoveObstacle(p)) => format!("obstacle removed from p{p}"),
+            WorldEvent::Applied(Event::SetBattery(i, level)) => format!("{}'s battery set to {level}", id(i)),
+            WorldEvent::Applied(Event::AddWaypoint(i, p)) => format!("waypoint p{p} added for {}", id(i)),
+            WorldEvent::Applied(Event::MoveObject(name, p)) => format!("object {name} moved to p{p}"),
+            WorldEvent::Rejected(i, v) => format!("{}'s action rejected: {v:?}", id(i)),
+            WorldEvent::BatteryLow(i) => format!("{}'s battery is low", id(i)),
+            WorldEvent::Waypoint(i, p) => format!("{} reached its waypoint p{p}", id(i)),
+        }
+    }
+}
+
 /// Sensor accuracies: the probability that a position is observed as it
 /// is (else a random free neighbour is reported).
 #[derive(Clone, Copy, Debug, PartialEq)]

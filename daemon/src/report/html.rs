@@ -4,7 +4,6 @@ use std::fmt::Write as _;
 
 use iibt::scenario::Scenario;
 use iibt::sim::SimResult;
-use iibt::world::{Event, WorldEvent};
 
 use super::outcome_name;
 
@@ -22,21 +21,6 @@ pub(super) fn escape(text: &str) -> String {
         }
     }
     out
-}
-
-/// What the world did, in words, robots by id.
-fn event_text(ev: &WorldEvent, robots: &[String]) -> String {
-    let id = |i: &usize| robots.get(*i).cloned().unwrap_or_else(|| format!("robot {i}"));
-    match ev {
-        WorldEvent::Applied(Event::AddObstacle(p)) => format!("obstacle added at p{p}"),
-        WorldEvent::Applied(Event::RemoveObstacle(p)) => format!("obstacle removed from p{p}"),
-        WorldEvent::Applied(Event::SetBattery(i, level)) => format!("{}'s battery set to {level}", id(i)),
-        WorldEvent::Applied(Event::AddWaypoint(i, p)) => format!("waypoint p{p} added for {}", id(i)),
-        WorldEvent::Applied(Event::MoveObject(name, p)) => format!("object {name} moved to p{p}"),
-        WorldEvent::Rejected(i, v) => format!("{}'s action rejected: {v:?}", id(i)),
-        WorldEvent::BatteryLow(i) => format!("{}'s battery is low", id(i)),
-        WorldEvent::Waypoint(i, p) => format!("{} reached its waypoint p{p}", id(i)),
-    }
 }
 
 const STYLE: &str = "body{font-family:sans-serif;margin:2em;color:#222;max-width:1400px}\
@@ -88,7 +72,7 @@ pub(super) fn page(scenario: &Scenario, r: &SimResult, q_names: &[String]) -> St
     if !r.log.is_empty() || !r.events.is_empty() {
         h.push_str("<h2>Events and log</h2>\n<ul>\n");
         for (step, ev) in &r.events {
-            let _ = writeln!(h, "<li>step {step}: {}</li>", e(&event_text(ev, &r.robots)));
+            let _ = writeln!(h, "<li>step {step}: {}</li>", e(&ev.describe(&r.robots)));
         }
         for line in &r.log {
             let _ = writeln!(h, "<li>{}</li>", e(line));
@@ -131,13 +115,6 @@ pub(super) fn page(scenario: &Scenario, r: &SimResult, q_names: &[String]) -> St
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    #[test]
-    fn events_name_robots() {
-        let robots = ["r1".to_string(), "r2".to_string()];
-        assert_eq!(event_text(&WorldEvent::BatteryLow(1), &robots), "r2's battery is low");
-        assert_eq!(event_text(&WorldEvent::Applied(Event::AddObstacle(30)), &robots), "obstacle added at p30");
-    }
 
     #[test]
     fn escape_covers_markup_and_quotes() {
