@@ -157,16 +157,16 @@ impl RobotEnv {
         &self.order
     }
 
-    /// A peer's plan from this step on: its latest intention without the
-    /// steps already past (none when they all are).
-    pub fn intention_of(&self, robot: &str) -> Option<Intention> {
+    /// A peer's latest intention and how many of its steps are past (its
+    /// plan from this step on is `steps[age..]`); none when all are.
+    pub fn intention_of(&self, robot: &str) -> Option<(&Intention, usize)> {
         let (i, age) = self.intentions.get(robot)?;
-        shifted(i, *age)
+        (*age < i.steps.len()).then_some((i, *age))
     }
 
     /// The plans in force now, every peer's.
     pub fn current_plans(&self) -> Vec<Intention> {
-        self.intentions.keys().filter_map(|id| self.intention_of(id)).collect()
+        self.intentions.values().filter_map(|(i, age)| shifted(i, *age)).collect()
     }
 
     /// Whether a peer is connected and in the team.
@@ -223,11 +223,11 @@ impl RobotEnv {
         let here = self.here();
         self.order.iter().enumerate().skip(1).filter(|(_, id)| *id < &self.order[0]).any(|(k, id)| {
             let known = match self.intention_of(id) {
-                Some(i) => Known::Move(
+                Some((i, age)) => Known::Move(
                     i.factors
                         .iter()
                         .position(|f| f == id)
-                        .and_then(|f| i.steps.first()?.get(f))
+                        .and_then(|f| i.steps.get(age)?.get(f))
                         .and_then(|a| Move::from_name(a))
                         .unwrap_or(Move::Wait),
                 ),

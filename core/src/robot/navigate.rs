@@ -91,11 +91,27 @@ fn asides(grid: &Grid, at: usize, horizon: usize) -> Vec<Candidate> {
     out
 }
 
-/// A leader's announced moves for itself, as one candidate from `at`.
-fn announced(grid: &Grid, at: usize, intention: &Intention, horizon: usize) -> Option<Candidate> {
+/// Whether robot `k` stands on a goal that lies on another robot's
+/// shortest way to a goal nobody holds (it may have to step aside).
+fn in_the_way(grid: &Grid, at: &[usize], k: usize, goals: &[usize]) -> bool {
+    if !goals.contains(&at[k]) {
+        return false;
+    }
+    let free: Vec<usize> = goals.iter().copied().filter(|g| !at.contains(g)).collect();
+    (0..at.len()).filter(|&j| j != k && !goals.contains(&at[j])).any(|j| {
+        free.iter()
+            .filter_map(|&g| shortest_path(grid, at[j], g))
+            .min_by_key(Vec::len)
+            .is_some_and(|p| p.contains(&at[k]))
+    })
+}
+
+/// A leader's announced moves for itself from step `age` of its plan on
+/// (the steps before are past), as one candidate from `at`.
+fn announced(grid: &Grid, at: usize, intention: &Intention, age: usize, horizon: usize) -> Option<Candidate> {
     let k = intention.factors.iter().position(|f| *f == intention.robot)?;
     let mut cells = vec![at];
-    for s in &intention.steps {
+    for s in intention.steps.get(age..)? {
         let m = Move::from_name(s.get(k)?)?;
         let here = *cells.last()?;
         cells.push(grid.step(here, m).filter(|&q| grid.is_free(q)).unwrap_or(here));
@@ -125,9 +141,9 @@ pub fn task(env: &RobotEnv) -> TaskModel {
     let me = &env.team()[0];
     for (k, id) in env.team().iter().enumerate().skip(1) {
         let parked = id < me
-            && env.intention_of(id).is_some_and(|i| {
+            && env.intention_of(id).is_some_and(|(i, age)| {
                 let f = i.factors.iter().position(|f| f == id);
-                f.is_some_and(|f| i.steps.iter().all(|s| s.get(f).is_some_and(|a| a == "wait")))
+                f.is_some_and(|f| i.steps[age..].iter().all(|s| s.get(f).is_some_and(|a| a == "wait")))
             });
         if (env.has_stopped(id) || parked) && at[k] != at[0] {
             around.set_blocked(at[k], true);
@@ -155,27 +171,24 @@ pub fn task(env: &RobotEnv) -> TaskModel {
         let leader = env.intention_of(id).filter(|_| k > 0 && id < me);
         let list = if k > 0 && env.has_stopped(id) {
             vec![wait()]
-        } else if let Some(i) = leader {
-            announced(grid, at[k], &i, horizon).into_iter().collect()
+        } else if let Some((i, age)) = leader {
+            announced(grid, at[k], i, age, horizon).into_iter().collect()
         } else if let Some(&(w, _)) = waypoints[k].first() {
             let mut v =
                 cache.vias.entry((at[k], w, horizon)).or_insert_with(|| via(grid, at[k], w, goals, horizon)).clone();
             v.push(wait());
             v
         } else {
-            let list = cache
+            let mut list = cache
                 .cands
                 .entry((at[k], horizon))
-                .or_insert_with(|| {
-                    let mut c = candidates(grid, at[k], goals, s.k, s.max_delay, horizon, &[]);
-                    if goals.contains(&at[k]) {
-                        let wait = c.pop();
-                        c.extend(asides(grid, at[k], horizon));
-                        c.extend(wait);
-                    }
-                    c
-                })
+                .or_insert_with(|| candidates(grid, at[k], goals, s.k, s.max_delay, horizon, &[]))
                 .clone();
+            if in_the_way(grid, &at, k, goals) {
+                let wait = list.pop();
+                list.extend(asides(grid, at[k], horizon));
+                list.extend(wait);
+            }
             if k == 0 {
                 list
             } else {
