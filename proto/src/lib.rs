@@ -1,6 +1,6 @@
-//! The IIBT swarm's wire protocol: the envelope every message travels in
-//! (protocol version, sender, sequence number, timestamp), its postcard
-//! codec, and the key expressions of one swarm.
+//! The IIBT swarm's wire protocol: the messages (`messages`), the envelope
+//! every message travels in (protocol version, sender, sequence number,
+//! timestamp), its postcard codec, and the key expressions of one swarm.
 //!
 //! No zenoh and no tokio here: the daemons own the transport. Decoding never
 //! panics; truncated, oversized, garbage or unknown-version input is an
@@ -9,5 +9,6 @@
 
 mod envelope;
 pub mod keys;
+pub mod messages;
 
 pub use envelope::{decode, encode, Envelope, Error, ErrorKind, MAX_MESSAGE_BYTES, PROTOCOL_VERSION};

@@ -1,0 +1,303 @@
+//! The messages of the swarm, each carried in an [`Envelope`](crate::Envelope).
+//! Plain data: cells are indices (`y * width + x`), actions are names, so
+//! that the wire does not change when the engine's types do; the daemons
+//! convert to and from `iibt`'s types at the edge.
+
+use serde::{Deserialize, Serialize};
+
+/// A robot's announced policy (Algorithm 1, line 32), published on
+/// `robot/<id>/intention` every tick it decides.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Intention {
+    /// The announcing robot.
+    pub robot: String,
+    /// The world step it was decided for.
+    pub tick: u64,
+    /// The chosen policy's name.
+    pub policy: String,
+    /// The factor (robot) each action of a step belongs to.
+    pub factors: Vec<String>,
+    /// `steps[t][k]`: the action of `factors[k]` at step t, from `tick` on.
+    pub steps: Vec<Vec<String>>,
+    /// The largest Q(pi) of the decision, `(policy, Q)`, largest first.
+    pub top: Vec<(String, f64)>,
+    /// The goal cell the policy takes this robot to, if any.
+    pub goal: Option<u32>,
+}
+
+/// What a node of the behavior tree returned last.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+pub enum NodeStatus {
+    /// Not ticked (or halted).
+    Idle,
+    /// Running.
+    Running,
+    /// Succeeded.
+    Success,
+    /// Failed.
+    Failure,
+    /// Skipped by a precondition.
+    Skipped,
+}
+
+/// A robot's joint-observation summary, published on `robot/<id>/summary`
+/// each tick: what its peers need to know of it besides its plan.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Summary {
+    /// The robot.
+    pub robot: String,
+    /// The world step.
+    pub tick: u64,
+    /// The cell its own sensor reported.
+    pub observed: u32,
+    /// Its belief of its own cell: the most probable cells and their
+    /// probabilities, most probable first.
+    pub belief: Vec<(u32, f64)>,
+    /// Battery level.
+    pub battery: f64,
+    /// Away charging (out of the team).
+    pub charging: bool,
+    /// The tree's root status.
+    pub status: NodeStatus,
+}
+
+/// A robot's action for the world's next step, sent on
+/// `robot/<id>/action`.
+#[derive(Clone, Debug, PartialEq, Eq, Serialize, Deserialize)]
+pub enum Action {
+    /// `up`, `down`, `left`, `right` or `wait`.
+    Move(String),
+    /// Pick up the named object where it stands.
+    Pick(String),
+    /// Put down what it holds.
+    Place,
+    /// Put what it holds onto the named object.
+    PlaceOn(String),
+    /// Charge at its charger.
+    Charge,
+}
+
+/// The action request: which step it is for, so that the world can drop a
+/// late one.
+#[derive(Clone, Debug, PartialEq, Eq, Serialize, Deserialize)]
+pub struct ActionRequest {
+    /// The robot.
+    pub robot: String,
+    /// The world step it is for.
+    pub tick: u64,
+    /// The action.
+    pub action: Action,
+}
+
+/// Where an object is.
+#[derive(Clone, Debug, PartialEq, Eq, Serialize, Deserialize)]
+pub enum Place {
+    /// On a cell.
+    Cell(u32),
+    /// Held by the robot of this id.
+    Held(String),
+    /// On the named object.
+    On(String),
+}
+
+/// What the world tells one robot after a step, on `world/obs/<id>`.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Observation {
+    /// The world step.
+    pub tick: u64,
+    /// Its own cell, through its own sensor.
+    pub own: u32,
+    /// Each peer's cell through the peer sensor, by id.
+    pub peers: Vec<(String, u32)>,
+    /// Cells blocked by events.
+    pub obstacles: Vec<u32>,
+    /// Battery level.
+    pub battery: f64,
+    /// The object it holds.
+    pub holding: Option<String>,
+    /// Where every object is.
+    pub objects: Vec<(String, Place)>,
+    /// Every robot's remaining waypoints, by id.
+    pub waypoints: Vec<(String, Vec<u32>)>,
+}
+
+/// A change to the world, on its timeline or by command (`world/cmd`).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub enum Command {
+    /// Block a cell.
+    AddObstacle(u32),
+    /// Free a cell.
+    RemoveObstacle(u32),
+    /// Set a robot's battery level.
+    SetBattery {
+        /// The robot.
+        robot: String,
+        /// The level.
+        level: f64,
+    },
+    /// Add a waypoint for a robot.
+    AddWaypoint {
+        /// The robot.
+        robot: String,
+        /// The cell.
+        cell: u32,
+    },
+    /// Stop stepping.
+    Pause,
+    /// Step again.
+    Resume,
+}
+
+/// What the world did, on `world/event`.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct WorldEvent {
+    /// The world step.
+    pub tick: u64,
+    /// In words, as `iibt sim` prints it ("obstacle added at p30").
+    pub text: String,
+    /// The command it applied, if it was one.
+    pub applied: Option<Command>,
+    /// The robot it concerns, if one.
+    pub robot: Option<String>,
+}
+
+/// The reply of `robot/<id>/state`.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct RobotState {
+    /// The robot.
+    pub robot: String,
+    /// The world step of its last tick.
+    pub tick: u64,
+    /// Every node of its tree: path and last status.
+    pub nodes: Vec<(String, NodeStatus)>,
+    /// The preferences C of its last decision, per modality.
+    pub c: Vec<Vec<f64>>,
+    /// Its belief of every robot's cell (most probable cells), by id.
+    pub beliefs: Vec<(String, Vec<(u32, f64)>)>,
+    /// Q(pi) of its last decision, `(policy, Q)`.
+    pub posterior: Vec<(String, f64)>,
+    /// The peers it counts as connected.
+    pub alive: Vec<String>,
+    /// Ticks run.
+    pub ticks: u64,
+    /// Ticks that executed pi_wait.
+    pub waits: u64,
+    /// Messages it could not decode (and dropped).
+    pub decode_errors: u64,
+    /// Its goal, if its plan has one.
+    pub goal: Option<u32>,
+    /// Battery level.
+    pub battery: f64,
+}
+
+/// The reply of `world/state`.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct WorldState {
+    /// Steps done.
+    pub tick: u64,
+    /// Map width.
+    pub width: u32,
+    /// Map height.
+    pub height: u32,
+    /// The map's rows (`.` free, `@` wall), obstacles included.
+    pub rows: Vec<String>,
+    /// Every robot's true cell and battery, by id.
+    pub robots: Vec<(String, u32, f64)>,
+    /// Goal cells.
+    pub goals: Vec<u32>,
+    /// Rejected actions so far.
+    pub violations: u64,
+    /// Stepping paused by command.
+    pub paused: bool,
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::{decode, encode, Envelope, ErrorKind, PROTOCOL_VERSION};
+
+    fn envelope<T>(body: T) -> Envelope<T> {
+        Envelope { version: PROTOCOL_VERSION, sender: "r1".into(), seq: 7, timestamp_ms: 1_000, body }
+    }
+
+    fn roundtrip<T: Serialize + serde::de::DeserializeOwned + PartialEq + std::fmt::Debug + Clone>(body: T) {
+        let bytes = encode(&envelope(body.clone())).unwrap();
+        let back: Envelope<T> = decode(&bytes).unwrap();
+        assert_eq!(back.body, body);
+        // every prefix is truncated, never a panic
+        for n in 0..bytes.len() {
+            assert!(decode::<T>(&bytes[..n]).is_err(), "a prefix of {n} bytes decoded");
+        }
+    }
+
+    #[test]
+    fn every_message_survives_the_wire() {
+        roundtrip(Intention {
+            robot: "r1".into(),
+            tick: 3,
+            policy: "goal p24 path 0 | wait".into(),
+            factors: vec!["r1".into(), "r2".into()],
+            steps: vec![vec!["right".into(), "wait".into()]; 6],
+            top: vec![("a".into(), 0.6), ("b".into(), 0.4)],
+            goal: Some(24),
+        });
+        roundtrip(Summary {
+            robot: "r2".into(),
+            tick: 3,
+            observed: 9,
+            belief: vec![(9, 0.99), (2, 0.01)],
+            battery: 88.0,
+            charging: false,
+            status: NodeStatus::Running,
+        });
+        roundtrip(ActionRequest { robot: "r1".into(), tick: 4, action: Action::PlaceOn("plate".into()) });
+        roundtrip(Observation {
+            tick: 4,
+            own: 29,
+            peers: vec![("r2".into(), 8)],
+            obstacles: vec![30],
+            battery: 15.0,
+            holding: Some("bottle".into()),
+            objects: vec![("bottle".into(), Place::Held("r1".into())), ("plate".into(), Place::Cell(12))],
+            waypoints: vec![("r1".into(), vec![4])],
+        });
+        roundtrip(WorldEvent {
+            tick: 2,
+            text: "obstacle added at p23".into(),
+            applied: Some(Command::AddObstacle(23)),
+            robot: None,
+        });
+        roundtrip(Command::SetBattery { robot: "r3".into(), level: 15.0 });
+        roundtrip(RobotState {
+            robot: "r1".into(),
+            tick: 9,
+            nodes: vec![("Factory/ReactiveSequence".into(), NodeStatus::Running)],
+            c: vec![vec![0.0, 1.0]],
+            beliefs: vec![("r1".into(), vec![(24, 1.0)])],
+            posterior: vec![("wait".into(), 1.0)],
+            alive: vec!["r2".into()],
+            ticks: 9,
+            waits: 2,
+            decode_errors: 1,
+            goal: Some(24),
+            battery: 92.0,
+        });
+        roundtrip(WorldState {
+            tick: 9,
+            width: 2,
+            height: 1,
+            rows: vec![".@".into()],
+            robots: vec![("r1".into(), 0, 100.0)],
+            goals: vec![0],
+            violations: 0,
+            paused: false,
+        });
+    }
+
+    #[test]
+    fn a_message_of_another_type_is_an_error_not_a_panic() {
+        let bytes = encode(&envelope(Command::Pause)).unwrap();
+        let e = decode::<Observation>(&bytes).unwrap_err();
+        assert!(matches!(e.kind(), ErrorKind::Truncated | ErrorKind::Garbage), "{e}");
+    }
+}
