@@ -30,6 +30,14 @@ pub struct Args {
     /// `[inference] gamma`).
     #[arg(long)]
     gamma: Option<f64>,
+    /// Probability that the bus loses an intention (default: the
+    /// scenario's `[bus] drop`).
+    #[arg(long)]
+    drop: Option<f64>,
+    /// Steps an intention takes on the bus (default: the scenario's
+    /// `[bus] delay_steps`).
+    #[arg(long)]
+    delay: Option<u64>,
     /// Which of the scenario's trees every robot runs.
     #[arg(long, value_enum, default_value_t = TreeKind::Iibt)]
     tree: TreeKind,
@@ -135,6 +143,15 @@ pub fn run(args: &Args) -> Result<ExitCode> {
             return Err(BadInput(format!("--gamma is {g}, expected a finite number >= 0")).into());
         }
         scenario.gamma = g;
+    }
+    if let Some(d) = args.drop {
+        if !(0.0..=1.0).contains(&d) {
+            return Err(BadInput(format!("--drop is {d}, expected a probability in [0, 1]")).into());
+        }
+        scenario.bus.drop = d;
+    }
+    if let Some(d) = args.delay {
+        scenario.bus.delay_steps = d;
     }
     let chosen = match args.tree {
         TreeKind::Iibt => &scenario.trees.iibt,

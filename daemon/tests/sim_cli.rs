@@ -104,3 +104,23 @@ fn without_a_scenario_the_built_in_factory_runs() {
     let traditional = iibt(&["sim", "--tree", "traditional"]);
     assert_eq!(traditional.status.code(), Some(0));
 }
+
+#[test]
+fn the_bus_can_lose_and_delay_from_the_command_line() {
+    let lossy = iibt(&["sim", &scenario("two-robot-goals.toml"), "--drop", "0.3", "--json"]);
+    let v: serde_json::Value = serde_json::from_slice(&lossy.stdout).unwrap();
+    let clean = iibt(&["sim", &scenario("two-robot-goals.toml"), "--json"]);
+    let w: serde_json::Value = serde_json::from_slice(&clean.stdout).unwrap();
+    assert!(
+        v["messages"].as_u64() < w["messages"].as_u64(),
+        "fewer intentions delivered: {} vs {}",
+        v["messages"],
+        w["messages"]
+    );
+    assert_eq!(v["violations"], 0);
+    let late = iibt(&["sim", &scenario("two-robot-goals.toml"), "--delay", "1"]);
+    assert!(late.status.code().is_some());
+    let bad = iibt(&["sim", &scenario("two-robot-goals.toml"), "--drop", "2"]);
+    assert_eq!(bad.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&bad.stderr).contains("--drop is 2"));
+}
