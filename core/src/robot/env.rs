@@ -234,7 +234,7 @@ impl RobotEnv {
                 None if self.alive.contains(id) && !self.stopped.contains(id) => Known::Unknown,
                 None => return false,
             };
-            let after = track(&self.grid, &self.likelihoods[k], &self.filters[k], known, None);
+            let after = track(&self.base_grid, &self.likelihoods[k], &self.filters[k], known, None);
             after[next] > RISK || (after[here] > RISK && self.filters[k][next] > RISK)
         })
     }

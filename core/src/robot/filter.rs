@@ -12,8 +12,10 @@ const MOVE_SUCCEEDS: f64 = 0.9;
 /// Mass of a known move's prediction spread as if the move were unknown:
 /// without it a cell the prediction rules out could never be believed
 /// again, however often the sensor reports it (a robot once sure of the
-/// wrong cell stayed sure of it for a hundred steps).
-const SLACK: f64 = 0.01;
+/// wrong cell stayed sure of it for a hundred steps). Small enough that one
+/// wrong reading of the own sensor (0.48% spread over the neighbours) does
+/// not move the belief; two in a row do.
+const SLACK: f64 = 0.001;
 
 /// What is known of a robot's move since the last observation.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -85,7 +87,12 @@ mod tests {
         assert!((unknown.iter().sum::<f64>() - 1.0).abs() < 1e-12);
         let stayed = track(&g, &a, &b, Known::Move(Move::Wait), Some(13));
         assert_eq!(argmax(&stayed), 12, "a robot known to wait is not moved by one noisy reading");
-        // but a wrong belief gives way to readings that keep contradicting it
+        // one wrong reading of the own sensor does not move a robot known
+        // to stand still, but a wrong belief gives way to readings that
+        // keep contradicting it
+        let own = position_likelihood(&g, 0.9952);
+        let once = track(&g, &own, &b, Known::Move(Move::Wait), Some(13));
+        assert_eq!(argmax(&once), 12);
         let mut wrong = b.clone();
         for _ in 0..3 {
             wrong = track(&g, &a, &wrong, Known::Move(Move::Wait), Some(7));

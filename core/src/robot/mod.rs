@@ -296,8 +296,10 @@ impl Robot {
         for &c in &obs.obstacles {
             env.grid.set_blocked(c, true);
         }
+        // the filters move on the map without the event obstacles: an
+        // obstacle can appear under a robot, which then still stands there
         for (k, seen) in cells_seen(&obs, &env.world_index).into_iter().enumerate() {
-            env.filters[k] = track(&env.grid, &env.likelihoods[k], &env.filters[k], env.pending[k], seen);
+            env.filters[k] = track(&env.base_grid, &env.likelihoods[k], &env.filters[k], env.pending[k], seen);
             // until told otherwise: this robot stays, a stopped peer stays,
             // any other peer's move is unknown
             env.pending[k] =
