@@ -121,8 +121,9 @@ fn announced(grid: &Grid, at: usize, intention: &Intention, age: usize, horizon:
     Some(padded(grid, format!("{own} (announced)"), cells, horizon))
 }
 
-/// Puts each goal's best path first, so that cutting a list keeps every
-/// goal reachable as long as possible (the wait stays last).
+/// Lists a peer's best path to each goal before its second-best ones (the
+/// wait stays last): the order of the joint candidates, and of the
+/// pairwise best responses where G ties.
 fn best_first(mut c: Vec<Candidate>) -> Vec<Candidate> {
     let wait = c.pop();
     let rank = |x: &Candidate| x.name.split(" path ").nth(1).and_then(|r| r.split(' ').next()?.parse().ok());
