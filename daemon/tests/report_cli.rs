@@ -127,6 +127,21 @@ fn two_robot_goals_report() {
 }
 
 #[test]
+fn factory_and_manipulation_reports() {
+    // the "done when": iibt sim scenarios/factory.toml --report out/
+    let (v, dir) = check("factory.toml");
+    let battery = std::fs::read_to_string(dir.join("battery.svg")).unwrap();
+    for id in ["r1", "r2", "r3"] {
+        assert!(battery.contains(id), "battery.svg names {id}");
+    }
+    assert_eq!(v["success"], true);
+    std::fs::remove_dir_all(&dir).ok();
+    let (v, dir) = check("manipulation.toml");
+    assert_eq!(v["success"], true);
+    std::fs::remove_dir_all(&dir).ok();
+}
+
+#[test]
 fn conflict_obstacle_report_shows_the_obstacle() {
     let (_, dir) = check("conflict-obstacle.toml");
     let text = std::fs::read_to_string(dir.join("trajectory.svg")).unwrap();
