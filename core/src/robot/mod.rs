@@ -18,12 +18,15 @@
 //! - positions come from a Bayes filter per robot over the cells: the last
 //!   move (executed by this robot, announced by a peer; spread over the
 //!   neighbours when a peer's move is not known), with some mass for a move
-//!   the world rejected, weighed by the sensor's likelihood;
+//!   the world rejected and 0.1% slack, weighed by the sensor's likelihood;
 //! - each robot's candidates are its k shortest paths to every goal padded
-//!   with waits, or while it has a waypoint the paths through it (the
-//!   paper: waypoints "take precedence over pi_goal"), and wait; a leader
-//!   (a peer whose id sorts first) that announced counts with its plan
-//!   only; joint candidates where two robots clash are left out;
+//!   with waits (around robots that stay put), or while it has a waypoint
+//!   the paths through it (the paper: waypoints "take precedence over
+//!   pi_goal"), steps aside for a robot on a goal in another's way, and
+//!   wait; a leader (a peer whose id sorts first) counts with its plan
+//!   only, aged by the steps since it arrived; joint candidates where two
+//!   robots clash are left out, and above 512 of them the robot reasons
+//!   pairwise; the first move must be safe under the filters;
 //! - C: goals 1, each robot's remaining waypoints their l (the team knows
 //!   them all: the world hands them out), result success 1;
 //! - pi_stop (this robot waits) is offered once every robot stands on a
@@ -41,7 +44,10 @@
 //! differently) until followers kept to the leader's announced moves; a
 //! follower's proposals, made from its view of the leader, once sent the
 //! leader off the grid; a stay-put prediction for a peer that said nothing
-//! (away charging) kept it on its old cell against the sensor. With all of
+//! (away charging) kept it on its old cell against the sensor; a lost
+//! message's old plan taken as current sent a follower into its leader;
+//! an obstacle appearing under a robot made its own cell impossible to its
+//! filter. With all of
 //! them, `core/tests/sim.rs` runs the paper's scenarios for many seeds
 //! without a failure.
 
