@@ -15,7 +15,8 @@ use crate::bt::Forest;
 use crate::node::Intention;
 use crate::robot::{Robot, SetupError};
 use crate::scenario::{RobotSpec, Scenario, TaskKind, Trigger};
-use crate::world::{Place, World, WorldEvent};
+use crate::world::{Observation, Place, World, WorldEvent};
+use serde::{Deserialize, Serialize};
 
 /// One decision of one robot.
 #[derive(Clone, Debug, PartialEq)]
@@ -122,6 +123,89 @@ impl Bus {
     }
 }
 
+/// The scenario's timeline (`[[events]]`) as it fires: an event "at step
+/// s" happens before the world's step s, a "when" once every robot it
+/// names stands on its cell. The simulator and the world daemon run it.
+#[derive(Clone, Debug, PartialEq, Eq, Serialize, Deserialize)]
+pub struct Timeline {
+    fired: Vec<bool>,
+}
+
+impl Timeline {
+    /// Nothing fired yet.
+    pub fn new(scenario: &Scenario) -> Timeline {
+        Timeline { fired: vec![false; scenario.events.len()] }
+    }
+
+    /// Applies what is due before the world's step `done + 1` (`done`:
+    /// the steps done so far), appending what it did to `events` with
+    /// `done`; returns what it did.
+    pub fn fire(
+        &mut self,
+        scenario: &Scenario,
+        world: &mut World,
+        done: u64,
+        events: &mut Vec<(u64, WorldEvent)>,
+    ) -> Vec<WorldEvent> {
+        self.fired.resize(scenario.events.len(), false);
+        let mut out = Vec::new();
+        for (k, (t, e)) in scenario.events.iter().enumerate() {
+            let due = match t {
+                Trigger::AtStep(s) => *s == done + 1,
+                Trigger::When(conds) => !self.fired[k] && conds.iter().all(|&(r, c)| world.robots()[r].at == c),
+            };
+            if due {
+                self.fired[k] = true;
+                out.extend(world.apply(e.clone()));
+            }
+        }
+        events.extend(out.iter().map(|ev| (done, ev.clone())));
+        out
+    }
+}
+
+/// Brings observations up to date with what events changed (obstacles,
+/// batteries, holdings, waypoints, objects); the position readings stay.
+pub fn refresh(world: &World, observations: &mut [Observation]) {
+    for (i, o) in observations.iter_mut().enumerate() {
+        let fresh = world.observe_state(i);
+        o.obstacles = fresh.obstacles;
+        o.battery = fresh.battery;
+        o.holding = fresh.holding;
+        o.waypoints = fresh.waypoints;
+        o.objects = fresh.objects;
+        o.peer_waypoints = fresh.peer_waypoints;
+    }
+}
+
+/// How a run ended.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct Outcome {
+    /// Every tree done, the task done and no violation.
+    pub success: bool,
+    /// The goal each robot stands on, if any.
+    pub goals: Vec<Option<usize>>,
+}
+
+/// Whether the scenario's task is done in `world` (navigation: every robot
+/// on a different goal; manipulation: the first object on the second),
+/// with `all_done` telling whether every robot's tree has finished.
+pub fn outcome(scenario: &Scenario, world: &World, all_done: bool) -> Outcome {
+    let ends: Vec<usize> = world.robots().iter().map(|r| r.at).collect();
+    let goals: Vec<Option<usize>> = ends.iter().map(|c| scenario.goals.contains(c).then_some(*c)).collect();
+    let mut distinct = ends.clone();
+    distinct.sort_unstable();
+    distinct.dedup();
+    let reached = match scenario.task {
+        TaskKind::Navigation => goals.iter().all(Option::is_some) && distinct.len() == ends.len(),
+        TaskKind::Manipulation { .. } => match (world.objects().first(), world.objects().get(1)) {
+            (Some(a), Some(b)) => a.at == Place::On(b.name.clone()),
+            _ => false,
+        },
+    };
+    Outcome { success: all_done && reached && world.violations() == 0, goals }
+}
+
 /// Runs a navigation scenario with the tree of `forest` on every robot
 /// (gamma and the planner's settings are the scenario's).
 pub fn run(scenario: &Scenario, forest: &Forest) -> Result<SimResult, SetupError> {
@@ -171,7 +255,7 @@ impl<'a> Sim<'a> {
         let Sim { scenario, mut world, mut robots } = self;
         let mut order: Vec<usize> = (0..robots.len()).collect();
         order.sort_by(|&a, &b| robots[a].id().cmp(robots[b].id()));
-        let mut fired = vec![false; scenario.events.len()];
+        let mut timeline = Timeline::new(scenario);
         let mut paths: Vec<Vec<usize>> = scenario.robots.iter().map(|r| vec![r.start]).collect();
         let mut batteries: Vec<Vec<f64>> = world.robots().iter().map(|r| vec![r.battery.level]).collect();
         let mut observations: Vec<_> = (0..robots.len()).map(|i| world.observe(i)).collect();
@@ -186,28 +270,8 @@ impl<'a> Sim<'a> {
             // step s (this loop's step s - 1), a "when" once every named
             // robot is there; both before anyone decides, and the robots
             // see what they changed in this step's observation
-            let mut changed = false;
-            for (k, (t, e)) in scenario.events.iter().enumerate() {
-                let due = match t {
-                    Trigger::AtStep(s) => *s == step + 1,
-                    Trigger::When(conds) => !fired[k] && conds.iter().all(|&(r, c)| world.robots()[r].at == c),
-                };
-                if due {
-                    fired[k] = true;
-                    changed = true;
-                    events.extend(world.apply(e.clone()).into_iter().map(|ev| (step, ev)));
-                }
-            }
-            if changed {
-                for (i, o) in observations.iter_mut().enumerate() {
-                    let fresh = world.observe_state(i);
-                    o.obstacles = fresh.obstacles;
-                    o.battery = fresh.battery;
-                    o.holding = fresh.holding;
-                    o.waypoints = fresh.waypoints;
-                    o.objects = fresh.objects;
-                    o.peer_waypoints = fresh.peer_waypoints;
-                }
+            if !timeline.fire(scenario, &mut world, step, &mut events).is_empty() {
+                refresh(&world, &mut observations);
             }
             // what peers announced last step (the moves they made) before
             // the observation that those moves explain
@@ -281,21 +345,7 @@ impl<'a> Sim<'a> {
             makespan = step + 1;
             on_step(step + 1, scenario.max_steps);
         }
-        let ends: Vec<usize> = world.robots().iter().map(|r| r.at).collect();
-        let goals: Vec<Option<usize>> = ends.iter().map(|c| scenario.goals.contains(c).then_some(*c)).collect();
-        let mut distinct = ends.clone();
-        distinct.sort_unstable();
-        distinct.dedup();
-        let reached = match scenario.task {
-            // every robot on a different goal
-            TaskKind::Navigation => goals.iter().all(Option::is_some) && distinct.len() == ends.len(),
-            // the first object on the second
-            TaskKind::Manipulation { .. } => match (world.objects().first(), world.objects().get(1)) {
-                (Some(a), Some(b)) => a.at == Place::On(b.name.clone()),
-                _ => false,
-            },
-        };
-        let success = robots.iter().all(Robot::is_done) && reached && world.violations() == 0;
+        let Outcome { success, goals } = outcome(scenario, &world, robots.iter().all(Robot::is_done));
         SimResult {
             success,
             makespan,

@@ -136,7 +136,7 @@ pub fn synchronized(
             let mut cells = path.clone();
             if cells.len() >= 2 {
                 let before = cells[cells.len() - 2];
-                cells.splice(cells.len() - 1..cells.len() - 1, std::iter::repeat(before).take(delay));
+                cells.splice(cells.len() - 1..cells.len() - 1, std::iter::repeat_n(before, delay));
             } else {
                 cells.resize(horizon + 1, at);
             }

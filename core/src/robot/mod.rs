@@ -321,6 +321,68 @@ impl Robot {
         }
     }
 
+    /// Starts the position filters over from an observation, for a robot
+    /// that joins a run under way (a daemon restarted mid-run): with no
+    /// idea where anyone is, each belief is the sensor's likelihood of what
+    /// it reported (a uniform prior times A, section 5.1). Call it before
+    /// [`Robot::handle_observation`] with the same observation.
+    pub fn resync(&mut self, obs: &Observation) {
+        let env = &mut self.env;
+        for (k, seen) in cells_seen(obs, &env.world_index).into_iter().enumerate() {
+            let Some(o) = seen.filter(|&o| o < env.base_grid.cells()) else { continue };
+            let a = &env.likelihoods[k];
+            let mut b: Vec<f64> = (0..env.base_grid.cells()).map(|s| a.at(o, s)).collect();
+            let z: f64 = b.iter().sum();
+            if z > 0.0 {
+                b.iter_mut().for_each(|x| *x /= z);
+                env.filters[k] = b;
+            }
+            env.pending[k] = Known::Move(Move::Wait);
+        }
+    }
+
+    /// The robots in factor order (itself first).
+    pub fn team(&self) -> &[String] {
+        &self.env.order
+    }
+
+    /// Its belief of each robot's cell (factor order), the `top` most
+    /// probable cells first.
+    pub fn beliefs(&self, top: usize) -> Vec<(String, Vec<(usize, f64)>)> {
+        self.env
+            .order
+            .iter()
+            .zip(&self.env.filters)
+            .map(|(id, b)| {
+                let mut cells: Vec<(usize, f64)> = b.iter().copied().enumerate().filter(|(_, p)| *p > 0.0).collect();
+                cells.sort_by(|x, y| y.1.total_cmp(&x.1).then(x.0.cmp(&y.0)));
+                cells.truncate(top);
+                (id.clone(), cells)
+            })
+            .collect()
+    }
+
+    /// The peers it counts as connected and in the team.
+    pub fn alive(&self) -> Vec<String> {
+        self.env.alive.iter().cloned().collect()
+    }
+
+    /// Every node of its tree, depth first: its type and name, and what it
+    /// returned last.
+    pub fn nodes(&self) -> Vec<(String, Status)> {
+        (0..self.tree.len())
+            .map(|id| {
+                let n = self.tree.node(id);
+                let label = if n.name.is_empty() || n.name == n.type_id {
+                    n.type_id.to_string()
+                } else {
+                    format!("{} \"{}\"", n.type_id, n.name)
+                };
+                (label, n.status)
+            })
+            .collect()
+    }
+
     /// A peer's announced policy; its first step is the move it makes now.
     pub fn handle_intention(&mut self, intention: Intention) {
         let env = &mut self.env;

@@ -83,7 +83,7 @@ fn asides(grid: &Grid, at: usize, horizon: usize) -> Vec<Candidate> {
     for n in grid.neighbours(at) {
         for hold in [2, 5] {
             let mut cells = vec![at];
-            cells.extend(std::iter::repeat(n).take(hold));
+            cells.extend(std::iter::repeat_n(n, hold));
             cells.push(at);
             out.push(padded(grid, format!("aside p{n} {hold}"), cells, horizon));
         }

@@ -5,4 +5,6 @@ mod grid;
 mod step;
 
 pub use grid::{generate, Grid, MapError, MapStyle, Move};
-pub use step::{Action, Battery, Event, Object, Observation, Place, Robot, Sensors, Violation, World, WorldEvent};
+pub use step::{
+    Action, Battery, Event, Object, Observation, Place, Robot, Sensors, Snapshot, Violation, World, WorldEvent,
+};

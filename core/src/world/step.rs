@@ -6,11 +6,12 @@
 
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
+use serde::{Deserialize, Serialize};
 
 use super::grid::{Grid, Move};
 
 /// A robot's battery.
-#[derive(Clone, Debug, PartialEq)]
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Battery {
     /// Full charge.
     pub capacity: f64,
@@ -32,7 +33,7 @@ impl Battery {
 }
 
 /// A robot as the world sees it.
-#[derive(Clone, Debug, PartialEq)]
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Robot {
     /// Its id.
     pub id: String,
@@ -49,7 +50,7 @@ pub struct Robot {
 }
 
 /// Where an object is.
-#[derive(Clone, Debug, PartialEq, Eq)]
+#[derive(Clone, Debug, PartialEq, Eq, Serialize, Deserialize)]
 pub enum Place {
     /// On a cell.
     Cell(usize),
@@ -60,7 +61,7 @@ pub enum Place {
 }
 
 /// An object that can be picked and placed.
-#[derive(Clone, Debug, PartialEq, Eq)]
+#[derive(Clone, Debug, PartialEq, Eq, Serialize, Deserialize)]
 pub struct Object {
     /// Its name.
     pub name: String,
@@ -180,6 +181,21 @@ pub struct Observation {
     pub peer_waypoints: Vec<(usize, Vec<usize>)>,
 }
 
+/// The state of a world between steps (see [`World::snapshot`]).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Snapshot {
+    /// The robots.
+    pub robots: Vec<Robot>,
+    /// The objects.
+    pub objects: Vec<Object>,
+    /// Cells blocked by events.
+    pub obstacles: Vec<usize>,
+    /// Steps done.
+    pub step: u64,
+    /// Rejected actions so far.
+    pub violations: u64,
+}
+
 /// The world.
 #[derive(Clone, Debug)]
 pub struct World {
@@ -246,6 +262,46 @@ impl World {
     /// Rejected actions so far.
     pub fn violations(&self) -> u64 {
         self.violations
+    }
+
+    /// What a restarted world needs to carry on where this one stands:
+    /// robots, objects, obstacles, steps and violations.
+    pub fn snapshot(&self) -> Snapshot {
+        Snapshot {
+            robots: self.robots.clone(),
+            objects: self.objects.clone(),
+            obstacles: self.obstacles.clone(),
+            step: self.step,
+            violations: self.violations,
+        }
+    }
+
+    /// Carries on from `snapshot` (taken of a world built from the same
+    /// grid): the sensor noise is reseeded from `seed` and the step, so a
+    /// restarted world does not replay the draws of the one it replaces.
+    pub fn restore(&mut self, snapshot: Snapshot, seed: u64) -> Result<(), String> {
+        if snapshot.robots.len() != self.robots.len() {
+            return Err(format!("the snapshot has {} robots, the world {}", snapshot.robots.len(), self.robots.len()));
+        }
+        let cells = self.grid.cells();
+        if let Some(c) =
+            snapshot.robots.iter().map(|r| r.at).chain(snapshot.obstacles.iter().copied()).find(|&c| c >= cells)
+        {
+            return Err(format!("the snapshot names cell {c}, the map has {cells}"));
+        }
+        for &p in &self.obstacles {
+            self.grid.set_blocked(p, false);
+        }
+        for &p in &snapshot.obstacles {
+            self.grid.set_blocked(p, true);
+        }
+        self.robots = snapshot.robots;
+        self.objects = snapshot.objects;
+        self.obstacles = snapshot.obstacles;
+        self.step = snapshot.step;
+        self.violations = snapshot.violations;
+        self.rng = ChaCha8Rng::seed_from_u64(seed ^ snapshot.step.wrapping_mul(0x9e37_79b9_7f4a_7c15));
+        Ok(())
     }
 
     /// Applies an event now (a command), returning what it did.
