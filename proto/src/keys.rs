@@ -11,6 +11,17 @@ pub fn alive_all(swarm: &str) -> String {
     format!("iibt/{swarm}/alive/*")
 }
 
+/// `iibt/<swarm>/world/alive`: the world daemon's liveliness token (apart
+/// from the robots' tokens, so that no robot id can clash with it).
+pub fn world_alive(swarm: &str) -> String {
+    format!("iibt/{swarm}/world/alive")
+}
+
+/// `iibt/<swarm>/**`: everything of one swarm.
+pub fn swarm_all(swarm: &str) -> String {
+    format!("iibt/{swarm}/**")
+}
+
 /// The topics a robot publishes or serves.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum RobotTopic {
@@ -45,7 +56,7 @@ pub fn world_observation(swarm: &str, robot: &str) -> String {
     format!("iibt/{swarm}/world/obs/{robot}")
 }
 
-/// `iibt/<swarm>/world/<topic>` for `event`, `state` and `cmd`.
+/// `iibt/<swarm>/world/<topic>` for `event`, `step`, `state` and `cmd`.
 pub fn world(swarm: &str, topic: &str) -> String {
     format!("iibt/{swarm}/world/{topic}")
 }

@@ -57,8 +57,31 @@ pub struct Summary {
     pub battery: f64,
     /// Away charging (out of the team).
     pub charging: bool,
-    /// The tree's root status.
+    /// The tree's root status (SUCCESS: done, it stays where it is).
     pub status: NodeStatus,
+    /// Whether it published an intention for this tick (sent before this
+    /// summary, so a peer that has the summary waits for it).
+    pub announced: bool,
+    /// The IIBT nodes' decisions of this tick.
+    pub decisions: Vec<Decision>,
+    /// Why nodes failed in this tick.
+    pub log: Vec<String>,
+    /// Peers' intentions it received since its last summary.
+    pub heard: u64,
+}
+
+/// One decision of an IIBT node.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Decision {
+    /// The node's task.
+    pub node: String,
+    /// The chosen policy.
+    pub policy: String,
+    /// Its probability Q(pi).
+    pub p: f64,
+    /// Whether the node executed pi_wait because a peer is missing
+    /// (Algorithm 1, line 35).
+    pub waited: bool,
 }
 
 /// A robot's action for the world's next step, sent on
@@ -85,8 +108,10 @@ pub struct ActionRequest {
     pub robot: String,
     /// The world step it is for.
     pub tick: u64,
-    /// The action.
-    pub action: Action,
+    /// The action (`None`: it stays).
+    pub action: Option<Action>,
+    /// Its tree is done.
+    pub done: bool,
 }
 
 /// Where an object is.
@@ -148,6 +173,10 @@ pub enum Command {
     Resume,
 }
 
+/// The world's answer to a command sent as a query on `world/cmd`: what it
+/// did, or why it did not.
+pub type CommandReply = Result<WorldEvent, String>;
+
 /// What the world did, on `world/event`.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct WorldEvent {
@@ -188,6 +217,16 @@ pub struct RobotState {
     pub goal: Option<u32>,
     /// Battery level.
     pub battery: f64,
+    /// Away charging (out of the team).
+    pub charging: bool,
+    /// Its tree is done.
+    pub done: bool,
+    /// The tree's root status.
+    pub status: NodeStatus,
+    /// The policy it executes, if it announced one.
+    pub policy: Option<String>,
+    /// Whether it hears the world (its liveliness token).
+    pub world_alive: bool,
 }
 
 /// The reply of `world/state`.
@@ -209,6 +248,35 @@ pub struct WorldState {
     pub violations: u64,
     /// Stepping paused by command.
     pub paused: bool,
+    /// The robots whose daemons it hears.
+    pub alive: Vec<String>,
+    /// The robots whose trees are done.
+    pub done: Vec<String>,
+    /// How the run ended, once it has.
+    pub finished: Option<Finished>,
+}
+
+/// How a run ended.
+#[derive(Clone, Debug, PartialEq, Eq, Serialize, Deserialize)]
+pub struct Finished {
+    /// Every tree done, the task done and no violation.
+    pub success: bool,
+    /// Steps until the last tree finished (or the steps run).
+    pub makespan: u64,
+}
+
+/// What the world did in one step, on `world/step`: every robot's true cell
+/// and battery after it, and the end once it came.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Step {
+    /// Steps done.
+    pub tick: u64,
+    /// Every robot's cell and battery, by id.
+    pub robots: Vec<(String, u32, f64)>,
+    /// Rejected actions so far.
+    pub violations: u64,
+    /// How the run ended, if it has.
+    pub finished: Option<Finished>,
 }
 
 #[cfg(test)]
@@ -249,8 +317,23 @@ mod tests {
             battery: 88.0,
             charging: false,
             status: NodeStatus::Running,
+            announced: true,
+            decisions: vec![Decision { node: "navigate".into(), policy: "wait".into(), p: 1.0, waited: true }],
+            log: vec![],
+            heard: 1,
         });
-        roundtrip(ActionRequest { robot: "r1".into(), tick: 4, action: Action::PlaceOn("plate".into()) });
+        roundtrip(ActionRequest {
+            robot: "r1".into(),
+            tick: 4,
+            action: Some(Action::PlaceOn("plate".into())),
+            done: false,
+        });
+        roundtrip(Step {
+            tick: 5,
+            robots: vec![("r1".into(), 3, 99.0)],
+            violations: 0,
+            finished: Some(Finished { success: true, makespan: 5 }),
+        });
         roundtrip(Observation {
             tick: 4,
             own: 29,
@@ -281,6 +364,11 @@ mod tests {
             decode_errors: 1,
             goal: Some(24),
             battery: 92.0,
+            charging: false,
+            done: false,
+            status: NodeStatus::Running,
+            policy: Some("wait".into()),
+            world_alive: true,
         });
         roundtrip(WorldState {
             tick: 9,
@@ -291,6 +379,9 @@ mod tests {
             goals: vec![0],
             violations: 0,
             paused: false,
+            alive: vec!["r1".into()],
+            done: vec![],
+            finished: None,
         });
     }
 
