@@ -6,11 +6,17 @@ use std::process::ExitCode;
 use clap::{Parser, Subcommand};
 
 mod bench;
+mod ctl;
 mod error;
 mod infer;
+mod load;
+mod net;
 mod report;
+mod robotd;
+mod run;
 mod sim;
 mod tree;
+mod worldd;
 
 use error::BadInput;
 
@@ -32,6 +38,16 @@ enum Command {
     Tree(tree::Args),
     /// Run a scenario's world and robots in one process, deterministically.
     Sim(sim::Args),
+    /// Run a scenario's swarm on this machine: the world daemon and one
+    /// robot daemon per robot, over Zenoh on loopback.
+    Run(run::Args),
+    /// Query and steer a running swarm: status, robot, world, obstacle,
+    /// battery, waypoint, pause, resume, watch.
+    Ctl(ctl::Args),
+    /// One robot of a scenario as a daemon on Zenoh.
+    Robot(robotd::Args),
+    /// The scenario's world as a daemon on Zenoh.
+    World(worldd::Args),
     /// Benchmarks: `coord`, coordination quality against a centralized
     /// controller.
     Bench(bench::Args),
@@ -44,6 +60,10 @@ fn main() -> ExitCode {
         Command::Tree(args) => tree::run(&args),
         Command::Sim(args) => sim::run(&args),
         Command::Bench(args) => bench::run(&args),
+        Command::Run(args) => run::run(&args),
+        Command::Ctl(args) => ctl::run(&args),
+        Command::Robot(args) => robotd::run(&args),
+        Command::World(args) => worldd::run(&args),
     };
     match result {
         Ok(code) => code,

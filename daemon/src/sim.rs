@@ -4,18 +4,18 @@
 //! factory scenario, built in.
 
 use std::io::Write;
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 use std::process::ExitCode;
 
 use anyhow::{anyhow, Result};
-use iibt::bt::Forest;
-use iibt::robot::{SetupError, DEFAULT_TREE};
+use iibt::robot::SetupError;
 use iibt::scenario::Scenario;
 use iibt::sim::{Sim, SimResult};
 use indicatif::{ProgressBar, ProgressStyle};
 use serde_json::{json, Map, Value};
 
-use crate::error::{read_input, BadInput};
+use crate::error::BadInput;
+use crate::load::{load, Loaded, TreeKind};
 
 /// Arguments of `iibt sim`.
 #[derive(clap::Args, Debug)]
@@ -50,15 +50,6 @@ pub struct Args {
     report: Option<PathBuf>,
 }
 
-/// The scenario's two trees (`[trees]`).
-#[derive(clap::ValueEnum, Clone, Copy, Debug, PartialEq, Eq)]
-pub enum TreeKind {
-    /// The IIBT tree.
-    Iibt,
-    /// The traditional tree doing the same job.
-    Traditional,
-}
-
 /// How many times a robot's decision changed its own goal (the first
 /// part of a navigation policy's name, `goal p24 ...` or `via p4 goal p24`).
 pub fn replans(r: &SimResult) -> usize {
@@ -79,62 +70,9 @@ pub fn replans(r: &SimResult) -> usize {
     n
 }
 
-/// The built-in scenario and the files it names.
-const BUILT_IN: &[(&str, &str)] = &[
-    ("factory.toml", include_str!("../../scenarios/factory.toml")),
-    ("trees/factory-iibt.xml", include_str!("../../scenarios/trees/factory-iibt.xml")),
-    ("trees/navigation-traditional.xml", include_str!("../../scenarios/trees/navigation-traditional.xml")),
-];
-
-/// Where the scenario and the files it names come from.
-enum Source<'a> {
-    /// A file; what it names is relative to its folder.
-    File(&'a Path),
-    /// [`BUILT_IN`].
-    BuiltIn,
-}
-
-impl Source<'_> {
-    /// The scenario's own text and name.
-    fn scenario(&self) -> Result<(String, String)> {
-        match self {
-            Source::File(p) => Ok((p.display().to_string(), read_input(p)?)),
-            Source::BuiltIn => Ok(("factory (built in)".to_string(), BUILT_IN[0].1.to_string())),
-        }
-    }
-
-    /// A file the scenario names (a map, a tree): its display name and text.
-    fn named(&self, name: &str) -> Result<(String, String), String> {
-        match self {
-            Source::File(p) => {
-                let full = beside(p, name);
-                std::fs::read_to_string(&full)
-                    .map(|t| (full.display().to_string(), t))
-                    .map_err(|e| format!("cannot read {}: {e}", full.display()))
-            }
-            Source::BuiltIn => BUILT_IN
-                .iter()
-                .find(|(n, _)| *n == name)
-                .map(|(n, t)| (format!("{n} (built in)"), t.to_string()))
-                .ok_or_else(|| format!("the built-in scenario has no file {name}")),
-        }
-    }
-}
-
-/// Reads a file named relative to the scenario's folder.
-fn beside(scenario: &Path, name: &str) -> PathBuf {
-    scenario.parent().unwrap_or(Path::new(".")).join(name)
-}
-
 /// Runs `iibt sim`.
 pub fn run(args: &Args) -> Result<ExitCode> {
-    let source = match &args.scenario {
-        Some(p) => Source::File(p),
-        None => Source::BuiltIn,
-    };
-    let (name, text) = source.scenario()?;
-    let mut read_map = |m: &str| source.named(m).map(|(_, t)| t);
-    let mut scenario = Scenario::parse(&text, &name, &mut read_map).map_err(|e| BadInput(e.to_string()))?;
+    let Loaded { mut scenario, forest, name } = load(args.scenario.as_deref(), args.tree)?;
     if let Some(seed) = args.seed {
         scenario.seed = seed;
     }
@@ -153,29 +91,6 @@ pub fn run(args: &Args) -> Result<ExitCode> {
     if let Some(d) = args.delay {
         scenario.bus.delay_steps = d;
     }
-    let chosen = match args.tree {
-        TreeKind::Iibt => &scenario.trees.iibt,
-        TreeKind::Traditional => &scenario.trees.traditional,
-    };
-    let (tree_name, tree_text) = match (chosen, args.tree) {
-        (Some(t), _) => source.named(t).map_err(BadInput)?,
-        (None, TreeKind::Iibt) => ("the built-in navigation tree".to_string(), DEFAULT_TREE.to_string()),
-        (None, TreeKind::Traditional) => {
-            return Err(BadInput(format!("{name}: [trees] names no traditional tree for --tree traditional")).into())
-        }
-    };
-    let mut include = |path: &str, from: &str| -> Result<(String, String), String> {
-        match &source {
-            Source::File(_) => {
-                let full = Path::new(from).parent().unwrap_or(Path::new(".")).join(path);
-                std::fs::read_to_string(&full)
-                    .map(|t| (full.display().to_string(), t))
-                    .map_err(|e| format!("cannot read {}: {e}", full.display()))
-            }
-            Source::BuiltIn => source.named(path),
-        }
-    };
-    let forest = Forest::parse(&tree_text, &tree_name, &mut include).map_err(|e| BadInput(e.to_string()))?;
     let sim = match Sim::new(&scenario, &forest) {
         Ok(s) => s,
         Err(SetupError::Tree(e)) => return Err(BadInput(e.to_string()).into()),
@@ -191,9 +106,23 @@ pub fn run(args: &Args) -> Result<ExitCode> {
     bar.set_message(scenario.name.clone());
     let r = sim.run_observed(&mut |step, _| bar.set_position(step));
     bar.finish_and_clear();
-    let replans = replans(&r);
+    let events: Vec<(u64, String)> = r.events.iter().map(|(s, e)| (*s, e.describe(&r.robots))).collect();
+    print(&scenario, &r, &events, args.json)?;
+    // after the summary, so that a report that cannot be written loses nothing
+    if let Some(dir) = &args.report {
+        crate::report::write(dir, &scenario, &r)?;
+        eprintln!("report: {}", dir.join("index.html").display());
+    }
+    Ok(if r.success { ExitCode::SUCCESS } else { ExitCode::from(1) })
+}
+
+/// Prints a run's summary (or with `json` one JSON object) on stdout: what
+/// `iibt sim` and `iibt run` end with.
+pub fn print(scenario: &Scenario, r: &SimResult, events: &[(u64, String)], json: bool) -> Result<()> {
+    let args_json = json;
+    let replans = replans(r);
     let mut out = std::io::stdout().lock();
-    if args.json {
+    if args_json {
         let robots: Map<String, Value> = r
             .robots
             .iter()
@@ -215,7 +144,7 @@ pub fn run(args: &Args) -> Result<ExitCode> {
             "decisions": decisions,
             "messages": r.messages,
             "replans": replans,
-            "events": r.events.iter().map(|(step, e)| json!({"step": step, "event": e.describe(&r.robots)})).collect::<Vec<_>>(),
+            "events": events.iter().map(|(step, e)| json!({"step": step, "event": e})).collect::<Vec<_>>(),
             "log": r.log,
         });
         writeln!(out, "{v}")?;
@@ -239,11 +168,5 @@ pub fn run(args: &Args) -> Result<ExitCode> {
             writeln!(out, "  log: {line}")?;
         }
     }
-    // after the summary, so that a report that cannot be written loses nothing
-    if let Some(dir) = &args.report {
-        drop(out);
-        crate::report::write(dir, &scenario, &r)?;
-        eprintln!("report: {}", dir.join("index.html").display());
-    }
-    Ok(if r.success { ExitCode::SUCCESS } else { ExitCode::from(1) })
+    Ok(())
 }

@@ -1,0 +1,466 @@
+//! The robot daemon's logic without the network: what arrives (the world's
+//! observation, peers' intentions and summaries, who is alive) goes in,
+//! what to publish comes out. The async loop in `robotd` only moves bytes.
+//!
+//! Each world step the daemon reproduces the order `iibt sim` feeds the
+//! same `Robot` (core/src/sim.rs), so that a scenario ends the same way
+//! under both drivers:
+//! 1. the intentions its followers (peers whose id sorts after its own)
+//!    announced last step, then the observation;
+//! 2. the intentions its leaders announced this step (a follower sees its
+//!    leader's plan of this step, Algorithm 1 line 32 on both sides), the
+//!    alive set (countConnectedRobot), the tick.
+//!
+//! Each wait is for the peers that are alive: a peer's summary of the step
+//! says that it ticked and whether it announced. A peer that stays silent
+//! past the timeout is not waited for any longer that step; a peer whose
+//! liveliness token vanishes is not waited for at all.
+
+use std::collections::{BTreeMap, BTreeSet};
+
+use iibt::bt::Status;
+use iibt::node::{DecisionTrace, Outcome};
+use iibt::robot::Robot;
+use iibt::world::Observation;
+use iibt_proto::messages as wire;
+
+use iibt_daemon::wire::{action_out, intention_in, intention_out, observation_in};
+
+/// What to publish after an input, in this order.
+#[derive(Debug, Default, PartialEq)]
+pub struct Outputs {
+    /// On `robot/<id>/intention`.
+    pub intention: Option<wire::Intention>,
+    /// On `robot/<id>/summary`.
+    pub summary: Option<wire::Summary>,
+    /// On `robot/<id>/action`.
+    pub action: Option<wire::ActionRequest>,
+}
+
+impl Outputs {
+    fn is_empty(&self) -> bool {
+        self.intention.is_none() && self.summary.is_none() && self.action.is_none()
+    }
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum Phase {
+    /// Waiting for the followers' summaries of the last step.
+    Before,
+    /// The observation is in; waiting for the leaders' of this one.
+    After,
+}
+
+struct Pending {
+    tick: u64,
+    obs: Observation,
+    phase: Phase,
+}
+
+/// A peer as this robot hears it.
+#[derive(Default)]
+struct Peer {
+    summary: Option<wire::Summary>,
+    /// The latest intention and whether the Robot has it.
+    intention: Option<(wire::Intention, bool)>,
+    /// Told to the Robot that it stopped.
+    stopped: bool,
+}
+
+/// The own-goal part of a navigation policy's name (`goal p24 ...`).
+pub fn own_goal(policy: &str) -> Option<u32> {
+    let own = policy.split(" | ").next().unwrap_or("");
+    own.split("goal p").nth(1)?.split(|c: char| !c.is_ascii_digit()).next()?.parse().ok()
+}
+
+fn node_status(s: Status) -> wire::NodeStatus {
+    match s {
+        Status::Idle => wire::NodeStatus::Idle,
+        Status::Running => wire::NodeStatus::Running,
+        Status::Success => wire::NodeStatus::Success,
+        Status::Failure => wire::NodeStatus::Failure,
+        Status::Skipped => wire::NodeStatus::Skipped,
+    }
+}
+
+/// One robot daemon's state.
+pub struct Driver {
+    robot: Robot,
+    id: String,
+    /// The scenario's robot ids, scenario order (the wire's robot indices).
+    ids: Vec<String>,
+    cells: usize,
+    tick_ms: u64,
+    peers: BTreeMap<String, Peer>,
+    /// Peers whose liveliness token is up.
+    alive: BTreeSet<String>,
+    world_alive: bool,
+    pending: Option<Pending>,
+    last_tick: Option<u64>,
+    last_request: Option<wire::ActionRequest>,
+    /// The peers counted at the last tick: those are waited for.
+    counted: BTreeSet<String>,
+    status: Status,
+    last_trace: Option<DecisionTrace>,
+    policy: Option<String>,
+    goal: Option<u32>,
+    /// Ticks run.
+    pub ticks: u64,
+    /// Ticks whose IIBT node executed pi_wait for a missing peer.
+    pub waits: u64,
+    /// Steps on which it stopped waiting for a silent peer.
+    pub timeouts: u64,
+    /// Peers' intentions received since the last summary.
+    heard: u64,
+    /// Messages that did not fit the swarm (a robot it does not know, a
+    /// cell off the map), dropped.
+    pub mismatches: u64,
+}
+
+impl Driver {
+    /// A driver for `robot` of a scenario whose robots are `ids`, on a map
+    /// of `cells` cells, ticking every `tick_ms`.
+    pub fn new(robot: Robot, ids: Vec<String>, cells: usize, tick_ms: u64) -> Driver {
+        let id = robot.id().to_string();
+        let peers = ids.iter().filter(|p| **p != id).map(|p| (p.clone(), Peer::default())).collect();
+        Driver {
+            robot,
+            id,
+            ids,
+            cells,
+            tick_ms,
+            peers,
+            alive: BTreeSet::new(),
+            world_alive: false,
+            pending: None,
+            last_tick: None,
+            last_request: None,
+            counted: BTreeSet::new(),
+            status: Status::Idle,
+            last_trace: None,
+            policy: None,
+            goal: None,
+            ticks: 0,
+            waits: 0,
+            timeouts: 0,
+            mismatches: 0,
+            heard: 0,
+        }
+    }
+
+    /// Its id.
+    pub fn id(&self) -> &str {
+        &self.id
+    }
+
+    /// Whether it waits for peers before it can tick.
+    pub fn is_waiting(&self) -> bool {
+        self.pending.is_some()
+    }
+
+    /// The world's observation for step `w.tick`.
+    pub fn on_observation(&mut self, w: wire::Observation) -> Outputs {
+        let tick = w.tick;
+        if self.last_tick.is_some_and(|t| tick < t) || self.pending.as_ref().is_some_and(|p| tick < p.tick) {
+            return Outputs::default();
+        }
+        if self.last_tick == Some(tick) {
+            // a world that restarted asks again: the same answer
+            return Outputs { action: self.last_request.clone(), ..Outputs::default() };
+        }
+        let obs = match observation_in(w, &self.ids, self.cells) {
+            Ok(o) => o,
+            Err(e) => {
+                self.mismatches += 1;
+                tracing::warn!("{}: dropped an observation: {e}", self.id);
+                return Outputs::default();
+            }
+        };
+        self.pending = Some(Pending { tick, obs, phase: Phase::Before });
+        self.progress(false)
+    }
+
+    /// A peer's intention.
+    pub fn on_intention(&mut self, w: wire::Intention) -> Outputs {
+        let Some(peer) = self.peers.get_mut(&w.robot) else {
+            if w.robot != self.id {
+                self.mismatches += 1;
+            }
+            return Outputs::default();
+        };
+        self.heard += 1;
+        if peer.intention.as_ref().is_none_or(|(i, _)| w.tick >= i.tick) {
+            peer.intention = Some((w, false));
+        }
+        self.progress(false)
+    }
+
+    /// A peer's summary.
+    pub fn on_summary(&mut self, w: wire::Summary) -> Outputs {
+        let Some(peer) = self.peers.get_mut(&w.robot) else {
+            if w.robot != self.id {
+                self.mismatches += 1;
+            }
+            return Outputs::default();
+        };
+        if peer.summary.as_ref().is_none_or(|s| w.tick >= s.tick) {
+            peer.summary = Some(w);
+        }
+        self.progress(false)
+    }
+
+    /// A liveliness token appeared (`up`) or vanished; ids outside the
+    /// team (its own among them) are ignored.
+    pub fn on_alive(&mut self, robot: &str, up: bool) -> Outputs {
+        if !self.peers.contains_key(robot) {
+            return Outputs::default();
+        }
+        if up {
+            self.alive.insert(robot.to_string());
+        } else {
+            self.alive.remove(robot);
+            // a restarted daemon starts over: forget what it said before
+            if let Some(p) = self.peers.get_mut(robot) {
+                *p = Peer::default();
+            }
+        }
+        self.progress(false)
+    }
+
+    /// The world's liveliness token.
+    pub fn on_world_alive(&mut self, up: bool) {
+        self.world_alive = up;
+    }
+
+    /// The peers did not answer in time: go on without them this step.
+    pub fn on_timeout(&mut self) -> Outputs {
+        if self.pending.is_none() {
+            return Outputs::default();
+        }
+        self.timeouts += 1;
+        tracing::warn!("{}: peers {:?} are silent; not waiting for them this step", self.id, self.missing());
+        self.progress(true)
+    }
+
+    /// The peers it waits for now.
+    pub fn missing(&self) -> Vec<String> {
+        match &self.pending {
+            None => Vec::new(),
+            Some(p) => self.waiting_for(p.tick, p.phase),
+        }
+    }
+
+    fn has_reported(&self, robot: &str, tick: u64) -> bool {
+        let Some(peer) = self.peers.get(robot) else { return true };
+        match &peer.summary {
+            Some(s) if s.tick >= tick => {
+                s.tick > tick || !s.announced || peer.intention.as_ref().is_some_and(|(i, _)| i.tick >= tick)
+            }
+            _ => false,
+        }
+    }
+
+    fn waiting_for(&self, tick: u64, phase: Phase) -> Vec<String> {
+        let stopped = |p: &str| self.peers.get(p).is_some_and(|x| x.stopped);
+        match phase {
+            Phase::Before if tick == 0 || self.last_tick.is_none() => Vec::new(),
+            Phase::Before => self
+                .alive
+                .iter()
+                .filter(|p| self.counted.contains(*p) && **p > self.id && !stopped(p))
+                .filter(|p| !self.has_reported(p, tick - 1))
+                .cloned()
+                .collect(),
+            // the first step of a run starts with the whole team, as in
+            // `iibt sim`: a peer not heard of yet is being discovered
+            Phase::After if tick == 0 => self
+                .peers
+                .keys()
+                .filter(|p| !self.alive.contains(*p) || (**p < self.id && !self.has_reported(p, 0)))
+                .cloned()
+                .collect(),
+            Phase::After => self
+                .alive
+                .iter()
+                .filter(|p| **p < self.id && !stopped(p))
+                .filter(|p| !self.has_reported(p, tick))
+                .cloned()
+                .collect(),
+        }
+    }
+
+    /// Hands the Robot what it has not seen of the peers' intentions up to
+    /// step `upto` (of the peers `which` selects), and who stopped.
+    fn deliver(&mut self, upto: u64, which: impl Fn(&str) -> bool) {
+        for (id, peer) in self.peers.iter_mut().filter(|(id, _)| which(id)) {
+            if let Some((w, seen)) = &mut peer.intention {
+                if !*seen && w.tick <= upto {
+                    *seen = true;
+                    match intention_in(w.clone()) {
+                        Ok(i) => self.robot.handle_intention(i),
+                        Err(e) => {
+                            self.mismatches += 1;
+                            tracing::warn!("{}: dropped an intention: {e}", self.id);
+                        }
+                    }
+                }
+            }
+            let done = peer.summary.as_ref().is_some_and(|s| s.status == wire::NodeStatus::Success);
+            if done && !peer.stopped {
+                peer.stopped = true;
+                self.robot.handle_peer_stopped(id);
+            }
+        }
+    }
+
+    fn progress(&mut self, force: bool) -> Outputs {
+        loop {
+            let Some(p) = &self.pending else { return Outputs::default() };
+            let (tick, phase) = (p.tick, p.phase);
+            if self.robot.is_done() {
+                return self.answer_done(tick);
+            }
+            if !force && !self.waiting_for(tick, phase).is_empty() {
+                return Outputs::default();
+            }
+            match phase {
+                Phase::Before => {
+                    let me = self.id.clone();
+                    // the followers' plans of the last step explain this observation
+                    self.deliver(tick.saturating_sub(1), |p| *p > *me.as_str());
+                    let Some(p) = self.pending.as_mut() else { return Outputs::default() };
+                    p.phase = Phase::After;
+                    if self.last_tick.is_none() && tick > 0 {
+                        // joining a run under way: start from what it sees
+                        self.robot.resync(&p.obs);
+                    }
+                    self.robot.handle_observation(p.obs.clone());
+                }
+                Phase::After => {
+                    let me = self.id.clone();
+                    self.deliver(tick, |p| *p < *me.as_str());
+                    self.pending = None;
+                    let out = self.tick(tick);
+                    debug_assert!(!out.is_empty());
+                    return out;
+                }
+            }
+        }
+    }
+
+    /// A done robot answers every step at once: it stays.
+    fn answer_done(&mut self, tick: u64) -> Outputs {
+        self.pending = None;
+        self.last_tick = Some(tick);
+        self.status = Status::Success;
+        let request = wire::ActionRequest { robot: self.id.clone(), tick, action: None, done: true };
+        self.last_request = Some(request.clone());
+        Outputs {
+            intention: None,
+            summary: Some(self.summary(tick, false, Vec::new(), Vec::new())),
+            action: Some(request),
+        }
+    }
+
+    fn engaged(&self, peer: &str) -> bool {
+        self.peers.get(peer).and_then(|p| p.summary.as_ref()).is_none_or(|s| !s.charging)
+    }
+
+    fn tick(&mut self, tick: u64) -> Outputs {
+        // countConnectedRobot: the peers alive and in the team now
+        let alive: Vec<String> = self.alive.iter().filter(|p| self.engaged(p)).cloned().collect();
+        self.robot.handle_alive(&alive);
+        self.counted = self.alive.clone();
+        self.status = self.robot.tick(tick * self.tick_ms);
+        self.ticks += 1;
+        self.last_tick = Some(tick);
+        let action = self.robot.poll_action();
+        let mut decisions = Vec::new();
+        let mut top = Vec::new();
+        while let Some(t) = self.robot.poll_trace() {
+            let p = t.candidates.iter().position(|c| *c == t.chosen).and_then(|k| t.q.get(k).copied()).unwrap_or(0.0);
+            let waited = t.outcome == Outcome::Wait;
+            if waited {
+                self.waits += 1;
+            }
+            decisions.push(wire::Decision { node: t.task.clone(), policy: t.chosen.clone(), p, waited });
+            let mut q: Vec<(String, f64)> = t.candidates.iter().cloned().zip(t.q.iter().copied()).collect();
+            q.sort_by(|a, b| b.1.total_cmp(&a.1));
+            q.truncate(5);
+            top = q;
+            self.last_trace = Some(t);
+        }
+        let log = self.robot.take_log();
+        let intention = self.robot.poll_intention().map(|i| {
+            self.policy = Some(i.policy.clone());
+            self.goal = own_goal(&i.policy).or(self.goal);
+            intention_out(&i, tick, top, self.goal.map(|g| g as usize))
+        });
+        let done = self.robot.is_done();
+        let request =
+            wire::ActionRequest { robot: self.id.clone(), tick, action: action.as_ref().map(action_out), done };
+        self.last_request = Some(request.clone());
+        Outputs {
+            summary: Some(self.summary(tick, intention.is_some(), decisions, log)),
+            intention,
+            action: Some(request),
+        }
+    }
+
+    fn summary(
+        &mut self,
+        tick: u64,
+        announced: bool,
+        decisions: Vec<wire::Decision>,
+        log: Vec<String>,
+    ) -> wire::Summary {
+        let beliefs = self.robot.beliefs(3);
+        let own = beliefs.first().map(|(_, b)| b.iter().map(|&(c, p)| (c as u32, p)).collect()).unwrap_or_default();
+        wire::Summary {
+            robot: self.id.clone(),
+            tick,
+            observed: self.robot.estimates().first().map_or(0, |(_, c)| *c as u32),
+            belief: own,
+            battery: self.robot.battery(),
+            charging: !self.robot.is_engaged(),
+            status: node_status(self.status),
+            announced,
+            decisions,
+            log,
+            heard: std::mem::take(&mut self.heard),
+        }
+    }
+
+    /// The reply of the state queryable; `decode_errors` from the loop.
+    pub fn state(&self, decode_errors: u64) -> wire::RobotState {
+        let trace = self.last_trace.as_ref();
+        let mut posterior: Vec<(String, f64)> =
+            trace.map(|t| t.candidates.iter().cloned().zip(t.q.iter().copied()).collect()).unwrap_or_default();
+        posterior.sort_by(|a, b| b.1.total_cmp(&a.1));
+        posterior.truncate(10);
+        wire::RobotState {
+            robot: self.id.clone(),
+            tick: self.last_tick.unwrap_or(0),
+            nodes: self.robot.nodes().into_iter().map(|(n, s)| (n, node_status(s))).collect(),
+            c: trace.map(|t| t.c.clone()).unwrap_or_default(),
+            beliefs: self
+                .robot
+                .beliefs(3)
+                .into_iter()
+                .map(|(id, b)| (id, b.into_iter().map(|(c, p)| (c as u32, p)).collect()))
+                .collect(),
+            posterior,
+            alive: self.alive.iter().cloned().collect(),
+            ticks: self.ticks,
+            waits: self.waits,
+            decode_errors: decode_errors + self.mismatches,
+            goal: self.goal,
+            battery: self.robot.battery(),
+            charging: !self.robot.is_engaged(),
+            done: self.robot.is_done(),
+            status: node_status(self.status),
+            policy: self.policy.clone(),
+            world_alive: self.world_alive,
+        }
+    }
+}

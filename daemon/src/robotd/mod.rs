@@ -1,0 +1,195 @@
+//! `iibt robot --scenario S --id r1`: one robot of a scenario as a daemon.
+//! The same `Robot::tick` as `iibt sim`, fed from Zenoh: the world's
+//! observations on `world/obs/<id>`, the peers' intentions and summaries,
+//! and the alive set from the liveliness tokens `alive/*` (its own left
+//! out). It ticks once per observation (the world paces the steps at the
+//! scenario's rate) and publishes its intention, its summary and its action
+//! request; `robot/<id>/state` answers with its whole state.
+//!
+//! The logic is in `driver` (no network); this file moves bytes.
+
+pub mod driver;
+
+use std::path::PathBuf;
+use std::process::ExitCode;
+use std::time::Duration;
+
+use anyhow::{anyhow, Result};
+use iibt::robot::{Robot, SetupError};
+use iibt_proto::keys::{self, RobotTopic};
+use iibt_proto::messages as wire;
+use tokio::time::Instant;
+use zenoh::sample::SampleKind;
+
+use crate::error::BadInput;
+use crate::load::{load, TreeKind};
+use crate::net::{self, Incoming, Mode, Outgoing, ZenohArgs};
+use driver::{Driver, Outputs};
+
+/// Arguments of `iibt robot`.
+#[derive(clap::Args, Debug)]
+pub struct Args {
+    /// The scenario file (TOML); default: the built-in factory scenario.
+    #[arg(long)]
+    scenario: Option<PathBuf>,
+    /// Which robot of the scenario this daemon is.
+    #[arg(long)]
+    id: String,
+    /// Which of the scenario's trees it runs.
+    #[arg(long, value_enum, default_value_t = TreeKind::Iibt)]
+    tree: TreeKind,
+    /// How long to wait for a silent peer's report of a step before
+    /// ticking without it (milliseconds).
+    #[arg(long, default_value_t = 1000, value_name = "MS")]
+    peer_timeout_ms: u64,
+    #[command(flatten)]
+    zenoh: ZenohArgs,
+}
+
+/// Runs `iibt robot`.
+pub fn run(args: &Args) -> Result<ExitCode> {
+    net::init_tracing("warn,iibt=info");
+    let loaded = load(args.scenario.as_deref(), args.tree)?;
+    let scenario = loaded.scenario;
+    let Some(index) = scenario.robots.iter().position(|r| r.id == args.id) else {
+        let ids: Vec<&str> = scenario.robots.iter().map(|r| r.id.as_str()).collect();
+        return Err(BadInput(format!(
+            "--id {}: {} has no such robot (it has {})",
+            args.id,
+            loaded.name,
+            ids.join(", ")
+        ))
+        .into());
+    };
+    if !keys::is_valid_chunk(&args.id) {
+        return Err(BadInput(format!("--id {:?}: expected a name without / * $ ? #", args.id)).into());
+    }
+    let robot = match Robot::new(&scenario, index, &loaded.forest) {
+        Ok(r) => r,
+        Err(SetupError::Tree(e)) => return Err(BadInput(e.to_string()).into()),
+        Err(SetupError::Model(e)) => return Err(anyhow!("{}: {e}", loaded.name)),
+    };
+    let ids = scenario.robots.iter().map(|r| r.id.clone()).collect();
+    let driver = Driver::new(robot, ids, scenario.grid.cells(), scenario.tick_ms);
+    // the config is checked before anything starts
+    args.zenoh.config(Mode::Peer)?;
+    net::runtime()?.block_on(serve(args, driver))?;
+    Ok(ExitCode::SUCCESS)
+}
+
+fn robot_of<'a>(key: &'a str, prefix: &str) -> Option<&'a str> {
+    key.strip_prefix(prefix)?.split('/').next()
+}
+
+async fn serve(args: &Args, mut driver: Driver) -> Result<()> {
+    let swarm = args.zenoh.swarm.as_str();
+    let id = driver.id().to_string();
+    let session = args.zenoh.open(Mode::Peer).await?;
+    let z = |e: zenoh::Error| anyhow!("zenoh: {}", net::brief(&e));
+    // subscribers first, so that whoever sees the token can reach them
+    let observations = session.declare_subscriber(keys::world_observation(swarm, &id)).await.map_err(z)?;
+    let intentions = session.declare_subscriber(keys::robot(swarm, "*", RobotTopic::Intention)).await.map_err(z)?;
+    let summaries = session.declare_subscriber(keys::robot(swarm, "*", RobotTopic::Summary)).await.map_err(z)?;
+    let alive = session.liveliness().declare_subscriber(keys::alive_all(swarm)).history(true).await.map_err(z)?;
+    let world = session.liveliness().declare_subscriber(keys::world_alive(swarm)).history(true).await.map_err(z)?;
+    let state_key = keys::robot(swarm, &id, RobotTopic::State);
+    let queries = session.declare_queryable(&state_key).await.map_err(z)?;
+    let pub_intention = session.declare_publisher(keys::robot(swarm, &id, RobotTopic::Intention)).await.map_err(z)?;
+    let pub_summary = session.declare_publisher(keys::robot(swarm, &id, RobotTopic::Summary)).await.map_err(z)?;
+    let pub_action = session.declare_publisher(keys::robot(swarm, &id, RobotTopic::Action)).await.map_err(z)?;
+    let token = session.liveliness().declare_token(keys::alive(swarm, &id)).await.map_err(z)?;
+    tracing::info!("robot {id} up in swarm {swarm}");
+
+    let alive_prefix = format!("iibt/{swarm}/alive/");
+    let robot_prefix = format!("iibt/{swarm}/robot/");
+    let timeout = Duration::from_millis(args.peer_timeout_ms.max(1));
+    let mut deadline: Option<Instant> = None;
+    let mut out = Outgoing::new(&id);
+    let mut incoming = Incoming::default();
+    let shutdown = net::shutdown_signal();
+    tokio::pin!(shutdown);
+    loop {
+        let outputs: Outputs = tokio::select! {
+            _ = &mut shutdown => break,
+            s = observations.recv_async() => {
+                let Ok(s) = s else { break };
+                let key = s.key_expr().as_str().to_string();
+                match incoming.open::<wire::Observation>(&key, &s.payload().to_bytes()) {
+                    Some(e) => driver.on_observation(e.body),
+                    None => Outputs::default(),
+                }
+            }
+            s = intentions.recv_async() => {
+                let Ok(s) = s else { break };
+                let key = s.key_expr().as_str();
+                match incoming.open::<wire::Intention>(key, &s.payload().to_bytes()) {
+                    // a message must come from the robot whose key it is on
+                    Some(e) if robot_of(key, &robot_prefix) == Some(e.body.robot.as_str()) => driver.on_intention(e.body),
+                    Some(e) => { incoming.drop_message(key, &format!("intention of {} on another robot's key", e.body.robot)); Outputs::default() }
+                    None => Outputs::default(),
+                }
+            }
+            s = summaries.recv_async() => {
+                let Ok(s) = s else { break };
+                let key = s.key_expr().as_str();
+                match incoming.open::<wire::Summary>(key, &s.payload().to_bytes()) {
+                    Some(e) if robot_of(key, &robot_prefix) == Some(e.body.robot.as_str()) => driver.on_summary(e.body),
+                    Some(e) => { incoming.drop_message(key, &format!("summary of {} on another robot's key", e.body.robot)); Outputs::default() }
+                    None => Outputs::default(),
+                }
+            }
+            s = alive.recv_async() => {
+                let Ok(s) = s else { break };
+                match robot_of(s.key_expr().as_str(), &alive_prefix) {
+                    Some(r) if r != id => {
+                        let up = s.kind() == SampleKind::Put;
+                        tracing::info!("{id}: {r} {}", if up { "is alive" } else { "is gone" });
+                        driver.on_alive(r, up)
+                    }
+                    _ => Outputs::default(),
+                }
+            }
+            s = world.recv_async() => {
+                let Ok(s) = s else { break };
+                let up = s.kind() == SampleKind::Put;
+                tracing::info!("{id}: the world {}", if up { "is up" } else { "is gone: holding" });
+                driver.on_world_alive(up);
+                Outputs::default()
+            }
+            q = queries.recv_async() => {
+                let Ok(q) = q else { break };
+                match out.wrap(driver.state(incoming.errors)) {
+                    Ok(bytes) => {
+                        if let Err(e) = q.reply(&state_key, bytes).await {
+                            tracing::warn!("{id}: cannot answer a state query: {e}");
+                        }
+                    }
+                    Err(e) => tracing::warn!("{id}: {e}"),
+                }
+                Outputs::default()
+            }
+            _ = tokio::time::sleep_until(deadline.unwrap_or_else(Instant::now)), if deadline.is_some() => {
+                deadline = None;
+                driver.on_timeout()
+            }
+        };
+        if let Some(i) = outputs.intention {
+            pub_intention.put(out.wrap(i)?).await.map_err(z)?;
+        }
+        if let Some(s) = outputs.summary {
+            pub_summary.put(out.wrap(s)?).await.map_err(z)?;
+        }
+        if let Some(a) = outputs.action {
+            pub_action.put(out.wrap(a)?).await.map_err(z)?;
+        }
+        deadline = match (driver.is_waiting(), deadline) {
+            (false, _) => None,
+            (true, Some(d)) => Some(d),
+            (true, None) => Some(Instant::now() + timeout),
+        };
+    }
+    tracing::info!("robot {id} shutting down");
+    drop(token);
+    net::close(session, Duration::from_millis(1500)).await;
+    Ok(())
+}

@@ -1,0 +1,356 @@
+//! `iibt run [SCENARIO]`: the whole swarm on this machine in one command.
+//! It starts the world daemon (a Zenoh router on 127.0.0.1) and one robot
+//! daemon per robot as child processes, linked by explicit loopback
+//! endpoints (robots in a full mesh of peers, so that nothing depends on
+//! multicast or on relaying), follows the run on `world/step`,
+//! `world/event` and the robots' summaries, and ends with the same summary
+//! (and `--json` keys) as `iibt sim`. Every child is stopped when the run
+//! ends, on Ctrl-C, or when one of them dies.
+
+use std::collections::BTreeMap;
+use std::fs::File;
+use std::net::{SocketAddr, TcpListener, TcpStream};
+use std::path::PathBuf;
+use std::process::{Child, Command, ExitCode, Stdio};
+use std::time::Duration;
+
+use anyhow::{anyhow, Context, Result};
+use iibt::scenario::Scenario;
+use iibt::sim::{Decision, SimResult};
+use iibt_proto::keys::{self, RobotTopic};
+use iibt_proto::messages as wire;
+use indicatif::{ProgressBar, ProgressStyle};
+use tokio::time::Instant;
+
+use crate::error::BadInput;
+use crate::load::{load, TreeKind};
+use crate::net::{self, Incoming, Mode, ZenohArgs};
+
+/// Arguments of `iibt run`.
+#[derive(clap::Args, Debug)]
+pub struct Args {
+    /// The scenario file (TOML); default: the paper's factory scenario,
+    /// built in.
+    scenario: Option<PathBuf>,
+    /// Which of the scenario's trees every robot runs.
+    #[arg(long, value_enum, default_value_t = TreeKind::Iibt)]
+    tree: TreeKind,
+    /// Seed of the world's sensor noise (default: the scenario's).
+    #[arg(long)]
+    seed: Option<u64>,
+    /// Print one JSON object, with the keys of `iibt sim --json`.
+    #[arg(long)]
+    json: bool,
+    /// The world's port on 127.0.0.1, where `iibt ctl` finds the swarm
+    /// (its default is 7447); 0: any free port.
+    #[arg(long, default_value_t = 7447)]
+    port: u16,
+    /// The swarm's name (the key prefix `iibt/<swarm>/`).
+    #[arg(long, default_value = "default")]
+    swarm: String,
+    /// Shortest time between two world steps, milliseconds (default: the
+    /// scenario's `tick_ms`).
+    #[arg(long, value_name = "MS")]
+    period_ms: Option<u64>,
+    /// Folder for the daemons' logs (default: a new folder in the system's
+    /// temporary folder).
+    #[arg(long, value_name = "DIR")]
+    logs: Option<PathBuf>,
+    /// Give up when the world has not stepped for this long, seconds.
+    #[arg(long, default_value_t = 30, value_name = "S")]
+    stall_timeout: u64,
+}
+
+fn free_port() -> Result<u16> {
+    let l = TcpListener::bind("127.0.0.1:0").context("cannot find a free port on 127.0.0.1")?;
+    Ok(l.local_addr()?.port())
+}
+
+/// The child processes, stopped (SIGTERM, then SIGKILL after 2 s) when
+/// dropped.
+struct Children {
+    list: Vec<(String, Child)>,
+}
+
+impl Children {
+    /// The first child that exited, and how.
+    fn exited(&mut self) -> Option<(String, std::process::ExitStatus)> {
+        self.list.iter_mut().find_map(|(name, c)| c.try_wait().ok().flatten().map(|s| (name.clone(), s)))
+    }
+
+    fn stop(&mut self) {
+        for (_, c) in &mut self.list {
+            if c.try_wait().ok().flatten().is_none() {
+                // SAFETY: kill(2) on a child's pid this process started and
+                // has not reaped yet
+                unsafe {
+                    libc::kill(c.id() as libc::pid_t, libc::SIGTERM);
+                }
+            }
+        }
+        let until = std::time::Instant::now() + Duration::from_secs(2);
+        for (_, c) in &mut self.list {
+            while c.try_wait().ok().flatten().is_none() && std::time::Instant::now() < until {
+                std::thread::sleep(Duration::from_millis(20));
+            }
+            if c.try_wait().ok().flatten().is_none() {
+                let _ = c.kill();
+                let _ = c.wait();
+            }
+        }
+        self.list.clear();
+    }
+}
+
+impl Drop for Children {
+    fn drop(&mut self) {
+        self.stop();
+    }
+}
+
+/// What the run heard.
+#[derive(Default)]
+struct Heard {
+    steps: BTreeMap<u64, wire::Step>,
+    events: Vec<(u64, String)>,
+    decisions: Vec<Decision>,
+    log: Vec<String>,
+    delivered: u64,
+    ticks: u64,
+    done: BTreeMap<String, bool>,
+    finished: Option<wire::Finished>,
+}
+
+impl Heard {
+    fn summary(&mut self, s: wire::Summary) {
+        self.delivered += s.heard;
+        if self.done.get(&s.robot).copied().unwrap_or(false) {
+            return;
+        }
+        self.ticks += 1;
+        for d in s.decisions {
+            self.decisions.push(Decision {
+                robot: s.robot.clone(),
+                step: s.tick,
+                node: d.node,
+                policy: d.policy,
+                p: d.p,
+            });
+        }
+        self.log.extend(s.log.into_iter().map(|m| format!("{} step {}: {m}", s.robot, s.tick)));
+        self.done.insert(s.robot, s.status == wire::NodeStatus::Success);
+    }
+
+    /// The run as `iibt sim` reports one.
+    fn result(mut self, scenario: &Scenario) -> SimResult {
+        let ids: Vec<String> = scenario.robots.iter().map(|r| r.id.clone()).collect();
+        let mut paths: Vec<Vec<usize>> = scenario.robots.iter().map(|r| vec![r.start]).collect();
+        let mut batteries: Vec<Vec<f64>> = scenario.robots.iter().map(|r| vec![r.battery.level]).collect();
+        for step in self.steps.values() {
+            // the step that only ends the run moves nobody
+            if paths[0].len() as u64 > step.tick {
+                continue;
+            }
+            for (i, id) in ids.iter().enumerate() {
+                if let Some((_, c, b)) = step.robots.iter().find(|(r, _, _)| r == id) {
+                    paths[i].push(*c as usize);
+                    batteries[i].push(*b);
+                }
+            }
+        }
+        let goals = paths.iter().map(|p| p.last().copied().filter(|c| scenario.goals.contains(c))).collect();
+        self.decisions.sort_by(|a, b| a.step.cmp(&b.step).then(a.robot.cmp(&b.robot)));
+        let finished = self.finished.unwrap_or(wire::Finished { success: false, makespan: 0 });
+        SimResult {
+            success: finished.success,
+            makespan: finished.makespan,
+            violations: self.steps.values().next_back().map_or(0, |s| s.violations),
+            robots: ids,
+            paths,
+            batteries,
+            goals,
+            decisions: self.decisions,
+            traces: Vec::new(),
+            messages: self.delivered,
+            ticks: self.ticks,
+            events: Vec::new(),
+            log: self.log,
+        }
+    }
+}
+
+/// Runs `iibt run`.
+pub fn run(args: &Args) -> Result<ExitCode> {
+    let loaded = load(args.scenario.as_deref(), args.tree)?;
+    let mut scenario = loaded.scenario;
+    if let Some(seed) = args.seed {
+        scenario.seed = seed;
+    }
+    if !keys::is_valid_chunk(&args.swarm) {
+        return Err(BadInput(format!("--swarm {:?}: expected a name without / * $ ? #", args.swarm)).into());
+    }
+    let port = if args.port == 0 { free_port()? } else { args.port };
+    if TcpListener::bind(("127.0.0.1", port)).is_err() {
+        return Err(anyhow!("port {port} on 127.0.0.1 is taken (another run?): pass --port 0 or another port"));
+    }
+    let logs = match &args.logs {
+        Some(d) => d.clone(),
+        None => std::env::temp_dir().join(format!("iibt-run-{}", std::process::id())),
+    };
+    std::fs::create_dir_all(&logs).with_context(|| format!("cannot create {}", logs.display()))?;
+    let exe = std::env::current_exe().context("cannot find the iibt binary")?;
+    let world_ep = format!("tcp/127.0.0.1:{port}");
+    let mut common: Vec<String> = vec!["--swarm".into(), args.swarm.clone()];
+    if let Some(p) = &args.scenario {
+        common.extend(["--scenario".into(), p.display().to_string()]);
+    }
+    let mut children = Children { list: Vec::new() };
+    let spawn = |name: &str, mut argv: Vec<String>, children: &mut Children| -> Result<()> {
+        let path = logs.join(format!("{name}.log"));
+        let log = File::create(&path).with_context(|| format!("cannot create {}", path.display()))?;
+        argv.extend(common.iter().cloned());
+        let child = Command::new(&exe)
+            .args(&argv)
+            .stdin(Stdio::null())
+            .stdout(Stdio::null())
+            .stderr(log)
+            .spawn()
+            .with_context(|| format!("cannot start the {name} daemon"))?;
+        children.list.push((name.to_string(), child));
+        Ok(())
+    };
+    let state = logs.join("world-state.json");
+    let _ = std::fs::remove_file(&state);
+    let mut world_args: Vec<String> =
+        vec!["world".into(), "--mode".into(), "router".into(), "--listen".into(), world_ep.clone()];
+    world_args.extend(["--state".into(), state.display().to_string()]);
+    if let Some(seed) = args.seed {
+        world_args.extend(["--seed".into(), seed.to_string()]);
+    }
+    if let Some(ms) = args.period_ms {
+        world_args.extend(["--period-ms".into(), ms.to_string()]);
+    }
+    spawn("world", world_args, &mut children)?;
+    let mut robot_eps: Vec<String> = Vec::new();
+    for r in &scenario.robots {
+        let ep = format!("tcp/127.0.0.1:{}", free_port()?);
+        let mut argv: Vec<String> =
+            vec!["robot".into(), "--id".into(), r.id.clone(), "--tree".into(), args.tree.as_str().into()];
+        argv.extend(["--listen".into(), ep.clone(), "--connect".into(), world_ep.clone()]);
+        for other in &robot_eps {
+            argv.extend(["--connect".into(), other.clone()]);
+        }
+        spawn(&r.id, argv, &mut children)?;
+        robot_eps.push(ep);
+    }
+    let zenoh = ZenohArgs {
+        swarm: args.swarm.clone(),
+        zenoh: None,
+        mode: Some(Mode::Client),
+        listen: Vec::new(),
+        connect: vec![world_ep],
+        lease_ms: None,
+        multicast: false,
+    };
+    let heard = net::runtime()?.block_on(follow(&zenoh, &scenario, port, &mut children, args.stall_timeout));
+    children.stop();
+    let heard = match heard {
+        Ok(h) => h,
+        Err(e) => return Err(e.context(format!("the daemons' logs are in {}", logs.display()))),
+    };
+    let events = heard.events.clone();
+    let r = heard.result(&scenario);
+    crate::sim::print(&scenario, &r, &events, args.json)?;
+    if !r.success {
+        eprintln!("the daemons' logs are in {}", logs.display());
+    }
+    Ok(if r.success { ExitCode::SUCCESS } else { ExitCode::from(1) })
+}
+
+/// Waits for the world's port, then follows the run to its end.
+async fn follow(
+    zenoh: &ZenohArgs,
+    scenario: &Scenario,
+    port: u16,
+    children: &mut Children,
+    stall: u64,
+) -> Result<Heard> {
+    let addr = SocketAddr::from(([127, 0, 0, 1], port));
+    let up_by = Instant::now() + Duration::from_secs(20);
+    while TcpStream::connect_timeout(&addr, Duration::from_millis(200)).is_err() {
+        if let Some((name, status)) = children.exited() {
+            return Err(anyhow!("the {name} daemon exited ({status}) before the run began"));
+        }
+        if Instant::now() > up_by {
+            return Err(anyhow!("the world daemon did not listen on {addr} within 20 s"));
+        }
+        tokio::time::sleep(Duration::from_millis(50)).await;
+    }
+    let session = zenoh.open(Mode::Client).await?;
+    let z = |e: zenoh::Error| anyhow!("zenoh: {}", net::brief(&e));
+    let swarm = zenoh.swarm.as_str();
+    let steps = session.declare_subscriber(keys::world(swarm, "step")).await.map_err(z)?;
+    let events = session.declare_subscriber(keys::world(swarm, "event")).await.map_err(z)?;
+    let summaries = session.declare_subscriber(keys::robot(swarm, "*", RobotTopic::Summary)).await.map_err(z)?;
+    let bar = ProgressBar::new(scenario.max_steps);
+    bar.set_style(
+        ProgressStyle::with_template("{spinner} {msg} step {pos}/{len} [{bar:30}] {elapsed}")
+            .unwrap_or_else(|_| ProgressStyle::default_bar())
+            .progress_chars("=> "),
+    );
+    bar.set_message(format!("{} ({} robot daemons)", scenario.name, scenario.robots.len()));
+    let mut heard = Heard::default();
+    let mut incoming = Incoming::default();
+    let mut last_step = Instant::now();
+    let mut check = tokio::time::interval(Duration::from_millis(100));
+    let shutdown = net::shutdown_signal();
+    tokio::pin!(shutdown);
+    let result = loop {
+        tokio::select! {
+            _ = &mut shutdown => break Err(anyhow!("interrupted; every daemon stopped")),
+            s = steps.recv_async() => {
+                let Ok(s) = s else { break Err(anyhow!("the session closed")) };
+                if let Some(e) = incoming.open::<wire::Step>(s.key_expr().as_str(), &s.payload().to_bytes()) {
+                    last_step = Instant::now();
+                    bar.set_position(e.body.tick);
+                    let finished = e.body.finished.clone();
+                    heard.steps.insert(e.body.tick, e.body);
+                    if let Some(f) = finished {
+                        heard.finished = Some(f);
+                        break Ok(());
+                    }
+                }
+            }
+            s = events.recv_async() => {
+                let Ok(s) = s else { break Err(anyhow!("the session closed")) };
+                if let Some(e) = incoming.open::<wire::WorldEvent>(s.key_expr().as_str(), &s.payload().to_bytes()) {
+                    heard.events.push((e.body.tick, e.body.text));
+                }
+            }
+            s = summaries.recv_async() => {
+                let Ok(s) = s else { break Err(anyhow!("the session closed")) };
+                if let Some(e) = incoming.open::<wire::Summary>(s.key_expr().as_str(), &s.payload().to_bytes()) {
+                    heard.summary(e.body);
+                }
+            }
+            _ = check.tick() => {
+                if let Some((name, status)) = children.exited() {
+                    break Err(anyhow!("the {name} daemon exited ({status}) during the run"));
+                }
+                if last_step.elapsed() > Duration::from_secs(stall) {
+                    break Err(anyhow!("the world has not stepped for {stall} s"));
+                }
+            }
+        }
+    };
+    bar.finish_and_clear();
+    // the summaries of the last step may still be on their way
+    let grace = Instant::now() + Duration::from_millis(200);
+    while let Ok(Ok(s)) = tokio::time::timeout_at(grace, summaries.recv_async()).await {
+        if let Some(e) = incoming.open::<wire::Summary>(s.key_expr().as_str(), &s.payload().to_bytes()) {
+            heard.summary(e.body);
+        }
+    }
+    net::close(session, Duration::from_millis(1000)).await;
+    result.map(|()| heard)
+}

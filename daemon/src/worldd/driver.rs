@@ -1,0 +1,382 @@
+//! The world daemon's logic without the network: the same `World::step`
+//! and timeline as `iibt sim` (core/src/sim.rs), stepped when every robot
+//! that is alive has sent its action request for the step.
+//!
+//! A step `t` (the steps done so far): the timeline fires, each robot gets
+//! its observation of `t`, the requests for `t` come in; once the alive
+//! robots have all answered (a robot that is gone stays where it is), the
+//! world steps, or the run ends when every tree is done or the scenario's
+//! step limit is reached.
+
+use std::collections::{BTreeMap, BTreeSet};
+
+use iibt::scenario::{RobotSpec, Scenario};
+use iibt::sim::{outcome, refresh, Outcome, Timeline};
+use iibt::world::{Action, Event, Observation, Snapshot, World, WorldEvent};
+use iibt_proto::messages as wire;
+use serde::{Deserialize, Serialize};
+
+use iibt_daemon::wire::{action_in, observation_out};
+
+/// What the world daemon keeps on disk to carry on after a restart.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Saved {
+    /// The scenario's name and seed, checked on restore.
+    pub scenario: String,
+    /// Its seed.
+    pub seed: u64,
+    /// The world.
+    pub world: Snapshot,
+    /// What of the timeline fired.
+    pub timeline: Timeline,
+    /// The robots whose trees are done.
+    pub done: Vec<String>,
+    /// How the run ended, if it has.
+    pub finished: Option<wire::Finished>,
+}
+
+/// One world daemon's state.
+pub struct Driver {
+    scenario: Scenario,
+    world: World,
+    timeline: Timeline,
+    ids: Vec<String>,
+    observations: Vec<Observation>,
+    /// The observations of the current step went out.
+    published: bool,
+    requests: BTreeMap<usize, Option<Action>>,
+    alive: BTreeSet<String>,
+    done: BTreeSet<String>,
+    paused: bool,
+    finished: Option<wire::Finished>,
+    /// Every robot was alive once since the daemon started.
+    started: bool,
+    /// Requests dropped: late, for a robot it does not know, an unknown
+    /// action.
+    pub rejected_requests: u64,
+}
+
+/// What to publish as a step begins: each robot's observation (by id), and
+/// what the timeline did.
+pub type Begun = (Vec<(String, wire::Observation)>, Vec<wire::WorldEvent>);
+
+/// What to publish after a step.
+#[derive(Debug, Default)]
+pub struct Stepped {
+    /// On `world/event`.
+    pub events: Vec<wire::WorldEvent>,
+    /// On `world/step`.
+    pub step: Option<wire::Step>,
+}
+
+impl Driver {
+    /// A world for `scenario`, from its start or from `saved`.
+    pub fn new(scenario: Scenario, saved: Option<Saved>) -> Result<Driver, String> {
+        let robots = scenario.robots.iter().map(RobotSpec::world_robot).collect();
+        let mut world = World::new(
+            scenario.grid.clone(),
+            robots,
+            scenario.objects.clone(),
+            Vec::new(),
+            scenario.sensors,
+            scenario.seed,
+        );
+        let ids: Vec<String> = scenario.robots.iter().map(|r| r.id.clone()).collect();
+        let mut timeline = Timeline::new(&scenario);
+        let (mut done, mut finished) = (BTreeSet::new(), None);
+        if let Some(s) = saved {
+            if s.scenario != scenario.name || s.seed != scenario.seed {
+                return Err(format!(
+                    "the saved state is of scenario {} seed {}, not {} seed {}",
+                    s.scenario, s.seed, scenario.name, scenario.seed
+                ));
+            }
+            world.restore(s.world, scenario.seed)?;
+            timeline = s.timeline;
+            done = s.done.into_iter().filter(|d| ids.contains(d)).collect();
+            finished = s.finished;
+        }
+        let observations = (0..ids.len()).map(|i| world.observe(i)).collect();
+        Ok(Driver {
+            scenario,
+            world,
+            timeline,
+            ids,
+            observations,
+            published: false,
+            requests: BTreeMap::new(),
+            alive: BTreeSet::new(),
+            done,
+            paused: false,
+            finished,
+            started: false,
+            rejected_requests: 0,
+        })
+    }
+
+    /// The robots' ids, scenario order.
+    pub fn ids(&self) -> &[String] {
+        &self.ids
+    }
+
+    /// Steps done.
+    pub fn tick(&self) -> u64 {
+        self.world.steps()
+    }
+
+    /// How the run ended, if it has.
+    pub fn finished(&self) -> Option<&wire::Finished> {
+        self.finished.as_ref()
+    }
+
+    /// What to keep on disk.
+    pub fn saved(&self) -> Saved {
+        Saved {
+            scenario: self.scenario.name.clone(),
+            seed: self.scenario.seed,
+            world: self.world.snapshot(),
+            timeline: self.timeline.clone(),
+            done: self.done.iter().cloned().collect(),
+            finished: self.finished.clone(),
+        }
+    }
+
+    /// A robot's liveliness token appeared or vanished (ids outside the
+    /// scenario are ignored). Returns the robot's index when it should be
+    /// sent the current observation again (it joined mid-step).
+    pub fn on_alive(&mut self, robot: &str, up: bool) -> Option<usize> {
+        let i = self.ids.iter().position(|r| r == robot)?;
+        if up {
+            self.alive.insert(robot.to_string());
+            if self.alive.len() == self.ids.len() {
+                self.started = true;
+            }
+            (self.published && !self.requests.contains_key(&i)).then_some(i)
+        } else {
+            self.alive.remove(robot);
+            None
+        }
+    }
+
+    /// Lets the world go on without robots that never came back after a
+    /// restart (the daemon's start timeout).
+    pub fn start_anyway(&mut self) {
+        self.started = true;
+    }
+
+    /// Whether it waits for robots to come up before the first step.
+    pub fn is_starting(&self) -> bool {
+        !self.started
+    }
+
+    /// The robots it waits for before stepping.
+    pub fn missing(&self) -> Vec<String> {
+        if !self.started {
+            return self.ids.iter().filter(|r| !self.alive.contains(*r)).cloned().collect();
+        }
+        self.ids
+            .iter()
+            .enumerate()
+            .filter(|(i, r)| self.alive.contains(*r) && !self.requests.contains_key(i))
+            .map(|(_, r)| r.clone())
+            .collect()
+    }
+
+    /// The observations of the current step, once per step, after the
+    /// timeline's events that are due (`None` until the robots are up,
+    /// while paused, after the end, or when they went out already).
+    pub fn begin(&mut self) -> Option<Begun> {
+        if self.published || !self.started || self.paused || self.finished.is_some() {
+            return None;
+        }
+        let t = self.world.steps();
+        let mut log = Vec::new();
+        let fired = self.timeline.fire(&self.scenario, &mut self.world, t, &mut log);
+        if !fired.is_empty() {
+            refresh(&self.world, &mut self.observations);
+        }
+        self.published = true;
+        let events = fired.iter().map(|e| self.event(t, e)).collect();
+        Some((self.observations_out(), events))
+    }
+
+    /// Robot `i`'s current observation, for the wire.
+    pub fn observation(&self, i: usize) -> Option<(String, wire::Observation)> {
+        Some((self.ids.get(i)?.clone(), observation_out(self.observations.get(i)?, &self.ids)))
+    }
+
+    fn observations_out(&self) -> Vec<(String, wire::Observation)> {
+        (0..self.ids.len()).filter_map(|i| self.observation(i)).collect()
+    }
+
+    fn event(&self, tick: u64, e: &WorldEvent) -> wire::WorldEvent {
+        let robot = match e {
+            WorldEvent::Applied(Event::SetBattery(i, _) | Event::AddWaypoint(i, _))
+            | WorldEvent::Rejected(i, _)
+            | WorldEvent::BatteryLow(i)
+            | WorldEvent::Waypoint(i, _) => self.ids.get(*i).cloned(),
+            _ => None,
+        };
+        wire::WorldEvent { tick, text: e.describe(&self.ids), applied: None, robot }
+    }
+
+    /// A robot's request; a late one, or one that does not fit, is
+    /// dropped (counted).
+    pub fn on_request(&mut self, r: wire::ActionRequest) {
+        let Some(i) = self.ids.iter().position(|id| *id == r.robot) else {
+            self.rejected_requests += 1;
+            return;
+        };
+        if r.tick != self.world.steps() || !self.published {
+            // a late answer to a step already done, or the resend of a
+            // robot whose world restarted: the current step is asked again
+            if r.tick > self.world.steps() {
+                self.rejected_requests += 1;
+            }
+            return;
+        }
+        let action = match r.action.map(action_in).transpose() {
+            Ok(a) => a,
+            Err(e) => {
+                tracing::warn!("world: {}'s request dropped: {e}", r.robot);
+                self.rejected_requests += 1;
+                return;
+            }
+        };
+        if r.done {
+            self.done.insert(r.robot.clone());
+        } else {
+            self.done.remove(&r.robot);
+        }
+        self.requests.insert(i, action);
+    }
+
+    /// Whether every robot that is alive has answered the current step.
+    pub fn ready(&self) -> bool {
+        self.published && self.started && !self.paused && self.finished.is_none() && self.missing().is_empty()
+    }
+
+    /// Steps (call when [`Driver::ready`], or when the robots that did not
+    /// answer are to be left standing), or ends the run.
+    pub fn advance(&mut self) -> Stepped {
+        if !self.published || self.finished.is_some() {
+            return Stepped::default();
+        }
+        let t = self.world.steps();
+        let n = self.ids.len();
+        if self.done.len() == n {
+            return self.finish(t, true);
+        }
+        let actions: Vec<Option<Action>> = (0..n).map(|i| self.requests.get(&i).cloned().flatten()).collect();
+        let (obs, evs) = self.world.step(&actions);
+        self.observations = obs;
+        self.requests.clear();
+        self.published = false;
+        let mut events: Vec<wire::WorldEvent> = evs.iter().map(|e| self.event(t, e)).collect();
+        if self.world.steps() >= self.scenario.max_steps {
+            let end = self.finish(self.world.steps(), false);
+            events.extend(end.events);
+            return Stepped { events, step: end.step };
+        }
+        Stepped { events, step: Some(self.step_message()) }
+    }
+
+    fn finish(&mut self, makespan: u64, all_done: bool) -> Stepped {
+        let Outcome { success, .. } = outcome(&self.scenario, &self.world, all_done);
+        let f = wire::Finished { success, makespan };
+        self.finished = Some(f);
+        Stepped { events: Vec::new(), step: Some(self.step_message()) }
+    }
+
+    fn step_message(&self) -> wire::Step {
+        wire::Step {
+            tick: self.world.steps(),
+            robots: self.world.robots().iter().map(|r| (r.id.clone(), r.at as u32, r.battery.level)).collect(),
+            violations: self.world.violations(),
+            finished: self.finished.clone(),
+        }
+    }
+
+    /// A command from `world/cmd`; what it did, or why not.
+    pub fn on_command(&mut self, c: wire::Command) -> Result<wire::WorldEvent, String> {
+        let t = self.world.steps();
+        let cells = self.scenario.grid.cells();
+        let cell = |p: u32| -> Result<usize, String> {
+            let p = p as usize;
+            if p < cells {
+                Ok(p)
+            } else {
+                Err(format!("cell p{p} is not on the map of {cells} cells"))
+            }
+        };
+        let robot = |id: &str| -> Result<usize, String> {
+            self.ids.iter().position(|r| r == id).ok_or_else(|| format!("no robot {id:?} in this swarm"))
+        };
+        let event = match &c {
+            wire::Command::Pause | wire::Command::Resume => {
+                self.paused = matches!(c, wire::Command::Pause);
+                let text = if self.paused { "paused" } else { "resumed" };
+                return Ok(wire::WorldEvent { tick: t, text: text.into(), applied: Some(c), robot: None });
+            }
+            wire::Command::AddObstacle(p) => {
+                let p = cell(*p)?;
+                if self.world.robots().iter().any(|r| r.at == p) {
+                    return Err(format!("a robot stands on p{p}"));
+                }
+                if !self.scenario.grid.is_free(p) {
+                    return Err(format!("p{p} is a wall of the map"));
+                }
+                Event::AddObstacle(p)
+            }
+            wire::Command::RemoveObstacle(p) => {
+                let p = cell(*p)?;
+                if !self.world.obstacles().contains(&p) {
+                    return Err(format!("no obstacle was added at p{p}"));
+                }
+                Event::RemoveObstacle(p)
+            }
+            wire::Command::SetBattery { robot: id, level } => {
+                if !level.is_finite() || *level < 0.0 {
+                    return Err(format!("battery level {level}: expected a number >= 0"));
+                }
+                Event::SetBattery(robot(id)?, *level)
+            }
+            wire::Command::AddWaypoint { robot: id, cell: p } => {
+                let p = cell(*p)?;
+                if !self.world.grid().is_free(p) {
+                    return Err(format!("p{p} is not free"));
+                }
+                Event::AddWaypoint(robot(id)?, p)
+            }
+        };
+        let happened = self.world.apply(event);
+        refresh(&self.world, &mut self.observations);
+        let mut out = happened.first().map(|e| self.event(t, e)).unwrap_or_else(|| wire::WorldEvent {
+            tick: t,
+            text: String::new(),
+            applied: None,
+            robot: None,
+        });
+        out.applied = Some(c);
+        Ok(out)
+    }
+
+    /// The reply of `world/state`.
+    pub fn state(&self) -> wire::WorldState {
+        let g = self.world.grid();
+        let rows = g.to_rows();
+        wire::WorldState {
+            tick: self.world.steps(),
+            width: g.width() as u32,
+            height: g.height() as u32,
+            rows,
+            robots: self.world.robots().iter().map(|r| (r.id.clone(), r.at as u32, r.battery.level)).collect(),
+            goals: self.scenario.goals.iter().map(|&g| g as u32).collect(),
+            violations: self.world.violations(),
+            paused: self.paused,
+            alive: self.alive.iter().cloned().collect(),
+            done: self.done.iter().cloned().collect(),
+            finished: self.finished.clone(),
+        }
+    }
+}

@@ -1,0 +1,229 @@
+//! `iibt world --scenario S`: the scenario's World as a daemon. Each step
+//! it publishes every robot's observation on `world/obs/<id>`, waits for
+//! the action requests of the robots that are alive (no faster than the
+//! scenario's rate), steps, and publishes the events on `world/event` and
+//! the robots' cells on `world/step`. It runs the scenario's timeline,
+//! answers `world/state`, and takes commands on `world/cmd` (as a query, it
+//! answers with what it did). Its liveliness token `world/alive` tells the
+//! robots whether it is there; with `--state FILE` it carries on after a
+//! restart where it stood.
+//!
+//! The logic is in `driver` (no network); this file moves bytes.
+
+pub mod driver;
+
+use std::path::{Path, PathBuf};
+use std::process::ExitCode;
+use std::time::Duration;
+
+use anyhow::{anyhow, Context, Result};
+use iibt_proto::keys::{self, RobotTopic};
+use iibt_proto::messages as wire;
+use tokio::time::Instant;
+use zenoh::sample::SampleKind;
+
+use crate::error::BadInput;
+use crate::load::{load, TreeKind};
+use crate::net::{self, Incoming, Mode, Outgoing, ZenohArgs};
+use driver::{Driver, Saved, Stepped};
+
+/// Arguments of `iibt world`.
+#[derive(clap::Args, Debug)]
+pub struct Args {
+    /// The scenario file (TOML); default: the built-in factory scenario.
+    #[arg(long)]
+    scenario: Option<PathBuf>,
+    /// Seed of the sensor noise (default: the scenario's).
+    #[arg(long)]
+    seed: Option<u64>,
+    /// Shortest time between two steps, milliseconds (default: the
+    /// scenario's `tick_ms`).
+    #[arg(long, value_name = "MS")]
+    period_ms: Option<u64>,
+    /// How long to wait for an alive robot's action request before
+    /// stepping without it, milliseconds.
+    #[arg(long, default_value_t = 3000, value_name = "MS")]
+    action_timeout_ms: u64,
+    /// Keep the world's state in this file (JSON, rewritten each step) and
+    /// carry on from it when the file exists.
+    #[arg(long, value_name = "FILE")]
+    state: Option<PathBuf>,
+    /// After carrying on from `--state`: how long to wait for every robot
+    /// to be back before stepping without the missing ones, milliseconds.
+    #[arg(long, default_value_t = 5000, value_name = "MS")]
+    rejoin_timeout_ms: u64,
+    #[command(flatten)]
+    zenoh: ZenohArgs,
+}
+
+fn read_saved(path: &Path) -> Result<Option<Saved>> {
+    match std::fs::read_to_string(path) {
+        Ok(text) => {
+            let saved = serde_json::from_str(&text).map_err(|e| {
+                BadInput(format!("{}: line {} column {}: not a saved world: {e}", path.display(), e.line(), e.column()))
+            })?;
+            Ok(Some(saved))
+        }
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => Ok(None),
+        Err(e) => Err(BadInput(format!("{}: cannot read: {e}", path.display())).into()),
+    }
+}
+
+fn write_saved(path: &Path, saved: &Saved) -> Result<()> {
+    let tmp = path.with_extension("tmp");
+    let text = serde_json::to_string(saved).context("cannot encode the world's state")?;
+    std::fs::write(&tmp, text).with_context(|| format!("cannot write {}", tmp.display()))?;
+    std::fs::rename(&tmp, path).with_context(|| format!("cannot replace {}", path.display()))
+}
+
+/// Runs `iibt world`.
+pub fn run(args: &Args) -> Result<ExitCode> {
+    net::init_tracing("warn,iibt=info");
+    let loaded = load(args.scenario.as_deref(), TreeKind::Iibt)?;
+    let mut scenario = loaded.scenario;
+    if let Some(seed) = args.seed {
+        scenario.seed = seed;
+    }
+    let period = Duration::from_millis(args.period_ms.unwrap_or(scenario.tick_ms));
+    let saved = match &args.state {
+        Some(p) => read_saved(p)?,
+        None => None,
+    };
+    let resumed = saved.is_some();
+    let driver = Driver::new(scenario, saved)
+        .map_err(|e| BadInput(format!("{}: {e}", args.state.as_deref().unwrap_or(Path::new("")).display())))?;
+    if resumed {
+        tracing::info!("world: carrying on from step {}", driver.tick());
+    }
+    args.zenoh.config(Mode::Peer)?;
+    net::runtime()?.block_on(serve(args, driver, period, resumed))?;
+    Ok(ExitCode::SUCCESS)
+}
+
+async fn serve(args: &Args, mut driver: Driver, period: Duration, resumed: bool) -> Result<()> {
+    let swarm = args.zenoh.swarm.as_str();
+    let session = args.zenoh.open(Mode::Peer).await?;
+    let z = |e: zenoh::Error| anyhow!("zenoh: {}", net::brief(&e));
+    let actions = session.declare_subscriber(keys::robot(swarm, "*", RobotTopic::Action)).await.map_err(z)?;
+    let cmd_key = keys::world(swarm, "cmd");
+    let commands = session.declare_subscriber(&cmd_key).await.map_err(z)?;
+    let command_queries = session.declare_queryable(&cmd_key).await.map_err(z)?;
+    let state_key = keys::world(swarm, "state");
+    let state_queries = session.declare_queryable(&state_key).await.map_err(z)?;
+    let alive = session.liveliness().declare_subscriber(keys::alive_all(swarm)).history(true).await.map_err(z)?;
+    let mut pub_obs = Vec::new();
+    for id in driver.ids() {
+        pub_obs.push(session.declare_publisher(keys::world_observation(swarm, id)).await.map_err(z)?);
+    }
+    let pub_event = session.declare_publisher(keys::world(swarm, "event")).await.map_err(z)?;
+    let pub_step = session.declare_publisher(keys::world(swarm, "step")).await.map_err(z)?;
+    let token = session.liveliness().declare_token(keys::world_alive(swarm)).await.map_err(z)?;
+    tracing::info!("world up in swarm {swarm}, waiting for {}", driver.ids().join(", "));
+
+    let alive_prefix = format!("iibt/{swarm}/alive/");
+    let action_timeout = Duration::from_millis(args.action_timeout_ms.max(1));
+    let rejoin = resumed.then(|| Instant::now() + Duration::from_millis(args.rejoin_timeout_ms));
+    let mut out = Outgoing::new("world");
+    let mut incoming = Incoming::default();
+    let mut began = Instant::now();
+    let shutdown = net::shutdown_signal();
+    tokio::pin!(shutdown);
+    loop {
+        if let Some((obs, events)) = driver.begin() {
+            began = Instant::now();
+            for e in events {
+                pub_event.put(out.wrap(e)?).await.map_err(z)?;
+            }
+            for (i, (_, o)) in obs.into_iter().enumerate() {
+                pub_obs[i].put(out.wrap(o)?).await.map_err(z)?;
+            }
+        }
+        let ready = driver.ready();
+        let waiting = driver.finished().is_none() && !driver.is_starting() && !ready && !driver.missing().is_empty();
+        let mut stepped: Option<Stepped> = None;
+        tokio::select! {
+            _ = &mut shutdown => break,
+            s = actions.recv_async() => {
+                let Ok(s) = s else { break };
+                let key = s.key_expr().as_str();
+                match incoming.open::<wire::ActionRequest>(key, &s.payload().to_bytes()) {
+                    Some(e) if key.ends_with(&format!("/robot/{}/action", e.body.robot)) => driver.on_request(e.body),
+                    Some(e) => incoming.drop_message(key, &format!("request of {} on another robot's key", e.body.robot)),
+                    None => {}
+                }
+            }
+            s = commands.recv_async() => {
+                let Ok(s) = s else { break };
+                if let Some(e) = incoming.open::<wire::Command>(s.key_expr().as_str(), &s.payload().to_bytes()) {
+                    match driver.on_command(e.body) {
+                        Ok(ev) => pub_event.put(out.wrap(ev)?).await.map_err(z)?,
+                        Err(why) => tracing::warn!("world: command from {} refused: {why}", e.sender),
+                    }
+                }
+            }
+            q = command_queries.recv_async() => {
+                let Ok(q) = q else { break };
+                let bytes = q.payload().map(|p| p.to_bytes().into_owned()).unwrap_or_default();
+                let reply: wire::CommandReply = match incoming.open::<wire::Command>(&cmd_key, &bytes) {
+                    Some(e) => driver.on_command(e.body),
+                    None => Err("not a command of this protocol".to_string()),
+                };
+                if let Ok(ev) = &reply {
+                    pub_event.put(out.wrap(ev.clone())?).await.map_err(z)?;
+                }
+                if let Err(e) = q.reply(&cmd_key, out.wrap(reply)?).await {
+                    tracing::warn!("world: cannot answer a command: {e}");
+                }
+            }
+            q = state_queries.recv_async() => {
+                let Ok(q) = q else { break };
+                if let Err(e) = q.reply(&state_key, out.wrap(driver.state())?).await {
+                    tracing::warn!("world: cannot answer a state query: {e}");
+                }
+            }
+            s = alive.recv_async() => {
+                let Ok(s) = s else { break };
+                let key = s.key_expr().as_str();
+                if let Some(r) = key.strip_prefix(&alive_prefix) {
+                    let up = s.kind() == SampleKind::Put;
+                    tracing::info!("world: {r} {}", if up { "is alive" } else { "is gone" });
+                    // a robot that joins mid-step gets the step's observation
+                    if let Some((_, o)) = driver.on_alive(r, up).and_then(|i| driver.observation(i)) {
+                        if let Some(i) = driver.ids().iter().position(|id| id == r) {
+                            pub_obs[i].put(out.wrap(o)?).await.map_err(z)?;
+                        }
+                    }
+                }
+            }
+            _ = tokio::time::sleep_until(began + period), if ready => {
+                stepped = Some(driver.advance());
+            }
+            _ = tokio::time::sleep_until(began + action_timeout), if waiting => {
+                tracing::warn!("world: no action from {} for step {}; they stay", driver.missing().join(", "), driver.tick());
+                stepped = Some(driver.advance());
+            }
+            _ = tokio::time::sleep_until(rejoin.unwrap_or_else(Instant::now)), if rejoin.is_some() && driver.is_starting() => {
+                tracing::warn!("world: {} did not come back; going on without them", driver.missing().join(", "));
+                driver.start_anyway();
+            }
+        }
+        if let Some(s) = stepped {
+            for e in s.events {
+                pub_event.put(out.wrap(e)?).await.map_err(z)?;
+            }
+            if let Some(step) = s.step {
+                if let Some(f) = &step.finished {
+                    tracing::info!("world: run finished at step {}: success {}", f.makespan, f.success);
+                }
+                pub_step.put(out.wrap(step)?).await.map_err(z)?;
+            }
+            if let Some(p) = &args.state {
+                write_saved(p, &driver.saved())?;
+            }
+        }
+    }
+    tracing::info!("world shutting down");
+    drop(token);
+    net::close(session, Duration::from_millis(1500)).await;
+    Ok(())
+}
