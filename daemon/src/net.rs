@@ -28,29 +28,29 @@ pub enum Mode {
 pub struct ZenohArgs {
     /// The swarm: every key is under `iibt/<swarm>/`, so that two swarms
     /// share a network without seeing each other.
-    #[arg(long, default_value = "default")]
+    #[arg(long, default_value = "default", global = true)]
     pub swarm: String,
     /// A zenoh JSON5 configuration file, taken as it is (mode, endpoints,
     /// TLS, access control); the options below are applied on top.
-    #[arg(long, value_name = "CONFIG.json5")]
+    #[arg(long, value_name = "CONFIG.json5", global = true)]
     pub zenoh: Option<PathBuf>,
     /// peer, client or router (default: the config's, else peer; `iibt ctl`
     /// defaults to client).
-    #[arg(long, value_enum)]
+    #[arg(long, value_enum, global = true)]
     pub mode: Option<Mode>,
     /// An endpoint to listen on, e.g. tcp/127.0.0.1:7447 (repeatable).
-    #[arg(long, value_name = "ENDPOINT")]
+    #[arg(long, value_name = "ENDPOINT", global = true)]
     pub listen: Vec<String>,
     /// An endpoint to connect to, e.g. tcp/127.0.0.1:7447 (repeatable).
-    #[arg(long, value_name = "ENDPOINT")]
+    #[arg(long, value_name = "ENDPOINT", global = true)]
     pub connect: Vec<String>,
     /// Link lease in milliseconds: how long a silent peer counts as alive
     /// (default 1000 unless the config sets one).
-    #[arg(long, value_name = "MS")]
+    #[arg(long, value_name = "MS", global = true)]
     pub lease_ms: Option<u64>,
     /// Discover peers by UDP multicast (off unless asked for, or the config
     /// turns it on: explicit endpoints work in containers and CI).
-    #[arg(long)]
+    #[arg(long, global = true)]
     pub multicast: bool,
 }
 

@@ -5,7 +5,8 @@
 //! multicast or on relaying), follows the run on `world/step`,
 //! `world/event` and the robots' summaries, and ends with the same summary
 //! (and `--json` keys) as `iibt sim`. Every child is stopped when the run
-//! ends, on Ctrl-C, or when one of them dies.
+//! ends, on Ctrl-C or SIGTERM, or when the world dies; a robot that dies
+//! (killed to watch the swarm cope) is reported and the run goes on.
 
 use std::collections::BTreeMap;
 use std::fs::File;
@@ -70,12 +71,23 @@ fn free_port() -> Result<u16> {
 /// dropped.
 struct Children {
     list: Vec<(String, Child)>,
+    /// Those whose exit was reported.
+    reported: Vec<String>,
 }
 
 impl Children {
-    /// The first child that exited, and how.
+    /// A child that exited since the last call, and how.
     fn exited(&mut self) -> Option<(String, std::process::ExitStatus)> {
-        self.list.iter_mut().find_map(|(name, c)| c.try_wait().ok().flatten().map(|s| (name.clone(), s)))
+        let reported = &self.reported;
+        let found = self
+            .list
+            .iter_mut()
+            .filter(|(name, _)| !reported.contains(name))
+            .find_map(|(name, c)| c.try_wait().ok().flatten().map(|s| (name.clone(), s)));
+        if let Some((name, _)) = &found {
+            self.reported.push(name.clone());
+        }
+        found
     }
 
     fn stop(&mut self) {
@@ -204,7 +216,7 @@ pub fn run(args: &Args) -> Result<ExitCode> {
     if let Some(p) = &args.scenario {
         common.extend(["--scenario".into(), p.display().to_string()]);
     }
-    let mut children = Children { list: Vec::new() };
+    let mut children = Children { list: Vec::new(), reported: Vec::new() };
     let spawn = |name: &str, mut argv: Vec<String>, children: &mut Children| -> Result<()> {
         let path = logs.join(format!("{name}.log"));
         let log = File::create(&path).with_context(|| format!("cannot create {}", path.display()))?;
@@ -335,7 +347,11 @@ async fn follow(
             }
             _ = check.tick() => {
                 if let Some((name, status)) = children.exited() {
-                    break Err(anyhow!("the {name} daemon exited ({status}) during the run"));
+                    if name == "world" {
+                        break Err(anyhow!("the world daemon exited ({status}) during the run"));
+                    }
+                    // a robot killed from outside: the swarm copes without it
+                    bar.suspend(|| eprintln!("the {name} daemon exited ({status}); the others carry on without it"));
                 }
                 if last_step.elapsed() > Duration::from_secs(stall) {
                     break Err(anyhow!("the world has not stepped for {stall} s"));

@@ -254,6 +254,8 @@ pub struct WorldState {
     pub done: Vec<String>,
     /// How the run ended, once it has.
     pub finished: Option<Finished>,
+    /// Messages it dropped: undecodable, or not fitting the swarm.
+    pub decode_errors: u64,
 }
 
 /// How a run ended.
@@ -382,6 +384,7 @@ mod tests {
             alive: vec!["r1".into()],
             done: vec![],
             finished: None,
+            decode_errors: 0,
         });
     }
 

@@ -464,3 +464,110 @@ impl Driver {
         }
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::load::{load, TreeKind};
+    use iibt::world::World;
+    use iibt_daemon::wire::observation_out;
+
+    /// The two-robot scenario's driver for `id`, and the world's first
+    /// observations.
+    fn setup(id: &str) -> (Driver, Vec<wire::Observation>) {
+        let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../scenarios/two-robot-goals.toml");
+        let l = load(Some(&path), TreeKind::Iibt).unwrap();
+        let s = l.scenario;
+        let i = s.robots.iter().position(|r| r.id == id).unwrap();
+        let robot = Robot::new(&s, i, &l.forest).unwrap();
+        let ids: Vec<String> = s.robots.iter().map(|r| r.id.clone()).collect();
+        let robots = s.robots.iter().map(iibt::scenario::RobotSpec::world_robot).collect();
+        let mut world = World::new(s.grid.clone(), robots, s.objects.clone(), vec![], s.sensors, s.seed);
+        let obs = (0..ids.len()).map(|k| observation_out(&world.observe(k), &ids)).collect();
+        (Driver::new(robot, ids, s.grid.cells(), s.tick_ms), obs)
+    }
+
+    #[test]
+    fn a_follower_ticks_after_its_leader_announced_and_a_leader_does_not_wait() {
+        let (mut r1, obs) = setup("r1");
+        let (mut r2, _) = setup("r2");
+        let obs2 = {
+            let (_, o) = setup("r2");
+            o[1].clone()
+        };
+        assert!(r1.on_alive("r2", true).is_empty());
+        assert!(r2.on_alive("r1", true).is_empty());
+        let out1 = r1.on_observation(obs[0].clone());
+        let (Some(i), Some(s), Some(a)) = (out1.intention, out1.summary, out1.action) else {
+            panic!("the leader ticks at once")
+        };
+        assert_eq!((a.tick, s.tick, i.tick, s.announced), (0, 0, 0, true));
+        // the follower waits for the leader's report of step 0
+        assert!(r2.on_observation(obs2).is_empty());
+        assert_eq!(r2.missing(), vec!["r1".to_string()]);
+        // the summary says an intention came first: it waits for it too
+        assert!(r2.on_summary(s).is_empty());
+        let out2 = r2.on_intention(i);
+        assert_eq!(out2.action.map(|a| a.tick), Some(0));
+        assert!(!r2.is_waiting());
+        assert_eq!(r2.state(0).alive, vec!["r1".to_string()]);
+    }
+
+    #[test]
+    fn a_silent_or_vanished_leader_is_not_waited_for_and_a_repeated_step_gets_the_same_answer() {
+        let (mut r2, obs) = setup("r2");
+        r2.on_alive("r1", true);
+        assert!(r2.on_observation(obs[1].clone()).is_empty());
+        let forced = r2.on_timeout();
+        assert_eq!(forced.action.as_ref().map(|a| a.tick), Some(0));
+        assert_eq!(r2.timeouts, 1);
+        // the world asks again (it restarted): the same request, no new tick
+        let again = r2.on_observation(obs[1].clone());
+        assert_eq!(again.action, forced.action);
+        assert!(again.summary.is_none());
+        assert_eq!(r2.ticks, 1);
+        // an older step is ignored
+        let mut old = obs[1].clone();
+        old.tick = 0;
+        let mut next = obs[1].clone();
+        next.tick = 1;
+        assert!(r2.on_observation(next).is_empty(), "waits for r1 at step 1");
+        assert!(r2.on_observation(old).is_empty());
+        // r1's token vanishes: r2 ticks without it, and its node waits (pi_wait)
+        let out = r2.on_alive("r1", false);
+        assert_eq!(out.action.as_ref().map(|a| a.tick), Some(1));
+        let s = out.summary.unwrap();
+        assert!(s.decisions.iter().any(|d| d.waited), "{:?}", s.decisions);
+        assert_eq!(r2.waits, 1);
+    }
+
+    #[test]
+    fn what_does_not_fit_the_swarm_is_counted() {
+        let (mut r1, obs) = setup("r1");
+        let mut bad = obs[0].clone();
+        bad.own = 10_000;
+        assert!(r1.on_observation(bad).is_empty());
+        let stranger = wire::Summary {
+            robot: "r9".into(),
+            tick: 0,
+            observed: 0,
+            belief: vec![],
+            battery: 1.0,
+            charging: false,
+            status: wire::NodeStatus::Running,
+            announced: false,
+            decisions: vec![],
+            log: vec![],
+            heard: 0,
+        };
+        assert!(r1.on_summary(stranger).is_empty());
+        assert_eq!(r1.state(3).decode_errors, 5);
+    }
+
+    #[test]
+    fn goals_are_read_from_the_own_part_of_a_policy() {
+        assert_eq!(own_goal("goal p24 path 0 | wait"), Some(24));
+        assert_eq!(own_goal("via p4 goal p26 | goal p32 path 0"), Some(26));
+        assert_eq!(own_goal("wait | goal p24 path 0"), None);
+    }
+}

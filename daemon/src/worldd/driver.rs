@@ -361,8 +361,8 @@ impl Driver {
         Ok(out)
     }
 
-    /// The reply of `world/state`.
-    pub fn state(&self) -> wire::WorldState {
+    /// The reply of `world/state`; `decode_errors` from the loop.
+    pub fn state(&self, decode_errors: u64) -> wire::WorldState {
         let g = self.world.grid();
         let rows = g.to_rows();
         wire::WorldState {
@@ -377,6 +377,89 @@ impl Driver {
             alive: self.alive.iter().cloned().collect(),
             done: self.done.iter().cloned().collect(),
             finished: self.finished.clone(),
+            decode_errors: decode_errors + self.rejected_requests,
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::load::{load, TreeKind};
+
+    fn factory() -> Scenario {
+        let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../scenarios/factory.toml");
+        load(Some(&path), TreeKind::Iibt).unwrap().scenario
+    }
+
+    fn request(robot: &str, tick: u64, action: Option<wire::Action>) -> wire::ActionRequest {
+        wire::ActionRequest { robot: robot.into(), tick, action, done: false }
+    }
+
+    #[test]
+    fn it_steps_once_every_alive_robot_answered_and_leaves_the_dead_standing() {
+        let mut w = Driver::new(factory(), None).unwrap();
+        assert!(w.begin().is_none(), "nobody is up yet");
+        for r in ["r1", "r2", "r3"] {
+            assert_eq!(w.on_alive(r, true), None);
+        }
+        let (obs, _) = w.begin().unwrap();
+        assert_eq!(obs.len(), 3);
+        w.on_request(request("r1", 0, Some(wire::Action::Move("right".into()))));
+        assert!(!w.ready());
+        assert_eq!(w.missing(), vec!["r2".to_string(), "r3".to_string()]);
+        w.on_request(request("r2", 0, None));
+        // r3 is gone: the world does not wait for it
+        w.on_alive("r3", false);
+        assert!(w.ready());
+        let step = w.advance().step.unwrap();
+        assert_eq!(step.tick, 1);
+        assert_eq!(step.robots[0].1, 3, "r1 moved right");
+        assert_eq!(step.robots[2].1, 45, "r3 stayed");
+        // a late request for step 0 is dropped; r3 back mid-step gets its observation again
+        w.on_request(request("r1", 0, None));
+        assert!(w.begin().is_some());
+        assert_eq!(w.on_alive("r3", true), Some(2));
+    }
+
+    #[test]
+    fn commands_are_checked_and_pause_stops_the_steps() {
+        let mut w = Driver::new(factory(), None).unwrap();
+        assert!(w.on_command(wire::Command::AddObstacle(2)).unwrap_err().contains("a robot stands on p2"));
+        assert!(w.on_command(wire::Command::AddObstacle(49)).unwrap_err().contains("not on the map"));
+        assert!(w.on_command(wire::Command::RemoveObstacle(5)).unwrap_err().contains("no obstacle"));
+        let e = w.on_command(wire::Command::SetBattery { robot: "r9".into(), level: 1.0 });
+        assert!(e.unwrap_err().contains("no robot \"r9\""));
+        let ok = w.on_command(wire::Command::AddObstacle(48)).unwrap();
+        assert_eq!(ok.text, "obstacle added at p48");
+        assert!(w.state(0).rows[6].ends_with('@'));
+        w.on_command(wire::Command::Pause).unwrap();
+        for r in ["r1", "r2", "r3"] {
+            w.on_alive(r, true);
+        }
+        assert!(w.begin().is_none(), "paused");
+        w.on_command(wire::Command::Resume).unwrap();
+        assert!(w.begin().is_some());
+    }
+
+    #[test]
+    fn a_restarted_world_carries_on_from_what_it_saved() {
+        let mut w = Driver::new(factory(), None).unwrap();
+        for r in ["r1", "r2", "r3"] {
+            w.on_alive(r, true);
+        }
+        w.begin();
+        for r in ["r1", "r2", "r3"] {
+            w.on_request(request(r, 0, Some(wire::Action::Move("up".into()))));
+        }
+        w.advance();
+        let saved: Saved = serde_json::from_str(&serde_json::to_string(&w.saved()).unwrap()).unwrap();
+        let again = Driver::new(factory(), Some(saved.clone())).unwrap();
+        assert_eq!(again.tick(), 1);
+        assert_eq!(again.state(0).robots, w.state(0).robots);
+        let mut other = factory();
+        other.seed = 9;
+        let Err(e) = Driver::new(other, Some(saved)) else { panic!("another seed's state was taken") };
+        assert!(e.contains("seed 1"), "{e}");
     }
 }

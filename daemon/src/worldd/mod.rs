@@ -177,7 +177,7 @@ async fn serve(args: &Args, mut driver: Driver, period: Duration, resumed: bool)
             }
             q = state_queries.recv_async() => {
                 let Ok(q) = q else { break };
-                if let Err(e) = q.reply(&state_key, out.wrap(driver.state())?).await {
+                if let Err(e) = q.reply(&state_key, out.wrap(driver.state(incoming.errors))?).await {
                     tracing::warn!("world: cannot answer a state query: {e}");
                 }
             }

@@ -1,0 +1,308 @@
+//! End to end: the robot and world daemons as real processes over Zenoh on
+//! loopback. The paper's scenarios end as `iibt sim` says; `iibt ctl`
+//! answers with real state; a SIGKILLed robot is waited for and rejoins; a
+//! killed world is waited for and carries on; garbage is counted and
+//! dropped.
+
+mod swarm;
+
+use std::process::Command;
+use std::time::{Duration, Instant};
+
+use iibt_proto::keys::{self, RobotTopic};
+use iibt_proto::messages as wire;
+use serde_json::Value;
+use swarm::*;
+
+fn json(out: &std::process::Output) -> Value {
+    let text = String::from_utf8_lossy(&out.stdout);
+    serde_json::from_str(text.trim())
+        .unwrap_or_else(|e| panic!("not JSON ({e}): {text}\nstderr: {}", String::from_utf8_lossy(&out.stderr)))
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn every_paper_scenario_ends_through_the_daemons_as_the_simulator_says() {
+    let _one = ONE_AT_A_TIME.lock().await;
+    for name in ["two-robot-goals.toml", "conflict-obstacle.toml", "factory.toml", "manipulation.toml"] {
+        let file = scenario(name);
+        let sim = Command::new(bin()).arg("sim").arg(&file).arg("--json").output().unwrap();
+        let run = Command::new(bin())
+            .arg("run")
+            .arg(&file)
+            .args(["--json", "--port", "0", "--period-ms", "20", "--swarm", &format!("e2e{}", std::process::id())])
+            .output()
+            .unwrap();
+        assert!(run.status.success(), "{name}: iibt run failed: {}", String::from_utf8_lossy(&run.stderr));
+        let (sim, run) = (json(&sim), json(&run));
+        assert_eq!(run["success"], true, "{name}");
+        assert_eq!(run["violations"], 0, "{name}");
+        // the same keys, and the same run: goals, paths, decisions
+        let keys = |v: &Value| v.as_object().unwrap().keys().cloned().collect::<Vec<_>>();
+        assert_eq!(keys(&run), keys(&sim), "{name}");
+        for k in ["success", "makespan", "violations", "robots", "decisions", "messages", "replans", "events"] {
+            assert_eq!(run[k], sim[k], "{name}: {k} differs between iibt run and iibt sim");
+        }
+    }
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn ctl_answers_with_the_swarms_real_state_and_steers_the_world() {
+    let _one = ONE_AT_A_TIME.lock().await;
+    let sw = Swarm::start("factory.toml", &["r1", "r2", "r3"], 300);
+    let s = sw.session().await;
+    assert!(at_tick(&s, &sw.name, 2, Duration::from_secs(20)).await.is_some(), "{}", sw.logs());
+
+    let status = json(&sw.ctl(&["status", "--json"]));
+    let robots = status["robots"].as_array().unwrap();
+    assert_eq!(robots.len(), 3, "{status}");
+    for r in robots {
+        assert!(r["tick"].as_u64().unwrap() >= 1, "{r}");
+        assert_eq!(r["world_alive"], true);
+        assert_eq!(r["alive"].as_array().unwrap().len(), 2, "{r}");
+    }
+    assert!(status["world"]["tick"].as_u64().unwrap() >= 2);
+    let text = sw.ctl(&["status"]);
+    assert!(text.status.success());
+    let text = String::from_utf8_lossy(&text.stdout);
+    assert!(text.contains("r1") && text.contains("r3") && text.contains("policy"), "{text}");
+
+    let r1 = json(&sw.ctl(&["robot", "r1", "--json"]));
+    let nodes: Vec<&str> = r1["nodes"].as_array().unwrap().iter().map(|n| n["node"].as_str().unwrap()).collect();
+    assert!(nodes.iter().any(|n| n.starts_with("IIBT")) && nodes.contains(&"BatteryEnough"), "{nodes:?}");
+    assert_eq!(r1["beliefs"].as_object().unwrap().len(), 3);
+    assert!(!r1["posterior"].as_array().unwrap().is_empty(), "{r1}");
+    assert!(r1["ticks"].as_u64().unwrap() >= 1);
+
+    let world = sw.ctl(&["world"]);
+    let drawn = String::from_utf8_lossy(&world.stdout);
+    assert!(drawn.lines().filter(|l| l.len() == 7).count() >= 7, "{drawn}");
+
+    // commands: checked by the world, answered, visible in its state
+    let add = json(&sw.ctl(&["obstacle", "add", "p48", "--json"]));
+    assert_eq!(add["event"], "obstacle added at p48");
+    let w = world_state(&s, &sw.name).await.unwrap();
+    assert!(w.rows[6].ends_with('@'), "{:?}", w.rows);
+    assert!(sw.ctl(&["obstacle", "remove", "6,6"]).status.success());
+    let refused = sw.ctl(&["obstacle", "add", "p99"]);
+    assert_eq!(refused.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&refused.stderr).contains("not on the map"));
+    let bad = sw.ctl(&["waypoint", "r9", "p3"]);
+    assert!(String::from_utf8_lossy(&bad.stderr).contains("no robot \"r9\""));
+    assert!(sw.ctl(&["pause"]).status.success());
+    let paused_at = world_state(&s, &sw.name).await.unwrap().tick;
+    tokio::time::sleep(Duration::from_millis(900)).await;
+    let w = world_state(&s, &sw.name).await.unwrap();
+    assert!(w.paused && w.tick <= paused_at + 1, "paused at {paused_at}, now {}", w.tick);
+    assert!(sw.ctl(&["resume"]).status.success());
+    assert!(at_tick(&s, &sw.name, w.tick + 2, Duration::from_secs(10)).await.is_some());
+
+    // watch: live intentions, events and steps, bounded
+    let watch = sw.ctl(&["watch", "--count", "5", "--seconds", "10", "--json"]);
+    let lines: Vec<Value> =
+        String::from_utf8_lossy(&watch.stdout).lines().map(|l| serde_json::from_str(l).unwrap()).collect();
+    assert_eq!(lines.len(), 5);
+    assert!(lines.iter().any(|l| l["kind"] == "step" || l["kind"] == "intention"), "{lines:?}");
+
+    // a zenoh JSON5 configuration file, taken as it is
+    let config = sw.dir.join("client.json5");
+    std::fs::write(&config, format!("{{ mode: \"client\", connect: {{ endpoints: [\"{}\"] }} }}", sw.world_endpoint()))
+        .unwrap();
+    let via_file = Command::new(bin())
+        .args(["ctl", "status", "--json", "--swarm", &sw.name, "--zenoh"])
+        .arg(&config)
+        .output()
+        .unwrap();
+    assert_eq!(json(&via_file)["robots"].as_array().unwrap().len(), 3);
+
+    // another swarm's name: nobody answers, exit 1, no hang
+    let t = Instant::now();
+    let none = Command::new(bin())
+        .args(["ctl", "status", "--swarm", "nobody", "--connect", &sw.world_endpoint(), "--timeout-ms", "300"])
+        .output()
+        .unwrap();
+    assert_eq!(none.status.code(), Some(1));
+    assert!(String::from_utf8_lossy(&none.stderr).contains("no answer"));
+    assert!(t.elapsed() < Duration::from_secs(10));
+    s.close().await.unwrap();
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn a_killed_robot_is_waited_for_and_rejoins_and_the_task_completes() {
+    let _one = ONE_AT_A_TIME.lock().await;
+    let mut sw = Swarm::start("factory.toml", &["r1", "r2", "r3"], 200);
+    let s = sw.session().await;
+    assert!(at_tick(&s, &sw.name, 1, Duration::from_secs(20)).await.is_some(), "{}", sw.logs());
+    let before: Vec<wire::RobotState> =
+        vec![robot_state(&s, &sw.name, "r2").await.unwrap(), robot_state(&s, &sw.name, "r3").await.unwrap()];
+    assert!(before.iter().all(|r| r.alive.contains(&"r1".to_string())));
+
+    let killed = Instant::now();
+    sw.kill_robot("r1");
+    // the others see the alive set shrink
+    let mut seen = Vec::new();
+    for id in ["r2", "r3"] {
+        let gone = wait_for(Duration::from_secs(5), || async {
+            robot_state(&s, &sw.name, id).await.filter(|r| !r.alive.contains(&"r1".to_string()))
+        })
+        .await;
+        assert!(gone.is_some(), "{id} still counts r1\n{}", sw.logs());
+        seen.push(killed.elapsed());
+    }
+    assert!(seen[0] < Duration::from_millis(100), "r2 saw r1 gone after {:?}", seen[0]);
+    // they execute wait and do not move, step after step (from the step
+    // after the one they may have decided while r1 was still there)
+    let now = world_state(&s, &sw.name).await.unwrap().tick;
+    let w0 = at_tick(&s, &sw.name, now + 1, Duration::from_secs(10)).await.unwrap();
+    let w1 = at_tick(&s, &sw.name, w0.tick + 3, Duration::from_secs(10)).await.unwrap();
+    for id in ["r2", "r3"] {
+        let cell = |w: &wire::WorldState| w.robots.iter().find(|r| r.0 == id).unwrap().1;
+        assert_eq!(cell(&w0), cell(&w1), "{id} moved while r1 was gone");
+        let r = robot_state(&s, &sw.name, id).await.unwrap();
+        let b = before.iter().find(|b| b.robot == id).unwrap();
+        assert!(r.waits >= b.waits + 2, "{id} waited {} times, {} before", r.waits, b.waits);
+    }
+    // back: it catches up from the world's observations and its peers
+    sw.start_robot("r1");
+    let end = finished(&s, &sw.name, Duration::from_secs(60)).await;
+    let end = end.unwrap_or_else(|| panic!("the run did not finish\n{}", sw.logs()));
+    let f = end.finished.clone().unwrap();
+    assert!(f.success, "{end:?}\n{}", sw.logs());
+    assert_eq!(end.violations, 0);
+    eprintln!("alive set shrank after {:?} (r2) and {:?} (r3); finished at step {}", seen[0], seen[1], f.makespan);
+    s.close().await.unwrap();
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn a_killed_world_is_waited_for_and_the_run_carries_on_when_it_is_back() {
+    let _one = ONE_AT_A_TIME.lock().await;
+    let mut sw = Swarm::start("factory.toml", &["r1", "r2", "r3"], 200);
+    let s = sw.session().await;
+    assert!(at_tick(&s, &sw.name, 3, Duration::from_secs(20)).await.is_some(), "{}", sw.logs());
+    sw.kill_world();
+    let held =
+        wait_for(Duration::from_secs(5), || async { robot_state(&s, &sw.name, "r2").await.filter(|r| !r.world_alive) })
+            .await
+            .expect("r2 still hears the world");
+    tokio::time::sleep(Duration::from_millis(800)).await;
+    let later = robot_state(&s, &sw.name, "r2").await.unwrap();
+    assert_eq!(later.ticks, held.ticks, "r2 ticked without a world");
+    sw.start_world();
+    let end = finished(&s, &sw.name, Duration::from_secs(60)).await;
+    let end = end.unwrap_or_else(|| panic!("the run did not finish\n{}", sw.logs()));
+    assert!(end.finished.as_ref().unwrap().success, "{end:?}\n{}", sw.logs());
+    assert_eq!(end.violations, 0);
+    assert!(robot_state(&s, &sw.name, "r2").await.unwrap().world_alive);
+    s.close().await.unwrap();
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn garbage_on_the_swarms_keys_is_counted_and_dropped() {
+    let _one = ONE_AT_A_TIME.lock().await;
+    let sw = Swarm::start("two-robot-goals.toml", &["r1", "r2"], 150);
+    let s = sw.session().await;
+    assert!(at_tick(&s, &sw.name, 1, Duration::from_secs(20)).await.is_some(), "{}", sw.logs());
+    let name = sw.name.as_str();
+    let valid = envelope(wire::Command::Pause);
+    let mut newer = valid.clone();
+    newer[0] = 9; // another protocol version
+    let garbage: Vec<Vec<u8>> =
+        vec![vec![0xff; 7], valid[..valid.len() - 1].to_vec(), newer, vec![0u8; 70 * 1024], b"hello".to_vec()];
+    let keys = [
+        keys::robot(name, "r1", RobotTopic::Intention),
+        keys::robot(name, "r2", RobotTopic::Summary),
+        keys::world_observation(name, "r1"),
+        keys::robot(name, "r1", RobotTopic::Action),
+        keys::world(name, "cmd"),
+    ];
+    for k in &keys {
+        for g in &garbage {
+            s.put(k, g.clone()).await.unwrap();
+        }
+    }
+    // a well-formed intention of a robot this swarm does not have
+    let stranger = wire::Intention {
+        robot: "r9".into(),
+        tick: 0,
+        policy: "x".into(),
+        factors: vec!["r9".into()],
+        steps: vec![],
+        top: vec![],
+        goal: None,
+    };
+    s.put(keys::robot(name, "r9", RobotTopic::Intention), envelope(stranger)).await.unwrap();
+    let counted = wait_for(Duration::from_secs(5), || async {
+        let (r1, r2, w) =
+            (robot_state(&s, name, "r1").await?, robot_state(&s, name, "r2").await?, world_state(&s, name).await?);
+        (r1.decode_errors >= 16 && r2.decode_errors >= 11 && w.decode_errors >= 10).then_some((r1, r2, w))
+    })
+    .await;
+    let (r1, r2, w) = counted.unwrap_or_else(|| panic!("the garbage was not counted\n{}", sw.logs()));
+    eprintln!("dropped: r1 {}, r2 {}, world {}", r1.decode_errors, r2.decode_errors, w.decode_errors);
+    let end = finished(&s, name, Duration::from_secs(30)).await.expect("the run did not finish");
+    assert!(end.finished.unwrap().success, "{}", sw.logs());
+    s.close().await.unwrap();
+}
+
+/// The processes whose command line mentions `needle`.
+fn processes_with(needle: &str) -> Vec<(i32, String)> {
+    let mut found = Vec::new();
+    for e in std::fs::read_dir("/proc").unwrap().flatten() {
+        let Some(pid) = e.file_name().to_str().and_then(|p| p.parse().ok()) else { continue };
+        if let Ok(cmd) = std::fs::read(e.path().join("cmdline")) {
+            let cmd = String::from_utf8_lossy(&cmd).replace('\0', " ");
+            if cmd.contains(needle) {
+                found.push((pid, cmd));
+            }
+        }
+    }
+    found
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn iibt_run_stops_every_daemon_on_ctrl_c_and_goes_on_when_a_robot_dies() {
+    let _one = ONE_AT_A_TIME.lock().await;
+    let swarm = format!("stop{}", std::process::id());
+    let mut run = Command::new(bin())
+        .arg("run")
+        .arg(scenario("factory.toml"))
+        .args(["--port", "0", "--period-ms", "300", "--swarm", &swarm])
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    // its children come up: the world and three robots
+    let up = Instant::now();
+    while processes_with(&swarm).len() < 5 && up.elapsed() < Duration::from_secs(20) {
+        tokio::time::sleep(Duration::from_millis(50)).await;
+    }
+    tokio::time::sleep(Duration::from_millis(1000)).await;
+    // a robot killed from outside: the run reports it and goes on
+    let r3: Vec<i32> =
+        processes_with("--id r3 --tree iibt").into_iter().filter(|(_, c)| c.contains(&swarm)).map(|(p, _)| p).collect();
+    assert_eq!(r3.len(), 1);
+    // SAFETY: kill(2) on a process of this test's own run
+    unsafe {
+        libc::kill(r3[0], libc::SIGKILL);
+    }
+    tokio::time::sleep(Duration::from_millis(800)).await;
+    assert!(run.try_wait().unwrap().is_none(), "iibt run ended when a robot died");
+    // SAFETY: the pid of the child this test started, not yet reaped
+    unsafe {
+        libc::kill(run.id() as libc::pid_t, libc::SIGINT);
+    }
+    let t = Instant::now();
+    let status = loop {
+        if let Some(s) = run.try_wait().unwrap() {
+            break s;
+        }
+        assert!(t.elapsed() < Duration::from_secs(10), "iibt run did not stop");
+        tokio::time::sleep(Duration::from_millis(20)).await;
+    };
+    assert!(!status.success());
+    let left = processes_with(&format!("--swarm {swarm}"));
+    assert!(left.is_empty(), "still running: {left:?}");
+    let mut err = String::new();
+    std::io::Read::read_to_string(run.stderr.as_mut().unwrap(), &mut err).unwrap();
+    assert!(err.contains("interrupted"), "{err}");
+    assert!(err.contains("the r3 daemon exited"), "{err}");
+}

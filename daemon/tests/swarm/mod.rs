@@ -1,0 +1,230 @@
+//! A swarm of real daemon processes for the end-to-end tests: the world
+//! (a router) and one robot daemon per robot, on loopback ports of their
+//! own and a swarm name of their own, killed when dropped. The tests talk
+//! to it over their own Zenoh session (a peer linked to every daemon).
+
+#![allow(dead_code)]
+
+use std::collections::BTreeMap;
+use std::net::TcpListener;
+use std::path::{Path, PathBuf};
+use std::process::{Child, Command, Stdio};
+use std::sync::atomic::{AtomicU32, Ordering};
+use std::time::{Duration, Instant};
+
+use iibt_proto::keys::{self, RobotTopic};
+use iibt_proto::messages as wire;
+use iibt_proto::{decode, encode, Envelope, PROTOCOL_VERSION};
+use zenoh::query::QueryTarget;
+
+/// One test at a time runs daemons: they are timed by a world that paces
+/// its steps, and two cores are few.
+pub static ONE_AT_A_TIME: tokio::sync::Mutex<()> = tokio::sync::Mutex::const_new(());
+
+pub fn bin() -> &'static str {
+    env!("CARGO_BIN_EXE_iibt")
+}
+
+pub fn scenario(name: &str) -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("../scenarios").join(name)
+}
+
+fn free_port() -> u16 {
+    TcpListener::bind("127.0.0.1:0").unwrap().local_addr().unwrap().port()
+}
+
+static NEXT: AtomicU32 = AtomicU32::new(0);
+
+pub struct Swarm {
+    pub name: String,
+    pub scenario: PathBuf,
+    pub ids: Vec<String>,
+    pub period_ms: u64,
+    pub world_port: u16,
+    pub robot_ports: BTreeMap<String, u16>,
+    pub dir: PathBuf,
+    pub world: Option<Child>,
+    pub robots: BTreeMap<String, Child>,
+    restarts: u32,
+}
+
+impl Swarm {
+    /// Starts the world and every robot of `scenario` (robot ids given).
+    pub fn start(scenario_file: &str, ids: &[&str], period_ms: u64) -> Swarm {
+        let n = NEXT.fetch_add(1, Ordering::Relaxed);
+        let name = format!("test{}x{n}", std::process::id());
+        let dir = std::env::temp_dir().join(format!("iibt-{name}"));
+        std::fs::create_dir_all(&dir).unwrap();
+        let mut s = Swarm {
+            name,
+            scenario: scenario(scenario_file),
+            ids: ids.iter().map(|s| s.to_string()).collect(),
+            period_ms,
+            world_port: free_port(),
+            robot_ports: ids.iter().map(|id| (id.to_string(), free_port())).collect(),
+            dir,
+            world: None,
+            robots: BTreeMap::new(),
+            restarts: 0,
+        };
+        s.start_world();
+        for id in ids {
+            s.start_robot(id);
+        }
+        s
+    }
+
+    pub fn world_endpoint(&self) -> String {
+        format!("tcp/127.0.0.1:{}", self.world_port)
+    }
+
+    fn log(&mut self, name: &str) -> std::fs::File {
+        self.restarts += 1;
+        std::fs::File::create(self.dir.join(format!("{name}-{}.log", self.restarts))).unwrap()
+    }
+
+    pub fn start_world(&mut self) {
+        let log = self.log("world");
+        let child = Command::new(bin())
+            .args(["world", "--scenario"])
+            .arg(&self.scenario)
+            .args(["--swarm", &self.name, "--mode", "router", "--listen", &self.world_endpoint()])
+            .args(["--period-ms", &self.period_ms.to_string(), "--state"])
+            .arg(self.dir.join("world.json"))
+            .stdout(Stdio::null())
+            .stderr(log)
+            .spawn()
+            .unwrap();
+        self.world = Some(child);
+    }
+
+    pub fn start_robot(&mut self, id: &str) {
+        let log = self.log(id);
+        let mut cmd = Command::new(bin());
+        cmd.args(["robot", "--scenario"])
+            .arg(&self.scenario)
+            .args(["--id", id, "--swarm", &self.name])
+            .args(["--listen", &format!("tcp/127.0.0.1:{}", self.robot_ports[id])])
+            .args(["--connect", &self.world_endpoint()]);
+        for (other, port) in &self.robot_ports {
+            if other.as_str() < id {
+                cmd.args(["--connect", &format!("tcp/127.0.0.1:{port}")]);
+            }
+        }
+        let child = cmd.stdout(Stdio::null()).stderr(log).spawn().unwrap();
+        self.robots.insert(id.to_string(), child);
+    }
+
+    /// SIGKILL: no goodbye, the token vanishes with the process.
+    pub fn kill_robot(&mut self, id: &str) {
+        if let Some(mut c) = self.robots.remove(id) {
+            c.kill().unwrap();
+            c.wait().unwrap();
+        }
+    }
+
+    pub fn kill_world(&mut self) {
+        if let Some(mut c) = self.world.take() {
+            c.kill().unwrap();
+            c.wait().unwrap();
+        }
+    }
+
+    /// The test's own session: a peer linked to every daemon.
+    pub async fn session(&self) -> zenoh::Session {
+        let mut c = zenoh::Config::default();
+        c.insert_json5("mode", "\"peer\"").unwrap();
+        c.insert_json5("scouting/multicast/enabled", "false").unwrap();
+        let mut eps = vec![self.world_endpoint()];
+        eps.extend(self.robot_ports.values().map(|p| format!("tcp/127.0.0.1:{p}")));
+        c.insert_json5("connect/endpoints", &serde_json::to_string(&eps).unwrap()).unwrap();
+        zenoh::open(c).await.unwrap()
+    }
+
+    pub fn logs(&self) -> String {
+        let mut out = String::new();
+        let mut files: Vec<_> = std::fs::read_dir(&self.dir).unwrap().flatten().map(|e| e.path()).collect();
+        files.sort();
+        for p in files.into_iter().filter(|p| p.extension().is_some_and(|e| e == "log")) {
+            let text = std::fs::read_to_string(&p).unwrap_or_default();
+            let tail: Vec<&str> = text.lines().rev().take(15).collect();
+            out += &format!("--- {}\n", p.display());
+            for l in tail.into_iter().rev() {
+                out += l;
+                out += "\n";
+            }
+        }
+        out
+    }
+
+    pub fn ctl(&self, args: &[&str]) -> std::process::Output {
+        Command::new(bin())
+            .arg("ctl")
+            .args(args)
+            .args(["--swarm", &self.name, "--connect", &self.world_endpoint()])
+            .output()
+            .unwrap()
+    }
+}
+
+impl Drop for Swarm {
+    fn drop(&mut self) {
+        for (_, mut c) in std::mem::take(&mut self.robots) {
+            let _ = c.kill();
+            let _ = c.wait();
+        }
+        self.kill_world();
+        let _ = std::fs::remove_dir_all(&self.dir);
+    }
+}
+
+async fn ask<T: serde::de::DeserializeOwned>(s: &zenoh::Session, key: &str) -> Vec<T> {
+    let replies = s.get(key).target(QueryTarget::All).timeout(Duration::from_millis(500)).await.unwrap();
+    let mut out = Vec::new();
+    while let Ok(r) = replies.recv_async().await {
+        if let Ok(sample) = r.result() {
+            if let Ok(e) = decode::<T>(&sample.payload().to_bytes()) {
+                out.push(e.body);
+            }
+        }
+    }
+    out
+}
+
+pub async fn robot_state(s: &zenoh::Session, swarm: &str, id: &str) -> Option<wire::RobotState> {
+    ask(s, &keys::robot(swarm, id, RobotTopic::State)).await.into_iter().next()
+}
+
+pub async fn world_state(s: &zenoh::Session, swarm: &str) -> Option<wire::WorldState> {
+    ask(s, &keys::world(swarm, "state")).await.into_iter().next()
+}
+
+/// Polls `f` every 20 ms until it returns Some, for at most `limit`.
+pub async fn wait_for<T, F, Fut>(limit: Duration, mut f: F) -> Option<T>
+where
+    F: FnMut() -> Fut,
+    Fut: std::future::Future<Output = Option<T>>,
+{
+    let until = Instant::now() + limit;
+    while Instant::now() < until {
+        if let Some(v) = f().await {
+            return Some(v);
+        }
+        tokio::time::sleep(Duration::from_millis(20)).await;
+    }
+    None
+}
+
+/// The world's state once it reached `tick`.
+pub async fn at_tick(s: &zenoh::Session, swarm: &str, tick: u64, limit: Duration) -> Option<wire::WorldState> {
+    wait_for(limit, || async { world_state(s, swarm).await.filter(|w| w.tick >= tick) }).await
+}
+
+/// The world's state once the run finished.
+pub async fn finished(s: &zenoh::Session, swarm: &str, limit: Duration) -> Option<wire::WorldState> {
+    wait_for(limit, || async { world_state(s, swarm).await.filter(|w| w.finished.is_some()) }).await
+}
+
+pub fn envelope<T: serde::Serialize>(body: T) -> Vec<u8> {
+    encode(&Envelope { version: PROTOCOL_VERSION, sender: "test".into(), seq: 1, timestamp_ms: 0, body }).unwrap()
+}
