@@ -1,7 +1,8 @@
 //! `iibt bench coord`: coordination quality of the IIBT trees against the
 //! traditional trees and a centralized controller on random instances of
 //! MovingAI maps (or the generator's maps of the same styles); the table
-//! that docs/COORDINATION.md keeps.
+//! that docs/COORDINATION.md keeps. `latency`, `kill` and `cpu` measure
+//! the daemons (swarmbench.rs).
 
 use std::io::Write;
 use std::path::{Path, PathBuf};
@@ -17,6 +18,7 @@ use indicatif::{ProgressBar, ProgressStyle};
 use serde_json::json;
 
 use crate::error::{read_input, BadInput};
+use crate::load::TreeKind;
 
 /// The IIBT tree of every robot: battery branch and one IIBT node.
 const IIBT_TREE: &str = include_str!("../../scenarios/trees/factory-iibt.xml");
@@ -61,6 +63,45 @@ enum Command {
         #[arg(long, value_enum, default_value_t = EventsArg::All)]
         events: EventsArg,
         /// Print one JSON object per row.
+        #[arg(long)]
+        json: bool,
+    },
+    /// One-way latency of an intention between two robot sessions over
+    /// loopback against a raw Zenoh put to a subscriber.
+    Latency {
+        /// Round trips of each kind.
+        #[arg(long, default_value_t = 2000)]
+        messages: usize,
+        /// Print one JSON object.
+        #[arg(long)]
+        json: bool,
+    },
+    /// Time from SIGKILL of a robot daemon to its peers counting it gone and
+    /// executing pi_wait (the built-in factory scenario).
+    Kill {
+        /// Runs (a fresh swarm each).
+        #[arg(long, default_value_t = 5)]
+        runs: u32,
+        /// The world's period, milliseconds.
+        #[arg(long, default_value_t = 100)]
+        period_ms: u64,
+        /// Print one JSON object.
+        #[arg(long)]
+        json: bool,
+    },
+    /// CPU of a scenario's robot daemons and world while they tick at its
+    /// rate.
+    Cpu {
+        /// The scenario (default scenarios/bench/swarm-20.toml).
+        #[arg(default_value = "scenarios/bench/swarm-20.toml")]
+        scenario: PathBuf,
+        /// Which of its trees the robots run.
+        #[arg(long, value_enum, default_value_t = TreeKind::Iibt)]
+        tree: TreeKind,
+        /// Longest measuring window, seconds.
+        #[arg(long, default_value_t = 10)]
+        seconds: u64,
+        /// Print one JSON object.
         #[arg(long)]
         json: bool,
     },
@@ -134,7 +175,26 @@ impl Tally {
 
 /// Runs `iibt bench`.
 pub fn run(args: &Args) -> Result<ExitCode> {
-    let Command::Coord { maps: dir, generate, only, robots, instances, seed, events, json } = &args.command;
+    let (dir, generate, only, robots, instances, seed, events, json) = match &args.command {
+        Command::Coord { maps, generate, only, robots, instances, seed, events, json } => {
+            (maps, generate, only, robots, instances, seed, events, json)
+        }
+        Command::Latency { messages, json } => {
+            if *messages == 0 {
+                return Err(BadInput("--messages must be at least 1".into()).into());
+            }
+            crate::swarmbench::print_latency(*messages, *json)?;
+            return Ok(ExitCode::SUCCESS);
+        }
+        Command::Kill { runs, period_ms, json } => {
+            crate::swarmbench::print_kill((*runs).max(1), *period_ms, *json)?;
+            return Ok(ExitCode::SUCCESS);
+        }
+        Command::Cpu { scenario, tree, seconds, json } => {
+            crate::swarmbench::print_cpu(scenario, *tree, (*seconds).max(1), *json)?;
+            return Ok(ExitCode::SUCCESS);
+        }
+    };
     let events = match events {
         EventsArg::All => Events::All,
         EventsArg::Obstacle => Events::Obstacle,

@@ -9,12 +9,14 @@ mod bench;
 mod ctl;
 mod error;
 mod infer;
+mod launch;
 mod load;
 mod net;
 mod report;
 mod robotd;
 mod run;
 mod sim;
+mod swarmbench;
 mod tree;
 mod worldd;
 

@@ -9,13 +9,12 @@
 //! (killed to watch the swarm cope) is reported and the run goes on.
 
 use std::collections::BTreeMap;
-use std::fs::File;
-use std::net::{SocketAddr, TcpListener, TcpStream};
+use std::net::{SocketAddr, TcpStream};
 use std::path::PathBuf;
-use std::process::{Child, Command, ExitCode, Stdio};
+use std::process::ExitCode;
 use std::time::Duration;
 
-use anyhow::{anyhow, Context, Result};
+use anyhow::{anyhow, Result};
 use iibt::scenario::Scenario;
 use iibt::sim::{Decision, SimResult};
 use iibt_proto::keys::{self, RobotTopic};
@@ -24,6 +23,7 @@ use indicatif::{ProgressBar, ProgressStyle};
 use tokio::time::Instant;
 
 use crate::error::BadInput;
+use crate::launch::{launch, Children, Launch, Plan};
 use crate::load::{load, TreeKind};
 use crate::net::{self, Incoming, Mode, ZenohArgs};
 
@@ -60,64 +60,6 @@ pub struct Args {
     /// Give up when the world has not stepped for this long, seconds.
     #[arg(long, default_value_t = 30, value_name = "S")]
     stall_timeout: u64,
-}
-
-fn free_port() -> Result<u16> {
-    let l = TcpListener::bind("127.0.0.1:0").context("cannot find a free port on 127.0.0.1")?;
-    Ok(l.local_addr()?.port())
-}
-
-/// The child processes, stopped (SIGTERM, then SIGKILL after 2 s) when
-/// dropped.
-struct Children {
-    list: Vec<(String, Child)>,
-    /// Those whose exit was reported.
-    reported: Vec<String>,
-}
-
-impl Children {
-    /// A child that exited since the last call, and how.
-    fn exited(&mut self) -> Option<(String, std::process::ExitStatus)> {
-        let reported = &self.reported;
-        let found = self
-            .list
-            .iter_mut()
-            .filter(|(name, _)| !reported.contains(name))
-            .find_map(|(name, c)| c.try_wait().ok().flatten().map(|s| (name.clone(), s)));
-        if let Some((name, _)) = &found {
-            self.reported.push(name.clone());
-        }
-        found
-    }
-
-    fn stop(&mut self) {
-        for (_, c) in &mut self.list {
-            if c.try_wait().ok().flatten().is_none() {
-                // SAFETY: kill(2) on a child's pid this process started and
-                // has not reaped yet
-                unsafe {
-                    libc::kill(c.id() as libc::pid_t, libc::SIGTERM);
-                }
-            }
-        }
-        let until = std::time::Instant::now() + Duration::from_secs(2);
-        for (_, c) in &mut self.list {
-            while c.try_wait().ok().flatten().is_none() && std::time::Instant::now() < until {
-                std::thread::sleep(Duration::from_millis(20));
-            }
-            if c.try_wait().ok().flatten().is_none() {
-                let _ = c.kill();
-                let _ = c.wait();
-            }
-        }
-        self.list.clear();
-    }
-}
-
-impl Drop for Children {
-    fn drop(&mut self) {
-        self.stop();
-    }
 }
 
 /// What the run heard.
@@ -201,60 +143,21 @@ pub fn run(args: &Args) -> Result<ExitCode> {
     if !keys::is_valid_chunk(&args.swarm) {
         return Err(BadInput(format!("--swarm {:?}: expected a name without / * $ ? #", args.swarm)).into());
     }
-    let port = if args.port == 0 { free_port()? } else { args.port };
-    if TcpListener::bind(("127.0.0.1", port)).is_err() {
-        return Err(anyhow!("port {port} on 127.0.0.1 is taken (another run?): pass --port 0 or another port"));
-    }
     let logs = match &args.logs {
         Some(d) => d.clone(),
         None => std::env::temp_dir().join(format!("iibt-run-{}", std::process::id())),
     };
-    std::fs::create_dir_all(&logs).with_context(|| format!("cannot create {}", logs.display()))?;
-    let exe = std::env::current_exe().context("cannot find the iibt binary")?;
-    let world_ep = format!("tcp/127.0.0.1:{port}");
-    let mut common: Vec<String> = vec!["--swarm".into(), args.swarm.clone()];
-    if let Some(p) = &args.scenario {
-        common.extend(["--scenario".into(), p.display().to_string()]);
-    }
-    let mut children = Children { list: Vec::new(), reported: Vec::new() };
-    let spawn = |name: &str, mut argv: Vec<String>, children: &mut Children| -> Result<()> {
-        let path = logs.join(format!("{name}.log"));
-        let log = File::create(&path).with_context(|| format!("cannot create {}", path.display()))?;
-        argv.extend(common.iter().cloned());
-        let child = Command::new(&exe)
-            .args(&argv)
-            .stdin(Stdio::null())
-            .stdout(Stdio::null())
-            .stderr(log)
-            .spawn()
-            .with_context(|| format!("cannot start the {name} daemon"))?;
-        children.list.push((name.to_string(), child));
-        Ok(())
+    let plan = Plan {
+        scenario: args.scenario.as_deref(),
+        ids: scenario.robots.iter().map(|r| r.id.clone()).collect(),
+        swarm: &args.swarm,
+        port: args.port,
+        seed: args.seed,
+        period_ms: args.period_ms,
+        tree: args.tree,
+        logs: &logs,
     };
-    let state = logs.join("world-state.json");
-    let _ = std::fs::remove_file(&state);
-    let mut world_args: Vec<String> =
-        vec!["world".into(), "--mode".into(), "router".into(), "--listen".into(), world_ep.clone()];
-    world_args.extend(["--state".into(), state.display().to_string()]);
-    if let Some(seed) = args.seed {
-        world_args.extend(["--seed".into(), seed.to_string()]);
-    }
-    if let Some(ms) = args.period_ms {
-        world_args.extend(["--period-ms".into(), ms.to_string()]);
-    }
-    spawn("world", world_args, &mut children)?;
-    let mut robot_eps: Vec<String> = Vec::new();
-    for r in &scenario.robots {
-        let ep = format!("tcp/127.0.0.1:{}", free_port()?);
-        let mut argv: Vec<String> =
-            vec!["robot".into(), "--id".into(), r.id.clone(), "--tree".into(), args.tree.as_str().into()];
-        argv.extend(["--listen".into(), ep.clone(), "--connect".into(), world_ep.clone()]);
-        for other in &robot_eps {
-            argv.extend(["--connect".into(), other.clone()]);
-        }
-        spawn(&r.id, argv, &mut children)?;
-        robot_eps.push(ep);
-    }
+    let Launch { mut children, port, world_endpoint: world_ep, .. } = launch(&plan)?;
     let zenoh = ZenohArgs {
         swarm: args.swarm.clone(),
         zenoh: None,

@@ -68,3 +68,28 @@ fn bad_flags_exit_2() {
     assert_eq!(out.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&out.stderr).contains("/nonexistent/empty-8-8.map"));
 }
+
+#[test]
+fn swarm_benchmarks_measure_what_they_say() {
+    let out = iibt(&["bench", "latency", "--messages", "50", "--json"]);
+    assert_eq!(out.status.code(), Some(0), "{}", String::from_utf8_lossy(&out.stderr));
+    let v = &rows(&out)[0];
+    let (raw, ours) = (v["raw"]["p50_us"].as_f64().unwrap(), v["intention"]["p50_us"].as_f64().unwrap());
+    assert!(raw > 0.0 && ours > 0.0 && v["ratio_p50"].as_f64().unwrap() > 0.0, "{v}");
+    assert!(v["bytes"].as_u64().unwrap() > 100);
+
+    let out = iibt(&["bench", "kill", "--runs", "1", "--json"]);
+    assert_eq!(out.status.code(), Some(0), "{}", String::from_utf8_lossy(&out.stderr));
+    let v = &rows(&out)[0];
+    assert_eq!(v["runs"].as_array().unwrap().len(), 2, "both peers of r1: {v}");
+    for r in v["runs"].as_array().unwrap() {
+        assert!(r["gone_ms"].as_f64().unwrap() <= r["wait_ms"].as_f64().unwrap(), "counted gone before waiting: {r}");
+    }
+
+    let scenario = Path::new(env!("CARGO_MANIFEST_DIR")).join("../scenarios/two-robot-goals.toml");
+    let out = iibt(&["bench", "cpu", scenario.to_str().unwrap(), "--seconds", "1", "--json"]);
+    assert_eq!(out.status.code(), Some(0), "{}", String::from_utf8_lossy(&out.stderr));
+    let v = &rows(&out)[0];
+    assert_eq!(v["robots"], 2);
+    assert!(v["robot_cores"].as_f64().unwrap() >= 0.0 && v["steps"].as_u64().unwrap() >= 1, "{v}");
+}

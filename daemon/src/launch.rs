@@ -1,0 +1,177 @@
+//! Starting a swarm on this machine: the world daemon (a Zenoh router on
+//! 127.0.0.1) and one robot daemon per robot as child processes, each robot
+//! listening on a loopback port of its own and connecting to the world and
+//! to every robot started before it (a full mesh: peers do not relay). For
+//! `iibt run` and the swarm benchmarks.
+
+use std::fs::File;
+use std::net::TcpListener;
+use std::path::{Path, PathBuf};
+use std::process::{Child, Command, Stdio};
+use std::time::Duration;
+
+use anyhow::{anyhow, Context, Result};
+
+use crate::load::TreeKind;
+
+/// What to start.
+pub struct Plan<'a> {
+    /// The scenario file (none: the built-in factory).
+    pub scenario: Option<&'a Path>,
+    /// Its robots' ids.
+    pub ids: Vec<String>,
+    /// The swarm's name.
+    pub swarm: &'a str,
+    /// The world's port on 127.0.0.1 (0: any free one).
+    pub port: u16,
+    /// Seed of the world's sensor noise.
+    pub seed: Option<u64>,
+    /// Shortest time between two world steps.
+    pub period_ms: Option<u64>,
+    /// The robots' tree.
+    pub tree: TreeKind,
+    /// Folder of the logs and of the world's state file.
+    pub logs: &'a Path,
+}
+
+/// A started swarm.
+pub struct Launch {
+    /// Its processes.
+    pub children: Children,
+    /// The world's port.
+    pub port: u16,
+    /// `tcp/127.0.0.1:<port>`.
+    pub world_endpoint: String,
+    /// Each robot's endpoint, scenario order.
+    pub robot_endpoints: Vec<String>,
+}
+
+/// A free TCP port on 127.0.0.1.
+pub fn free_port() -> Result<u16> {
+    let l = TcpListener::bind("127.0.0.1:0").context("cannot find a free port on 127.0.0.1")?;
+    Ok(l.local_addr()?.port())
+}
+
+/// Starts the world and the robots of `plan`.
+pub fn launch(plan: &Plan) -> Result<Launch> {
+    let port = if plan.port == 0 { free_port()? } else { plan.port };
+    if TcpListener::bind(("127.0.0.1", port)).is_err() {
+        return Err(anyhow!("port {port} on 127.0.0.1 is taken (another run?): pass --port 0 or another port"));
+    }
+    std::fs::create_dir_all(plan.logs).with_context(|| format!("cannot create {}", plan.logs.display()))?;
+    let exe = std::env::current_exe().context("cannot find the iibt binary")?;
+    let world_ep = format!("tcp/127.0.0.1:{port}");
+    let mut common: Vec<String> = vec!["--swarm".into(), plan.swarm.to_string()];
+    if let Some(p) = plan.scenario {
+        common.extend(["--scenario".into(), p.display().to_string()]);
+    }
+    let mut children = Children { list: Vec::new(), reported: Vec::new() };
+    let spawn = |name: &str, mut argv: Vec<String>, children: &mut Children| -> Result<()> {
+        let path = plan.logs.join(format!("{name}.log"));
+        let log = File::create(&path).with_context(|| format!("cannot create {}", path.display()))?;
+        argv.extend(common.iter().cloned());
+        let child = Command::new(&exe)
+            .args(&argv)
+            .stdin(Stdio::null())
+            .stdout(Stdio::null())
+            .stderr(log)
+            .spawn()
+            .with_context(|| format!("cannot start the {name} daemon"))?;
+        children.list.push((name.to_string(), child));
+        Ok(())
+    };
+    let state: PathBuf = plan.logs.join("world-state.json");
+    let _ = std::fs::remove_file(&state);
+    let mut world_args: Vec<String> =
+        vec!["world".into(), "--mode".into(), "router".into(), "--listen".into(), world_ep.clone()];
+    world_args.extend(["--state".into(), state.display().to_string()]);
+    if let Some(seed) = plan.seed {
+        world_args.extend(["--seed".into(), seed.to_string()]);
+    }
+    if let Some(ms) = plan.period_ms {
+        world_args.extend(["--period-ms".into(), ms.to_string()]);
+    }
+    spawn("world", world_args, &mut children)?;
+    let mut robot_eps: Vec<String> = Vec::new();
+    for id in &plan.ids {
+        let ep = format!("tcp/127.0.0.1:{}", free_port()?);
+        let mut argv: Vec<String> =
+            vec!["robot".into(), "--id".into(), id.clone(), "--tree".into(), plan.tree.as_str().into()];
+        argv.extend(["--listen".into(), ep.clone(), "--connect".into(), world_ep.clone()]);
+        for other in &robot_eps {
+            argv.extend(["--connect".into(), other.clone()]);
+        }
+        spawn(id, argv, &mut children)?;
+        robot_eps.push(ep);
+    }
+    Ok(Launch { children, port, world_endpoint: world_ep, robot_endpoints: robot_eps })
+}
+
+/// The child processes, stopped (SIGTERM, then SIGKILL after 2 s) when
+/// dropped.
+pub struct Children {
+    list: Vec<(String, Child)>,
+    /// Those whose exit was reported.
+    reported: Vec<String>,
+}
+
+impl Children {
+    /// A child that exited since the last call, and how.
+    pub fn exited(&mut self) -> Option<(String, std::process::ExitStatus)> {
+        let reported = &self.reported;
+        let found = self
+            .list
+            .iter_mut()
+            .filter(|(name, _)| !reported.contains(name))
+            .find_map(|(name, c)| c.try_wait().ok().flatten().map(|s| (name.clone(), s)));
+        if let Some((name, _)) = &found {
+            self.reported.push(name.clone());
+        }
+        found
+    }
+
+    pub fn stop(&mut self) {
+        for (_, c) in &mut self.list {
+            if c.try_wait().ok().flatten().is_none() {
+                // SAFETY: kill(2) on a child's pid this process started and
+                // has not reaped yet
+                unsafe {
+                    libc::kill(c.id() as libc::pid_t, libc::SIGTERM);
+                }
+            }
+        }
+        let until = std::time::Instant::now() + Duration::from_secs(2);
+        for (_, c) in &mut self.list {
+            while c.try_wait().ok().flatten().is_none() && std::time::Instant::now() < until {
+                std::thread::sleep(Duration::from_millis(20));
+            }
+            if c.try_wait().ok().flatten().is_none() {
+                let _ = c.kill();
+                let _ = c.wait();
+            }
+        }
+        self.list.clear();
+    }
+}
+
+impl Children {
+    /// Every child's name and process id.
+    pub fn pids(&self) -> Vec<(String, u32)> {
+        self.list.iter().map(|(n, c)| (n.clone(), c.id())).collect()
+    }
+
+    /// SIGKILLs the named child: no goodbye.
+    pub fn kill(&mut self, name: &str) -> Result<()> {
+        let (_, c) = self.list.iter_mut().find(|(n, _)| n == name).ok_or_else(|| anyhow!("no child {name}"))?;
+        c.kill().with_context(|| format!("cannot kill {name}"))?;
+        c.wait()?;
+        self.reported.push(name.to_string());
+        Ok(())
+    }
+}
+
+impl Drop for Children {
+    fn drop(&mut self) {
+        self.stop();
+    }
+}
