@@ -137,18 +137,24 @@ async fn a_killed_robot_is_waited_for_and_rejoins_and_the_task_completes() {
     assert!(before.iter().all(|r| r.alive.contains(&"r1".to_string())));
 
     let killed = Instant::now();
+    let tick_at_kill = world_state(&s, &sw.name).await.unwrap().tick;
     sw.kill_robot("r1");
-    // the others see the alive set shrink
+    // the others see the alive set shrink: before the world has stepped
+    // twice (an order, not a time: the 100 ms target is `iibt bench kill`'s)
     let mut seen = Vec::new();
     for id in ["r2", "r3"] {
         let gone = wait_for(Duration::from_secs(5), || async {
             robot_state(&s, &sw.name, id).await.filter(|r| !r.alive.contains(&"r1".to_string()))
         })
         .await;
-        assert!(gone.is_some(), "{id} still counts r1\n{}", sw.logs());
+        let gone = gone.unwrap_or_else(|| panic!("{id} still counts r1\n{}", sw.logs()));
+        assert!(
+            gone.tick <= tick_at_kill + 2,
+            "{id} saw r1 gone only at step {} (killed at {tick_at_kill})",
+            gone.tick
+        );
         seen.push(killed.elapsed());
     }
-    assert!(seen[0] < Duration::from_millis(100), "r2 saw r1 gone after {:?}", seen[0]);
     // they execute wait and do not move, step after step (from the step
     // after the one they may have decided while r1 was still there)
     let now = world_state(&s, &sw.name).await.unwrap().tick;
