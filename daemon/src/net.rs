@@ -31,7 +31,8 @@ pub struct ZenohArgs {
     #[arg(long, default_value = "default", global = true)]
     pub swarm: String,
     /// A zenoh JSON5 configuration file, taken as it is (mode, endpoints,
-    /// TLS, access control); the options below are applied on top.
+    /// scouting, timeouts; this build speaks TCP only); the options below
+    /// are applied on top.
     #[arg(long, value_name = "CONFIG.json5", global = true)]
     pub zenoh: Option<PathBuf>,
     /// peer, client or router (default: the config's, else peer; `iibt ctl`

@@ -312,3 +312,35 @@ async fn iibt_run_stops_every_daemon_on_ctrl_c_and_goes_on_when_a_robot_dies() {
     assert!(err.contains("interrupted"), "{err}");
     assert!(err.contains("the r3 daemon exited"), "{err}");
 }
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn daemons_shut_down_cleanly_on_sigint_and_sigterm() {
+    let _one = ONE_AT_A_TIME.lock().await;
+    let mut sw = Swarm::start("two-robot-goals.toml", &["r1", "r2"], 500);
+    let s = sw.session().await;
+    assert!(at_tick(&s, &sw.name, 1, Duration::from_secs(20)).await.is_some(), "{}", sw.logs());
+    s.close().await.unwrap();
+    let mut stops = Vec::new();
+    let world = sw.world.take().unwrap();
+    let r1 = sw.robots.remove("r1").unwrap();
+    let r2 = sw.robots.remove("r2").unwrap();
+    for (name, mut child, signal) in
+        [("r1", r1, libc::SIGTERM), ("world", world, libc::SIGINT), ("r2", r2, libc::SIGINT)]
+    {
+        let t = Instant::now();
+        // SAFETY: kill(2) on a child this test started and has not reaped
+        unsafe {
+            libc::kill(child.id() as libc::pid_t, signal);
+        }
+        let status = loop {
+            if let Some(st) = child.try_wait().unwrap() {
+                break st;
+            }
+            assert!(t.elapsed() < Duration::from_secs(10), "{name} did not stop");
+            tokio::time::sleep(Duration::from_millis(10)).await;
+        };
+        assert!(status.success(), "{name} exited with {status}\n{}", sw.logs());
+        stops.push((name, t.elapsed()));
+    }
+    eprintln!("stopped: {stops:?}");
+}

@@ -341,11 +341,6 @@ impl Robot {
         }
     }
 
-    /// The robots in factor order (itself first).
-    pub fn team(&self) -> &[String] {
-        &self.env.order
-    }
-
     /// Its belief of each robot's cell (factor order), the `top` most
     /// probable cells first.
     pub fn beliefs(&self, top: usize) -> Vec<(String, Vec<(usize, f64)>)> {
@@ -360,11 +355,6 @@ impl Robot {
                 (id.clone(), cells)
             })
             .collect()
-    }
-
-    /// The peers it counts as connected and in the team.
-    pub fn alive(&self) -> Vec<String> {
-        self.env.alive.iter().cloned().collect()
     }
 
     /// Every node of its tree, depth first: its type and name, and what it
