@@ -195,12 +195,19 @@ async fn command(args: &Args, zenoh: &ZenohArgs, session: &zenoh::Session) -> Re
             }
             let world = worlds.into_iter().next();
             if args.json {
+                // the world's robots that did not answer, and whether their token is up
+                let missing: Vec<Value> = world
+                    .iter()
+                    .flat_map(|w| w.robots.iter().map(move |r| (w, r)))
+                    .filter(|(_, (id, _, _))| !robots.iter().any(|r| &r.robot == id))
+                    .map(|(w, (id, cell, battery))| json!({"robot": id, "cell": cell, "battery": battery, "alive": w.alive.contains(id)}))
+                    .collect();
                 let robots: Vec<Value> = robots.iter().map(status_json).collect();
                 let world = world.as_ref().map(|w| {
                     json!({"tick": w.tick, "alive": w.alive, "done": w.done, "violations": w.violations,
                            "paused": w.paused, "finished": w.finished.as_ref().map(|f| json!({"success": f.success, "makespan": f.makespan}))})
                 });
-                print_json(&json!({"swarm": swarm, "world": world, "robots": robots}))?;
+                print_json(&json!({"swarm": swarm, "world": world, "robots": robots, "missing": missing}))?;
                 return Ok(ExitCode::SUCCESS);
             }
             match &world {
@@ -215,11 +222,6 @@ async fn command(args: &Args, zenoh: &ZenohArgs, session: &zenoh::Session) -> Re
                         None => String::new(),
                     };
                     writeln!(out, "swarm {swarm}: world at step {}, {} violations{end}", w.tick, w.violations)?;
-                    let silent: Vec<&String> =
-                        w.alive.iter().filter(|a| !robots.iter().any(|r| &r.robot == *a)).collect();
-                    if !silent.is_empty() {
-                        writeln!(out, "  alive but not answering: {silent:?}")?;
-                    }
                 }
                 None => writeln!(out, "swarm {swarm}: the world does not answer")?,
             }
@@ -228,6 +230,13 @@ async fn command(args: &Args, zenoh: &ZenohArgs, session: &zenoh::Session) -> Re
                 "{:<8} {:>5} {:>6} {:>8} {:>8} {:<9} policy",
                 "robot", "tick", "goal", "battery", "peers", "tree"
             )?;
+            // the world's roster: a robot whose daemon is gone is listed too
+            if let Some(w) = &world {
+                for (id, cell, battery) in w.robots.iter().filter(|(id, _, _)| !robots.iter().any(|r| &r.robot == id)) {
+                    let state = if w.alive.contains(id) { "silent" } else { "GONE" };
+                    writeln!(out, "{id:<8} {:>5} {:>6} {battery:>8.1} {:>8} {state:<9} (at p{cell})", "-", "-", "-")?;
+                }
+            }
             for r in &robots {
                 let goal = r.goal.map_or("-".to_string(), |g| format!("p{g}"));
                 let tree = if r.charging { "charging".to_string() } else { format!("{:?}", r.status).to_lowercase() };

@@ -61,6 +61,7 @@ async fn ctl_answers_with_the_swarms_real_state_and_steers_the_world() {
         assert_eq!(r["alive"].as_array().unwrap().len(), 2, "{r}");
     }
     assert!(status["world"]["tick"].as_u64().unwrap() >= 2);
+    assert_eq!(status["missing"].as_array().unwrap().len(), 0);
     let text = sw.ctl(&["status"]);
     assert!(text.status.success());
     let text = String::from_utf8_lossy(&text.stdout);
@@ -167,6 +168,11 @@ async fn a_killed_robot_is_waited_for_and_rejoins_and_the_task_completes() {
         let b = before.iter().find(|b| b.robot == id).unwrap();
         assert!(r.waits >= b.waits + 2, "{id} waited {} times, {} before", r.waits, b.waits);
     }
+    // ctl lists it as missing, its token gone
+    let status = json(&sw.ctl(&["status", "--json"]));
+    assert_eq!(status["robots"].as_array().unwrap().len(), 2, "{status}");
+    assert_eq!(status["missing"][0]["robot"], "r1", "{status}");
+    assert_eq!(status["missing"][0]["alive"], false);
     // back: it catches up from the world's observations and its peers
     sw.start_robot("r1");
     let end = finished(&s, &sw.name, Duration::from_secs(60)).await;

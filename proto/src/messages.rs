@@ -48,11 +48,11 @@ pub struct Summary {
     pub robot: String,
     /// The world step.
     pub tick: u64,
-    /// The cell its own sensor reported.
+    /// The cell its own sensor reported this step.
     pub observed: u32,
-    /// Its belief of its own cell: the most probable cells and their
-    /// probabilities, most probable first.
-    pub belief: Vec<(u32, f64)>,
+    /// Its belief marginals: for every robot (itself first), the most
+    /// probable cells and their probabilities, most probable first.
+    pub beliefs: Vec<(String, Vec<(u32, f64)>)>,
     /// Battery level.
     pub battery: f64,
     /// Away charging (out of the team).
@@ -315,7 +315,7 @@ mod tests {
             robot: "r2".into(),
             tick: 3,
             observed: 9,
-            belief: vec![(9, 0.99), (2, 0.01)],
+            beliefs: vec![("r2".into(), vec![(9, 0.99), (2, 0.01)])],
             battery: 88.0,
             charging: false,
             status: NodeStatus::Running,

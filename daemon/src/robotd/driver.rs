@@ -112,6 +112,8 @@ pub struct Driver {
     pub timeouts: u64,
     /// Peers' intentions received since the last summary.
     heard: u64,
+    /// The cell its own sensor reported last.
+    observed: usize,
     /// Messages that did not fit the swarm (a robot it does not know, a
     /// cell off the map), dropped.
     pub mismatches: u64,
@@ -145,6 +147,7 @@ impl Driver {
             timeouts: 0,
             mismatches: 0,
             heard: 0,
+            observed: 0,
         }
     }
 
@@ -334,6 +337,7 @@ impl Driver {
                         // joining a run under way: start from what it sees
                         self.robot.resync(&p.obs);
                     }
+                    self.observed = p.obs.own;
                     self.robot.handle_observation(p.obs.clone());
                 }
                 Phase::After => {
@@ -414,13 +418,11 @@ impl Driver {
         decisions: Vec<wire::Decision>,
         log: Vec<String>,
     ) -> wire::Summary {
-        let beliefs = self.robot.beliefs(3);
-        let own = beliefs.first().map(|(_, b)| b.iter().map(|&(c, p)| (c as u32, p)).collect()).unwrap_or_default();
         wire::Summary {
             robot: self.id.clone(),
             tick,
-            observed: self.robot.estimates().first().map_or(0, |(_, c)| *c as u32),
-            belief: own,
+            observed: self.observed as u32,
+            beliefs: self.beliefs(),
             battery: self.robot.battery(),
             charging: !self.robot.is_engaged(),
             status: node_status(self.status),
@@ -429,6 +431,11 @@ impl Driver {
             log,
             heard: std::mem::take(&mut self.heard),
         }
+    }
+
+    fn beliefs(&self) -> Vec<(String, Vec<(u32, f64)>)> {
+        let wire = |b: Vec<(usize, f64)>| b.into_iter().map(|(c, p)| (c as u32, p)).collect();
+        self.robot.beliefs(3).into_iter().map(|(id, b)| (id, wire(b))).collect()
     }
 
     /// The reply of the state queryable; `decode_errors` from the loop.
@@ -443,12 +450,7 @@ impl Driver {
             tick: self.last_tick.unwrap_or(0),
             nodes: self.robot.nodes().into_iter().map(|(n, s)| (n, node_status(s))).collect(),
             c: trace.map(|t| t.c.clone()).unwrap_or_default(),
-            beliefs: self
-                .robot
-                .beliefs(3)
-                .into_iter()
-                .map(|(id, b)| (id, b.into_iter().map(|(c, p)| (c as u32, p)).collect()))
-                .collect(),
+            beliefs: self.beliefs(),
             posterior,
             alive: self.alive.iter().cloned().collect(),
             ticks: self.ticks,
@@ -551,7 +553,7 @@ mod tests {
             robot: "r9".into(),
             tick: 0,
             observed: 0,
-            belief: vec![],
+            beliefs: vec![],
             battery: 1.0,
             charging: false,
             status: wire::NodeStatus::Running,
