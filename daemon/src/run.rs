@@ -26,6 +26,7 @@ use crate::error::BadInput;
 use crate::launch::{launch, Children, Launch, Plan};
 use crate::load::{load, TreeKind};
 use crate::net::{self, Incoming, Mode, ZenohArgs};
+use iibt_daemon::wire::{decision_in, event_in};
 
 /// Arguments of `iibt run`.
 #[derive(clap::Args, Debug)]
@@ -42,6 +43,10 @@ pub struct Args {
     /// Print one JSON object, with the keys of `iibt sim --json`.
     #[arg(long)]
     json: bool,
+    /// Also write a report into this folder, as `iibt sim --report` does
+    /// (each decision's chart shows its 24 most probable candidates).
+    #[arg(long, value_name = "DIR")]
+    report: Option<PathBuf>,
     /// The world's port on 127.0.0.1, where `iibt ctl` finds the swarm
     /// (its default is 7447); 0: any free port.
     #[arg(long, default_value_t = 7447)]
@@ -67,7 +72,9 @@ pub struct Args {
 struct Heard {
     steps: BTreeMap<u64, wire::Step>,
     events: Vec<(u64, String)>,
+    world_events: Vec<(u64, iibt::world::WorldEvent)>,
     decisions: Vec<Decision>,
+    traces: Vec<(String, u64, iibt::node::DecisionTrace)>,
     log: Vec<String>,
     delivered: u64,
     ticks: u64,
@@ -76,13 +83,22 @@ struct Heard {
 }
 
 impl Heard {
-    fn summary(&mut self, s: wire::Summary) {
+    fn event(&mut self, e: wire::WorldEvent, scenario: &Scenario) {
+        let ids: Vec<String> = scenario.robots.iter().map(|r| r.id.clone()).collect();
+        if let Ok(Some(core)) = event_in(&e, &ids, scenario.grid.cells()) {
+            self.world_events.push((e.tick, core));
+        }
+        self.events.push((e.tick, e.text));
+    }
+
+    fn summary(&mut self, s: wire::Summary, tick_ms: u64) {
         self.delivered += s.heard;
         if self.done.get(&s.robot).copied().unwrap_or(false) {
             return;
         }
         self.ticks += 1;
         for d in s.decisions {
+            self.traces.push((s.robot.clone(), s.tick, decision_in(&d, s.tick * tick_ms)));
             self.decisions.push(Decision {
                 robot: s.robot.clone(),
                 step: s.tick,
@@ -114,6 +130,7 @@ impl Heard {
         }
         let goals = paths.iter().map(|p| p.last().copied().filter(|c| scenario.goals.contains(c))).collect();
         self.decisions.sort_by(|a, b| a.step.cmp(&b.step).then(a.robot.cmp(&b.robot)));
+        self.traces.sort_by(|a, b| a.1.cmp(&b.1).then(a.0.cmp(&b.0)));
         let finished = self.finished.unwrap_or(wire::Finished { success: false, makespan: 0 });
         SimResult {
             success: finished.success,
@@ -124,10 +141,10 @@ impl Heard {
             batteries,
             goals,
             decisions: self.decisions,
-            traces: Vec::new(),
+            traces: self.traces,
             messages: self.delivered,
             ticks: self.ticks,
-            events: Vec::new(),
+            events: self.world_events,
             log: self.log,
         }
     }
@@ -176,6 +193,10 @@ pub fn run(args: &Args) -> Result<ExitCode> {
     let events = heard.events.clone();
     let r = heard.result(&scenario);
     crate::sim::print(&scenario, &r, &events, args.json)?;
+    if let Some(dir) = &args.report {
+        crate::report::write(dir, &scenario, &r)?;
+        eprintln!("report: {}", dir.join("index.html").display());
+    }
     if !r.success {
         eprintln!("the daemons' logs are in {}", logs.display());
     }
@@ -239,13 +260,13 @@ async fn follow(
             s = events.recv_async() => {
                 let Ok(s) = s else { break Err(anyhow!("the session closed")) };
                 if let Some(e) = incoming.open::<wire::WorldEvent>(s.key_expr().as_str(), &s.payload().to_bytes()) {
-                    heard.events.push((e.body.tick, e.body.text));
+                    heard.event(e.body, scenario);
                 }
             }
             s = summaries.recv_async() => {
                 let Ok(s) = s else { break Err(anyhow!("the session closed")) };
                 if let Some(e) = incoming.open::<wire::Summary>(s.key_expr().as_str(), &s.payload().to_bytes()) {
-                    heard.summary(e.body);
+                    heard.summary(e.body, scenario.tick_ms);
                 }
             }
             _ = check.tick() => {
@@ -267,7 +288,7 @@ async fn follow(
     let grace = Instant::now() + Duration::from_millis(200);
     while let Ok(Ok(s)) = tokio::time::timeout_at(grace, summaries.recv_async()).await {
         if let Some(e) = incoming.open::<wire::Summary>(s.key_expr().as_str(), &s.payload().to_bytes()) {
-            heard.summary(e.body);
+            heard.summary(e.body, scenario.tick_ms);
         }
     }
     net::close(session, Duration::from_millis(1000)).await;

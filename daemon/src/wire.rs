@@ -4,8 +4,8 @@
 //! the map, a robot that is not in the team, an unknown action) and say
 //! so; nothing from the network can panic here.
 
-use iibt::node::Intention;
-use iibt::world::{Action, Move, Object, Observation, Place};
+use iibt::node::{DecisionTrace, Intention, Outcome};
+use iibt::world::{Action, Event, Move, Object, Observation, Place, Violation, WorldEvent};
 use iibt_proto::messages as wire;
 
 /// Why a message from the wire does not fit this swarm.
@@ -158,6 +158,133 @@ pub fn observation_in(w: wire::Observation, ids: &[String], cells: usize) -> Res
     })
 }
 
+/// A world event for the wire, robots named by `ids`.
+pub fn event_out(e: &WorldEvent, tick: u64, ids: &[String]) -> wire::WorldEvent {
+    let id = |i: usize| ids.get(i).cloned().unwrap_or_else(|| format!("robot {i}"));
+    let kind = match e {
+        WorldEvent::Applied(Event::AddObstacle(p)) => wire::EventKind::ObstacleAdded(*p as u32),
+        WorldEvent::Applied(Event::RemoveObstacle(p)) => wire::EventKind::ObstacleRemoved(*p as u32),
+        WorldEvent::Applied(Event::SetBattery(i, level)) => {
+            wire::EventKind::BatterySet { robot: id(*i), level: *level }
+        }
+        WorldEvent::Applied(Event::AddWaypoint(i, p)) => {
+            wire::EventKind::WaypointAdded { robot: id(*i), cell: *p as u32 }
+        }
+        WorldEvent::Applied(Event::MoveObject(o, p)) => {
+            wire::EventKind::ObjectMoved { object: o.clone(), cell: *p as u32 }
+        }
+        WorldEvent::Rejected(i, v) => wire::EventKind::Rejected { robot: id(*i), why: format!("{v:?}") },
+        WorldEvent::BatteryLow(i) => wire::EventKind::BatteryLow(id(*i)),
+        WorldEvent::Waypoint(i, p) => wire::EventKind::WaypointReached { robot: id(*i), cell: *p as u32 },
+    };
+    wire::WorldEvent { tick, text: e.describe(ids), kind }
+}
+
+/// A world event from the wire (`None`: pause and resume, which are not
+/// the world's own events).
+pub fn event_in(w: &wire::WorldEvent, ids: &[String], cells: usize) -> Result<Option<WorldEvent>, Mismatch> {
+    let r = |id: &str| robot_index(ids, id, "event");
+    let c = |p: u32| cell(p, cells, "event");
+    Ok(Some(match &w.kind {
+        wire::EventKind::ObstacleAdded(p) => WorldEvent::Applied(Event::AddObstacle(c(*p)?)),
+        wire::EventKind::ObstacleRemoved(p) => WorldEvent::Applied(Event::RemoveObstacle(c(*p)?)),
+        wire::EventKind::BatterySet { robot, level } => WorldEvent::Applied(Event::SetBattery(r(robot)?, *level)),
+        wire::EventKind::WaypointAdded { robot, cell: p } => WorldEvent::Applied(Event::AddWaypoint(r(robot)?, c(*p)?)),
+        wire::EventKind::ObjectMoved { object, cell: p } => {
+            WorldEvent::Applied(Event::MoveObject(object.clone(), c(*p)?))
+        }
+        wire::EventKind::Rejected { robot, why } => {
+            let v = match why.as_str() {
+                "OffGrid" => Violation::OffGrid,
+                "Obstacle" => Violation::Obstacle,
+                "Vertex" => Violation::Vertex,
+                "Edge" => Violation::Edge,
+                "Invalid" => Violation::Invalid,
+                other => return Err(Mismatch(format!("event: {other:?} is not a violation"))),
+            };
+            WorldEvent::Rejected(r(robot)?, v)
+        }
+        wire::EventKind::BatteryLow(robot) => WorldEvent::BatteryLow(r(robot)?),
+        wire::EventKind::WaypointReached { robot, cell: p } => WorldEvent::Waypoint(r(robot)?, c(*p)?),
+        wire::EventKind::Paused | wire::EventKind::Resumed => return Ok(None),
+    }))
+}
+
+fn sparse(v: &[f64]) -> wire::Sparse {
+    wire::Sparse {
+        len: v.len() as u32,
+        entries: v.iter().enumerate().filter(|(_, x)| **x != 0.0).map(|(k, x)| (k as u32, *x)).collect(),
+    }
+}
+
+fn dense(s: &wire::Sparse) -> Vec<f64> {
+    // a length no decision has: refuse to allocate what a bad message asks
+    let mut v = vec![0.0; (s.len as usize).min(1 << 20)];
+    for &(k, x) in &s.entries {
+        if let Some(slot) = v.get_mut(k as usize) {
+            *slot = x;
+        }
+    }
+    v
+}
+
+/// A decision trace for the wire: the `TOP` most probable candidates (the
+/// chosen one among them) in their own order, C and L sparse.
+pub fn decision_out(t: &DecisionTrace) -> wire::Decision {
+    let qs: Vec<f64> = (0..t.candidates.len()).map(|k| t.q.get(k).copied().unwrap_or(0.0)).collect();
+    let mut by_q: Vec<usize> = (0..t.candidates.len()).collect();
+    by_q.sort_by(|&a, &b| qs[b].total_cmp(&qs[a]));
+    let chosen = t.candidates.iter().position(|c| *c == t.chosen);
+    let mut keep: Vec<usize> = by_q.into_iter().take(wire::Decision::TOP).collect();
+    if let Some(c) = chosen.filter(|c| !keep.contains(c)) {
+        keep.pop();
+        keep.push(c);
+    }
+    // in the candidates' own order, as the report draws them
+    keep.sort_unstable();
+    let q: Vec<(String, f64)> = keep.iter().map(|&k| (t.candidates[k].clone(), qs[k])).collect();
+    let p = chosen.map_or(0.0, |c| qs[c]);
+    wire::Decision {
+        node: t.task.clone(),
+        policy: t.chosen.clone(),
+        p,
+        outcome: match t.outcome {
+            Outcome::Execute => wire::Outcome::Execute,
+            Outcome::Wait => wire::Outcome::Wait,
+            Outcome::Stop => wire::Outcome::Stop,
+            Outcome::Timeout => wire::Outcome::Timeout,
+        },
+        top: q,
+        candidates: t.candidates.len() as u32,
+        rounds: t.rounds as u32,
+        holds: t.holds.clone(),
+        c: t.c.iter().map(|v| sparse(v)).collect(),
+        l: t.l.iter().map(|v| sparse(v)).collect(),
+    }
+}
+
+/// A decision trace from the wire, at `at_ms`: its candidates are the
+/// ones the wire carries.
+pub fn decision_in(d: &wire::Decision, at_ms: u64) -> DecisionTrace {
+    DecisionTrace {
+        task: d.node.clone(),
+        at_ms,
+        c: d.c.iter().map(dense).collect(),
+        l: d.l.iter().map(dense).collect(),
+        holds: d.holds.clone(),
+        candidates: d.top.iter().map(|(c, _)| c.clone()).collect(),
+        q: d.top.iter().map(|(_, q)| *q).collect(),
+        chosen: d.policy.clone(),
+        rounds: d.rounds as usize,
+        outcome: match d.outcome {
+            wire::Outcome::Execute => Outcome::Execute,
+            wire::Outcome::Wait => Outcome::Wait,
+            wire::Outcome::Stop => Outcome::Stop,
+            wire::Outcome::Timeout => Outcome::Timeout,
+        },
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -198,6 +325,39 @@ mod tests {
         let w = intention_out(&i, 3, vec![("p".into(), 0.9)], Some(24));
         assert_eq!((w.tick, w.goal), (3, Some(24)));
         assert_eq!(intention_in(w).unwrap(), i);
+    }
+
+    #[test]
+    fn events_and_decisions_cross_the_wire() {
+        let events = [
+            WorldEvent::Applied(Event::AddObstacle(30)),
+            WorldEvent::Applied(Event::SetBattery(1, 15.0)),
+            WorldEvent::Rejected(0, Violation::Vertex),
+            WorldEvent::Waypoint(1, 4),
+            WorldEvent::BatteryLow(0),
+        ];
+        for e in events {
+            let w = event_out(&e, 3, &ids());
+            assert_eq!(w.text, e.describe(&ids()));
+            assert_eq!(event_in(&w, &ids(), 49).unwrap(), Some(e));
+        }
+        let t = DecisionTrace {
+            task: "navigate".into(),
+            at_ms: 300,
+            c: vec![vec![0.0, 1.0, 0.0]],
+            l: vec![vec![0.0; 3]],
+            holds: vec!["at_goal".into()],
+            candidates: (0..30).map(|k| format!("pi{k}")).collect(),
+            q: (0..30).map(|k| if k == 29 { 0.0001 } else { 1.0 / 30.0 }).collect(),
+            chosen: "pi29".into(),
+            rounds: 1,
+            outcome: Outcome::Execute,
+        };
+        let w = decision_out(&t);
+        assert_eq!((w.top.len(), w.candidates), (wire::Decision::TOP, 30));
+        assert!(w.top.iter().any(|(c, _)| c == "pi29"), "the chosen one is kept");
+        let back = decision_in(&w, 300);
+        assert_eq!((back.c, back.l, back.chosen, back.holds), (t.c, t.l, t.chosen, t.holds));
     }
 
     #[test]

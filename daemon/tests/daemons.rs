@@ -43,6 +43,25 @@ async fn every_paper_scenario_ends_through_the_daemons_as_the_simulator_says() {
             assert_eq!(run[k], sim[k], "{name}: {k} differs between iibt run and iibt sim");
         }
     }
+    // and the same report, decision traces included (no decision of the
+    // factory has more than the 24 candidates a summary carries)
+    let dir = std::env::temp_dir().join(format!("iibt-e2e-report-{}", std::process::id()));
+    let file = scenario("factory.toml");
+    let (a, b) = (dir.join("sim"), dir.join("run"));
+    assert!(Command::new(bin()).arg("sim").arg(&file).arg("--report").arg(&a).output().unwrap().status.success());
+    let run = Command::new(bin())
+        .arg("run")
+        .arg(&file)
+        .args(["--port", "0", "--period-ms", "20", "--swarm", &format!("rep{}", std::process::id()), "--report"])
+        .arg(&b)
+        .output()
+        .unwrap();
+    assert!(run.status.success(), "{}", String::from_utf8_lossy(&run.stderr));
+    for f in ["trace.jsonl", "index.html", "trajectory.svg", "battery.svg"] {
+        let (x, y) = (std::fs::read_to_string(a.join(f)).unwrap(), std::fs::read_to_string(b.join(f)).unwrap());
+        assert!(x == y, "{f} differs between iibt sim --report and iibt run --report");
+    }
+    let _ = std::fs::remove_dir_all(&dir);
 }
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]

@@ -70,7 +70,8 @@ pub struct Summary {
     pub heard: u64,
 }
 
-/// One decision of an IIBT node.
+/// One decision of an IIBT node (Algorithm 1), as much of its trace as the
+/// report draws.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Decision {
     /// The node's task.
@@ -79,9 +80,48 @@ pub struct Decision {
     pub policy: String,
     /// Its probability Q(pi).
     pub p: f64,
-    /// Whether the node executed pi_wait because a peer is missing
-    /// (Algorithm 1, line 35).
-    pub waited: bool,
+    /// What the node did.
+    pub outcome: Outcome,
+    /// The most probable candidates and their Q(pi), in the candidates'
+    /// order (at most [`Decision::TOP`], the chosen one always among them).
+    pub top: Vec<(String, f64)>,
+    /// How many candidates there were.
+    pub candidates: u32,
+    /// Precondition rounds (line 17).
+    pub rounds: u32,
+    /// The logical variables that held.
+    pub holds: Vec<String>,
+    /// C of the final inference, per modality, sparse.
+    pub c: Vec<Sparse>,
+    /// L added by f_L, per modality, sparse.
+    pub l: Vec<Sparse>,
+}
+
+impl Decision {
+    /// Most candidates a decision carries.
+    pub const TOP: usize = 24;
+}
+
+/// A vector of mostly zeros: its length and its other entries.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Sparse {
+    /// Its length.
+    pub len: u32,
+    /// `(index, value)` of the entries that are not zero.
+    pub entries: Vec<(u32, f64)>,
+}
+
+/// What an IIBT node did in a tick.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+pub enum Outcome {
+    /// Executed the chosen policy's first step (line 32).
+    Execute,
+    /// A peer is missing: executed pi_wait (line 35).
+    Wait,
+    /// pi_stop (lines 13-15).
+    Stop,
+    /// No candidate met its preconditions in time (lines 26-28).
+    Timeout,
 }
 
 /// A robot's action for the world's next step, sent on
@@ -180,14 +220,62 @@ pub type CommandReply = Result<WorldEvent, String>;
 /// What the world did, on `world/event`.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct WorldEvent {
-    /// The world step.
+    /// The world step (the steps done when it happened).
     pub tick: u64,
     /// In words, as `iibt sim` prints it ("obstacle added at p30").
     pub text: String,
-    /// The command it applied, if it was one.
-    pub applied: Option<Command>,
-    /// The robot it concerns, if one.
-    pub robot: Option<String>,
+    /// What it was.
+    pub kind: EventKind,
+}
+
+/// The kinds of world events.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub enum EventKind {
+    /// A cell was blocked.
+    ObstacleAdded(u32),
+    /// A cell was freed.
+    ObstacleRemoved(u32),
+    /// A robot's battery was set.
+    BatterySet {
+        /// The robot.
+        robot: String,
+        /// The level.
+        level: f64,
+    },
+    /// A robot was given a waypoint.
+    WaypointAdded {
+        /// The robot.
+        robot: String,
+        /// The cell.
+        cell: u32,
+    },
+    /// An object was moved to a cell.
+    ObjectMoved {
+        /// The object.
+        object: String,
+        /// The cell.
+        cell: u32,
+    },
+    /// A robot's action was rejected.
+    Rejected {
+        /// The robot.
+        robot: String,
+        /// Why: `OffGrid`, `Obstacle`, `Vertex`, `Edge` or `Invalid`.
+        why: String,
+    },
+    /// A robot's battery went low.
+    BatteryLow(String),
+    /// A robot reached a waypoint.
+    WaypointReached {
+        /// The robot.
+        robot: String,
+        /// The cell.
+        cell: u32,
+    },
+    /// Stepping paused by command.
+    Paused,
+    /// Stepping resumed by command.
+    Resumed,
 }
 
 /// The reply of `robot/<id>/state`.
@@ -320,7 +408,18 @@ mod tests {
             charging: false,
             status: NodeStatus::Running,
             announced: true,
-            decisions: vec![Decision { node: "navigate".into(), policy: "wait".into(), p: 1.0, waited: true }],
+            decisions: vec![Decision {
+                node: "navigate".into(),
+                policy: "wait".into(),
+                p: 1.0,
+                outcome: Outcome::Wait,
+                top: vec![("wait".into(), 1.0)],
+                candidates: 1,
+                rounds: 1,
+                holds: vec![],
+                c: vec![Sparse { len: 49, entries: vec![(24, 1.0)] }],
+                l: vec![],
+            }],
             log: vec![],
             heard: 1,
         });
@@ -346,12 +445,8 @@ mod tests {
             objects: vec![("bottle".into(), Place::Held("r1".into())), ("plate".into(), Place::Cell(12))],
             waypoints: vec![("r1".into(), vec![4])],
         });
-        roundtrip(WorldEvent {
-            tick: 2,
-            text: "obstacle added at p23".into(),
-            applied: Some(Command::AddObstacle(23)),
-            robot: None,
-        });
+        roundtrip(WorldEvent { tick: 2, text: "obstacle added at p23".into(), kind: EventKind::ObstacleAdded(23) });
+        roundtrip::<CommandReply>(Err("a robot stands on p2".into()));
         roundtrip(Command::SetBattery { robot: "r3".into(), level: 15.0 });
         roundtrip(RobotState {
             robot: "r1".into(),

@@ -24,7 +24,7 @@ use iibt::robot::Robot;
 use iibt::world::Observation;
 use iibt_proto::messages as wire;
 
-use iibt_daemon::wire::{action_out, intention_in, intention_out, observation_in};
+use iibt_daemon::wire::{action_out, decision_out, intention_in, intention_out, observation_in};
 
 /// What to publish after an input, in this order.
 #[derive(Debug, Default, PartialEq)]
@@ -382,16 +382,14 @@ impl Driver {
         let mut decisions = Vec::new();
         let mut top = Vec::new();
         while let Some(t) = self.robot.poll_trace() {
-            let p = t.candidates.iter().position(|c| *c == t.chosen).and_then(|k| t.q.get(k).copied()).unwrap_or(0.0);
-            let waited = t.outcome == Outcome::Wait;
-            if waited {
+            if t.outcome == Outcome::Wait {
                 self.waits += 1;
             }
-            decisions.push(wire::Decision { node: t.task.clone(), policy: t.chosen.clone(), p, waited });
-            let mut q: Vec<(String, f64)> = t.candidates.iter().cloned().zip(t.q.iter().copied()).collect();
-            q.sort_by(|a, b| b.1.total_cmp(&a.1));
-            q.truncate(5);
-            top = q;
+            let d = decision_out(&t);
+            top = d.top.clone();
+            top.sort_by(|a, b| b.1.total_cmp(&a.1));
+            top.truncate(5);
+            decisions.push(d);
             self.last_trace = Some(t);
         }
         let log = self.robot.take_log();
@@ -539,7 +537,7 @@ mod tests {
         let out = r2.on_alive("r1", false);
         assert_eq!(out.action.as_ref().map(|a| a.tick), Some(1));
         let s = out.summary.unwrap();
-        assert!(s.decisions.iter().any(|d| d.waited), "{:?}", s.decisions);
+        assert!(s.decisions.iter().any(|d| d.outcome == wire::Outcome::Wait), "{:?}", s.decisions);
         assert_eq!(r2.waits, 1);
     }
 

@@ -16,7 +16,7 @@ use iibt::world::{Action, Event, Observation, Snapshot, World, WorldEvent};
 use iibt_proto::messages as wire;
 use serde::{Deserialize, Serialize};
 
-use iibt_daemon::wire::{action_in, observation_out};
+use iibt_daemon::wire::{action_in, event_out, observation_out};
 
 /// What the world daemon keeps on disk to carry on after a restart.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -210,14 +210,7 @@ impl Driver {
     }
 
     fn event(&self, tick: u64, e: &WorldEvent) -> wire::WorldEvent {
-        let robot = match e {
-            WorldEvent::Applied(Event::SetBattery(i, _) | Event::AddWaypoint(i, _))
-            | WorldEvent::Rejected(i, _)
-            | WorldEvent::BatteryLow(i)
-            | WorldEvent::Waypoint(i, _) => self.ids.get(*i).cloned(),
-            _ => None,
-        };
-        wire::WorldEvent { tick, text: e.describe(&self.ids), applied: None, robot }
+        event_out(e, tick, &self.ids)
     }
 
     /// A robot's request; a late one, or one that does not fit, is
@@ -297,8 +290,9 @@ impl Driver {
         }
     }
 
-    /// A command from `world/cmd`; what it did, or why not.
-    pub fn on_command(&mut self, c: wire::Command) -> Result<wire::WorldEvent, String> {
+    /// A command from `world/cmd`; what it did (the command's own event
+    /// first), or why not.
+    pub fn on_command(&mut self, c: wire::Command) -> Result<Vec<wire::WorldEvent>, String> {
         let t = self.world.steps();
         let cells = self.scenario.grid.cells();
         let cell = |p: u32| -> Result<usize, String> {
@@ -315,8 +309,12 @@ impl Driver {
         let event = match &c {
             wire::Command::Pause | wire::Command::Resume => {
                 self.paused = matches!(c, wire::Command::Pause);
-                let text = if self.paused { "paused" } else { "resumed" };
-                return Ok(wire::WorldEvent { tick: t, text: text.into(), applied: Some(c), robot: None });
+                let (text, kind) = if self.paused {
+                    ("paused", wire::EventKind::Paused)
+                } else {
+                    ("resumed", wire::EventKind::Resumed)
+                };
+                return Ok(vec![wire::WorldEvent { tick: t, text: text.into(), kind }]);
             }
             wire::Command::AddObstacle(p) => {
                 let p = cell(*p)?;
@@ -351,14 +349,7 @@ impl Driver {
         };
         let happened = self.world.apply(event);
         refresh(&self.world, &mut self.observations);
-        let mut out = happened.first().map(|e| self.event(t, e)).unwrap_or_else(|| wire::WorldEvent {
-            tick: t,
-            text: String::new(),
-            applied: None,
-            robot: None,
-        });
-        out.applied = Some(c);
-        Ok(out)
+        Ok(happened.iter().map(|e| self.event(t, e)).collect())
     }
 
     /// The reply of `world/state`; `decode_errors` from the loop.
@@ -431,7 +422,12 @@ mod tests {
         let e = w.on_command(wire::Command::SetBattery { robot: "r9".into(), level: 1.0 });
         assert!(e.unwrap_err().contains("no robot \"r9\""));
         let ok = w.on_command(wire::Command::AddObstacle(48)).unwrap();
-        assert_eq!(ok.text, "obstacle added at p48");
+        assert_eq!(ok[0].text, "obstacle added at p48");
+        let low = w.on_command(wire::Command::SetBattery { robot: "r2".into(), level: 5.0 }).unwrap();
+        assert_eq!(
+            low.iter().map(|e| e.text.as_str()).collect::<Vec<_>>(),
+            ["r2's battery set to 5", "r2's battery is low"]
+        );
         assert!(w.state(0).rows[6].ends_with('@'));
         w.on_command(wire::Command::Pause).unwrap();
         for r in ["r1", "r2", "r3"] {

@@ -156,7 +156,11 @@ async fn serve(args: &Args, mut driver: Driver, period: Duration, resumed: bool)
                 let Ok(s) = s else { break };
                 if let Some(e) = incoming.open::<wire::Command>(s.key_expr().as_str(), &s.payload().to_bytes()) {
                     match driver.on_command(e.body) {
-                        Ok(ev) => pub_event.put(out.wrap(ev)?).await.map_err(z)?,
+                        Ok(evs) => {
+                            for ev in evs {
+                                pub_event.put(out.wrap(ev)?).await.map_err(z)?;
+                            }
+                        }
                         Err(why) => tracing::warn!("world: command from {} refused: {why}", e.sender),
                     }
                 }
@@ -164,13 +168,19 @@ async fn serve(args: &Args, mut driver: Driver, period: Duration, resumed: bool)
             q = command_queries.recv_async() => {
                 let Ok(q) = q else { break };
                 let bytes = q.payload().map(|p| p.to_bytes().into_owned()).unwrap_or_default();
-                let reply: wire::CommandReply = match incoming.open::<wire::Command>(&cmd_key, &bytes) {
+                let done = match incoming.open::<wire::Command>(&cmd_key, &bytes) {
                     Some(e) => driver.on_command(e.body),
                     None => Err("not a command of this protocol".to_string()),
                 };
-                if let Ok(ev) = &reply {
-                    pub_event.put(out.wrap(ev.clone())?).await.map_err(z)?;
-                }
+                let reply: wire::CommandReply = match done {
+                    Ok(evs) => {
+                        for ev in &evs {
+                            pub_event.put(out.wrap(ev.clone())?).await.map_err(z)?;
+                        }
+                        evs.into_iter().next().ok_or_else(|| "the world did nothing".to_string())
+                    }
+                    Err(e) => Err(e),
+                };
                 if let Err(e) = q.reply(&cmd_key, out.wrap(reply)?).await {
                     tracing::warn!("world: cannot answer a command: {e}");
                 }
