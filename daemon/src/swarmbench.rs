@@ -29,9 +29,9 @@ fn peer_config(listen: Option<u16>, connect: &[String]) -> Result<zenoh::Config>
     let z = |e: zenoh::Error| anyhow!("zenoh config: {e}");
     c.insert_json5("mode", "\"peer\"").map_err(z)?;
     c.insert_json5("scouting/multicast/enabled", "false").map_err(z)?;
-    if let Some(p) = listen {
-        c.insert_json5("listen/endpoints", &format!("[\"tcp/127.0.0.1:{p}\"]")).map_err(z)?;
-    }
+    // loopback only: zenoh's default would listen on every interface
+    let p = listen.unwrap_or(0);
+    c.insert_json5("listen/endpoints", &format!("[\"tcp/127.0.0.1:{p}\"]")).map_err(z)?;
     if !connect.is_empty() {
         c.insert_json5("connect/endpoints", &serde_json::to_string(connect)?).map_err(z)?;
     }

@@ -369,3 +369,18 @@ async fn daemons_shut_down_cleanly_on_sigint_and_sigterm() {
     }
     eprintln!("stopped: {stops:?}");
 }
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn robots_linked_only_to_the_world_router_hear_each_other_through_it() {
+    let _one = ONE_AT_A_TIME.lock().await;
+    let sw = Swarm::start_with("two-robot-goals.toml", &["r1", "r2"], 50, false);
+    let s = sw.session().await;
+    let end = finished(&s, &sw.name, Duration::from_secs(30)).await;
+    let end = end.unwrap_or_else(|| panic!("the run did not finish\n{}", sw.logs()));
+    assert!(end.finished.as_ref().unwrap().success, "{end:?}");
+    // the follower heard the leader's intentions: no barrier timed out
+    let r2 = robot_state(&s, &sw.name, "r2").await.unwrap();
+    assert_eq!(r2.alive, vec!["r1".to_string()]);
+    assert!(!sw.logs().contains("silent"), "{}", sw.logs());
+    s.close().await.unwrap();
+}

@@ -45,12 +45,20 @@ pub struct Swarm {
     pub dir: PathBuf,
     pub world: Option<Child>,
     pub robots: BTreeMap<String, Child>,
+    /// Robots link to each other too (else only to the world, a router).
+    pub mesh: bool,
     restarts: u32,
 }
 
 impl Swarm {
     /// Starts the world and every robot of `scenario` (robot ids given).
     pub fn start(scenario_file: &str, ids: &[&str], period_ms: u64) -> Swarm {
+        Swarm::start_with(scenario_file, ids, period_ms, true)
+    }
+
+    /// Like [`Swarm::start`]; without `mesh` every robot links to the world
+    /// only.
+    pub fn start_with(scenario_file: &str, ids: &[&str], period_ms: u64, mesh: bool) -> Swarm {
         let n = NEXT.fetch_add(1, Ordering::Relaxed);
         let name = format!("test{}x{n}", std::process::id());
         let dir = std::env::temp_dir().join(format!("iibt-{name}"));
@@ -65,6 +73,7 @@ impl Swarm {
             dir,
             world: None,
             robots: BTreeMap::new(),
+            mesh,
             restarts: 0,
         };
         s.start_world();
@@ -107,7 +116,7 @@ impl Swarm {
             .args(["--listen", &format!("tcp/127.0.0.1:{}", self.robot_ports[id])])
             .args(["--connect", &self.world_endpoint()]);
         for (other, port) in &self.robot_ports {
-            if other.as_str() < id {
+            if self.mesh && other.as_str() < id {
                 cmd.args(["--connect", &format!("tcp/127.0.0.1:{port}")]);
             }
         }
@@ -135,6 +144,8 @@ impl Swarm {
         let mut c = zenoh::Config::default();
         c.insert_json5("mode", "\"peer\"").unwrap();
         c.insert_json5("scouting/multicast/enabled", "false").unwrap();
+        // loopback only: zenoh's default would listen on every interface
+        c.insert_json5("listen/endpoints", "[\"tcp/127.0.0.1:0\"]").unwrap();
         let mut eps = vec![self.world_endpoint()];
         eps.extend(self.robot_ports.values().map(|p| format!("tcp/127.0.0.1:{p}")));
         c.insert_json5("connect/endpoints", &serde_json::to_string(&eps).unwrap()).unwrap();
