@@ -77,8 +77,13 @@ enum Command {
         json: bool,
     },
     /// Time from SIGKILL of a robot daemon to its peers counting it gone and
-    /// executing pi_wait (the built-in factory scenario).
+    /// executing pi_wait.
     Kill {
+        /// The scenario; its first robot is killed (default
+        /// scenarios/two-robot-goals.toml: nobody leaves to charge there, so
+        /// every pi_wait is the kill's).
+        #[arg(default_value = "scenarios/two-robot-goals.toml")]
+        scenario: PathBuf,
         /// Runs (a fresh swarm each).
         #[arg(long, default_value_t = 5)]
         runs: u32,
@@ -186,8 +191,8 @@ pub fn run(args: &Args) -> Result<ExitCode> {
             crate::swarmbench::print_latency(*messages, *json)?;
             return Ok(ExitCode::SUCCESS);
         }
-        Command::Kill { runs, period_ms, json } => {
-            crate::swarmbench::print_kill((*runs).max(1), *period_ms, *json)?;
+        Command::Kill { scenario, runs, period_ms, json } => {
+            crate::swarmbench::print_kill(scenario, (*runs).max(1), *period_ms, *json)?;
             return Ok(ExitCode::SUCCESS);
         }
         Command::Cpu { scenario, tree, seconds, json } => {

@@ -317,6 +317,9 @@ async fn command(args: &Args, zenoh: &ZenohArgs, session: &zenoh::Session) -> Re
                 return Ok(ExitCode::SUCCESS);
             }
             writeln!(out, "step {}, {} violations{}", w.tick, w.violations, if w.paused { ", paused" } else { "" })?;
+            if w.rows.is_empty() {
+                writeln!(out, "  (the {}x{} map is too large to send in one message)", w.width, w.height)?;
+            }
             for line in draw(&w) {
                 writeln!(out, "{line}")?;
             }

@@ -70,13 +70,23 @@ pub fn launch(plan: &Plan) -> Result<Launch> {
         let path = plan.logs.join(format!("{name}.log"));
         let log = File::create(&path).with_context(|| format!("cannot create {}", path.display()))?;
         argv.extend(common.iter().cloned());
-        let child = Command::new(&exe)
-            .args(&argv)
-            .stdin(Stdio::null())
-            .stdout(Stdio::null())
-            .stderr(log)
-            .spawn()
-            .with_context(|| format!("cannot start the {name} daemon"))?;
+        let mut cmd = Command::new(&exe);
+        cmd.args(&argv).stdin(Stdio::null()).stdout(Stdio::null()).stderr(log);
+        #[cfg(target_os = "linux")]
+        {
+            use std::os::unix::process::CommandExt;
+            // a launcher killed before it can stop its children takes them
+            // along: no daemon is left holding the port
+            // SAFETY: prctl is async-signal-safe, and nothing else runs
+            // between fork and exec
+            unsafe {
+                cmd.pre_exec(|| {
+                    libc::prctl(libc::PR_SET_PDEATHSIG, libc::SIGTERM);
+                    Ok(())
+                });
+            }
+        }
+        let child = cmd.spawn().with_context(|| format!("cannot start the {name} daemon"))?;
         children.list.push((name.to_string(), child));
         Ok(())
     };

@@ -46,7 +46,7 @@ pub struct ZenohArgs {
     #[arg(long, value_name = "ENDPOINT", global = true)]
     pub connect: Vec<String>,
     /// Link lease in milliseconds: how long a silent peer counts as alive
-    /// (default 1000 unless the config sets one).
+    /// (default 1000; with --zenoh, the file's, else zenoh's 10000).
     #[arg(long, value_name = "MS", global = true)]
     pub lease_ms: Option<u64>,
     /// Discover peers by UDP multicast (off unless asked for, or the config
@@ -106,6 +106,13 @@ impl ZenohArgs {
         };
         if let Some(ms) = lease {
             config.insert_json5("transport/link/tx/lease", &ms.to_string()).map_err(|e| bad("--lease-ms", e))?;
+        }
+        if self.zenoh.is_none() {
+            // no message of the swarm is over 64 KiB: refuse to reassemble
+            // more than a few times that (zenoh's default is 1 GiB)
+            config
+                .insert_json5("transport/link/rx/max_message_size", &(4 * iibt_proto::MAX_MESSAGE_BYTES).to_string())
+                .map_err(|e| bad("max_message_size", e))?;
         }
         if !iibt_proto::keys::is_valid_chunk(&self.swarm) {
             return Err(BadInput(format!("--swarm {:?}: expected a name without / * $ ? #", self.swarm)).into());

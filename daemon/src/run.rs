@@ -15,7 +15,8 @@ use std::process::ExitCode;
 use std::time::Duration;
 
 use anyhow::{anyhow, Result};
-use iibt::scenario::Scenario;
+use iibt::robot::{navigation_template, Robot, SetupError};
+use iibt::scenario::{Scenario, TaskKind};
 use iibt::sim::{Decision, SimResult};
 use iibt_proto::keys::{self, RobotTopic};
 use iibt_proto::messages as wire;
@@ -91,14 +92,14 @@ impl Heard {
         self.events.push((e.tick, e.text));
     }
 
-    fn summary(&mut self, s: wire::Summary, tick_ms: u64) {
+    fn summary(&mut self, s: wire::Summary, tick_ms: u64, cells: usize) {
         self.delivered += s.heard;
         if self.done.get(&s.robot).copied().unwrap_or(false) {
             return;
         }
         self.ticks += 1;
         for d in s.decisions {
-            self.traces.push((s.robot.clone(), s.tick, decision_in(&d, s.tick * tick_ms)));
+            self.traces.push((s.robot.clone(), s.tick, decision_in(&d, s.tick.saturating_mul(tick_ms), cells.max(2))));
             self.decisions.push(Decision {
                 robot: s.robot.clone(),
                 step: s.tick,
@@ -160,6 +161,19 @@ pub fn run(args: &Args) -> Result<ExitCode> {
     if !keys::is_valid_chunk(&args.swarm) {
         return Err(BadInput(format!("--swarm {:?}: expected a name without / * $ ? #", args.swarm)).into());
     }
+    // what would stop a robot daemon at its start is said here, as iibt sim
+    // says it (exit 2 for a tree that does not load)
+    let template = match scenario.task {
+        TaskKind::Navigation => Some(navigation_template(&scenario).map_err(|e| anyhow!("{}: {e}", loaded.name))?),
+        TaskKind::Manipulation { .. } => None,
+    };
+    for i in 0..scenario.robots.len() {
+        match Robot::with_template(&scenario, i, &loaded.forest, template.as_ref()) {
+            Ok(_) => {}
+            Err(SetupError::Tree(e)) => return Err(BadInput(e.to_string()).into()),
+            Err(SetupError::Model(e)) => return Err(anyhow!("{}: {e}", loaded.name)),
+        }
+    }
     let logs = match &args.logs {
         Some(d) => d.clone(),
         None => std::env::temp_dir().join(format!("iibt-run-{}", std::process::id())),
@@ -203,6 +217,19 @@ pub fn run(args: &Args) -> Result<ExitCode> {
     Ok(if r.success { ExitCode::SUCCESS } else { ExitCode::from(1) })
 }
 
+/// A summary that fits the run: on its robot's own key, of a robot of the
+/// team (anything else is counted and dropped).
+fn open_summary(incoming: &mut Incoming, s: &zenoh::sample::Sample, scenario: &Scenario) -> Option<wire::Summary> {
+    let key = s.key_expr().as_str();
+    let e = incoming.open::<wire::Summary>(key, &s.payload().to_bytes())?;
+    let mine = key.rsplit('/').nth(1) == Some(e.body.robot.as_str());
+    if !mine || !scenario.robots.iter().any(|r| r.id == e.body.robot) {
+        incoming.drop_message(key, &format!("a summary of {:?}, not of this key's robot of the team", e.body.robot));
+        return None;
+    }
+    Some(e.body)
+}
+
 /// Waits for the world's port, then follows the run to its end.
 async fn follow(
     zenoh: &ZenohArgs,
@@ -238,6 +265,7 @@ async fn follow(
     let mut heard = Heard::default();
     let mut incoming = Incoming::default();
     let mut last_step = Instant::now();
+    let mut paused = false;
     let mut check = tokio::time::interval(Duration::from_millis(100));
     let shutdown = net::shutdown_signal();
     tokio::pin!(shutdown);
@@ -260,13 +288,22 @@ async fn follow(
             s = events.recv_async() => {
                 let Ok(s) = s else { break Err(anyhow!("the session closed")) };
                 if let Some(e) = incoming.open::<wire::WorldEvent>(s.key_expr().as_str(), &s.payload().to_bytes()) {
+                    // a paused world is not stalled
+                    match e.body.kind {
+                        wire::EventKind::Paused => paused = true,
+                        wire::EventKind::Resumed => {
+                            paused = false;
+                            last_step = Instant::now();
+                        }
+                        _ => {}
+                    }
                     heard.event(e.body, scenario);
                 }
             }
             s = summaries.recv_async() => {
                 let Ok(s) = s else { break Err(anyhow!("the session closed")) };
-                if let Some(e) = incoming.open::<wire::Summary>(s.key_expr().as_str(), &s.payload().to_bytes()) {
-                    heard.summary(e.body, scenario.tick_ms);
+                if let Some(e) = open_summary(&mut incoming, &s, scenario) {
+                    heard.summary(e, scenario.tick_ms, scenario.grid.cells());
                 }
             }
             _ = check.tick() => {
@@ -274,8 +311,14 @@ async fn follow(
                     if name == "world" {
                         break Err(anyhow!("the world daemon exited ({status}) during the run"));
                     }
+                    if heard.steps.is_empty() {
+                        break Err(anyhow!("the {name} daemon exited ({status}) before the first step"));
+                    }
                     // a robot killed from outside: the swarm copes without it
                     bar.suspend(|| eprintln!("the {name} daemon exited ({status}); the others carry on without it"));
+                }
+                if paused {
+                    last_step = Instant::now();
                 }
                 if last_step.elapsed() > Duration::from_secs(stall) {
                     break Err(anyhow!("the world has not stepped for {stall} s"));
@@ -287,8 +330,8 @@ async fn follow(
     // the summaries of the last step may still be on their way
     let grace = Instant::now() + Duration::from_millis(200);
     while let Ok(Ok(s)) = tokio::time::timeout_at(grace, summaries.recv_async()).await {
-        if let Some(e) = incoming.open::<wire::Summary>(s.key_expr().as_str(), &s.payload().to_bytes()) {
-            heard.summary(e.body, scenario.tick_ms);
+        if let Some(e) = open_summary(&mut incoming, &s, scenario) {
+            heard.summary(e, scenario.tick_ms, scenario.grid.cells());
         }
     }
     net::close(session, Duration::from_millis(1000)).await;

@@ -4,7 +4,8 @@
 //!   path) against a raw Zenoh put of as many bytes to a subscriber, as
 //!   round trips measured alternately in one run;
 //! - `kill`: from SIGKILL of a robot daemon to its peers counting it gone
-//!   and to their executing pi_wait;
+//!   and to their executing pi_wait (a scenario where nobody leaves to
+//!   charge, so that every pi_wait is the kill's);
 //! - `cpu`: the CPU time of N robot daemons (and of the world) while they
 //!   tick at the scenario's rate.
 
@@ -198,13 +199,13 @@ fn plan_for<'a>(
 
 /// One SIGKILL: milliseconds until each peer counts the robot gone and
 /// until each executes pi_wait.
-async fn one_kill(period_ms: u64, run: u32) -> Result<Vec<(String, f64, f64)>> {
-    let loaded = load(None, TreeKind::Iibt)?;
+async fn one_kill(scenario: &Path, period_ms: u64, run: u32) -> Result<Vec<(String, f64, f64)>> {
+    let loaded = load(Some(scenario), TreeKind::Iibt)?;
     let ids: Vec<String> = loaded.scenario.robots.iter().map(|r| r.id.clone()).collect();
     let swarm = format!("kill{}x{run}", std::process::id());
     let logs = std::env::temp_dir().join(format!("iibt-bench-{swarm}"));
     let Launch { mut children, world_endpoint, robot_endpoints, .. } =
-        launch(&plan_for(None, ids.clone(), &swarm, period_ms, TreeKind::Iibt, &logs))?;
+        launch(&plan_for(Some(scenario), ids.clone(), &swarm, period_ms, TreeKind::Iibt, &logs))?;
     let mut eps = vec![world_endpoint];
     eps.extend(robot_endpoints);
     let s = zenoh::open(peer_config(None, &eps)?).await.map_err(|e| anyhow!("zenoh: {e}"))?;
@@ -259,11 +260,11 @@ async fn one_kill(period_ms: u64, run: u32) -> Result<Vec<(String, f64, f64)>> {
 }
 
 /// Prints the SIGKILL-to-wait table.
-pub fn print_kill(runs: u32, period_ms: u64, json_out: bool) -> Result<()> {
+pub fn print_kill(scenario: &Path, runs: u32, period_ms: u64, json_out: bool) -> Result<()> {
     let rt = net::runtime()?;
     let mut rows = Vec::new();
     for run in 0..runs {
-        for (peer, gone, waited) in rt.block_on(one_kill(period_ms, run))? {
+        for (peer, gone, waited) in rt.block_on(one_kill(scenario, period_ms, run))? {
             rows.push((run, peer, gone, waited));
         }
     }
@@ -283,10 +284,16 @@ pub fn print_kill(runs: u32, period_ms: u64, json_out: bool) -> Result<()> {
             "wait_ms": {"p50": percentile(&waited, 0.5), "max": percentile(&waited, 1.0)}})
         )?;
     } else {
-        writeln!(out, "factory, r1 SIGKILLed at step 1, world period {period_ms} ms, {runs} runs, peers r2 and r3")?;
+        let peers: Vec<&str> = rows.iter().filter(|r| r.0 == 0).map(|r| r.1.as_str()).collect();
+        writeln!(
+            out,
+            "{}, its first robot SIGKILLed at step 1, world period {period_ms} ms, {runs} runs, peers {}",
+            scenario.display(),
+            peers.join(", ")
+        )?;
         writeln!(out, "| | p50 ms | max ms |")?;
         writeln!(out, "|---|---|---|")?;
-        writeln!(out, "| alive set without r1 | {:.1} | {:.1} |", percentile(&gone, 0.5), percentile(&gone, 1.0))?;
+        writeln!(out, "| alive set without it | {:.1} | {:.1} |", percentile(&gone, 0.5), percentile(&gone, 1.0))?;
         writeln!(out, "| executing pi_wait | {:.1} | {:.1} |", percentile(&waited, 0.5), percentile(&waited, 1.0))?;
     }
     Ok(())

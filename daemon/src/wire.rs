@@ -217,9 +217,9 @@ fn sparse(v: &[f64]) -> wire::Sparse {
     }
 }
 
-fn dense(s: &wire::Sparse) -> Vec<f64> {
-    // a length no decision has: refuse to allocate what a bad message asks
-    let mut v = vec![0.0; (s.len as usize).min(1 << 20)];
+fn dense(s: &wire::Sparse, max_len: usize) -> Vec<f64> {
+    // no longer than a modality can be: a bad message gets no more
+    let mut v = vec![0.0; (s.len as usize).min(max_len)];
     for &(k, x) in &s.entries {
         if let Some(slot) = v.get_mut(k as usize) {
             *slot = x;
@@ -264,13 +264,18 @@ pub fn decision_out(t: &DecisionTrace) -> wire::Decision {
 }
 
 /// A decision trace from the wire, at `at_ms`: its candidates are the
-/// ones the wire carries.
-pub fn decision_in(d: &wire::Decision, at_ms: u64) -> DecisionTrace {
+/// ones the wire carries; C and L of at most `max_len` outcomes per
+/// modality (a modality of a map has at most its cells).
+pub fn decision_in(d: &wire::Decision, at_ms: u64, max_len: usize) -> DecisionTrace {
+    // and at most a million outcomes in all: beyond that C and L are left out
+    let total: u64 = d.c.iter().chain(&d.l).map(|s| u64::from(s.len).min(max_len as u64)).sum();
+    let fits = total <= 1 << 20;
+    let expand = |v: &[wire::Sparse]| if fits { v.iter().map(|s| dense(s, max_len)).collect() } else { Vec::new() };
     DecisionTrace {
         task: d.node.clone(),
         at_ms,
-        c: d.c.iter().map(dense).collect(),
-        l: d.l.iter().map(dense).collect(),
+        c: expand(&d.c),
+        l: expand(&d.l),
         holds: d.holds.clone(),
         candidates: d.top.iter().map(|(c, _)| c.clone()).collect(),
         q: d.top.iter().map(|(_, q)| *q).collect(),
@@ -356,7 +361,7 @@ mod tests {
         let w = decision_out(&t);
         assert_eq!((w.top.len(), w.candidates), (wire::Decision::TOP, 30));
         assert!(w.top.iter().any(|(c, _)| c == "pi29"), "the chosen one is kept");
-        let back = decision_in(&w, 300);
+        let back = decision_in(&w, 300, 49);
         assert_eq!((back.c, back.l, back.chosen, back.holds), (t.c, t.l, t.chosen, t.holds));
     }
 

@@ -78,10 +78,11 @@ fn swarm_benchmarks_measure_what_they_say() {
     assert!(raw > 0.0 && ours > 0.0 && v["ratio_p50"].as_f64().unwrap() > 0.0, "{v}");
     assert!(v["bytes"].as_u64().unwrap() > 100);
 
-    let out = iibt(&["bench", "kill", "--runs", "1", "--json"]);
+    let two = Path::new(env!("CARGO_MANIFEST_DIR")).join("../scenarios/two-robot-goals.toml");
+    let out = iibt(&["bench", "kill", two.to_str().unwrap(), "--runs", "1", "--json"]);
     assert_eq!(out.status.code(), Some(0), "{}", String::from_utf8_lossy(&out.stderr));
     let v = &rows(&out)[0];
-    assert_eq!(v["runs"].as_array().unwrap().len(), 2, "both peers of r1: {v}");
+    assert_eq!(v["runs"].as_array().unwrap().len(), 1, "r1's peer: {v}");
     for r in v["runs"].as_array().unwrap() {
         assert!(r["gone_ms"].as_f64().unwrap() <= r["wait_ms"].as_f64().unwrap(), "counted gone before waiting: {r}");
     }

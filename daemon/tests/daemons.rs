@@ -245,9 +245,11 @@ async fn garbage_on_the_swarms_keys_is_counted_and_dropped() {
         keys::robot(name, "r1", RobotTopic::Action),
         keys::world(name, "cmd"),
     ];
+    // blocking, so that a burst is not thinned out by zenoh's default drop
+    let block = zenoh::qos::CongestionControl::Block;
     for k in &keys {
         for g in &garbage {
-            s.put(k, g.clone()).await.unwrap();
+            s.put(k, g.clone()).congestion_control(block).await.unwrap();
         }
     }
     // a well-formed intention of a robot this swarm does not have
@@ -260,7 +262,7 @@ async fn garbage_on_the_swarms_keys_is_counted_and_dropped() {
         top: vec![],
         goal: None,
     };
-    s.put(keys::robot(name, "r9", RobotTopic::Intention), envelope(stranger)).await.unwrap();
+    s.put(keys::robot(name, "r9", RobotTopic::Intention), envelope(stranger)).congestion_control(block).await.unwrap();
     let counted = wait_for(Duration::from_secs(5), || async {
         let (r1, r2, w) =
             (robot_state(&s, name, "r1").await?, robot_state(&s, name, "r2").await?, world_state(&s, name).await?);
@@ -383,4 +385,30 @@ async fn robots_linked_only_to_the_world_router_hear_each_other_through_it() {
     assert_eq!(r2.alive, vec!["r1".to_string()]);
     assert!(!sw.logs().contains("silent"), "{}", sw.logs());
     s.close().await.unwrap();
+}
+
+#[test]
+fn iibt_run_says_what_is_wrong_with_a_tree_before_starting_anything() {
+    let dir = std::env::temp_dir().join(format!("iibt-badtree-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let text = std::fs::read_to_string(scenario("two-robot-goals.toml")).unwrap();
+    let head = text.split("[trees]").next().unwrap();
+    std::fs::write(dir.join("s.toml"), format!("{head}[trees]\niibt = \"bad.xml\"\n")).unwrap();
+    std::fs::write(
+        dir.join("bad.xml"),
+        r#"<root BTCPP_format="4"><BehaviorTree ID="Main"><Bogus/></BehaviorTree></root>"#,
+    )
+    .unwrap();
+    let swarm = format!("bad{}", std::process::id());
+    let out = Command::new(bin())
+        .arg("run")
+        .arg(dir.join("s.toml"))
+        .args(["--port", "0", "--swarm", &swarm])
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains("bad.xml:1:48: unknown node type \"Bogus\""), "{err}");
+    assert!(processes_with(&format!("--swarm {swarm}")).is_empty(), "a daemon was started");
+    let _ = std::fs::remove_dir_all(&dir);
 }

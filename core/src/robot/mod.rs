@@ -402,6 +402,12 @@ impl Robot {
         }
     }
 
+    /// A peer that had stopped runs again (its daemon restarted): it moves
+    /// and announces again.
+    pub fn handle_peer_resumed(&mut self, robot: &str) {
+        self.env.stopped.remove(robot);
+    }
+
     /// The peers connected and in the team now (countConnectedRobot): the
     /// intentions of the others are dropped (they are not acting on them).
     pub fn handle_alive(&mut self, peers: &[String]) {

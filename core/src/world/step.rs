@@ -284,10 +284,31 @@ impl World {
             return Err(format!("the snapshot has {} robots, the world {}", snapshot.robots.len(), self.robots.len()));
         }
         let cells = self.grid.cells();
-        if let Some(c) =
-            snapshot.robots.iter().map(|r| r.at).chain(snapshot.obstacles.iter().copied()).find(|&c| c >= cells)
+        let n = snapshot.robots.len();
+        let robot_cells = snapshot.robots.iter().flat_map(|r| std::iter::once(r.at).chain(r.waypoints.iter().copied()));
+        let object_cells = snapshot.objects.iter().filter_map(|o| match o.at {
+            Place::Cell(c) => Some(c),
+            _ => None,
+        });
+        if let Some(c) = robot_cells.chain(object_cells).chain(snapshot.obstacles.iter().copied()).find(|&c| c >= cells)
         {
             return Err(format!("the snapshot names cell {c}, the map has {cells}"));
+        }
+        for o in &snapshot.objects {
+            match &o.at {
+                Place::Held(i) if *i >= n || snapshot.robots[*i].holding.as_deref() != Some(o.name.as_str()) => {
+                    return Err(format!("the snapshot has {} held by robot {i}, which does not hold it", o.name));
+                }
+                Place::On(t) if !snapshot.objects.iter().any(|x| x.name == *t) => {
+                    return Err(format!("the snapshot has {} on {t}, which is not an object", o.name));
+                }
+                _ => {}
+            }
+        }
+        let holds_nothing_real =
+            |r: &Robot| r.holding.as_ref().is_some_and(|h| !snapshot.objects.iter().any(|o| o.name == *h));
+        if let Some(r) = snapshot.robots.iter().find(|r| holds_nothing_real(r)) {
+            return Err(format!("the snapshot has {} holding an object that does not exist", r.id));
         }
         for &p in &self.obstacles {
             self.grid.set_blocked(p, false);

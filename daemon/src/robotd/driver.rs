@@ -26,6 +26,12 @@ use iibt_proto::messages as wire;
 
 use iibt_daemon::wire::{action_out, decision_out, intention_in, intention_out, observation_in};
 
+/// How far ahead of its own step a message may be and still count: the
+/// world steps only when every alive robot answered, so peers are at most
+/// a step or two apart; this leaves room for steps the world took without
+/// it (its action timeout).
+const MAX_TICK_JUMP: u64 = 1000;
+
 /// What to publish after an input, in this order.
 #[derive(Debug, Default, PartialEq)]
 pub struct Outputs {
@@ -38,6 +44,7 @@ pub struct Outputs {
 }
 
 impl Outputs {
+    #[cfg(test)]
     fn is_empty(&self) -> bool {
         self.intention.is_none() && self.summary.is_none() && self.action.is_none()
     }
@@ -114,6 +121,20 @@ pub struct Driver {
     heard: u64,
     /// The cell its own sensor reported last.
     observed: usize,
+    /// Peers not waited for any longer this step (they timed out).
+    given_up: BTreeSet<String>,
+    /// Bumped whenever what it waits for changes (a new step or phase),
+    /// so that the loop starts a fresh timeout.
+    pub wait_epoch: u64,
+    /// How often the world came back after being gone.
+    world_epoch: u64,
+    /// `world_epoch` when it last ticked.
+    ticked_in_epoch: u64,
+    /// Start the filters over from the next observation.
+    resync: bool,
+    /// What it published last, for a peer that (re)joins.
+    last_intention: Option<wire::Intention>,
+    last_summary: Option<wire::Summary>,
     /// Messages that did not fit the swarm (a robot it does not know, a
     /// cell off the map), dropped.
     pub mismatches: u64,
@@ -148,6 +169,13 @@ impl Driver {
             mismatches: 0,
             heard: 0,
             observed: 0,
+            given_up: BTreeSet::new(),
+            wait_epoch: 0,
+            world_epoch: 0,
+            ticked_in_epoch: 0,
+            resync: false,
+            last_intention: None,
+            last_summary: None,
         }
     }
 
@@ -164,12 +192,30 @@ impl Driver {
     /// The world's observation for step `w.tick`.
     pub fn on_observation(&mut self, w: wire::Observation) -> Outputs {
         let tick = w.tick;
-        if self.last_tick.is_some_and(|t| tick < t) || self.pending.as_ref().is_some_and(|p| tick < p.tick) {
-            return Outputs::default();
+        if let Some(last) = self.last_tick {
+            if tick < last && self.world_epoch != self.ticked_in_epoch {
+                // a world that came back without its state: it is the truth
+                // now, and so is where it says everyone stands
+                tracing::warn!(
+                    "{}: the world is back at step {tick}, after step {last}: starting over from it",
+                    self.id
+                );
+                self.last_tick = None;
+                self.last_request = None;
+                self.resync = true;
+            } else if tick < last || tick > last.saturating_add(MAX_TICK_JUMP) {
+                self.mismatches += u64::from(tick > last);
+                return Outputs::default();
+            }
         }
         if self.last_tick == Some(tick) {
-            // a world that restarted asks again: the same answer
+            // the world asks again (it restarted, or the robot rejoined):
+            // the same answer
             return Outputs { action: self.last_request.clone(), ..Outputs::default() };
+        }
+        if self.pending.as_ref().is_some_and(|p| tick <= p.tick) {
+            // the step it is working on, sent again, or an older one
+            return Outputs::default();
         }
         let obs = match observation_in(w, &self.ids, self.cells) {
             Ok(o) => o,
@@ -180,7 +226,17 @@ impl Driver {
             }
         };
         self.pending = Some(Pending { tick, obs, phase: Phase::Before });
-        self.progress(false)
+        self.given_up.clear();
+        self.wait_epoch += 1;
+        self.progress()
+    }
+
+    /// Whether a peer's message for `tick` is for a step near the one it
+    /// is at (a message far ahead could only come from a broken or hostile
+    /// sender, and would make it wait for nothing).
+    fn plausible(&self, tick: u64) -> bool {
+        let now = self.pending.as_ref().map(|p| p.tick).or(self.last_tick).unwrap_or(0);
+        tick <= now.saturating_add(MAX_TICK_JUMP)
     }
 
     /// A peer's intention.
@@ -192,57 +248,83 @@ impl Driver {
             return Outputs::default();
         };
         self.heard += 1;
-        if peer.intention.as_ref().is_none_or(|(i, _)| w.tick >= i.tick) {
+        let fresh = peer.intention.as_ref().is_none_or(|(i, _)| w.tick >= i.tick);
+        if !self.plausible(w.tick) {
+            self.mismatches += 1;
+            return Outputs::default();
+        }
+        if let (true, Some(peer)) = (fresh, self.peers.get_mut(&w.robot)) {
             peer.intention = Some((w, false));
         }
-        self.progress(false)
+        self.progress()
     }
 
     /// A peer's summary.
     pub fn on_summary(&mut self, w: wire::Summary) -> Outputs {
-        let Some(peer) = self.peers.get_mut(&w.robot) else {
+        if !self.peers.contains_key(&w.robot) {
             if w.robot != self.id {
                 self.mismatches += 1;
             }
             return Outputs::default();
-        };
+        }
+        if !self.plausible(w.tick) {
+            self.mismatches += 1;
+            return Outputs::default();
+        }
+        let Some(peer) = self.peers.get_mut(&w.robot) else { return Outputs::default() };
         if peer.summary.as_ref().is_none_or(|s| w.tick >= s.tick) {
+            // a stopped peer that runs again (its daemon restarted) moves again
+            if peer.stopped && w.status != wire::NodeStatus::Success {
+                peer.stopped = false;
+                self.robot.handle_peer_resumed(&w.robot);
+            }
             peer.summary = Some(w);
         }
-        self.progress(false)
+        self.progress()
     }
 
     /// A liveliness token appeared (`up`) or vanished; ids outside the
-    /// team (its own among them) are ignored.
+    /// team (its own among them) are ignored. A peer that (re)joins gets
+    /// this robot's last intention and summary again, so that it need not
+    /// wait for this step's.
     pub fn on_alive(&mut self, robot: &str, up: bool) -> Outputs {
         if !self.peers.contains_key(robot) {
             return Outputs::default();
         }
-        if up {
+        let mut out = if up {
             self.alive.insert(robot.to_string());
+            Outputs { intention: self.last_intention.clone(), summary: self.last_summary.clone(), action: None }
         } else {
             self.alive.remove(robot);
-            // a restarted daemon starts over: forget what it said before
-            if let Some(p) = self.peers.get_mut(robot) {
-                *p = Peer::default();
-            }
+            Outputs::default()
+        };
+        let progressed = self.progress();
+        if progressed.summary.is_some() {
+            out = progressed;
         }
-        self.progress(false)
+        out
     }
 
     /// The world's liveliness token.
     pub fn on_world_alive(&mut self, up: bool) {
+        if up && !self.world_alive {
+            self.world_epoch += 1;
+        }
         self.world_alive = up;
     }
 
-    /// The peers did not answer in time: go on without them this step.
+    /// The peers did not answer in time: stop waiting for those missing now
+    /// (this step only); the others are still waited for.
     pub fn on_timeout(&mut self) -> Outputs {
-        if self.pending.is_none() {
+        let missing = self.missing();
+        if missing.is_empty() {
             return Outputs::default();
         }
         self.timeouts += 1;
-        tracing::warn!("{}: peers {:?} are silent; not waiting for them this step", self.id, self.missing());
-        self.progress(true)
+        tracing::warn!("{}: peers {missing:?} are silent; not waiting for them this step", self.id);
+        self.given_up.extend(missing);
+        self.wait_epoch += 1;
+        self.progress()
     }
 
     /// The peers it waits for now.
@@ -264,7 +346,7 @@ impl Driver {
     }
 
     fn waiting_for(&self, tick: u64, phase: Phase) -> Vec<String> {
-        let stopped = |p: &str| self.peers.get(p).is_some_and(|x| x.stopped);
+        let stopped = |p: &str| self.peers.get(p).is_some_and(|x| x.stopped) || self.given_up.contains(p);
         match phase {
             Phase::Before if tick == 0 || self.last_tick.is_none() => Vec::new(),
             Phase::Before => self
@@ -280,6 +362,7 @@ impl Driver {
                 .peers
                 .keys()
                 .filter(|p| !self.alive.contains(*p) || (**p < self.id && !self.has_reported(p, 0)))
+                .filter(|p| !self.given_up.contains(*p))
                 .cloned()
                 .collect(),
             Phase::After => self
@@ -297,7 +380,10 @@ impl Driver {
     fn deliver(&mut self, upto: u64, which: impl Fn(&str) -> bool) {
         for (id, peer) in self.peers.iter_mut().filter(|(id, _)| which(id)) {
             if let Some((w, seen)) = &mut peer.intention {
-                if !*seen && w.tick <= upto {
+                if !*seen && w.tick < upto {
+                    // too late: its first step is not the move made now
+                    *seen = true;
+                } else if !*seen && w.tick == upto {
                     *seen = true;
                     match intention_in(w.clone()) {
                         Ok(i) => self.robot.handle_intention(i),
@@ -316,14 +402,14 @@ impl Driver {
         }
     }
 
-    fn progress(&mut self, force: bool) -> Outputs {
+    fn progress(&mut self) -> Outputs {
         loop {
             let Some(p) = &self.pending else { return Outputs::default() };
             let (tick, phase) = (p.tick, p.phase);
             if self.robot.is_done() {
                 return self.answer_done(tick);
             }
-            if !force && !self.waiting_for(tick, phase).is_empty() {
+            if !self.waiting_for(tick, phase).is_empty() {
                 return Outputs::default();
             }
             match phase {
@@ -333,9 +419,11 @@ impl Driver {
                     self.deliver(tick.saturating_sub(1), |p| *p > *me.as_str());
                     let Some(p) = self.pending.as_mut() else { return Outputs::default() };
                     p.phase = Phase::After;
-                    if self.last_tick.is_none() && tick > 0 {
+                    self.wait_epoch += 1;
+                    if self.last_tick.is_none() && (tick > 0 || self.resync) {
                         // joining a run under way: start from what it sees
                         self.robot.resync(&p.obs);
+                        self.resync = false;
                     }
                     self.observed = p.obs.own;
                     self.robot.handle_observation(p.obs.clone());
@@ -344,8 +432,11 @@ impl Driver {
                     let me = self.id.clone();
                     self.deliver(tick, |p| *p < *me.as_str());
                     self.pending = None;
+                    self.wait_epoch += 1;
                     let out = self.tick(tick);
-                    debug_assert!(!out.is_empty());
+                    self.ticked_in_epoch = self.world_epoch;
+                    self.last_intention = out.intention.clone().or(self.last_intention.take());
+                    self.last_summary = out.summary.clone();
                     return out;
                 }
             }
@@ -355,15 +446,15 @@ impl Driver {
     /// A done robot answers every step at once: it stays.
     fn answer_done(&mut self, tick: u64) -> Outputs {
         self.pending = None;
+        self.wait_epoch += 1;
         self.last_tick = Some(tick);
+        self.ticked_in_epoch = self.world_epoch;
         self.status = Status::Success;
         let request = wire::ActionRequest { robot: self.id.clone(), tick, action: None, done: true };
         self.last_request = Some(request.clone());
-        Outputs {
-            intention: None,
-            summary: Some(self.summary(tick, false, Vec::new(), Vec::new())),
-            action: Some(request),
-        }
+        let summary = self.summary(tick, false, Vec::new(), Vec::new());
+        self.last_summary = Some(summary.clone());
+        Outputs { intention: None, summary: Some(summary), action: Some(request) }
     }
 
     fn engaged(&self, peer: &str) -> bool {
@@ -531,14 +622,69 @@ mod tests {
         old.tick = 0;
         let mut next = obs[1].clone();
         next.tick = 1;
-        assert!(r2.on_observation(next).is_empty(), "waits for r1 at step 1");
-        assert!(r2.on_observation(old).is_empty());
+        assert!(r2.on_observation(next.clone()).is_empty(), "waits for r1 at step 1");
+        // the step it works on, sent again, changes nothing; step 0 again
+        // gets step 0's answer; a step from far ahead is dropped
+        assert!(r2.on_observation(next).is_empty());
+        assert_eq!(r2.on_observation(old).action, forced.action);
+        let mut far = obs[1].clone();
+        far.tick = 1 << 40;
+        assert!(r2.on_observation(far).is_empty());
+        assert_eq!(r2.state(0).decode_errors, 1);
         // r1's token vanishes: r2 ticks without it, and its node waits (pi_wait)
         let out = r2.on_alive("r1", false);
         assert_eq!(out.action.as_ref().map(|a| a.tick), Some(1));
         let s = out.summary.unwrap();
         assert!(s.decisions.iter().any(|d| d.outcome == wire::Outcome::Wait), "{:?}", s.decisions);
         assert_eq!(r2.waits, 1);
+    }
+
+    #[test]
+    fn a_timeout_gives_up_on_the_silent_peer_only() {
+        // r1 leads r2 and r3; r3 is silent, r1 is not
+        let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../scenarios/factory.toml");
+        let l = load(Some(&path), TreeKind::Iibt).unwrap();
+        let s = l.scenario;
+        let ids: Vec<String> = s.robots.iter().map(|r| r.id.clone()).collect();
+        let robots = s.robots.iter().map(iibt::scenario::RobotSpec::world_robot).collect();
+        let mut world = World::new(s.grid.clone(), robots, s.objects.clone(), vec![], s.sensors, s.seed);
+        let obs: Vec<wire::Observation> = (0..3).map(|k| observation_out(&world.observe(k), &ids)).collect();
+        let mk = |i: usize| Driver::new(Robot::new(&s, i, &l.forest).unwrap(), ids.clone(), s.grid.cells(), s.tick_ms);
+        let (mut r1, mut r2) = (mk(0), mk(1));
+        for (d, peers) in [(&mut r1, ["r2", "r3"]), (&mut r2, ["r1", "r3"])] {
+            for p in peers {
+                d.on_alive(p, true);
+            }
+        }
+        let out1 = r1.on_observation(obs[0].clone());
+        assert!(out1.action.is_some());
+        let mut next = obs[1].clone();
+        assert!(r2.on_observation(next.clone()).is_empty());
+        r2.on_intention(out1.intention.unwrap());
+        let step0 = r2.on_summary(out1.summary.unwrap());
+        assert!(step0.action.is_some(), "r2 ticks step 0 once r1 reported");
+        // step 1: r2 waits for r3's report of step 0 (a follower) and r1's of step 1
+        next.tick = 1;
+        assert!(r2.on_observation(next).is_empty());
+        assert_eq!(r2.missing(), vec!["r3".to_string()]);
+        assert!(r2.on_timeout().is_empty(), "r3 given up on, but r1 still waited for");
+        assert_eq!(r2.missing(), vec!["r1".to_string()]);
+    }
+
+    #[test]
+    fn a_world_back_without_its_state_is_followed_from_where_it_says() {
+        let (mut r1, obs) = setup("r1");
+        r1.on_alive("r2", true);
+        r1.on_world_alive(true);
+        let mut o = obs[0].clone();
+        o.tick = 5;
+        assert!(r1.on_observation(o).action.is_some());
+        // the same world at step 0 again is stale; a world that came back is not
+        assert!(r1.on_observation(obs[0].clone()).is_empty());
+        r1.on_world_alive(false);
+        r1.on_world_alive(true);
+        let out = r1.on_observation(obs[0].clone());
+        assert_eq!(out.action.map(|a| a.tick), Some(0));
     }
 
     #[test]

@@ -19,6 +19,7 @@ use iibt::robot::{Robot, SetupError};
 use iibt_proto::keys::{self, RobotTopic};
 use iibt_proto::messages as wire;
 use tokio::time::Instant;
+use zenoh::qos::CongestionControl;
 use zenoh::sample::SampleKind;
 
 use crate::error::BadInput;
@@ -77,6 +78,29 @@ pub fn run(args: &Args) -> Result<ExitCode> {
     Ok(ExitCode::SUCCESS)
 }
 
+/// A summary in its envelope; one too large for the wire (a huge team's
+/// decisions) loses its decisions' C and L, then its candidates, then its
+/// decisions, rather than not going out: peers wait for it.
+fn wrap_summary(out: &mut Outgoing, mut s: wire::Summary) -> Result<Vec<u8>> {
+    for attempt in 0..3 {
+        match out.wrap(s.clone()) {
+            Ok(bytes) => return Ok(bytes),
+            Err(e) if attempt == 0 => {
+                tracing::warn!("{}: summary too large ({e}); sending it without C and L", s.robot);
+                s.decisions.iter_mut().for_each(|d| {
+                    d.c.clear();
+                    d.l.clear();
+                });
+            }
+            Err(_) if attempt == 1 => s.decisions.iter_mut().for_each(|d| d.top.truncate(1)),
+            Err(_) => {}
+        }
+    }
+    s.decisions.clear();
+    s.log.clear();
+    out.wrap(s)
+}
+
 fn robot_of<'a>(key: &'a str, prefix: &str) -> Option<&'a str> {
     key.strip_prefix(prefix)?.split('/').next()
 }
@@ -94,9 +118,24 @@ async fn serve(args: &Args, mut driver: Driver) -> Result<()> {
     let world = session.liveliness().declare_subscriber(keys::world_alive(swarm)).history(true).await.map_err(z)?;
     let state_key = keys::robot(swarm, &id, RobotTopic::State);
     let queries = session.declare_queryable(&state_key).await.map_err(z)?;
-    let pub_intention = session.declare_publisher(keys::robot(swarm, &id, RobotTopic::Intention)).await.map_err(z)?;
-    let pub_summary = session.declare_publisher(keys::robot(swarm, &id, RobotTopic::Summary)).await.map_err(z)?;
-    let pub_action = session.declare_publisher(keys::robot(swarm, &id, RobotTopic::Action)).await.map_err(z)?;
+    // lockstep messages are not to be dropped under congestion: nothing
+    // asks for them again
+    let block = CongestionControl::Block;
+    let pub_intention = session
+        .declare_publisher(keys::robot(swarm, &id, RobotTopic::Intention))
+        .congestion_control(block)
+        .await
+        .map_err(z)?;
+    let pub_summary = session
+        .declare_publisher(keys::robot(swarm, &id, RobotTopic::Summary))
+        .congestion_control(block)
+        .await
+        .map_err(z)?;
+    let pub_action = session
+        .declare_publisher(keys::robot(swarm, &id, RobotTopic::Action))
+        .congestion_control(block)
+        .await
+        .map_err(z)?;
     let token = session.liveliness().declare_token(keys::alive(swarm, &id)).await.map_err(z)?;
     tracing::info!("robot {id} up in swarm {swarm}");
 
@@ -104,6 +143,7 @@ async fn serve(args: &Args, mut driver: Driver) -> Result<()> {
     let robot_prefix = format!("iibt/{swarm}/robot/");
     let timeout = Duration::from_millis(args.peer_timeout_ms.max(1));
     let mut deadline: Option<Instant> = None;
+    let mut epoch = driver.wait_epoch;
     let mut out = Outgoing::new(&id);
     let mut incoming = Incoming::default();
     let shutdown = net::shutdown_signal();
@@ -115,7 +155,8 @@ async fn serve(args: &Args, mut driver: Driver) -> Result<()> {
                 let Ok(s) = s else { break };
                 let key = s.key_expr().as_str().to_string();
                 match incoming.open::<wire::Observation>(&key, &s.payload().to_bytes()) {
-                    Some(e) => driver.on_observation(e.body),
+                    Some(e) if e.sender == "world" => driver.on_observation(e.body),
+                    Some(e) => { incoming.drop_message(&key, &format!("an observation from {:?}, not the world", e.sender)); Outputs::default() }
                     None => Outputs::default(),
                 }
             }
@@ -174,19 +215,30 @@ async fn serve(args: &Args, mut driver: Driver) -> Result<()> {
             }
         };
         if let Some(i) = outputs.intention {
-            pub_intention.put(out.wrap(i)?).await.map_err(z)?;
+            match out.wrap(i) {
+                Ok(bytes) => pub_intention.put(bytes).await.map_err(z)?,
+                Err(e) => tracing::error!("{id}: intention not sent: {e}"),
+            }
         }
         if let Some(s) = outputs.summary {
-            pub_summary.put(out.wrap(s)?).await.map_err(z)?;
+            match wrap_summary(&mut out, s) {
+                Ok(bytes) => pub_summary.put(bytes).await.map_err(z)?,
+                Err(e) => tracing::error!("{id}: summary not sent: {e}"),
+            }
         }
         if let Some(a) = outputs.action {
-            pub_action.put(out.wrap(a)?).await.map_err(z)?;
+            match out.wrap(a) {
+                Ok(bytes) => pub_action.put(bytes).await.map_err(z)?,
+                Err(e) => tracing::error!("{id}: action request not sent: {e}"),
+            }
         }
+        // a fresh timeout for every new thing it waits for
         deadline = match (driver.is_waiting(), deadline) {
             (false, _) => None,
-            (true, Some(d)) => Some(d),
-            (true, None) => Some(Instant::now() + timeout),
+            (true, Some(d)) if epoch == driver.wait_epoch => Some(d),
+            (true, _) => Some(Instant::now() + timeout),
         };
+        epoch = driver.wait_epoch;
     }
     tracing::info!("robot {id} shutting down");
     drop(token);

@@ -124,11 +124,6 @@ impl Driver {
         self.world.steps()
     }
 
-    /// How the run ended, if it has.
-    pub fn finished(&self) -> Option<&wire::Finished> {
-        self.finished.as_ref()
-    }
-
     /// What to keep on disk.
     pub fn saved(&self) -> Saved {
         Saved {
@@ -246,13 +241,23 @@ impl Driver {
 
     /// Whether every robot that is alive has answered the current step.
     pub fn ready(&self) -> bool {
-        self.published && self.started && !self.paused && self.finished.is_none() && self.missing().is_empty()
+        self.stepping() && self.missing().is_empty()
+    }
+
+    /// Whether the step's observations went out and some alive robot has
+    /// not answered yet.
+    pub fn awaiting(&self) -> bool {
+        self.stepping() && !self.missing().is_empty()
+    }
+
+    fn stepping(&self) -> bool {
+        self.published && self.started && !self.paused && self.finished.is_none()
     }
 
     /// Steps (call when [`Driver::ready`], or when the robots that did not
     /// answer are to be left standing), or ends the run.
     pub fn advance(&mut self) -> Stepped {
-        if !self.published || self.finished.is_some() {
+        if !self.stepping() {
             return Stepped::default();
         }
         let t = self.world.steps();
@@ -434,8 +439,14 @@ mod tests {
             w.on_alive(r, true);
         }
         assert!(w.begin().is_none(), "paused");
+        assert!(!w.awaiting() && !w.ready(), "a paused world waits for nobody");
+        assert!(w.advance().step.is_none());
         w.on_command(wire::Command::Resume).unwrap();
         assert!(w.begin().is_some());
+        assert!(w.awaiting());
+        // paused mid-step: it neither waits for the missing nor steps
+        w.on_command(wire::Command::Pause).unwrap();
+        assert!(!w.awaiting() && w.advance().step.is_none());
     }
 
     #[test]
@@ -453,6 +464,10 @@ mod tests {
         let again = Driver::new(factory(), Some(saved.clone())).unwrap();
         assert_eq!(again.tick(), 1);
         assert_eq!(again.state(0).robots, w.state(0).robots);
+        let mut off = saved.clone();
+        off.world.robots[0].at = 4900;
+        let Err(e) = Driver::new(factory(), Some(off)) else { panic!("a cell off the map was taken") };
+        assert!(e.contains("cell 4900"), "{e}");
         let mut other = factory();
         other.seed = 9;
         let Err(e) = Driver::new(other, Some(saved)) else { panic!("another seed's state was taken") };

@@ -20,6 +20,7 @@ use anyhow::{anyhow, Context, Result};
 use iibt_proto::keys::{self, RobotTopic};
 use iibt_proto::messages as wire;
 use tokio::time::Instant;
+use zenoh::qos::CongestionControl;
 use zenoh::sample::SampleKind;
 
 use crate::error::BadInput;
@@ -76,6 +77,21 @@ fn write_saved(path: &Path, saved: &Saved) -> Result<()> {
     std::fs::rename(&tmp, path).with_context(|| format!("cannot replace {}", path.display()))
 }
 
+/// How often the world sends a step's observation again to the robots
+/// that have not answered.
+const RESEND: Duration = Duration::from_secs(1);
+
+/// Sends one message; one that cannot be encoded is logged, not fatal.
+async fn send<T: serde::Serialize>(p: &zenoh::pubsub::Publisher<'_>, out: &mut Outgoing, body: T) -> Result<()> {
+    match out.wrap(body) {
+        Ok(bytes) => p.put(bytes).await.map_err(|e| anyhow!("zenoh: {}", net::brief(&e))),
+        Err(e) => {
+            tracing::error!("world: message not sent: {e}");
+            Ok(())
+        }
+    }
+}
+
 /// Runs `iibt world`.
 pub fn run(args: &Args) -> Result<ExitCode> {
     net::init_tracing("warn,iibt=info");
@@ -111,9 +127,11 @@ async fn serve(args: &Args, mut driver: Driver, period: Duration, resumed: bool)
     let state_key = keys::world(swarm, "state");
     let state_queries = session.declare_queryable(&state_key).await.map_err(z)?;
     let alive = session.liveliness().declare_subscriber(keys::alive_all(swarm)).history(true).await.map_err(z)?;
+    // lockstep messages are not to be dropped under congestion
     let mut pub_obs = Vec::new();
     for id in driver.ids() {
-        pub_obs.push(session.declare_publisher(keys::world_observation(swarm, id)).await.map_err(z)?);
+        let key = keys::world_observation(swarm, id);
+        pub_obs.push(session.declare_publisher(key).congestion_control(CongestionControl::Block).await.map_err(z)?);
     }
     let pub_event = session.declare_publisher(keys::world(swarm, "event")).await.map_err(z)?;
     let pub_step = session.declare_publisher(keys::world(swarm, "step")).await.map_err(z)?;
@@ -126,20 +144,22 @@ async fn serve(args: &Args, mut driver: Driver, period: Duration, resumed: bool)
     let mut out = Outgoing::new("world");
     let mut incoming = Incoming::default();
     let mut began = Instant::now();
+    let mut resent = began;
     let shutdown = net::shutdown_signal();
     tokio::pin!(shutdown);
     loop {
         if let Some((obs, events)) = driver.begin() {
             began = Instant::now();
+            resent = began;
             for e in events {
-                pub_event.put(out.wrap(e)?).await.map_err(z)?;
+                send(&pub_event, &mut out, e).await?;
             }
             for (i, (_, o)) in obs.into_iter().enumerate() {
-                pub_obs[i].put(out.wrap(o)?).await.map_err(z)?;
+                send(&pub_obs[i], &mut out, o).await?;
             }
         }
         let ready = driver.ready();
-        let waiting = driver.finished().is_none() && !driver.is_starting() && !ready && !driver.missing().is_empty();
+        let waiting = driver.awaiting();
         let mut stepped: Option<Stepped> = None;
         tokio::select! {
             _ = &mut shutdown => break,
@@ -158,7 +178,7 @@ async fn serve(args: &Args, mut driver: Driver, period: Duration, resumed: bool)
                     match driver.on_command(e.body) {
                         Ok(evs) => {
                             for ev in evs {
-                                pub_event.put(out.wrap(ev)?).await.map_err(z)?;
+                                send(&pub_event, &mut out, ev).await?;
                             }
                         }
                         Err(why) => tracing::warn!("world: command from {} refused: {why}", e.sender),
@@ -175,7 +195,7 @@ async fn serve(args: &Args, mut driver: Driver, period: Duration, resumed: bool)
                 let reply: wire::CommandReply = match done {
                     Ok(evs) => {
                         for ev in &evs {
-                            pub_event.put(out.wrap(ev.clone())?).await.map_err(z)?;
+                            send(&pub_event, &mut out, ev.clone()).await?;
                         }
                         evs.into_iter().next().ok_or_else(|| "the world did nothing".to_string())
                     }
@@ -187,7 +207,13 @@ async fn serve(args: &Args, mut driver: Driver, period: Duration, resumed: bool)
             }
             q = state_queries.recv_async() => {
                 let Ok(q) = q else { break };
-                if let Err(e) = q.reply(&state_key, out.wrap(driver.state(incoming.errors))?).await {
+                let mut state = driver.state(incoming.errors);
+                let bytes = out.wrap(state.clone()).or_else(|_| {
+                    // a map too large for one message goes without its rows
+                    state.rows.clear();
+                    out.wrap(state)
+                })?;
+                if let Err(e) = q.reply(&state_key, bytes).await {
                     tracing::warn!("world: cannot answer a state query: {e}");
                 }
             }
@@ -200,7 +226,7 @@ async fn serve(args: &Args, mut driver: Driver, period: Duration, resumed: bool)
                     // a robot that joins mid-step gets the step's observation
                     if let Some((_, o)) = driver.on_alive(r, up).and_then(|i| driver.observation(i)) {
                         if let Some(i) = driver.ids().iter().position(|id| id == r) {
-                            pub_obs[i].put(out.wrap(o)?).await.map_err(z)?;
+                            send(&pub_obs[i], &mut out, o).await?;
                         }
                     }
                 }
@@ -212,6 +238,16 @@ async fn serve(args: &Args, mut driver: Driver, period: Duration, resumed: bool)
                 tracing::warn!("world: no action from {} for step {}; they stay", driver.missing().join(", "), driver.tick());
                 stepped = Some(driver.advance());
             }
+            _ = tokio::time::sleep_until(resent + RESEND), if waiting => {
+                // a lost observation would cost the whole action timeout
+                resent = Instant::now();
+                for r in driver.missing() {
+                    let i = driver.ids().iter().position(|id| *id == r);
+                    if let (Some(i), Some((_, o))) = (i, i.and_then(|i| driver.observation(i))) {
+                        send(&pub_obs[i], &mut out, o).await?;
+                    }
+                }
+            }
             _ = tokio::time::sleep_until(rejoin.unwrap_or_else(Instant::now)), if rejoin.is_some() && driver.is_starting() => {
                 tracing::warn!("world: {} did not come back; going on without them", driver.missing().join(", "));
                 driver.start_anyway();
@@ -219,16 +255,19 @@ async fn serve(args: &Args, mut driver: Driver, period: Duration, resumed: bool)
         }
         if let Some(s) = stepped {
             for e in s.events {
-                pub_event.put(out.wrap(e)?).await.map_err(z)?;
+                send(&pub_event, &mut out, e).await?;
             }
             if let Some(step) = s.step {
                 if let Some(f) = &step.finished {
                     tracing::info!("world: run finished at step {}: success {}", f.makespan, f.success);
                 }
-                pub_step.put(out.wrap(step)?).await.map_err(z)?;
-            }
-            if let Some(p) = &args.state {
-                write_saved(p, &driver.saved())?;
+                send(&pub_step, &mut out, step).await?;
+                if let Some(p) = &args.state {
+                    // a full disk loses the restart, not the run
+                    if let Err(e) = write_saved(p, &driver.saved()) {
+                        tracing::error!("world: {e:#}");
+                    }
+                }
             }
         }
     }
