@@ -77,7 +77,9 @@ pub async fn latency(messages: usize) -> Result<(Vec<f64>, Vec<f64>, usize)> {
     let b_raw = b.declare_subscriber(&raw_ping).await.map_err(z)?;
     let b_int = b.declare_subscriber(&ping_key).await.map_err(z)?;
     let b_raw_pub = b.declare_publisher(raw_pong.clone()).await.map_err(z)?;
-    let b_int_pub = b.declare_publisher(pong_key.clone()).await.map_err(z)?;
+    // as the robot daemons declare theirs
+    let block = zenoh::qos::CongestionControl::Block;
+    let b_int_pub = b.declare_publisher(pong_key.clone()).congestion_control(block).await.map_err(z)?;
     let echo = tokio::spawn(async move {
         let mut out = Outgoing::new("r2");
         let mut incoming = Incoming::default();
@@ -101,7 +103,7 @@ pub async fn latency(messages: usize) -> Result<(Vec<f64>, Vec<f64>, usize)> {
     let a_raw = a.declare_subscriber(&raw_pong).await.map_err(z)?;
     let a_int = a.declare_subscriber(&pong_key).await.map_err(z)?;
     let a_raw_pub = a.declare_publisher(&raw_ping).await.map_err(z)?;
-    let a_int_pub = a.declare_publisher(&ping_key).await.map_err(z)?;
+    let a_int_pub = a.declare_publisher(&ping_key).congestion_control(block).await.map_err(z)?;
     // until b's subscribers are known to a
     let ready = Instant::now() + Duration::from_secs(10);
     loop {
