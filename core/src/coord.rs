@@ -17,7 +17,7 @@ use crate::infer::Efe;
 use crate::plan::{centralized_with, shortest_path, Detour};
 use crate::robot::SetupError;
 use crate::scenario::{Bus, RobotSpec, Scenario, TaskKind, Trees, Trigger};
-use crate::world::{Action, Battery, Event, Grid, Move, Robot as WorldRobot, Sensors, World, WorldEvent};
+use crate::world::{Action, Battery, Event, Grid, Move, Sensors, World, WorldEvent};
 
 /// The step before which the obstacle appears.
 pub const OBSTACLE_STEP: u64 = 3;
@@ -164,9 +164,8 @@ pub fn run_trees(s: &Scenario, forest: &Forest) -> Result<(Outcome, crate::sim::
 
 /// Runs the instance with the centralized controller.
 pub fn run_central(s: &Scenario) -> Outcome {
-    let robots: Vec<WorldRobot> = s.robots.iter().map(RobotSpec::world_robot).collect();
-    let n = robots.len();
-    let mut world = World::new(s.grid.clone(), robots, Vec::new(), Vec::new(), s.sensors, s.seed);
+    let n = s.robots.len();
+    let mut world = s.world();
     let mut charging = vec![false; n];
     let horizon = s.max_steps as usize;
     let plan = |world: &World, charging: &[bool]| {

@@ -14,7 +14,7 @@ use rand_chacha::ChaCha8Rng;
 use crate::bt::Forest;
 use crate::node::Intention;
 use crate::robot::{Robot, SetupError};
-use crate::scenario::{RobotSpec, Scenario, TaskKind, Trigger};
+use crate::scenario::{Scenario, TaskKind, Trigger};
 use crate::world::{Observation, Place, World, WorldEvent};
 use serde::{Deserialize, Serialize};
 
@@ -223,16 +223,7 @@ pub struct Sim<'a> {
 impl<'a> Sim<'a> {
     /// Builds the world and a Robot per robot of the scenario.
     pub fn new(scenario: &'a Scenario, forest: &Forest) -> Result<Sim<'a>, SetupError> {
-        let world_robots = scenario.robots.iter().map(RobotSpec::world_robot).collect();
-        // the simulator runs the timeline itself, before the robots decide
-        let world = World::new(
-            scenario.grid.clone(),
-            world_robots,
-            scenario.objects.clone(),
-            Vec::new(),
-            scenario.sensors,
-            scenario.seed,
-        );
+        let world = scenario.world();
         // the team's navigation model, compiled once for every robot
         let template = match scenario.task {
             TaskKind::Navigation => Some(crate::robot::navigation_template(scenario)?),

@@ -237,6 +237,19 @@ impl Incoming {
         }
     }
 
+    /// A robot's message from its own key (`.../robot/<id>/<topic>`):
+    /// one that names another robot than its key is counted and dropped.
+    pub fn open_own<T: DeserializeOwned>(&mut self, key: &str, bytes: &[u8], robot: impl Fn(&T) -> &str) -> Option<T> {
+        let e = self.open::<T>(key, bytes)?;
+        let named = robot(&e.body);
+        if key.rsplit('/').nth(1) != Some(named) {
+            let why = format!("a message of {named:?} on another robot's key");
+            self.drop_message(key, &why);
+            return None;
+        }
+        Some(e.body)
+    }
+
     /// Counts and logs (rate-limited) a message that was dropped.
     pub fn drop_message(&mut self, key: &str, why: &str) {
         self.errors += 1;

@@ -221,13 +221,12 @@ pub fn run(args: &Args) -> Result<ExitCode> {
 /// team (anything else is counted and dropped).
 fn open_summary(incoming: &mut Incoming, s: &zenoh::sample::Sample, scenario: &Scenario) -> Option<wire::Summary> {
     let key = s.key_expr().as_str();
-    let e = incoming.open::<wire::Summary>(key, &s.payload().to_bytes())?;
-    let mine = key.rsplit('/').nth(1) == Some(e.body.robot.as_str());
-    if !mine || !scenario.robots.iter().any(|r| r.id == e.body.robot) {
-        incoming.drop_message(key, &format!("a summary of {:?}, not of this key's robot of the team", e.body.robot));
+    let summary = incoming.open_own::<wire::Summary>(key, &s.payload().to_bytes(), |x| &x.robot)?;
+    if !scenario.robots.iter().any(|r| r.id == summary.robot) {
+        incoming.drop_message(key, &format!("a summary of {:?}, not of the team", summary.robot));
         return None;
     }
-    Some(e.body)
+    Some(summary)
 }
 
 /// Waits for the world's port, then follows the run to its end.

@@ -194,11 +194,7 @@ async fn a_killed_robot_is_waited_for_and_rejoins_and_the_task_completes() {
     assert_eq!(status["missing"][0]["alive"], false);
     // back: it catches up from the world's observations and its peers
     sw.start_robot("r1");
-    let end = finished(&s, &sw.name, Duration::from_secs(60)).await;
-    let end = end.unwrap_or_else(|| panic!("the run did not finish\n{}", sw.logs()));
-    let f = end.finished.clone().unwrap();
-    assert!(f.success, "{end:?}\n{}", sw.logs());
-    assert_eq!(end.violations, 0);
+    let f = succeeded(&s, &sw, Duration::from_secs(60)).await.finished.unwrap();
     eprintln!("alive set shrank after {:?} (r2) and {:?} (r3); finished at step {}", seen[0], seen[1], f.makespan);
     s.close().await.unwrap();
 }
@@ -218,10 +214,7 @@ async fn a_killed_world_is_waited_for_and_the_run_carries_on_when_it_is_back() {
     let later = robot_state(&s, &sw.name, "r2").await.unwrap();
     assert_eq!(later.ticks, held.ticks, "r2 ticked without a world");
     sw.start_world();
-    let end = finished(&s, &sw.name, Duration::from_secs(60)).await;
-    let end = end.unwrap_or_else(|| panic!("the run did not finish\n{}", sw.logs()));
-    assert!(end.finished.as_ref().unwrap().success, "{end:?}\n{}", sw.logs());
-    assert_eq!(end.violations, 0);
+    succeeded(&s, &sw, Duration::from_secs(60)).await;
     assert!(robot_state(&s, &sw.name, "r2").await.unwrap().world_alive);
     s.close().await.unwrap();
 }
@@ -271,8 +264,7 @@ async fn garbage_on_the_swarms_keys_is_counted_and_dropped() {
     .await;
     let (r1, r2, w) = counted.unwrap_or_else(|| panic!("the garbage was not counted\n{}", sw.logs()));
     eprintln!("dropped: r1 {}, r2 {}, world {}", r1.decode_errors, r2.decode_errors, w.decode_errors);
-    let end = finished(&s, name, Duration::from_secs(30)).await.expect("the run did not finish");
-    assert!(end.finished.unwrap().success, "{}", sw.logs());
+    succeeded(&s, &sw, Duration::from_secs(30)).await;
     s.close().await.unwrap();
 }
 
@@ -377,9 +369,7 @@ async fn robots_linked_only_to_the_world_router_hear_each_other_through_it() {
     let _one = ONE_AT_A_TIME.lock().await;
     let sw = Swarm::start_with("two-robot-goals.toml", &["r1", "r2"], 50, false);
     let s = sw.session().await;
-    let end = finished(&s, &sw.name, Duration::from_secs(30)).await;
-    let end = end.unwrap_or_else(|| panic!("the run did not finish\n{}", sw.logs()));
-    assert!(end.finished.as_ref().unwrap().success, "{end:?}");
+    succeeded(&s, &sw, Duration::from_secs(30)).await;
     // the follower heard the leader's intentions: no barrier timed out
     let r2 = robot_state(&s, &sw.name, "r2").await.unwrap();
     assert_eq!(r2.alive, vec!["r1".to_string()]);

@@ -422,6 +422,21 @@ fn is_valid_id(id: &str) -> bool {
 }
 
 impl Scenario {
+    /// The world at the start of the scenario: its map, robots, objects
+    /// and sensors, seeded with its seed. The timeline is not in it: the
+    /// simulator and the world daemon run it (`sim::Timeline`), so that an
+    /// event lands before the robots decide.
+    pub fn world(&self) -> crate::world::World {
+        crate::world::World::new(
+            self.grid.clone(),
+            self.robots.iter().map(RobotSpec::world_robot).collect(),
+            self.objects.clone(),
+            Vec::new(),
+            self.sensors,
+            self.seed,
+        )
+    }
+
     /// Parses and validates a scenario's text. `read_map` reads a MovingAI
     /// map named by `map.file` (relative to the scenario file).
     pub fn parse(

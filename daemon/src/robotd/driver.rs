@@ -560,7 +560,6 @@ impl Driver {
 mod tests {
     use super::*;
     use crate::load::{load, TreeKind};
-    use iibt::world::World;
     use iibt_daemon::wire::observation_out;
 
     /// The two-robot scenario's driver for `id`, and the world's first
@@ -572,8 +571,7 @@ mod tests {
         let i = s.robots.iter().position(|r| r.id == id).unwrap();
         let robot = Robot::new(&s, i, &l.forest).unwrap();
         let ids: Vec<String> = s.robots.iter().map(|r| r.id.clone()).collect();
-        let robots = s.robots.iter().map(iibt::scenario::RobotSpec::world_robot).collect();
-        let mut world = World::new(s.grid.clone(), robots, s.objects.clone(), vec![], s.sensors, s.seed);
+        let mut world = s.world();
         let obs = (0..ids.len()).map(|k| observation_out(&world.observe(k), &ids)).collect();
         (Driver::new(robot, ids, s.grid.cells(), s.tick_ms), obs)
     }
@@ -646,8 +644,7 @@ mod tests {
         let l = load(Some(&path), TreeKind::Iibt).unwrap();
         let s = l.scenario;
         let ids: Vec<String> = s.robots.iter().map(|r| r.id.clone()).collect();
-        let robots = s.robots.iter().map(iibt::scenario::RobotSpec::world_robot).collect();
-        let mut world = World::new(s.grid.clone(), robots, s.objects.clone(), vec![], s.sensors, s.seed);
+        let mut world = s.world();
         let obs: Vec<wire::Observation> = (0..3).map(|k| observation_out(&world.observe(k), &ids)).collect();
         let mk = |i: usize| Driver::new(Robot::new(&s, i, &l.forest).unwrap(), ids.clone(), s.grid.cells(), s.tick_ms);
         let (mut r1, mut r2) = (mk(0), mk(1));

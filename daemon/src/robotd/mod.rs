@@ -140,7 +140,6 @@ async fn serve(args: &Args, mut driver: Driver) -> Result<()> {
     tracing::info!("robot {id} up in swarm {swarm}");
 
     let alive_prefix = format!("iibt/{swarm}/alive/");
-    let robot_prefix = format!("iibt/{swarm}/robot/");
     let timeout = Duration::from_millis(args.peer_timeout_ms.max(1));
     let mut deadline: Option<Instant> = None;
     let mut epoch = driver.wait_epoch;
@@ -163,19 +162,16 @@ async fn serve(args: &Args, mut driver: Driver) -> Result<()> {
             s = intentions.recv_async() => {
                 let Ok(s) = s else { break };
                 let key = s.key_expr().as_str();
-                match incoming.open::<wire::Intention>(key, &s.payload().to_bytes()) {
-                    // a message must come from the robot whose key it is on
-                    Some(e) if robot_of(key, &robot_prefix) == Some(e.body.robot.as_str()) => driver.on_intention(e.body),
-                    Some(e) => { incoming.drop_message(key, &format!("intention of {} on another robot's key", e.body.robot)); Outputs::default() }
+                match incoming.open_own::<wire::Intention>(key, &s.payload().to_bytes(), |i| &i.robot) {
+                    Some(i) => driver.on_intention(i),
                     None => Outputs::default(),
                 }
             }
             s = summaries.recv_async() => {
                 let Ok(s) = s else { break };
                 let key = s.key_expr().as_str();
-                match incoming.open::<wire::Summary>(key, &s.payload().to_bytes()) {
-                    Some(e) if robot_of(key, &robot_prefix) == Some(e.body.robot.as_str()) => driver.on_summary(e.body),
-                    Some(e) => { incoming.drop_message(key, &format!("summary of {} on another robot's key", e.body.robot)); Outputs::default() }
+                match incoming.open_own::<wire::Summary>(key, &s.payload().to_bytes(), |x| &x.robot) {
+                    Some(x) => driver.on_summary(x),
                     None => Outputs::default(),
                 }
             }

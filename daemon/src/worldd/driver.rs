@@ -10,7 +10,7 @@
 
 use std::collections::{BTreeMap, BTreeSet};
 
-use iibt::scenario::{RobotSpec, Scenario};
+use iibt::scenario::Scenario;
 use iibt::sim::{outcome, refresh, Outcome, Timeline};
 use iibt::world::{Action, Event, Observation, Snapshot, World, WorldEvent};
 use iibt_proto::messages as wire;
@@ -72,15 +72,7 @@ pub struct Stepped {
 impl Driver {
     /// A world for `scenario`, from its start or from `saved`.
     pub fn new(scenario: Scenario, saved: Option<Saved>) -> Result<Driver, String> {
-        let robots = scenario.robots.iter().map(RobotSpec::world_robot).collect();
-        let mut world = World::new(
-            scenario.grid.clone(),
-            robots,
-            scenario.objects.clone(),
-            Vec::new(),
-            scenario.sensors,
-            scenario.seed,
-        );
+        let mut world = scenario.world();
         let ids: Vec<String> = scenario.robots.iter().map(|r| r.id.clone()).collect();
         let mut timeline = Timeline::new(&scenario);
         let (mut done, mut finished) = (BTreeSet::new(), None);

@@ -166,10 +166,8 @@ async fn serve(args: &Args, mut driver: Driver, period: Duration, resumed: bool)
             s = actions.recv_async() => {
                 let Ok(s) = s else { break };
                 let key = s.key_expr().as_str();
-                match incoming.open::<wire::ActionRequest>(key, &s.payload().to_bytes()) {
-                    Some(e) if key.ends_with(&format!("/robot/{}/action", e.body.robot)) => driver.on_request(e.body),
-                    Some(e) => incoming.drop_message(key, &format!("request of {} on another robot's key", e.body.robot)),
-                    None => {}
+                if let Some(r) = incoming.open_own::<wire::ActionRequest>(key, &s.payload().to_bytes(), |r| &r.robot) {
+                    driver.on_request(r);
                 }
             }
             s = commands.recv_async() => {

@@ -236,6 +236,17 @@ pub async fn finished(s: &zenoh::Session, swarm: &str, limit: Duration) -> Optio
     wait_for(limit, || async { world_state(s, swarm).await.filter(|w| w.finished.is_some()) }).await
 }
 
+/// The world's state at the end of a run that must succeed with no
+/// violation; the daemons' logs when it does not.
+pub async fn succeeded(s: &zenoh::Session, sw: &Swarm, limit: Duration) -> wire::WorldState {
+    let end = finished(s, &sw.name, limit).await;
+    let end = end.unwrap_or_else(|| panic!("the run did not finish\n{}", sw.logs()));
+    let f = end.finished.clone().unwrap();
+    assert!(f.success, "{end:?}\n{}", sw.logs());
+    assert_eq!(end.violations, 0, "{end:?}");
+    end
+}
+
 pub fn envelope<T: serde::Serialize>(body: T) -> Vec<u8> {
     encode(&Envelope { version: PROTOCOL_VERSION, sender: "test".into(), seq: 1, timestamp_ms: 0, body }).unwrap()
 }
