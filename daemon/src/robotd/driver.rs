@@ -128,6 +128,8 @@ pub struct Driver {
     pub wait_epoch: u64,
     /// How often the world came back after being gone.
     world_epoch: u64,
+    /// It has seen the world's token once.
+    world_was_up: bool,
     /// `world_epoch` when it last ticked.
     ticked_in_epoch: u64,
     /// Start the filters over from the next observation.
@@ -172,6 +174,7 @@ impl Driver {
             given_up: BTreeSet::new(),
             wait_epoch: 0,
             world_epoch: 0,
+            world_was_up: false,
             ticked_in_epoch: 0,
             resync: false,
             last_intention: None,
@@ -235,7 +238,8 @@ impl Driver {
     /// is at (a message far ahead could only come from a broken or hostile
     /// sender, and would make it wait for nothing).
     fn plausible(&self, tick: u64) -> bool {
-        let now = self.pending.as_ref().map(|p| p.tick).or(self.last_tick).unwrap_or(0);
+        // before its first observation it cannot tell (it may join a long run)
+        let Some(now) = self.pending.as_ref().map(|p| p.tick).or(self.last_tick) else { return true };
         tick <= now.saturating_add(MAX_TICK_JUMP)
     }
 
@@ -247,12 +251,12 @@ impl Driver {
             }
             return Outputs::default();
         };
-        self.heard += 1;
         let fresh = peer.intention.as_ref().is_none_or(|(i, _)| w.tick >= i.tick);
         if !self.plausible(w.tick) {
             self.mismatches += 1;
             return Outputs::default();
         }
+        self.heard += 1;
         if let (true, Some(peer)) = (fresh, self.peers.get_mut(&w.robot)) {
             peer.intention = Some((w, false));
         }
@@ -307,9 +311,12 @@ impl Driver {
 
     /// The world's liveliness token.
     pub fn on_world_alive(&mut self, up: bool) {
-        if up && !self.world_alive {
+        // a world that comes back after it was seen gone (not the first
+        // sight of it) is another world daemon
+        if up && !self.world_alive && self.world_was_up {
             self.world_epoch += 1;
         }
+        self.world_was_up |= up;
         self.world_alive = up;
     }
 

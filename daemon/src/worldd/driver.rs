@@ -231,6 +231,11 @@ impl Driver {
         self.requests.insert(i, action);
     }
 
+    /// Whether a command paused the steps.
+    pub fn is_paused(&self) -> bool {
+        self.paused
+    }
+
     /// Whether every robot that is alive has answered the current step.
     pub fn ready(&self) -> bool {
         self.stepping() && self.missing().is_empty()

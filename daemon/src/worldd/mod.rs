@@ -147,7 +147,14 @@ async fn serve(args: &Args, mut driver: Driver, period: Duration, resumed: bool)
     let mut resent = began;
     let shutdown = net::shutdown_signal();
     tokio::pin!(shutdown);
+    let mut was_paused = false;
     loop {
+        // a resumed step's timeouts count from the resume
+        if was_paused && !driver.is_paused() {
+            began = Instant::now();
+            resent = began;
+        }
+        was_paused = driver.is_paused();
         if let Some((obs, events)) = driver.begin() {
             began = Instant::now();
             resent = began;
