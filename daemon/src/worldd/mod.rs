@@ -133,8 +133,11 @@ async fn serve(args: &Args, mut driver: Driver, period: Duration, resumed: bool)
         let key = keys::world_observation(swarm, id);
         pub_obs.push(session.declare_publisher(key).congestion_control(CongestionControl::Block).await.map_err(z)?);
     }
-    let pub_event = session.declare_publisher(keys::world(swarm, "event")).await.map_err(z)?;
-    let pub_step = session.declare_publisher(keys::world(swarm, "step")).await.map_err(z)?;
+    // the record of the run (iibt run's summary and report) either
+    let block = CongestionControl::Block;
+    let pub_event =
+        session.declare_publisher(keys::world(swarm, "event")).congestion_control(block).await.map_err(z)?;
+    let pub_step = session.declare_publisher(keys::world(swarm, "step")).congestion_control(block).await.map_err(z)?;
     let token = session.liveliness().declare_token(keys::world_alive(swarm)).await.map_err(z)?;
     tracing::info!("world up in swarm {swarm}, waiting for {}", driver.ids().join(", "));
 
