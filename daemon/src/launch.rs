@@ -46,10 +46,9 @@ pub struct Launch {
     pub robot_endpoints: Vec<String>,
 }
 
-/// A free TCP port on 127.0.0.1.
+/// A free TCP port on 127.0.0.1 (see `iibt_daemon::ports`).
 pub fn free_port() -> Result<u16> {
-    let l = TcpListener::bind("127.0.0.1:0").context("cannot find a free port on 127.0.0.1")?;
-    Ok(l.local_addr()?.port())
+    iibt_daemon::ports::free_port().context("cannot find a free port on 127.0.0.1")
 }
 
 /// Starts the world and the robots of `plan`.

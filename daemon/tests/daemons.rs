@@ -296,15 +296,24 @@ async fn iibt_run_stops_every_daemon_on_ctrl_c_and_goes_on_when_a_robot_dies() {
         .spawn()
         .unwrap();
     // its children come up: the world and three robots
+    let r3_of = || -> Vec<i32> {
+        processes_with("--id r3 --tree iibt").into_iter().filter(|(_, c)| c.contains(&swarm)).map(|(p, _)| p).collect()
+    };
     let up = Instant::now();
-    while processes_with(&swarm).len() < 5 && up.elapsed() < Duration::from_secs(20) {
+    while (processes_with(&swarm).len() < 5 || r3_of().is_empty()) && up.elapsed() < Duration::from_secs(30) {
+        if run.try_wait().unwrap().is_some() {
+            break;
+        }
         tokio::time::sleep(Duration::from_millis(50)).await;
     }
     tokio::time::sleep(Duration::from_millis(1000)).await;
     // a robot killed from outside: the run reports it and goes on
-    let r3: Vec<i32> =
-        processes_with("--id r3 --tree iibt").into_iter().filter(|(_, c)| c.contains(&swarm)).map(|(p, _)| p).collect();
-    assert_eq!(r3.len(), 1);
+    let r3 = r3_of();
+    if r3.len() != 1 {
+        let _ = run.kill();
+        let out = run.wait_with_output().unwrap();
+        panic!("r3 is not running ({r3:?}); iibt run said:\n{}", String::from_utf8_lossy(&out.stderr));
+    }
     // SAFETY: kill(2) on a process of this test's own run
     unsafe {
         libc::kill(r3[0], libc::SIGKILL);
