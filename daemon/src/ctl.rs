@@ -266,8 +266,8 @@ async fn command(args: &Args, zenoh: &ZenohArgs, session: &zenoh::Session) -> Re
             }
             writeln!(
                 out,
-                "robot {} at step {} ({} ticks, {} waits, {} messages dropped)",
-                r.robot, r.tick, r.ticks, r.waits, r.decode_errors
+                "robot {} at step {} ({} ticks, {} waits, {} peer timeouts, {} messages dropped)",
+                r.robot, r.tick, r.ticks, r.waits, r.timeouts, r.decode_errors
             )?;
             writeln!(
                 out,
@@ -527,6 +527,7 @@ fn robot_json(r: &wire::RobotState) -> Value {
     v["posterior"] = r.posterior.iter().map(|(p, q)| json!({"policy": p, "q": q})).collect();
     v["ticks"] = json!(r.ticks);
     v["waits"] = json!(r.waits);
+    v["timeouts"] = json!(r.timeouts);
     v["decode_errors"] = json!(r.decode_errors);
     v
 }

@@ -92,6 +92,7 @@ async fn ctl_answers_with_the_swarms_real_state_and_steers_the_world() {
     assert_eq!(r1["beliefs"].as_object().unwrap().len(), 3);
     assert!(!r1["posterior"].as_array().unwrap().is_empty(), "{r1}");
     assert!(r1["ticks"].as_u64().unwrap() >= 1);
+    assert_eq!(r1["timeouts"], 0, "nobody was silent");
 
     let world = sw.ctl(&["world"]);
     let drawn = String::from_utf8_lossy(&world.stdout);

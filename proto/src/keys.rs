@@ -17,11 +17,6 @@ pub fn world_alive(swarm: &str) -> String {
     format!("iibt/{swarm}/world/alive")
 }
 
-/// `iibt/<swarm>/**`: everything of one swarm.
-pub fn swarm_all(swarm: &str) -> String {
-    format!("iibt/{swarm}/**")
-}
-
 /// The topics a robot publishes or serves.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum RobotTopic {

@@ -299,6 +299,8 @@ pub struct RobotState {
     pub ticks: u64,
     /// Ticks that executed pi_wait.
     pub waits: u64,
+    /// Steps on which it stopped waiting for a silent peer.
+    pub timeouts: u64,
     /// Messages it could not decode (and dropped).
     pub decode_errors: u64,
     /// Its goal, if its plan has one.
@@ -458,6 +460,7 @@ mod tests {
             alive: vec!["r2".into()],
             ticks: 9,
             waits: 2,
+            timeouts: 0,
             decode_errors: 1,
             goal: Some(24),
             battery: 92.0,

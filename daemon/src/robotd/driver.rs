@@ -551,6 +551,7 @@ impl Driver {
             alive: self.alive.iter().cloned().collect(),
             ticks: self.ticks,
             waits: self.waits,
+            timeouts: self.timeouts,
             decode_errors: decode_errors + self.mismatches,
             goal: self.goal,
             battery: self.robot.battery(),
@@ -616,7 +617,7 @@ mod tests {
         assert!(r2.on_observation(obs[1].clone()).is_empty());
         let forced = r2.on_timeout();
         assert_eq!(forced.action.as_ref().map(|a| a.tick), Some(0));
-        assert_eq!(r2.timeouts, 1);
+        assert_eq!((r2.timeouts, r2.state(0).timeouts), (1, 1));
         // the world asks again (it restarted): the same request, no new tick
         let again = r2.on_observation(obs[1].clone());
         assert_eq!(again.action, forced.action);
