@@ -6,15 +6,17 @@ followed by a RUNNING Sleep; the same with 1000 ScriptCondition "1 < 2".
 One Python call per tick, so the per-node figure includes 1/1001 of one
 binding call. Compare with `cargo bench -p iibt --bench bt_tick`.
 
-Usage: tools/bench_btcpp.py   (pip install behaviortreepy==0.1.4)
+Usage: target/ci-venv/bin/python tools/bench_btcpp.py   (the venv .ci/run sets up)
 """
 import sys
 import time
 
 try:
     import behaviortreepy as bt
-except ImportError:
-    sys.exit("behaviortreepy is not installed: pip install behaviortreepy==0.1.4")
+except ImportError as e:  # a setup problem: say which module is missing and how to set up
+    sys.exit(f"cannot import {e.name or 'behaviortreepy'} ({e}): set up the references with\n"
+             "  python3 -m venv target/ci-venv && target/ci-venv/bin/pip install --no-deps -r tools/requirements.txt\n"
+             "and run this script with target/ci-venv/bin/python (bash .ci/run does both)")
 
 TREES = {
     "sequence_1000_always_success": "<Sequence>" + "<AlwaysSuccess/>" * 1000 + "</Sequence>",

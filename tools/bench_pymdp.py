@@ -20,13 +20,14 @@ import subprocess
 import sys
 import time
 
-import numpy as np
-
 try:
+    import numpy as np
     import pymdp
     from pymdp import control, utils
-except ImportError:
-    sys.exit("pymdp is not installed: pip install numpy scipy && pip install --no-deps inferactively-pymdp==0.0.7.1")
+except ImportError as e:  # a setup problem: say which module is missing and how to set up
+    sys.exit(f"cannot import {e.name or 'pymdp'} ({e}): set up the references with\n"
+             "  python3 -m venv target/ci-venv && target/ci-venv/bin/pip install --no-deps -r tools/requirements.txt\n"
+             "and run this script with target/ci-venv/bin/python (bash .ci/run does both)")
 
 
 def load(path):

@@ -11,7 +11,8 @@ core/tests/btcpp_golden.rs ticks the same XML in our runtime and compares.
   tools/btcpp_golden.py           rewrite core/tests/bt/golden/*.json
   tools/btcpp_golden.py --check   compare with them; exit 1 on a difference
 
-Set up: pip install behaviortreepy==0.1.4
+Set up (what .ci/run does):
+  python3 -m venv target/ci-venv && target/ci-venv/bin/pip install --no-deps -r tools/requirements.txt
 """
 import argparse
 import glob
@@ -22,8 +23,10 @@ import sys
 
 try:
     import behaviortreepy as bt
-except ImportError:
-    sys.exit("behaviortreepy is not installed: pip install behaviortreepy==0.1.4")
+except ImportError as e:  # a setup problem: say which module is missing and how to set up
+    sys.exit(f"cannot import {e.name or 'behaviortreepy'} ({e}): set up the references with\n"
+             "  python3 -m venv target/ci-venv && target/ci-venv/bin/pip install --no-deps -r tools/requirements.txt\n"
+             "and run this script with target/ci-venv/bin/python (bash .ci/run does both)")
 
 HERE = os.path.dirname(os.path.abspath(__file__))
 FIXTURES = os.path.join(HERE, "..", "core", "tests", "bt", "fixtures")

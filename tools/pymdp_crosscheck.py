@@ -17,8 +17,8 @@ It writes the model file, runs `iibt infer --json` on it, and compares:
 - with --update-beliefs, the posterior over states with pymdp's
   inference.update_posterior_states (within 1e-6).
 
-Set up pymdp as DESIGN.md says:
-  pip install numpy scipy && pip install --no-deps inferactively-pymdp==0.0.7.1
+Set up (what .ci/run does):
+  python3 -m venv target/ci-venv && target/ci-venv/bin/pip install --no-deps -r tools/requirements.txt
 
 Usage: tools/pymdp_crosscheck.py [--iibt target/debug/iibt] [--models 60] [--seed 1]
 Exit 0 when every model agrees, 1 otherwise.
@@ -30,12 +30,13 @@ import subprocess
 import sys
 import tempfile
 
-import numpy as np
-
 try:
+    import numpy as np
     from pymdp import control, inference, utils
-except ImportError:  # pragma: no cover - setup problem, say how to fix it
-    sys.exit("pymdp is not installed: pip install numpy scipy && pip install --no-deps inferactively-pymdp==0.0.7.1")
+except ImportError as e:  # a setup problem: say which module is missing and how to set up
+    sys.exit(f"cannot import {e.name or 'pymdp'} ({e}): set up the references with\n"
+             "  python3 -m venv target/ci-venv && target/ci-venv/bin/pip install --no-deps -r tools/requirements.txt\n"
+             "and run this script with target/ci-venv/bin/python (bash .ci/run does both)")
 
 TOL = 1e-6
 
