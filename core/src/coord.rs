@@ -19,10 +19,11 @@ use crate::robot::SetupError;
 use crate::scenario::{Bus, RobotSpec, Scenario, TaskKind, Trees, Trigger};
 use crate::world::{Action, Battery, Event, Grid, Move, Sensors, World, WorldEvent};
 
-/// The step before which the obstacle appears.
-pub const OBSTACLE_STEP: u64 = 3;
-/// The step before which one robot's battery drops below its threshold.
-pub const BATTERY_STEP: u64 = 6;
+/// The step at which the obstacle appears (after two moves, before the
+/// robots decide at step 2).
+pub const OBSTACLE_STEP: u64 = 2;
+/// The step at which one robot's battery drops below its threshold.
+pub const BATTERY_STEP: u64 = 5;
 
 /// How one run ended.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -81,9 +82,9 @@ pub enum Events {
 
 /// A random instance: `robots` robots and as many goals on distinct free
 /// cells of the largest connected part of `grid`; every robot's charger
-/// is its start; before step [`OBSTACLE_STEP`] an obstacle appears on the
+/// is its start; at step [`OBSTACLE_STEP`] an obstacle appears on the
 /// middle of robot 0's shortest path to its nearest goal (when that keeps
-/// the cells connected); before step [`BATTERY_STEP`] the last robot's
+/// the cells connected); at step [`BATTERY_STEP`] the last robot's
 /// battery drops below its threshold. `None` when the map is too small.
 /// The same seed gives the same robots and goals whatever `events` is.
 pub fn instance(name: &str, grid: &Grid, robots: usize, seed: u64, events_kind: Events) -> Option<Scenario> {
@@ -190,7 +191,7 @@ pub fn run_central(s: &Scenario) -> Outcome {
     for step in 0..s.max_steps {
         let mut changed = false;
         for (trigger, e) in &s.events {
-            if *trigger == Trigger::AtStep(step + 1) {
+            if *trigger == Trigger::AtStep(step) {
                 for ev in world.apply(e.clone()) {
                     if let WorldEvent::BatteryLow(i) = ev {
                         charging[i] = true;

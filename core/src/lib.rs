@@ -15,5 +15,6 @@ pub mod node;
 pub mod plan;
 pub mod robot;
 pub mod scenario;
+mod serde_text;
 pub mod sim;
 pub mod world;

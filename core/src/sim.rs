@@ -124,8 +124,10 @@ impl Bus {
 }
 
 /// The scenario's timeline (`[[events]]`) as it fires: an event "at step
-/// s" happens before the world's step s, a "when" once every robot it
-/// names stands on its cell. The simulator and the world daemon run it.
+/// s" happens once s world steps are done, before the robots decide at
+/// step s (step 0 is the start), and is reported as step s; a "when" fires
+/// once every robot it names stands on its cell. The simulator and the
+/// world daemon run it.
 #[derive(Clone, Debug, PartialEq, Eq, Serialize, Deserialize)]
 pub struct Timeline {
     fired: Vec<bool>,
@@ -137,9 +139,9 @@ impl Timeline {
         Timeline { fired: vec![false; scenario.events.len()] }
     }
 
-    /// Applies what is due before the world's step `done + 1` (`done`:
-    /// the steps done so far), appending what it did to `events` with
-    /// `done`; returns what it did.
+    /// Applies what is due at step `done` (the steps done so far, before
+    /// the robots decide), appending what it did to `events` with `done`;
+    /// returns what it did.
     pub fn fire(
         &mut self,
         scenario: &Scenario,
@@ -151,7 +153,7 @@ impl Timeline {
         let mut out = Vec::new();
         for (k, (t, e)) in scenario.events.iter().enumerate() {
             let due = match t {
-                Trigger::AtStep(s) => *s == done + 1,
+                Trigger::AtStep(s) => *s == done,
                 Trigger::When(conds) => !self.fired[k] && conds.iter().all(|&(r, c)| world.robots()[r].at == c),
             };
             if due {
@@ -240,9 +242,9 @@ impl<'a> Sim<'a> {
         self.run_observed(&mut |_, _| {})
     }
 
-    /// Like [`Sim::run`], calling `on_step(step, max_steps)` after each
-    /// step (for a progress bar).
-    pub fn run_observed(self, on_step: &mut dyn FnMut(u64, u64)) -> SimResult {
+    /// Like [`Sim::run`], calling `on_step(steps_done, world)` after each
+    /// world step (for a progress line).
+    pub fn run_observed(self, on_step: &mut dyn FnMut(u64, &World)) -> SimResult {
         let Sim { scenario, mut world, mut robots } = self;
         let mut order: Vec<usize> = (0..robots.len()).collect();
         order.sort_by(|&a, &b| robots[a].id().cmp(robots[b].id()));
@@ -257,9 +259,9 @@ impl<'a> Sim<'a> {
         let mut makespan = 0;
         let mut bus = Bus::new(scenario);
         for step in 0..scenario.max_steps {
-            // the timeline: an event "at step s" happens before the world's
-            // step s (this loop's step s - 1), a "when" once every named
-            // robot is there; both before anyone decides, and the robots
+            // the timeline: an event "at step s" happens once s steps are
+            // done (this loop's step s), a "when" once every named robot
+            // is there; both before anyone decides, and the robots
             // see what they changed in this step's observation
             if !timeline.fire(scenario, &mut world, step, &mut events).is_empty() {
                 refresh(&world, &mut observations);
@@ -334,7 +336,7 @@ impl<'a> Sim<'a> {
                 batteries[i].push(r.battery.level);
             }
             makespan = step + 1;
-            on_step(step + 1, scenario.max_steps);
+            on_step(step + 1, &world);
         }
         let Outcome { success, goals } = outcome(scenario, &world, robots.iter().all(Robot::is_done));
         SimResult {

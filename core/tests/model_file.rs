@@ -51,6 +51,25 @@ fn the_good_model_loads_with_defaults() {
 }
 
 #[test]
+fn a_file_that_is_not_an_object_says_what_a_model_is() {
+    for text in ["[1, 2]", "\"model\"", "3", "[]"] {
+        let e = ModelFile::parse(text, Normalize::Reject).unwrap_err();
+        assert_eq!(e.kind(), ErrorKind::Schema);
+        assert!(e.message().contains("expected a model: a JSON object with \"factors\""), "{text}: {e}");
+    }
+    // a part that is not an object names its form, not a type of ours
+    let mut v = good();
+    v["factors"][0] = json!([1, 2]);
+    let e = err_of(&v);
+    assert_eq!(e.path(), "factors[0]");
+    assert!(!e.message().contains("FileFactor"), "{e}");
+    let mut v = good();
+    v["policies"][0] = json!("pi0");
+    let e = err_of(&v);
+    assert!(e.message().contains("a policy: an object with \"steps\""), "{e}");
+}
+
+#[test]
 fn malformed_json_names_line_and_column() {
     let e = ModelFile::parse("{\n  \"factors\": [\n", Normalize::Reject).unwrap_err();
     assert_eq!(e.kind(), ErrorKind::Syntax);

@@ -17,7 +17,8 @@ fn parse(text: &str) -> Result<Scenario, ScenarioError> {
 fn the_shipped_scenarios_load() {
     let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("../scenarios");
     let mut names = Vec::new();
-    for entry in std::fs::read_dir(&dir).unwrap() {
+    let examples = std::fs::read_dir(dir.join("examples")).unwrap();
+    for entry in std::fs::read_dir(&dir).unwrap().chain(examples) {
         let path = entry.unwrap().path();
         if path.extension().is_some_and(|e| e == "toml") {
             let text = std::fs::read_to_string(&path).unwrap();
@@ -29,7 +30,8 @@ fn the_shipped_scenarios_load() {
                 assert_eq!(s.robots[0].waypoints, [(4, 2.0)]);
                 assert_eq!(s.goals, [24, 26, 32]);
                 assert!(s.events.contains(&(Trigger::When(vec![(0, 4)]), Event::SetBattery(0, 15.0))));
-                assert!(s.events.contains(&(Trigger::AtStep(12), Event::AddObstacle(31))));
+                // at_step = 11: after 11 moves, before the robots decide at step 11
+                assert!(s.events.contains(&(Trigger::AtStep(11), Event::AddObstacle(31))));
             }
             if s.name == "conflict-obstacle" {
                 assert_eq!(s.events, [(Trigger::When(vec![(0, 29)]), Event::AddObstacle(30))]);
@@ -41,11 +43,11 @@ fn the_shipped_scenarios_load() {
         }
     }
     names.sort();
-    assert_eq!(names, ["conflict-obstacle", "factory", "manipulation", "two-robot-goals"]);
+    assert_eq!(names, ["conflict-obstacle", "corridor", "factory", "manipulation", "two-robot-goals"]);
 }
 
 const GOOD: &str = r#"name = "t"
-goals = [4, [1, 1]]
+goals = [4, "p6"]
 
 [map]
 rows = ["...", "..@", "..."]
@@ -72,7 +74,7 @@ fn expect(text: &str, line: usize, key: &str, part: &str) {
 #[test]
 fn a_good_scenario_and_its_defaults() {
     let s = parse(GOOD).unwrap();
-    assert_eq!(s.goals, [4, 4]);
+    assert_eq!(s.goals, [4, 6]);
     assert_eq!(s.robots[1].start, 8);
     assert_eq!((s.sensors.own, s.sensors.peer), (0.9952, 0.904));
     assert_eq!((s.k, s.max_delay, s.gamma, s.max_steps, s.tick_ms), (2, 0, 1.0, 100, 100));
@@ -86,7 +88,7 @@ fn errors_name_line_and_key() {
     expect(&GOOD.replace("id = \"b\"", "id = \"a\""), 11, "robots[1].id", "defined twice");
     expect(&GOOD.replace("id = \"b\"", "id = \"b/c\""), 11, "robots[1].id", "cannot name a robot");
     expect(&GOOD.replace("start = [2, 2]", "start = 0"), 13, "robots[1].start", "another robot's start");
-    expect(&GOOD.replace("[4, [1, 1]]", "[4, [3, 1]]"), 2, "goals[1]", "outside the 3x3 grid");
+    expect(&GOOD.replace("[4, \"p6\"]", "[4, [3, 1]]"), 2, "goals[1]", "outside the 3x3 grid");
     expect(
         &GOOD.replace("kind = \"navigation\"", "kind = \"dance\""),
         15,
@@ -126,6 +128,64 @@ fn maps_from_files_and_generators() {
     assert!(!s.grid.is_free(5));
     let generated = GOOD
         .replace("rows = [\"...\", \"..@\", \"...\"]", "generate = { style = \"empty\", width = 4, height = 3 }")
-        .replace("goals = [4, [1, 1]]", "goals = [5]");
+        .replace("goals = [4, \"p6\"]", "goals = [5, 6]");
     assert_eq!(parse(&generated).unwrap().grid.width(), 4);
+}
+
+#[test]
+fn a_cell_is_an_index_a_name_or_x_y_and_nothing_else() {
+    let s =
+        parse(&GOOD.replace("start = 0", "start = \"p0\"").replace("goals = [4, \"p6\"]", "goals = [\"p4\", [0, 2]]"))
+            .unwrap();
+    assert_eq!((s.robots[0].start, s.goals.as_slice()), (0, [4, 6].as_slice()));
+    let forms = "a cell: an index such as 24, \"p24\", or [x, y]";
+    expect(&GOOD.replace("start = 0", "start = -1"), 9, "robots[0].start", forms);
+    expect(&GOOD.replace("start = 0", "start = \"q4\""), 9, "robots[0].start", forms);
+    expect(&GOOD.replace("start = 0", "start = \"p\""), 9, "robots[0].start", forms);
+    expect(&GOOD.replace("start = 0", "start = 1.5"), 9, "robots[0].start", forms);
+    expect(&GOOD.replace("start = 0", "start = [1]"), 9, "robots[0].start", "expected [x, y]");
+    expect(&GOOD.replace("start = 0", "start = [1, 2, 3]"), 9, "robots[0].start", "expected [x, y]");
+    // no type of ours in a message
+    for bad in ["start = -1", "start = [1]", "start = { x = 1 }"] {
+        let e = parse(&GOOD.replace("start = 0", bad)).unwrap_err();
+        assert!(!e.message.contains("CellFile") && !e.message.contains("untagged"), "{e}");
+    }
+    let e =
+        parse(&GOOD.replace("[task]\nkind = \"navigation\"", "").replace("name = \"t\"\n", "name = \"t\"\ntask = 3\n"))
+            .unwrap_err();
+    assert!(e.message.contains("a [task] table") && !e.message.contains("TaskFile"), "{e}");
+}
+
+#[test]
+fn what_could_not_run_is_refused_at_load() {
+    expect(&GOOD.replace("goals = [4, \"p6\"]", "goals = [4]"), 2, "goals", "has 1 cells for 2 robots");
+    expect(&GOOD.replace("goals = [4, \"p6\"]", "goals = [4, [1, 1]]"), 2, "goals[1]", "cell 4 is goals[0] already");
+    expect(&GOOD.replace("name = \"t\"\n", "name = \"t\"\nmax_steps = 0\n"), 2, "max_steps", "is 0");
+    expect(&GOOD.replace("name = \"t\"\n", "name = \"t\"\ntick_ms = 0\n"), 2, "tick_ms", "is 0");
+    let with_event = |body: &str| format!("{GOOD}\n[[events]]\n{body}\n");
+    expect(&with_event("at_step = 3\nadd_obstacle = 8"), 20, "events[0].add_obstacle", "cell 8 is b's start");
+    expect(&with_event("when = { a = 1 }\nadd_obstacle = \"p0\""), 20, "events[0].add_obstacle", "a's start");
+    expect(
+        &with_event("at_step = 1\nset_battery = { robot = \"a\", level = 3.0 }"),
+        18,
+        "events[0].set_battery.robot",
+        "a has no charger",
+    );
+    let charged = GOOD.replace(
+        "start = 0",
+        "start = 0\ncharger = 1\nbattery = { capacity = 50.0, drain = 1.0, low = 10.0, charge = 5.0 }",
+    );
+    let with = |body: &str| format!("{charged}\n[[events]]\n{body}\n");
+    assert!(parse(&with("at_step = 1\nset_battery = { robot = \"a\", level = 3.0 }")).is_ok());
+    expect(
+        &with("at_step = 1\nset_battery = { robot = \"a\", level = 70.0 }"),
+        20,
+        "events[0].set_battery.level",
+        "expected 0 to 50",
+    );
+    // a "when" takes the cell forms too
+    let s = parse(&with_event("when = { a = \"p1\", b = [1, 2] }\nadd_obstacle = 3")).unwrap();
+    assert_eq!(s.events[0].0, Trigger::When(vec![(0, 1), (1, 7)]));
+    // removing an obstacle of the map itself is allowed, in every form
+    assert!(parse(&with_event("at_step = 2\nremove_obstacle = [2, 1]")).is_ok());
 }

@@ -223,11 +223,11 @@ pub fn run(args: &Args) -> Result<ExitCode> {
         writeln!(out, "coordination on {source}; {instances} instances per row, seeds {seed}..")?;
         let what = match events {
             Events::All => format!(
-                "an obstacle before step {} on a robot's way, a battery drop before step {}",
+                "an obstacle at step {} on a robot's way, a battery drop at step {}",
                 iibt::coord::OBSTACLE_STEP,
                 iibt::coord::BATTERY_STEP
             ),
-            Events::Obstacle => format!("an obstacle before step {} on a robot's way", iibt::coord::OBSTACLE_STEP),
+            Events::Obstacle => format!("an obstacle at step {} on a robot's way", iibt::coord::OBSTACLE_STEP),
             Events::None => "none".to_string(),
         };
         writeln!(out, "events: {what}")?;

@@ -4,7 +4,8 @@
 //! `pause` and `resume` send a command to the world as a query on
 //! `world/cmd`, which answers with what it did; `watch` prints intentions,
 //! events and steps as they come. Without endpoints it connects as a client
-//! to tcp/127.0.0.1:7447, where `iibt run` puts the world.
+//! to tcp/127.0.0.1:7447, where `iibt run` puts the world (`--port N` for
+//! another port).
 
 use std::collections::BTreeMap;
 use std::io::Write;
@@ -32,8 +33,12 @@ pub struct Args {
     #[arg(long, global = true)]
     json: bool,
     /// How long to wait for answers, milliseconds.
-    #[arg(long, default_value_t = 1000, global = true, value_name = "MS")]
+    #[arg(long, default_value_t = 1000, global = true, value_name = "MS", value_parser = clap::value_parser!(u64).range(1..))]
     timeout_ms: u64,
+    /// The world's port on 127.0.0.1, as `iibt run --port` printed it
+    /// (default 7447; the same as `--connect tcp/127.0.0.1:PORT`).
+    #[arg(long, global = true, value_name = "PORT")]
+    port: Option<u16>,
     #[command(flatten)]
     zenoh: ZenohArgs,
 }
@@ -61,7 +66,8 @@ enum Ctl {
     Battery {
         /// The robot's id.
         id: String,
-        /// The new level.
+        /// The new level, 0 to the robot's battery capacity.
+        #[arg(allow_negative_numbers = true)]
         level: f64,
     },
     /// Give a robot a waypoint.
@@ -127,7 +133,9 @@ pub fn run(args: &Args) -> Result<ExitCode> {
         }
     }
     let mut zenoh = args.zenoh.clone();
-    if zenoh.zenoh.is_none() && zenoh.connect.is_empty() && zenoh.listen.is_empty() && !zenoh.multicast {
+    if let Some(port) = args.port {
+        zenoh.connect.push(format!("tcp/127.0.0.1:{port}"));
+    } else if zenoh.zenoh.is_none() && zenoh.connect.is_empty() && zenoh.listen.is_empty() && !zenoh.multicast {
         zenoh.connect.push("tcp/127.0.0.1:7447".into());
     }
     let mode = if zenoh.listen.is_empty() { Mode::Client } else { Mode::Peer };

@@ -64,29 +64,12 @@ pub fn launch(plan: &Plan) -> Result<Launch> {
     if let Some(p) = plan.scenario {
         common.extend(["--scenario".into(), p.display().to_string()]);
     }
-    let mut children = Children { list: Vec::new(), reported: Vec::new() };
-    let spawn = |name: &str, mut argv: Vec<String>, children: &mut Children| -> Result<()> {
-        let path = plan.logs.join(format!("{name}.log"));
-        let log = File::create(&path).with_context(|| format!("cannot create {}", path.display()))?;
+    let mut children = Children { exe, list: Vec::new(), reported: Vec::new() };
+    let start = |name: &str, mut argv: Vec<String>, children: &mut Children| -> Result<()> {
         argv.extend(common.iter().cloned());
-        let mut cmd = Command::new(&exe);
-        cmd.args(&argv).stdin(Stdio::null()).stdout(Stdio::null()).stderr(log);
-        #[cfg(target_os = "linux")]
-        {
-            use std::os::unix::process::CommandExt;
-            // a launcher killed before it can stop its children takes them
-            // along: no daemon is left holding the port
-            // SAFETY: prctl is async-signal-safe, and nothing else runs
-            // between fork and exec
-            unsafe {
-                cmd.pre_exec(|| {
-                    libc::prctl(libc::PR_SET_PDEATHSIG, libc::SIGTERM);
-                    Ok(())
-                });
-            }
-        }
-        let child = cmd.spawn().with_context(|| format!("cannot start the {name} daemon"))?;
-        children.list.push((name.to_string(), child));
+        let spec = Spec { name: name.to_string(), argv, log: plan.logs.join(format!("{name}.log")) };
+        let child = spawn(&children.exe, &spec, false)?;
+        children.list.push((spec, child));
         Ok(())
     };
     let state: PathBuf = plan.logs.join("world-state.json");
@@ -100,7 +83,7 @@ pub fn launch(plan: &Plan) -> Result<Launch> {
     if let Some(ms) = plan.period_ms {
         world_args.extend(["--period-ms".into(), ms.to_string()]);
     }
-    spawn("world", world_args, &mut children)?;
+    start("world", world_args, &mut children)?;
     let mut robot_eps: Vec<String> = Vec::new();
     for id in &plan.ids {
         let ep = format!("tcp/127.0.0.1:{}", free_port()?);
@@ -110,17 +93,53 @@ pub fn launch(plan: &Plan) -> Result<Launch> {
         for other in &robot_eps {
             argv.extend(["--connect".into(), other.clone()]);
         }
-        spawn(id, argv, &mut children)?;
+        start(id, argv, &mut children)?;
         robot_eps.push(ep);
     }
     Ok(Launch { children, port, world_endpoint: world_ep, robot_endpoints: robot_eps })
 }
 
+/// How a child is started: its name, its command line after the binary,
+/// and its log file.
+struct Spec {
+    name: String,
+    argv: Vec<String>,
+    log: PathBuf,
+}
+
+/// Starts `spec`, its stderr into its log (appended to on a restart).
+fn spawn(exe: &Path, spec: &Spec, append: bool) -> Result<Child> {
+    let log = if append {
+        std::fs::OpenOptions::new().append(true).create(true).open(&spec.log)
+    } else {
+        File::create(&spec.log)
+    }
+    .with_context(|| format!("cannot create {}", spec.log.display()))?;
+    let mut cmd = Command::new(exe);
+    cmd.args(&spec.argv).stdin(Stdio::null()).stdout(Stdio::null()).stderr(log);
+    #[cfg(target_os = "linux")]
+    {
+        use std::os::unix::process::CommandExt;
+        // a launcher killed before it can stop its children takes them
+        // along: no daemon is left holding the port
+        // SAFETY: prctl is async-signal-safe, and nothing else runs
+        // between fork and exec
+        unsafe {
+            cmd.pre_exec(|| {
+                libc::prctl(libc::PR_SET_PDEATHSIG, libc::SIGTERM);
+                Ok(())
+            });
+        }
+    }
+    cmd.spawn().with_context(|| format!("cannot start the {} daemon", spec.name))
+}
+
 /// The child processes, stopped (SIGTERM, then SIGKILL after 2 s) when
 /// dropped.
 pub struct Children {
-    list: Vec<(String, Child)>,
-    /// Those whose exit was reported.
+    exe: PathBuf,
+    list: Vec<(Spec, Child)>,
+    /// Those whose exit was reported (and not restarted since).
     reported: Vec<String>,
 }
 
@@ -131,8 +150,8 @@ impl Children {
         let found = self
             .list
             .iter_mut()
-            .filter(|(name, _)| !reported.contains(name))
-            .find_map(|(name, c)| c.try_wait().ok().flatten().map(|s| (name.clone(), s)));
+            .filter(|(spec, _)| !reported.contains(&spec.name))
+            .find_map(|(spec, c)| c.try_wait().ok().flatten().map(|s| (spec.name.clone(), s)));
         if let Some((name, _)) = &found {
             self.reported.push(name.clone());
         }
@@ -166,12 +185,26 @@ impl Children {
 impl Children {
     /// Every child's name and process id.
     pub fn pids(&self) -> Vec<(String, u32)> {
-        self.list.iter().map(|(n, c)| (n.clone(), c.id())).collect()
+        self.list.iter().map(|(s, c)| (s.name.clone(), c.id())).collect()
+    }
+
+    /// Starts the named child again, which exited, with its own command
+    /// line; its log goes on in the same file. Returns its process id.
+    pub fn restart(&mut self, name: &str) -> Result<u32> {
+        let exe = self.exe.clone();
+        let (spec, c) = self.list.iter_mut().find(|(s, _)| s.name == name).ok_or_else(|| anyhow!("no child {name}"))?;
+        if c.try_wait().ok().flatten().is_none() {
+            return Err(anyhow!("the {name} daemon is still running"));
+        }
+        *c = spawn(&exe, spec, true)?;
+        let pid = c.id();
+        self.reported.retain(|n| n != name);
+        Ok(pid)
     }
 
     /// SIGKILLs the named child: no goodbye.
     pub fn kill(&mut self, name: &str) -> Result<()> {
-        let (_, c) = self.list.iter_mut().find(|(n, _)| n == name).ok_or_else(|| anyhow!("no child {name}"))?;
+        let (_, c) = self.list.iter_mut().find(|(s, _)| s.name == name).ok_or_else(|| anyhow!("no child {name}"))?;
         c.kill().with_context(|| format!("cannot kill {name}"))?;
         c.wait()?;
         self.reported.push(name.to_string());

@@ -4,9 +4,9 @@
 
 use std::path::{Path, PathBuf};
 
-use anyhow::Result;
+use anyhow::{anyhow, Result};
 use iibt::bt::Forest;
-use iibt::robot::DEFAULT_TREE;
+use iibt::robot::{SetupError, DEFAULT_TREE};
 use iibt::scenario::Scenario;
 
 use crate::error::{read_input, BadInput};
@@ -102,7 +102,7 @@ pub fn load(path: Option<&Path>, tree: TreeKind) -> Result<Loaded> {
         TreeKind::Traditional => &scenario.trees.traditional,
     };
     let (tree_name, tree_text) = match (chosen, tree) {
-        (Some(t), _) => source.named(t).map_err(BadInput)?,
+        (Some(t), _) => source.named(t).map_err(|e| BadInput(format!("{name}: trees.{}: {e}", tree.as_str())))?,
         (None, TreeKind::Iibt) => ("the built-in navigation tree".to_string(), DEFAULT_TREE.to_string()),
         (None, TreeKind::Traditional) => {
             return Err(BadInput(format!("{name}: [trees] names no traditional tree for --tree traditional")).into())
@@ -121,4 +121,16 @@ pub fn load(path: Option<&Path>, tree: TreeKind) -> Result<Loaded> {
     };
     let forest = Forest::parse(&tree_text, &tree_name, &mut include).map_err(|e| BadInput(e.to_string()))?;
     Ok(Loaded { scenario, forest, name })
+}
+
+/// Why a robot of the scenario `name` could not be set up, as the command
+/// says it: a tree that does not load, or a scenario that asks of a tree
+/// what it cannot do, is bad input (exit 2); a model that cannot be built
+/// is a failure (exit 1).
+pub fn setup_error(name: &str, e: SetupError) -> anyhow::Error {
+    match e {
+        SetupError::Tree(e) => BadInput(e.to_string()).into(),
+        SetupError::Scenario(e) => BadInput(format!("{name}: {e}")).into(),
+        SetupError::Model(e) => anyhow!("{name}: {e}"),
+    }
 }

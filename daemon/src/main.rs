@@ -12,6 +12,7 @@ mod infer;
 mod launch;
 mod load;
 mod net;
+mod progress;
 mod report;
 mod robotd;
 mod run;
@@ -50,8 +51,8 @@ enum Command {
     Robot(robotd::Args),
     /// The scenario's world as a daemon on Zenoh.
     World(worldd::Args),
-    /// Benchmarks: `coord`, coordination quality against a centralized
-    /// controller.
+    /// Benchmarks: `coord` (coordination quality against a centralized
+    /// controller), `latency`, `kill` and `cpu` (the swarm over Zenoh).
     Bench(bench::Args),
 }
 

@@ -5,8 +5,10 @@
 //! multicast or on relaying), follows the run on `world/step`,
 //! `world/event` and the robots' summaries, and ends with the same summary
 //! (and `--json` keys) as `iibt sim`. Every child is stopped when the run
-//! ends, on Ctrl-C or SIGTERM, or when the world dies; a robot that dies
-//! (killed to watch the swarm cope) is reported and the run goes on.
+//! ends, on Ctrl-C or SIGTERM, or when the world dies. A robot daemon that
+//! dies (killed to watch the swarm cope) is reported, the others wait for
+//! it (Algorithm 1 lines 31-36), and it is started again with its own
+//! command line after a short backoff (`--no-restart`: it stays down).
 
 use std::collections::BTreeMap;
 use std::net::{SocketAddr, TcpStream};
@@ -15,18 +17,18 @@ use std::process::ExitCode;
 use std::time::Duration;
 
 use anyhow::{anyhow, Result};
-use iibt::robot::{navigation_template, Robot, SetupError};
+use iibt::robot::{navigation_template, Robot};
 use iibt::scenario::{Scenario, TaskKind};
 use iibt::sim::{Decision, SimResult};
 use iibt_proto::keys::{self, RobotTopic};
 use iibt_proto::messages as wire;
-use indicatif::{ProgressBar, ProgressStyle};
 use tokio::time::Instant;
 
 use crate::error::BadInput;
 use crate::launch::{launch, Children, Launch, Plan};
-use crate::load::{load, TreeKind};
+use crate::load::{load, setup_error, TreeKind};
 use crate::net::{self, Incoming, Mode, ZenohArgs};
+use crate::progress::Progress;
 use iibt_daemon::wire::{decision_in, event_in};
 
 /// Arguments of `iibt run`.
@@ -57,14 +59,18 @@ pub struct Args {
     swarm: String,
     /// Shortest time between two world steps, milliseconds (default: the
     /// scenario's `tick_ms`).
-    #[arg(long, value_name = "MS")]
+    #[arg(long, value_name = "MS", value_parser = clap::value_parser!(u64).range(1..))]
     period_ms: Option<u64>,
-    /// Folder for the daemons' logs (default: a new folder in the system's
-    /// temporary folder).
+    /// Folder for the daemons' logs, kept (default: a new folder in the
+    /// system's temporary folder, removed when the run succeeds).
     #[arg(long, value_name = "DIR")]
     logs: Option<PathBuf>,
+    /// Leave a robot daemon that died down instead of starting it again
+    /// (the others then wait until it is restarted by hand).
+    #[arg(long)]
+    no_restart: bool,
     /// Give up when the world has not stepped for this long, seconds.
-    #[arg(long, default_value_t = 30, value_name = "S")]
+    #[arg(long, default_value_t = 30, value_name = "S", value_parser = clap::value_parser!(u64).range(1..))]
     stall_timeout: u64,
 }
 
@@ -164,15 +170,12 @@ pub fn run(args: &Args) -> Result<ExitCode> {
     // what would stop a robot daemon at its start is said here, as iibt sim
     // says it (exit 2 for a tree that does not load)
     let template = match scenario.task {
-        TaskKind::Navigation => Some(navigation_template(&scenario).map_err(|e| anyhow!("{}: {e}", loaded.name))?),
+        TaskKind::Navigation => Some(navigation_template(&scenario).map_err(|e| setup_error(&loaded.name, e))?),
         TaskKind::Manipulation { .. } => None,
     };
     for i in 0..scenario.robots.len() {
-        match Robot::with_template(&scenario, i, &loaded.forest, template.as_ref()) {
-            Ok(_) => {}
-            Err(SetupError::Tree(e)) => return Err(BadInput(e.to_string()).into()),
-            Err(SetupError::Model(e)) => return Err(anyhow!("{}: {e}", loaded.name)),
-        }
+        Robot::with_template(&scenario, i, &loaded.forest, template.as_ref())
+            .map_err(|e| setup_error(&loaded.name, e))?;
     }
     let logs = match &args.logs {
         Some(d) => d.clone(),
@@ -189,6 +192,16 @@ pub fn run(args: &Args) -> Result<ExitCode> {
         logs: &logs,
     };
     let Launch { mut children, port, world_endpoint: world_ep, .. } = launch(&plan)?;
+    let mut ctl = String::from("iibt ctl");
+    if port != 7447 {
+        ctl.push_str(&format!(" --port {port}"));
+    }
+    if args.swarm != "default" {
+        ctl.push_str(&format!(" --swarm {}", args.swarm));
+    }
+    eprintln!("world on {world_ep}, logs in {}; watch with: {ctl} status", logs.display());
+    let supervise =
+        Supervise { restart: !args.no_restart, by_hand: by_hand(args, &world_ep), stall: args.stall_timeout };
     let zenoh = ZenohArgs {
         swarm: args.swarm.clone(),
         zenoh: None,
@@ -198,11 +211,11 @@ pub fn run(args: &Args) -> Result<ExitCode> {
         lease_ms: None,
         multicast: false,
     };
-    let heard = net::runtime()?.block_on(follow(&zenoh, &scenario, port, &mut children, args.stall_timeout));
+    let heard = net::runtime()?.block_on(follow(&zenoh, &scenario, port, &mut children, &supervise));
     children.stop();
     let heard = match heard {
         Ok(h) => h,
-        Err(e) => return Err(e.context(format!("the daemons' logs are in {}", logs.display()))),
+        Err(e) => return Err(anyhow!("{e:#} (the daemons' logs are in {})", logs.display())),
     };
     let events = heard.events.clone();
     let r = heard.result(&scenario);
@@ -213,8 +226,49 @@ pub fn run(args: &Args) -> Result<ExitCode> {
     }
     if !r.success {
         eprintln!("the daemons' logs are in {}", logs.display());
+    } else if args.logs.is_none() {
+        // a run that went well leaves nothing behind unless asked to
+        if let Err(e) = std::fs::remove_dir_all(&logs) {
+            eprintln!("cannot remove {}: {e}", logs.display());
+        }
     }
     Ok(if r.success { ExitCode::SUCCESS } else { ExitCode::from(1) })
+}
+
+/// How `follow` treats the children.
+struct Supervise {
+    /// Start a robot daemon that died again.
+    restart: bool,
+    /// The command that restarts a robot by hand (`{id}` for its id).
+    by_hand: String,
+    /// Seconds without a world step before the run gives up.
+    stall: u64,
+}
+
+/// How often a robot daemon is restarted in one run, at most.
+const MAX_RESTARTS: u32 = 10;
+
+/// The wait before restart `n` (1-based): 0.5 s, doubling, at most 4 s.
+fn backoff(n: u32) -> Duration {
+    Duration::from_millis(500u64 << n.saturating_sub(1).min(3))
+}
+
+/// The command line that restarts a robot of this run by hand (`{id}`
+/// stands for its id): linked to the world's router only, which relays
+/// between it and its peers.
+fn by_hand(args: &Args, world_ep: &str) -> String {
+    let mut cmd = String::from("iibt robot --id {id}");
+    if let Some(s) = &args.scenario {
+        cmd.push_str(&format!(" --scenario {}", s.display()));
+    }
+    if args.tree != TreeKind::Iibt {
+        cmd.push_str(&format!(" --tree {}", args.tree.as_str()));
+    }
+    if args.swarm != "default" {
+        cmd.push_str(&format!(" --swarm {}", args.swarm));
+    }
+    cmd.push_str(&format!(" --connect {world_ep}"));
+    cmd
 }
 
 /// A summary that fits the run: on its robot's own key, of a robot of the
@@ -229,14 +283,16 @@ fn open_summary(incoming: &mut Incoming, s: &zenoh::sample::Sample, scenario: &S
     Some(summary)
 }
 
-/// Waits for the world's port, then follows the run to its end.
+/// Waits for the world's port, then follows the run to its end, restarting
+/// robot daemons that die when `supervise` says so.
 async fn follow(
     zenoh: &ZenohArgs,
     scenario: &Scenario,
     port: u16,
     children: &mut Children,
-    stall: u64,
+    supervise: &Supervise,
 ) -> Result<Heard> {
+    let stall = supervise.stall;
     let addr = SocketAddr::from(([127, 0, 0, 1], port));
     let up_by = Instant::now() + Duration::from_secs(20);
     while TcpStream::connect_timeout(&addr, Duration::from_millis(200)).is_err() {
@@ -254,13 +310,10 @@ async fn follow(
     let steps = session.declare_subscriber(keys::world(swarm, "step")).await.map_err(z)?;
     let events = session.declare_subscriber(keys::world(swarm, "event")).await.map_err(z)?;
     let summaries = session.declare_subscriber(keys::robot(swarm, "*", RobotTopic::Summary)).await.map_err(z)?;
-    let bar = ProgressBar::new(scenario.max_steps);
-    bar.set_style(
-        ProgressStyle::with_template("{spinner} {msg} step {pos}/{len} [{bar:30}] {elapsed}")
-            .unwrap_or_else(|_| ProgressStyle::default_bar())
-            .progress_chars("=> "),
-    );
-    bar.set_message(format!("{} ({} robot daemons)", scenario.name, scenario.robots.len()));
+    let mut bar = Progress::new(scenario, format!("{} ({} robot daemons)", scenario.name, scenario.robots.len()));
+    // robots to start again: when, and how many times so far
+    let mut restarts: BTreeMap<String, (Instant, u32)> = BTreeMap::new();
+    let mut restarted: BTreeMap<String, u32> = BTreeMap::new();
     let mut heard = Heard::default();
     let mut incoming = Incoming::default();
     let mut last_step = Instant::now();
@@ -275,7 +328,7 @@ async fn follow(
                 let Ok(s) = s else { break Err(anyhow!("the session closed")) };
                 if let Some(e) = incoming.open::<wire::Step>(s.key_expr().as_str(), &s.payload().to_bytes()) {
                     last_step = Instant::now();
-                    bar.set_position(e.body.tick);
+                    bar.step(e.body.tick, e.body.robots.iter().map(|(_, c, _)| *c as usize));
                     let finished = e.body.finished.clone();
                     heard.steps.insert(e.body.tick, e.body);
                     if let Some(f) = finished {
@@ -313,8 +366,27 @@ async fn follow(
                     if heard.steps.is_empty() {
                         break Err(anyhow!("the {name} daemon exited ({status}) before the first step"));
                     }
-                    // a robot killed from outside: the swarm copes without it
-                    bar.suspend(|| eprintln!("the {name} daemon exited ({status}); the others carry on without it"));
+                    // a robot killed from outside: the others wait for it
+                    // (it is not in their alive set) until it is back
+                    let n = restarted.get(&name).copied().unwrap_or(0) + 1;
+                    let then = if !supervise.restart {
+                        format!("restart it by hand: {}", supervise.by_hand.replace("{id}", &name))
+                    } else if n > MAX_RESTARTS {
+                        format!("it was restarted {MAX_RESTARTS} times already: it stays down")
+                    } else {
+                        restarts.insert(name.clone(), (Instant::now() + backoff(n), n));
+                        format!("restarting it in {:.1} s", backoff(n).as_secs_f64())
+                    };
+                    bar.suspend(|| eprintln!("the {name} daemon exited ({status}); the others wait for it; {then}"));
+                }
+                let due: Vec<String> = restarts.iter().filter(|(_, (at, _))| *at <= Instant::now()).map(|(n, _)| n.clone()).collect();
+                for name in due {
+                    let Some((_, n)) = restarts.remove(&name) else { continue };
+                    restarted.insert(name.clone(), n);
+                    match children.restart(&name) {
+                        Ok(pid) => bar.suspend(|| eprintln!("the {name} daemon restarted (pid {pid}, restart {n} of at most {MAX_RESTARTS})")),
+                        Err(e) => bar.suspend(|| eprintln!("the {name} daemon could not be restarted: {e:#}")),
+                    }
                 }
                 if paused {
                     last_step = Instant::now();
@@ -325,7 +397,7 @@ async fn follow(
             }
         }
     };
-    bar.finish_and_clear();
+    bar.finish();
     // the summaries of the last step may still be on their way
     let grace = Instant::now() + Duration::from_millis(200);
     while let Ok(Ok(s)) = tokio::time::timeout_at(grace, summaries.recv_async()).await {

@@ -7,15 +7,14 @@ use std::io::Write;
 use std::path::PathBuf;
 use std::process::ExitCode;
 
-use anyhow::{anyhow, Result};
-use iibt::robot::SetupError;
+use anyhow::Result;
 use iibt::scenario::Scenario;
 use iibt::sim::{Sim, SimResult};
-use indicatif::{ProgressBar, ProgressStyle};
 use serde_json::{json, Map, Value};
 
 use crate::error::BadInput;
-use crate::load::{load, Loaded, TreeKind};
+use crate::load::{load, setup_error, Loaded, TreeKind};
+use crate::progress::Progress;
 
 /// Arguments of `iibt sim`.
 #[derive(clap::Args, Debug)]
@@ -28,11 +27,11 @@ pub struct Args {
     seed: Option<u64>,
     /// Precision gamma of the robots' decisions (default: the scenario's
     /// `[inference] gamma`).
-    #[arg(long)]
+    #[arg(long, allow_negative_numbers = true)]
     gamma: Option<f64>,
     /// Probability that the bus loses an intention (default: the
     /// scenario's `[bus] drop`).
-    #[arg(long)]
+    #[arg(long, allow_negative_numbers = true)]
     drop: Option<f64>,
     /// Steps an intention takes on the bus (default: the scenario's
     /// `[bus] delay_steps`).
@@ -41,7 +40,9 @@ pub struct Args {
     /// Which of the scenario's trees every robot runs.
     #[arg(long, value_enum, default_value_t = TreeKind::Iibt)]
     tree: TreeKind,
-    /// Print one JSON object: success, makespan, violations, robots, decisions.
+    /// Print one JSON object: scenario, seed, success, makespan, violations,
+    /// robots (goal and path of each), decisions, messages, replans, events
+    /// (step and text) and log.
     #[arg(long)]
     json: bool,
     /// Also write a report into this folder: index.html, trajectory.svg,
@@ -91,21 +92,11 @@ pub fn run(args: &Args) -> Result<ExitCode> {
     if let Some(d) = args.delay {
         scenario.bus.delay_steps = d;
     }
-    let sim = match Sim::new(&scenario, &forest) {
-        Ok(s) => s,
-        Err(SetupError::Tree(e)) => return Err(BadInput(e.to_string()).into()),
-        Err(SetupError::Model(e)) => return Err(anyhow!("{name}: {e}")),
-    };
+    let sim = Sim::new(&scenario, &forest).map_err(|e| setup_error(&name, e))?;
     // on stderr, drawn only when it is a terminal
-    let bar = ProgressBar::new(scenario.max_steps);
-    bar.set_style(
-        ProgressStyle::with_template("{spinner} {msg} step {pos}/{len} [{bar:30}] {elapsed}")
-            .unwrap_or_else(|_| ProgressStyle::default_bar())
-            .progress_chars("=> "),
-    );
-    bar.set_message(scenario.name.clone());
-    let r = sim.run_observed(&mut |step, _| bar.set_position(step));
-    bar.finish_and_clear();
+    let mut progress = Progress::new(&scenario, scenario.name.clone());
+    let r = sim.run_observed(&mut |step, world| progress.step(step, world.robots().iter().map(|r| r.at)));
+    progress.finish();
     let events: Vec<(u64, String)> = r.events.iter().map(|(s, e)| (*s, e.describe(&r.robots))).collect();
     print(&scenario, &r, &events, args.json)?;
     // after the summary, so that a report that cannot be written loses nothing

@@ -338,7 +338,11 @@ async fn iibt_run_stops_every_daemon_on_ctrl_c_and_goes_on_when_a_robot_dies() {
     assert!(left.is_empty(), "still running: {left:?}");
     let mut err = String::new();
     std::io::Read::read_to_string(run.stderr.as_mut().unwrap(), &mut err).unwrap();
-    assert!(err.contains("interrupted"), "{err}");
+    assert!(err.contains("error: interrupted; every daemon stopped (the daemons' logs are in "), "{err}");
+    // an interrupted run keeps its logs; this test's are not needed
+    if let Some(dir) = err.split("logs are in ").nth(1).and_then(|r| r.split(')').next()) {
+        let _ = std::fs::remove_dir_all(dir);
+    }
     assert!(err.contains("the r3 daemon exited"), "{err}");
 }
 
@@ -385,6 +389,70 @@ async fn robots_linked_only_to_the_world_router_hear_each_other_through_it() {
     assert_eq!(r2.alive, vec!["r1".to_string()]);
     assert!(!sw.logs().contains("silent"), "{}", sw.logs());
     s.close().await.unwrap();
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn robot_daemons_exit_0_when_the_world_ends_the_run() {
+    let _one = ONE_AT_A_TIME.lock().await;
+    // (the other tests' robots have --stay: they answer queries after the end)
+    let mut sw = Swarm::start_staying("two-robot-goals.toml", &["r1", "r2"], 50, true, false);
+    let s = sw.session().await;
+    succeeded(&s, &sw, Duration::from_secs(30)).await;
+    for id in ["r1", "r2"] {
+        let t = Instant::now();
+        let status = loop {
+            if let Some(st) = sw.robots.get_mut(id).unwrap().try_wait().unwrap() {
+                break st;
+            }
+            assert!(t.elapsed() < Duration::from_secs(10), "{id} still runs after the end of the run\n{}", sw.logs());
+            tokio::time::sleep(Duration::from_millis(20)).await;
+        };
+        assert!(status.success(), "{id} exited with {status}\n{}", sw.logs());
+    }
+    assert!(sw.logs().contains("the world ended the run (success"), "{}", sw.logs());
+    s.close().await.unwrap();
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn iibt_run_restarts_a_killed_robot_prints_where_ctl_finds_it_and_cleans_up() {
+    let _one = ONE_AT_A_TIME.lock().await;
+    let swarm = format!("restart{}", std::process::id());
+    let mut run = Command::new(bin())
+        .arg("run")
+        .arg(scenario("factory.toml"))
+        .args(["--port", "0", "--period-ms", "150", "--swarm", &swarm])
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    let r2_of = || -> Vec<i32> {
+        processes_with("--id r2 --tree iibt").into_iter().filter(|(_, c)| c.contains(&swarm)).map(|(p, _)| p).collect()
+    };
+    let up = std::time::Instant::now();
+    while r2_of().is_empty() && up.elapsed() < Duration::from_secs(30) && run.try_wait().unwrap().is_none() {
+        tokio::time::sleep(Duration::from_millis(50)).await;
+    }
+    tokio::time::sleep(Duration::from_millis(1500)).await;
+    let first = r2_of();
+    assert_eq!(first.len(), 1, "r2 is not running");
+    // SAFETY: kill(2) on a process of this test's own run
+    unsafe {
+        libc::kill(first[0], libc::SIGKILL);
+    }
+    let out = run.wait_with_output().unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(out.status.success(), "the run did not complete after the restart:\n{err}");
+    assert!(err.contains("the r2 daemon exited (signal: 9"), "{err}");
+    assert!(err.contains("the others wait for it; restarting it in 0.5 s"), "{err}");
+    assert!(err.contains("the r2 daemon restarted (pid"), "{err}");
+    assert!(!err.contains("error:"), "{err}");
+    // where ctl finds the swarm, and the logs folder, gone after a success
+    let line = err.lines().find(|l| l.starts_with("world on tcp/127.0.0.1:")).expect("the endpoint line");
+    let port: u16 = line["world on tcp/127.0.0.1:".len()..].split(',').next().unwrap().parse().unwrap();
+    assert!(line.contains(&format!("watch with: iibt ctl --port {port} --swarm {swarm} status")), "{line}");
+    let logs = line.split("logs in ").nth(1).unwrap().split(';').next().unwrap();
+    assert!(!std::path::Path::new(logs).exists(), "{logs} left behind after a success");
+    assert!(String::from_utf8_lossy(&out.stdout).starts_with("factory (seed 1): success"));
 }
 
 #[test]

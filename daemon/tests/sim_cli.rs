@@ -124,3 +124,144 @@ fn the_bus_can_lose_and_delay_from_the_command_line() {
     assert_eq!(bad.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&bad.stderr).contains("--drop is 2"));
 }
+
+/// A scenario file in a folder of its own, with `trees/` beside it holding
+/// copies of the shipped trees: for runs that must fail at load.
+fn write_scenario(dir: &std::path::Path, name: &str, text: &str) -> String {
+    std::fs::create_dir_all(dir.join("trees")).unwrap();
+    for tree in ["navigation-iibt.xml", "factory-iibt.xml"] {
+        let from = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../scenarios/trees").join(tree);
+        std::fs::copy(from, dir.join("trees").join(tree)).unwrap();
+    }
+    let path = dir.join(name);
+    std::fs::write(&path, text).unwrap();
+    path.display().to_string()
+}
+
+fn stderr(out: &Output) -> String {
+    String::from_utf8_lossy(&out.stderr).into_owned()
+}
+
+const TWO: &str = r#"name = "two"
+goals = [24, 26]
+[map]
+generate = { style = "empty", width = 7, height = 7 }
+[[robots]]
+id = "r1"
+start = 28
+charger = 27
+battery = { capacity = 100.0, drain = 1.0, low = 20.0, charge = 40.0 }
+[[robots]]
+id = "r2"
+start = 2
+[[events]]
+at_step = 2
+set_battery = { robot = "r1", level = 10.0 }
+[task]
+kind = "navigation"
+[trees]
+iibt = "trees/factory-iibt.xml"
+"#;
+
+#[test]
+fn what_the_trees_cannot_do_is_refused_before_the_run() {
+    let dir = std::env::temp_dir().join(format!("iibt-sim-load-{}", std::process::id()));
+    // the good one runs
+    let good = write_scenario(&dir, "good.toml", TWO);
+    assert_eq!(iibt(&["sim", &good]).status.code(), Some(0), "{}", stderr(&iibt(&["sim", &good])));
+    // a battery event for a tree without a battery branch
+    let no_branch = write_scenario(&dir, "nobranch.toml", &TWO.replace("factory-iibt.xml", "navigation-iibt.xml"));
+    let out = iibt(&["sim", &no_branch]);
+    assert_eq!(out.status.code(), Some(2), "{}", stderr(&out));
+    let err = stderr(&out);
+    assert!(err.contains("nobranch.toml: events[0].set_battery: r1's tree"), "{err}");
+    assert!(err.contains("no battery branch"), "{err}");
+    // an IIBT node naming a task the scenario does not have
+    let typo = dir.join("trees/typo.xml");
+    std::fs::write(
+        &typo,
+        "<root BTCPP_format=\"4\">\n<BehaviorTree ID=\"M\">\n  <IIBT task=\"navigat\"/>\n</BehaviorTree>\n</root>\n",
+    )
+    .unwrap();
+    let typo_s = write_scenario(
+        &dir,
+        "typo.toml",
+        &TWO.replace("factory-iibt.xml", "typo.xml")
+            .replace("[[events]]\nat_step = 2\nset_battery = { robot = \"r1\", level = 10.0 }\n", ""),
+    );
+    let out = iibt(&["sim", &typo_s]);
+    assert_eq!(out.status.code(), Some(2), "{}", stderr(&out));
+    let err = stderr(&out);
+    assert!(err.contains("typo.xml:3:1: <IIBT task=\"navigat\">"), "{err}");
+    assert!(err.contains("its tasks are \"navigate\""), "{err}");
+    assert_eq!(err.lines().count(), 1, "one line, not one per tick: {err}");
+    // a tree file that is not there names the scenario and its key
+    let missing = write_scenario(&dir, "missing.toml", &TWO.replace("factory-iibt.xml", "nope.xml"));
+    let out = iibt(&["sim", &missing]);
+    assert_eq!(out.status.code(), Some(2));
+    assert!(stderr(&out).contains("missing.toml: trees.iibt: cannot read"), "{}", stderr(&out));
+    // the scenario's own checks, through the command
+    let few = write_scenario(&dir, "few.toml", &TWO.replace("goals = [24, 26]", "goals = [24]"));
+    let out = iibt(&["sim", &few]);
+    assert_eq!(out.status.code(), Some(2));
+    assert!(stderr(&out).contains("few.toml:2:9: goals: has 1 cells for 2 robots"), "{}", stderr(&out));
+    for (bad, part) in [
+        ("goals = [24, \"p24\"]", "goals[1]: cell 24 is goals[0] already"),
+        ("goals = [-1, 26]", "goals[0]: -1 is negative"),
+        ("name = \"two\"\nmax_steps = 0", "max_steps: is 0"),
+    ] {
+        let what = if bad.starts_with("name") { "name = \"two\"" } else { "goals = [24, 26]" };
+        let f = write_scenario(&dir, "bad.toml", &TWO.replace(what, bad));
+        let out = iibt(&["run", &f, "--port", "0"]);
+        assert_eq!(out.status.code(), Some(2), "{bad}: {}", stderr(&out));
+        assert!(stderr(&out).contains(part), "{bad}: {}", stderr(&out));
+    }
+    std::fs::remove_dir_all(&dir).ok();
+}
+
+#[test]
+fn events_are_reported_at_the_step_the_file_names() {
+    let out = iibt(&["sim", &scenario("factory.toml"), "--json"]);
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    let at = |text: &str| {
+        v["events"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .find(|e| e["event"].as_str().unwrap().contains(text))
+            .map(|e| e["step"].clone())
+    };
+    // scenarios/factory.toml: at_step = 1 (p23), 11 (p31), 12 (r3's battery)
+    assert_eq!(at("obstacle added at p23"), Some(1.into()), "{}", v["events"]);
+    assert_eq!(at("obstacle added at p31"), Some(11.into()), "{}", v["events"]);
+    assert_eq!(at("r3's battery set to 15"), Some(12.into()), "{}", v["events"]);
+}
+
+#[test]
+fn negative_and_zero_values_get_our_message_not_a_flag_tip() {
+    for (args, part) in [
+        (vec!["sim", "--drop", "-0.1"], "--drop is -0.1, expected a probability in [0, 1]"),
+        (vec!["sim", "--gamma", "-1"], "--gamma is -1"),
+        (vec!["ctl", "battery", "r1", "-5", "--port", "1"], "battery level -5: expected a number >= 0"),
+        (vec!["run", "--period-ms", "0"], "--period-ms"),
+        (vec!["run", "--stall-timeout", "0"], "--stall-timeout"),
+        (vec!["robot", "--id", "r1", "--peer-timeout-ms", "0"], "--peer-timeout-ms"),
+    ] {
+        let out = iibt(&args);
+        assert_eq!(out.status.code(), Some(2), "{args:?}: {}", stderr(&out));
+        let err = stderr(&out);
+        assert!(err.contains(part), "{args:?}: {err}");
+        assert!(!err.contains("to pass '-"), "{args:?}: {err}");
+    }
+}
+
+#[test]
+fn robot_leaves_in_tree_run_say_they_need_a_robot() {
+    let f = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../scenarios/trees/factory-iibt.xml");
+    let out = iibt(&["tree", "run", f.to_str().unwrap(), "--ticks", "1"]);
+    let err = stderr(&out);
+    assert!(
+        err.contains("BatteryEnough needs a robot and its world (run the tree with iibt sim or iibt run)"),
+        "{err}"
+    );
+}

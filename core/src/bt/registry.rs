@@ -123,8 +123,8 @@ pub(crate) enum Maker<E> {
     Leaf(Box<dyn Fn() -> Box<dyn Leaf<E>>>),
     /// Known by name and ports only (a `<TreeNodesModel>` entry, or a node
     /// implemented elsewhere): enough to count, draw and list it; ticking
-    /// it fails with a logged reason.
-    Declared,
+    /// it fails with a logged reason: what it needs to run, if known.
+    Declared(Option<String>),
 }
 
 /// One registered node type.
@@ -333,12 +333,37 @@ impl<E> Registry<E> {
     /// an implementation in this program (to count, draw or list trees that
     /// use it). Does not replace an existing registration.
     pub fn declare(&mut self, id: &str, category: Category, ports: Vec<PortSpec>, description: &str) {
+        self.declare_with(id, category, ports, description, None);
+    }
+
+    /// Like [`Registry::declare`], for a node implemented elsewhere that
+    /// `needs` something this program lacks (`"a robot and its world: run
+    /// the tree with iibt sim"`): ticking it says so.
+    pub fn declare_needing(
+        &mut self,
+        id: &str,
+        category: Category,
+        ports: Vec<PortSpec>,
+        description: &str,
+        needs: &str,
+    ) {
+        self.declare_with(id, category, ports, description, Some(needs.to_string()));
+    }
+
+    fn declare_with(
+        &mut self,
+        id: &str,
+        category: Category,
+        ports: Vec<PortSpec>,
+        description: &str,
+        needs: Option<String>,
+    ) {
         self.types.entry(id.to_string()).or_insert_with(|| Registration {
             id: id.to_string(),
             category,
             ports,
             description: description.to_string(),
-            maker: Maker::Declared,
+            maker: Maker::Declared(needs),
         });
     }
 

@@ -61,6 +61,7 @@ pub(crate) struct Slot<E> {
     pub(crate) status: Status,
     pub(crate) state: NodeState,
     pub(crate) path: String,
+    pub(crate) file: std::rc::Rc<str>,
     pub(crate) line: u32,
 }
 
@@ -104,6 +105,8 @@ pub struct NodeInfo<'a> {
     pub status: Status,
     /// Path from the root, `/`-separated, SubTrees included.
     pub path: &'a str,
+    /// Its XML file (as the caller or the include named it).
+    pub file: &'a str,
     /// Line in its XML file.
     pub line: u32,
 }
@@ -203,8 +206,18 @@ impl<E> Tree<E> {
             children: &s.children,
             status: s.status,
             path: &s.path,
+            file: &s.file,
             line: s.line,
         }
+    }
+
+    /// The text a port of node `id` is given in the XML when it is a
+    /// literal, not a blackboard key (`task` of `<IIBT task="navigate"/>`).
+    pub fn literal_port(&self, id: NodeId, port: &str) -> Option<&str> {
+        self.nodes[id].ports.iter().find(|(name, _)| name == port).and_then(|(_, b)| match b {
+            crate::bt::ports::Binding::Literal(text, _) => Some(text.as_str()),
+            crate::bt::ports::Binding::Key(_) => None,
+        })
     }
 
     /// The blackboards (board [`Blackboards::ROOT`] is the tree's own).

@@ -326,12 +326,16 @@ fn elem(node: &roxmltree::Node, pos_of: &dyn Fn(usize) -> Pos, depth: usize) -> 
     Ok(Elem { tag, type_id, attrs, children, pos })
 }
 
-/// The leaf of a type that is declared but not implemented here.
-struct Unimplemented(String);
+/// The leaf of a type that is declared but not implemented here, and what
+/// it needs to run, if known.
+struct Unimplemented(String, Option<String>);
 
 impl<E> super::leaf::Leaf<E> for Unimplemented {
     fn tick(&mut self, ctx: &mut super::leaf::LeafCtx<'_, E>) -> Status {
-        ctx.log(format!("{} is declared but not implemented in this program", self.0));
+        match &self.1 {
+            Some(needs) => ctx.log(format!("{} needs {needs}; here it returns FAILURE", self.0)),
+            None => ctx.log(format!("{} is declared but not implemented in this program", self.0)),
+        }
         Status::Failure
     }
 }
@@ -415,7 +419,7 @@ impl<E> Builder<'_, E> {
         }
         let builtin = match &reg.maker {
             Maker::Builtin(b) => Some(*b),
-            Maker::Leaf(_) | Maker::Declared => None,
+            Maker::Leaf(_) | Maker::Declared(_) => None,
         };
         for (attr, _) in &e.attrs {
             if is_reserved(attr) || attr.starts_with('_') {
@@ -490,7 +494,7 @@ impl<E> Builder<'_, E> {
         let kind = match &reg.maker {
             Maker::Builtin(b) => Kind::Builtin(*b),
             Maker::Leaf(make) => Kind::Leaf(make()),
-            Maker::Declared => Kind::Leaf(Box::new(Unimplemented(e.type_id.clone()))),
+            Maker::Declared(needs) => Kind::Leaf(Box::new(Unimplemented(e.type_id.clone(), needs.clone()))),
         };
         let id = self.nodes.len();
         self.nodes.push(Slot {
@@ -507,6 +511,7 @@ impl<E> Builder<'_, E> {
             status: Status::Idle,
             state: NodeState::default(),
             path: path.clone(),
+            file: e.pos.file.clone(),
             line: e.pos.line,
         });
         let child_prefix = format!("{path}/");
@@ -590,6 +595,7 @@ impl<E> Builder<'_, E> {
             status: Status::Idle,
             state: NodeState::default(),
             path: path.clone(),
+            file: e.pos.file.clone(),
             line: e.pos.line,
         });
         self.stack.push(tree_id.clone());

@@ -89,6 +89,33 @@ pub struct ModelFile {
     pub decision: Decision,
 }
 
+/// What each part of a model file is, for errors (docs/MODEL_FILE.md).
+const FORMS: &[(&str, &str)] = &[
+    ("FileModel", "a model: a JSON object with \"factors\", \"modalities\" and \"policies\" (docs/MODEL_FILE.md)"),
+    ("FileFactor", "a factor: an object with \"name\", \"states\" and \"B\""),
+    ("FileModality", "a modality: an object with \"name\", \"factors\" and \"A\""),
+    ("FilePolicy", "a policy: an object with \"steps\""),
+    ("Tensor", "a tensor: an object with \"shape\" and \"data\""),
+];
+
+/// The first place where a model file has something else than an object
+/// where an object belongs, as an error naming its path and form.
+fn not_an_object(v: &serde_json::Value) -> Option<Error> {
+    let form = |name: &str| FORMS.iter().find(|(n, _)| *n == name).map_or("an object", |(_, w)| w);
+    let bad = |path: String, name: &str| Some(Error::new(ErrorKind::Schema, path, format!("expected {}", form(name))));
+    let list = |key: &str, name: &str| -> Option<Error> {
+        let items = v.get(key)?.as_array()?;
+        let (i, _) = items.iter().enumerate().find(|(_, x)| !x.is_object())?;
+        bad(format!("{key}[{i}]"), name)
+    };
+    if !v.is_object() {
+        return bad(String::new(), "FileModel");
+    }
+    list("factors", "FileFactor")
+        .or_else(|| list("modalities", "FileModality"))
+        .or_else(|| list("policies", "FilePolicy"))
+}
+
 fn json_error(e: serde_path_to_error::Error<serde_json::Error>) -> Error {
     let path = e.path().to_string();
     let inner = e.into_inner();
@@ -98,14 +125,22 @@ fn json_error(e: serde_path_to_error::Error<serde_json::Error>) -> Error {
     };
     // serde_json appends " at line L column C"; keep it, it locates the value.
     let path = if path == "." { String::new() } else { path };
-    Error::new(kind, path, inner.to_string())
+    Error::new(kind, path, crate::serde_text::plain(&inner.to_string(), FORMS))
 }
 
 impl ModelFile {
     /// Parses and validates a model file's text.
     pub fn parse(text: &str, normalize: Normalize) -> Result<ModelFile, Error> {
         let de = &mut serde_json::Deserializer::from_str(text);
-        let file: FileModel = serde_path_to_error::deserialize(de).map_err(json_error)?;
+        let file: FileModel = serde_path_to_error::deserialize(de).map_err(|e| {
+            let e = json_error(e);
+            // serde reads an array where an object belongs as the fields in
+            // order and complains about the first: name the object instead
+            match serde_json::from_str::<serde_json::Value>(text) {
+                Ok(v) if e.kind() == ErrorKind::Schema => not_an_object(&v).unwrap_or(e),
+                _ => e,
+            }
+        })?;
         let factors = file
             .factors
             .iter()

@@ -90,5 +90,11 @@ pub fn register<E: IibtEnv + 'static>(registry: &mut Registry<E>) {
 /// Declares the IIBT node (name and ports, no implementation): for tools
 /// that count, draw or list trees without running them.
 pub fn declare<E>(registry: &mut Registry<E>) {
-    registry.declare(NODE_ID, Category::Action, ports(), DESCRIPTION);
+    registry.declare_needing(
+        NODE_ID,
+        Category::Action,
+        ports(),
+        DESCRIPTION,
+        "a robot's task models (run the tree with iibt sim or iibt run; iibt infer scores one decision)",
+    );
 }

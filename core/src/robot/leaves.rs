@@ -57,7 +57,13 @@ fn specs() -> Vec<(&'static str, Category, Vec<PortSpec>, &'static str)> {
 /// Declares the leaves (for tools that count or draw trees).
 pub fn declare<E>(registry: &mut Registry<E>) {
     for (id, cat, ports, desc) in specs() {
-        registry.declare(id, cat, ports, desc);
+        registry.declare_needing(
+            id,
+            cat,
+            ports,
+            desc,
+            "a robot and its world (run the tree with iibt sim or iibt run)",
+        );
     }
 }
 

@@ -149,6 +149,15 @@ impl Manip {
         }
     }
 
+    /// The names of the tasks [`Manip::task`] gives this robot's role.
+    pub fn task_names(&self) -> &'static [&'static str] {
+        if self.role == 0 {
+            &["hold", "place"]
+        } else {
+            &["hold", "deliver"]
+        }
+    }
+
     /// The task named `name`, with this robot's goal observed or not.
     pub fn task(&self, name: &str, done: bool, gamma: f64, efe: Efe) -> Option<TaskModel> {
         let me = self.role;

@@ -140,6 +140,52 @@ pub fn registry() -> Registry<RobotEnv> {
     registry
 }
 
+/// What the scenario and the tree ask of each other that they cannot
+/// give, found before the run plays out: an `<IIBT task="...">` that names
+/// no task model of the scenario's kind (Algorithm 1 line 3 would fail at
+/// every tick), and a `set_battery` event for a robot whose tree has no
+/// battery branch (no `BatteryEnough`: section 6.1's drop would go
+/// unnoticed).
+fn check_tree(tree: &Tree<RobotEnv>, scenario: &Scenario, index: usize, tasks: &[&str]) -> Result<(), SetupError> {
+    let nodes = (0..tree.len()).map(|id| (id, tree.node(id)));
+    let mut battery_branch = false;
+    for (id, node) in nodes {
+        battery_branch |= node.type_id == "BatteryEnough";
+        if node.type_id != node::NODE_ID {
+            continue;
+        }
+        if let Some(task) = tree.literal_port(id, "task").filter(|t| !tasks.contains(t)) {
+            let kind = match scenario.task {
+                TaskKind::Navigation => "a navigation",
+                TaskKind::Manipulation { .. } => "this manipulation",
+            };
+            return Err(SetupError::Tree(LoadError {
+                file: node.file.to_string(),
+                line: node.line,
+                column: 1,
+                message: format!(
+                    "<{} task={task:?}>: {kind} scenario has no task model {task:?} for {}; its tasks are {}",
+                    node::NODE_ID,
+                    scenario.robots[index].id,
+                    tasks.iter().map(|t| format!("{t:?}")).collect::<Vec<_>>().join(", ")
+                ),
+            }));
+        }
+    }
+    let drop =
+        scenario.events.iter().position(|(_, e)| matches!(e, crate::world::Event::SetBattery(r, _) if *r == index));
+    if let (Some(k), false) = (drop, battery_branch) {
+        let id = &scenario.robots[index].id;
+        let file = tree.node(tree.root()).file;
+        return Err(SetupError::Scenario(format!(
+            "events[{k}].set_battery: {id}'s tree ({file}) has no battery branch (no BatteryEnough condition), \
+             so the drop would go unnoticed; give {id} a tree with one (scenarios/trees/factory-iibt.xml) or \
+             remove the event"
+        )));
+    }
+    Ok(())
+}
+
 /// One robot: its tree and its environment.
 pub struct Robot {
     tree: Tree<RobotEnv>,
@@ -154,13 +200,17 @@ pub enum SetupError {
     Tree(LoadError),
     /// The robot is not in the scenario, or its model could not be built.
     Model(String),
+    /// The scenario asks of the robot's tree what the tree cannot do (a
+    /// battery event for a tree without a battery branch); the message
+    /// names the scenario's key, the caller the scenario's file.
+    Scenario(String),
 }
 
 impl std::fmt::Display for SetupError {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         match self {
             SetupError::Tree(e) => write!(f, "{e}"),
-            SetupError::Model(e) => f.write_str(e),
+            SetupError::Model(e) | SetupError::Scenario(e) => f.write_str(e),
         }
     }
 }
@@ -232,6 +282,11 @@ impl Robot {
             .collect();
         let own_tree = forest.tree_ids().contains(&me.id.as_str()).then_some(me.id.as_str());
         let tree = forest.instantiate(&registry(), own_tree).map_err(SetupError::Tree)?;
+        let tasks: &[&str] = match &manip {
+            Some(m) => m.task_names(),
+            None => &[navigate::TASK],
+        };
+        check_tree(&tree, scenario, index, tasks)?;
         let waypoint_prefs = world_index.iter().map(|&j| scenario.robots[j].waypoints.clone()).collect();
         let env = RobotEnv {
             id: me.id.clone(),

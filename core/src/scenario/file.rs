@@ -44,11 +44,80 @@ impl fmt::Display for ScenarioError {
 
 impl std::error::Error for ScenarioError {}
 
-#[derive(Deserialize)]
-#[serde(untagged)]
+/// A cell as written: `24`, `"p24"` or `[x, y]`.
 enum CellFile {
     Index(u64),
     Xy([u64; 2]),
+}
+
+/// What each table of a scenario file is, for errors (docs/SCENARIO_FILE.md).
+const FORMS: &[(&str, &str)] = &[
+    ("File", "a scenario (docs/SCENARIO_FILE.md)"),
+    ("MapFile", "a [map] table with one of rows, file or generate"),
+    ("GenerateFile", "a table { style, width, height, density, room, seed }"),
+    ("SensorsFile", "a table { own, peer }"),
+    ("RobotFile", "a [[robots]] table { id, start, charger, battery, waypoints }"),
+    ("BatteryFile", "a table { capacity, level, drain, low, charge }"),
+    ("WaypointFile", "a table { cell, preference }"),
+    ("ObjectFile", "an [[objects]] table { name, at }"),
+    ("EventFile", "an [[events]] table with at_step or when and one event"),
+    ("RobotLevel", "a table { robot, level }"),
+    ("RobotCell", "a table { robot, cell }"),
+    ("ObjectCell", "a table { object, cell }"),
+    ("PlannerFile", "a [planner] table { k, max_delay, horizon }"),
+    ("InferenceFile", "an [inference] table { gamma, efe }"),
+    ("TaskFile", "a [task] table { kind, rendezvous }"),
+    ("BusFile", "a [bus] table { delay_steps, drop, partitions }"),
+    ("PartitionFile", "a table { from_step, until_step, groups }"),
+    ("Trees", "a [trees] table { iibt, traditional }"),
+];
+
+/// The forms a cell may take, for every error about one.
+const CELL_FORMS: &str = "a cell: an index such as 24, \"p24\", or [x, y]";
+
+impl CellFile {
+    /// Reads `"p24"` (or `"24"`).
+    fn from_name(name: &str) -> Option<CellFile> {
+        let digits = name.strip_prefix('p').unwrap_or(name);
+        if digits.is_empty() || !digits.bytes().all(|b| b.is_ascii_digit()) {
+            return None;
+        }
+        digits.parse().ok().map(CellFile::Index)
+    }
+}
+
+impl<'de> Deserialize<'de> for CellFile {
+    fn deserialize<D: serde::Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        struct Visitor;
+        impl<'de> serde::de::Visitor<'de> for Visitor {
+            type Value = CellFile;
+            fn expecting(&self, f: &mut fmt::Formatter) -> fmt::Result {
+                f.write_str(CELL_FORMS)
+            }
+            fn visit_u64<E: serde::de::Error>(self, v: u64) -> Result<CellFile, E> {
+                Ok(CellFile::Index(v))
+            }
+            fn visit_i64<E: serde::de::Error>(self, v: i64) -> Result<CellFile, E> {
+                u64::try_from(v)
+                    .map(CellFile::Index)
+                    .map_err(|_| E::custom(format!("{v} is negative, expected {CELL_FORMS}")))
+            }
+            fn visit_str<E: serde::de::Error>(self, v: &str) -> Result<CellFile, E> {
+                CellFile::from_name(v).ok_or_else(|| E::custom(format!("{v:?} is not {CELL_FORMS}")))
+            }
+            fn visit_seq<A: serde::de::SeqAccess<'de>>(self, mut seq: A) -> Result<CellFile, A::Error> {
+                let bad =
+                    || serde::de::Error::custom(format!("expected [x, y] with two whole numbers >= 0 ({CELL_FORMS})"));
+                let x: u64 = seq.next_element().map_err(|_| bad())?.ok_or_else(bad)?;
+                let y: u64 = seq.next_element().map_err(|_| bad())?.ok_or_else(bad)?;
+                if seq.next_element::<toml::Value>()?.is_some() {
+                    return Err(bad());
+                }
+                Ok(CellFile::Xy([x, y]))
+            }
+        }
+        d.deserialize_any(Visitor)
+    }
 }
 
 type Cell = Spanned<CellFile>;
@@ -61,10 +130,8 @@ struct File {
     description: String,
     #[serde(default)]
     seed: u64,
-    #[serde(default = "default_max_steps")]
-    max_steps: u64,
-    #[serde(default = "default_tick_ms")]
-    tick_ms: u64,
+    max_steps: Option<Spanned<u64>>,
+    tick_ms: Option<Spanned<u64>>,
     map: Spanned<MapFile>,
     #[serde(default)]
     sensors: Option<Spanned<SensorsFile>>,
@@ -83,13 +150,10 @@ struct File {
     bus: Option<Spanned<BusFile>>,
 }
 
-fn default_max_steps() -> u64 {
-    100
-}
-
-fn default_tick_ms() -> u64 {
-    100
-}
+/// Steps before a run gives up, when the file does not say.
+const DEFAULT_MAX_STEPS: u64 = 100;
+/// Milliseconds per step, when the file does not say.
+const DEFAULT_TICK_MS: u64 = 100;
 
 #[derive(Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -169,7 +233,7 @@ struct ObjectFile {
 #[serde(deny_unknown_fields)]
 struct EventFile {
     at_step: Option<u64>,
-    when: Option<toml::Table>,
+    when: Option<std::collections::BTreeMap<String, Cell>>,
     add_obstacle: Option<Cell>,
     remove_obstacle: Option<Cell>,
     set_battery: Option<RobotLevel>,
@@ -287,7 +351,8 @@ impl RobotSpec {
 /// When a timeline event happens.
 #[derive(Clone, Debug, PartialEq, Eq)]
 pub enum Trigger {
-    /// Before this step.
+    /// Once this many world steps are done, before the robots decide at
+    /// this step (0: at the start).
     AtStep(u64),
     /// Once every named robot (by index) stands on its cell.
     When(Vec<(usize, usize)>),
@@ -378,7 +443,18 @@ impl Ctx<'_> {
         ScenarioError { file: self.file.to_string(), line, column, key: key.into(), message: message.into() }
     }
 
+    /// A free cell of the map.
     fn cell(&self, grid: &Grid, c: &Cell, key: &str) -> Result<usize, ScenarioError> {
+        let p = self.on_grid(grid, c, key)?;
+        if !grid.is_free(p) {
+            let (x, y) = grid.coords(p);
+            return Err(self.at(c.span(), key, format!("cell {p} ({x}, {y}) is blocked on the map")));
+        }
+        Ok(p)
+    }
+
+    /// A cell of the map, free or not.
+    fn on_grid(&self, grid: &Grid, c: &Cell, key: &str) -> Result<usize, ScenarioError> {
         let p = match c.get_ref() {
             CellFile::Index(p) => *p as usize,
             CellFile::Xy([x, y]) => {
@@ -403,10 +479,6 @@ impl Ctx<'_> {
                     grid.cells() - 1
                 ),
             ));
-        }
-        if !grid.is_free(p) {
-            let (x, y) = grid.coords(p);
-            return Err(self.at(c.span(), key, format!("cell {p} ({x}, {y}) is blocked on the map")));
         }
         Ok(p)
     }
@@ -451,8 +523,16 @@ impl Scenario {
             let key = e.path().to_string().replace(".$__serde_spanned_private_value", "");
             let key = if key == "." { String::new() } else { key };
             let inner = e.into_inner();
-            cx.at(inner.span().unwrap_or(0..0), key, inner.message().to_string())
+            cx.at(inner.span().unwrap_or(0..0), key, crate::serde_text::plain(inner.message(), FORMS))
         })?;
+
+        let at_least_one = |v: &Option<Spanned<u64>>, key: &str, default: u64, what: &str| match v {
+            None => Ok(default),
+            Some(s) if *s.get_ref() >= 1 => Ok(*s.get_ref()),
+            Some(s) => Err(cx.at(s.span(), key, format!("is 0, expected {what} (at least 1; default {default})"))),
+        };
+        let max_steps = at_least_one(&f.max_steps, "max_steps", DEFAULT_MAX_STEPS, "the steps a run may take")?;
+        let tick_ms = at_least_one(&f.tick_ms, "tick_ms", DEFAULT_TICK_MS, "the milliseconds of a step")?;
 
         let map = f.map.get_ref();
         let grid = match (&map.rows, &map.file, &map.generate) {
@@ -518,6 +598,12 @@ impl Scenario {
             .collect::<Result<Vec<_>, _>>()?;
         if goals.is_empty() {
             return Err(cx.at(f.goals.span(), "goals", "is empty, expected one or more goal cells"));
+        }
+        for (i, g) in goals.iter().enumerate() {
+            if let Some(first) = goals[..i].iter().position(|x| x == g) {
+                let span = f.goals.get_ref()[i].span();
+                return Err(cx.at(span, format!("goals[{i}]"), format!("cell {g} is goals[{first}] already")));
+            }
         }
 
         let mut robots = Vec::new();
@@ -605,15 +691,7 @@ impl Scenario {
                         let Some(r) = robot_index(robot) else {
                             return Err(cx.at(e.span(), format!("{key}.when.{robot}"), format!("no robot {robot:?}")));
                         };
-                        let cell = v.as_integer().and_then(|c| usize::try_from(c).ok()).filter(|&c| grid.is_free(c));
-                        let Some(cell) = cell else {
-                            return Err(cx.at(
-                                e.span(),
-                                format!("{key}.when.{robot}"),
-                                format!("{v} is not a free cell of the map"),
-                            ));
-                        };
-                        conds.push((r, cell));
+                        conds.push((r, cx.cell(&grid, v, &format!("{key}.when.{robot}"))?));
                     }
                     if conds.is_empty() {
                         return Err(cx.at(e.span(), format!("{key}.when"), "is empty, expected robot = cell pairs"));
@@ -628,23 +706,36 @@ impl Scenario {
             };
             let mut what = Vec::new();
             if let Some(c) = &ev.add_obstacle {
-                what.push(Event::AddObstacle(cx.cell(&grid, c, &format!("{key}.add_obstacle"))?));
+                let cell = cx.cell(&grid, c, &format!("{key}.add_obstacle"))?;
+                if let Some(r) = robots.iter().find(|r| r.start == cell) {
+                    return Err(cx.at(
+                        c.span(),
+                        format!("{key}.add_obstacle"),
+                        format!("cell {cell} is {}'s start: a timeline obstacle may not be put where a robot starts (it may still stand there)", r.id),
+                    ));
+                }
+                what.push(Event::AddObstacle(cell));
             }
             if let Some(c) = &ev.remove_obstacle {
-                what.push(Event::RemoveObstacle(cx.cell(&grid, c, &format!("{key}.remove_obstacle")).or_else(
-                    |_| {
-                        // removing an obstacle of the map itself is allowed: only the range matters
-                        match c.get_ref() {
-                            CellFile::Index(p) if (*p as usize) < grid.cells() => Ok(*p as usize),
-                            _ => Err(cx.at(c.span(), format!("{key}.remove_obstacle"), "is outside the grid")),
-                        }
-                    },
-                )?));
+                // removing an obstacle of the map itself is allowed: only the range matters
+                what.push(Event::RemoveObstacle(cx.on_grid(&grid, c, &format!("{key}.remove_obstacle"))?));
             }
             if let Some(b) = &ev.set_battery {
                 let r = robot_of(&b.robot, "set_battery")?;
-                if !b.level.is_finite() || b.level < 0.0 {
-                    return Err(cx.at(e.span(), format!("{key}.set_battery.level"), "expected a number >= 0"));
+                if robots[r].charger.is_none() {
+                    return Err(cx.at(
+                        e.span(),
+                        format!("{key}.set_battery.robot"),
+                        format!("{} has no charger: a low battery has nowhere to charge", b.robot),
+                    ));
+                }
+                let capacity = robots[r].battery.capacity;
+                if !b.level.is_finite() || b.level < 0.0 || b.level > capacity {
+                    return Err(cx.at(
+                        e.span(),
+                        format!("{key}.set_battery.level"),
+                        format!("is {}, expected 0 to {capacity} ({}'s battery capacity)", b.level, b.robot),
+                    ));
                 }
                 what.push(Event::SetBattery(r, b.level));
             }
@@ -694,6 +785,17 @@ impl Scenario {
         };
         let task_file = f.task.get_ref();
         let task = match task_file.kind.as_str() {
+            "navigation" if goals.len() < robots.len() => {
+                return Err(cx.at(
+                    f.goals.span(),
+                    "goals",
+                    format!(
+                        "has {} cells for {} robots: navigation needs a different goal for every robot",
+                        goals.len(),
+                        robots.len()
+                    ),
+                ))
+            }
             "navigation" => TaskKind::Navigation,
             "manipulation" => {
                 let Some(c) = &task_file.rendezvous else {
@@ -766,8 +868,8 @@ impl Scenario {
             name: f.name,
             description: f.description,
             seed: f.seed,
-            max_steps: f.max_steps,
-            tick_ms: f.tick_ms,
+            max_steps,
+            tick_ms,
             grid,
             sensors,
             goals,

@@ -47,11 +47,12 @@ pub(super) fn page(scenario: &Scenario, r: &SimResult, q_names: &[String]) -> St
         "<h2>Summary</h2>\n<table><tr><th>result</th><td class=\"{class}\">{verdict}</td></tr>\
          <tr><th>seed</th><td>{}</td></tr><tr><th>makespan</th><td>{} steps</td></tr>\
          <tr><th>violations</th><td>{}</td></tr><tr><th>decisions</th><td>{}</td></tr>\
-         <tr><th>messages</th><td>{}</td></tr></table>\n",
+         <tr><th>replans</th><td>{}</td></tr><tr><th>messages</th><td>{}</td></tr></table>\n",
         scenario.seed,
         r.makespan,
         r.violations,
         r.decisions.len(),
+        crate::sim::replans(r),
         r.messages
     );
     h.push_str("<h2>Robots</h2>\n<table><tr><th>robot</th><th>goal</th><th>steps</th><th>path</th></tr>\n");

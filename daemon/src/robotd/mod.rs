@@ -15,7 +15,7 @@ use std::process::ExitCode;
 use std::time::Duration;
 
 use anyhow::{anyhow, Result};
-use iibt::robot::{Robot, SetupError};
+use iibt::robot::Robot;
 use iibt_proto::keys::{self, RobotTopic};
 use iibt_proto::messages as wire;
 use tokio::time::Instant;
@@ -23,7 +23,7 @@ use zenoh::qos::CongestionControl;
 use zenoh::sample::SampleKind;
 
 use crate::error::BadInput;
-use crate::load::{load, TreeKind};
+use crate::load::{load, setup_error, TreeKind};
 use crate::net::{self, Incoming, Mode, Outgoing, ZenohArgs};
 use driver::{Driver, Outputs};
 
@@ -41,8 +41,12 @@ pub struct Args {
     tree: TreeKind,
     /// How long to wait for a silent peer's report of a step before
     /// ticking without it (milliseconds).
-    #[arg(long, default_value_t = 1000, value_name = "MS")]
+    #[arg(long, default_value_t = 1000, value_name = "MS", value_parser = clap::value_parser!(u64).range(1..))]
     peer_timeout_ms: u64,
+    /// Keep serving after the world announced the end of the run (by
+    /// default the daemon then exits 0).
+    #[arg(long)]
+    stay: bool,
     #[command(flatten)]
     zenoh: ZenohArgs,
 }
@@ -65,11 +69,7 @@ pub fn run(args: &Args) -> Result<ExitCode> {
     if !keys::is_valid_chunk(&args.id) {
         return Err(BadInput(format!("--id {:?}: expected a name without / * $ ? #", args.id)).into());
     }
-    let robot = match Robot::new(&scenario, index, &loaded.forest) {
-        Ok(r) => r,
-        Err(SetupError::Tree(e)) => return Err(BadInput(e.to_string()).into()),
-        Err(SetupError::Model(e)) => return Err(anyhow!("{}: {e}", loaded.name)),
-    };
+    let robot = Robot::new(&scenario, index, &loaded.forest).map_err(|e| setup_error(&loaded.name, e))?;
     let ids = scenario.robots.iter().map(|r| r.id.clone()).collect();
     let driver = Driver::new(robot, ids, scenario.grid.cells(), scenario.tick_ms);
     // the config is checked before anything starts
@@ -116,6 +116,7 @@ async fn serve(args: &Args, mut driver: Driver) -> Result<()> {
     let summaries = session.declare_subscriber(keys::robot(swarm, "*", RobotTopic::Summary)).await.map_err(z)?;
     let alive = session.liveliness().declare_subscriber(keys::alive_all(swarm)).history(true).await.map_err(z)?;
     let world = session.liveliness().declare_subscriber(keys::world_alive(swarm)).history(true).await.map_err(z)?;
+    let steps = session.declare_subscriber(keys::world(swarm, "step")).await.map_err(z)?;
     let state_key = keys::robot(swarm, &id, RobotTopic::State);
     let queries = session.declare_queryable(&state_key).await.map_err(z)?;
     // lockstep messages are not to be dropped under congestion: nothing
@@ -137,7 +138,10 @@ async fn serve(args: &Args, mut driver: Driver) -> Result<()> {
         .await
         .map_err(z)?;
     let token = session.liveliness().declare_token(keys::alive(swarm, &id)).await.map_err(z)?;
-    tracing::info!("robot {id} up in swarm {swarm}");
+    tracing::info!(
+        "robot {id} up in swarm {swarm}; waiting for the world (iibt world) on {}",
+        keys::world_alive(swarm)
+    );
 
     let alive_prefix = format!("iibt/{swarm}/alive/");
     let timeout = Duration::from_millis(args.peer_timeout_ms.max(1));
@@ -189,8 +193,37 @@ async fn serve(args: &Args, mut driver: Driver) -> Result<()> {
             s = world.recv_async() => {
                 let Ok(s) = s else { break };
                 let up = s.kind() == SampleKind::Put;
-                tracing::info!("{id}: the world {}", if up { "is up" } else { "is gone: holding" });
+                if up {
+                    tracing::info!("{id}: the world is up");
+                } else {
+                    tracing::warn!(
+                        "{id}: the world is gone: holding in place, waiting for a world on {} \
+                         (a world restarted with its --state file carries on the run)",
+                        keys::world_alive(swarm)
+                    );
+                }
                 driver.on_world_alive(up);
+                Outputs::default()
+            }
+            s = steps.recv_async() => {
+                let Ok(s) = s else { break };
+                let key = s.key_expr().as_str().to_string();
+                match incoming.open::<wire::Step>(&key, &s.payload().to_bytes()) {
+                    Some(e) if e.sender != "world" => {
+                        incoming.drop_message(&key, &format!("a step from {:?}, not the world", e.sender));
+                    }
+                    Some(e) => {
+                        if let Some(f) = e.body.finished {
+                            let how = if f.success { "success" } else { "failed" };
+                            let (m, then) = (f.makespan, if args.stay { "staying (--stay)" } else { "exiting" });
+                            tracing::info!("{id}: the world ended the run ({how}, makespan {m}); {then}");
+                            if !args.stay {
+                                break;
+                            }
+                        }
+                    }
+                    None => {}
+                }
                 Outputs::default()
             }
             q = queries.recv_async() => {

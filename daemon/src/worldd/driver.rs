@@ -336,10 +336,12 @@ impl Driver {
                 Event::RemoveObstacle(p)
             }
             wire::Command::SetBattery { robot: id, level } => {
-                if !level.is_finite() || *level < 0.0 {
-                    return Err(format!("battery level {level}: expected a number >= 0"));
+                let i = robot(id)?;
+                let capacity = self.world.robots()[i].battery.capacity;
+                if !level.is_finite() || *level < 0.0 || *level > capacity {
+                    return Err(format!("battery level {level}: expected 0 to {capacity} ({id}'s capacity)"));
                 }
-                Event::SetBattery(robot(id)?, *level)
+                Event::SetBattery(i, *level)
             }
             wire::Command::AddWaypoint { robot: id, cell: p } => {
                 let p = cell(*p)?;
@@ -423,6 +425,8 @@ mod tests {
         assert!(w.on_command(wire::Command::RemoveObstacle(5)).unwrap_err().contains("no obstacle"));
         let e = w.on_command(wire::Command::SetBattery { robot: "r9".into(), level: 1.0 });
         assert!(e.unwrap_err().contains("no robot \"r9\""));
+        let e = w.on_command(wire::Command::SetBattery { robot: "r2".into(), level: 1000.0 });
+        assert_eq!(e.unwrap_err(), "battery level 1000: expected 0 to 100 (r2's capacity)");
         let ok = w.on_command(wire::Command::AddObstacle(48)).unwrap();
         assert_eq!(ok[0].text, "obstacle added at p48");
         let low = w.on_command(wire::Command::SetBattery { robot: "r2".into(), level: 5.0 }).unwrap();

@@ -39,11 +39,11 @@ pub struct Args {
     seed: Option<u64>,
     /// Shortest time between two steps, milliseconds (default: the
     /// scenario's `tick_ms`).
-    #[arg(long, value_name = "MS")]
+    #[arg(long, value_name = "MS", value_parser = clap::value_parser!(u64).range(1..))]
     period_ms: Option<u64>,
     /// How long to wait for an alive robot's action request before
     /// stepping without it, milliseconds.
-    #[arg(long, default_value_t = 3000, value_name = "MS")]
+    #[arg(long, default_value_t = 3000, value_name = "MS", value_parser = clap::value_parser!(u64).range(1..))]
     action_timeout_ms: u64,
     /// Keep the world's state in this file (JSON, rewritten each step) and
     /// carry on from it when the file exists.
@@ -51,7 +51,7 @@ pub struct Args {
     state: Option<PathBuf>,
     /// After carrying on from `--state`: how long to wait for every robot
     /// to be back before stepping without the missing ones, milliseconds.
-    #[arg(long, default_value_t = 5000, value_name = "MS")]
+    #[arg(long, default_value_t = 5000, value_name = "MS", value_parser = clap::value_parser!(u64).range(1..))]
     rejoin_timeout_ms: u64,
     #[command(flatten)]
     zenoh: ZenohArgs,

@@ -46,6 +46,9 @@ pub struct Swarm {
     pub robots: BTreeMap<String, Child>,
     /// Robots link to each other too (else only to the world, a router).
     pub mesh: bool,
+    /// Robots keep serving after the end of the run (`--stay`), so that
+    /// the tests can query them then; on by default.
+    pub stay: bool,
     restarts: u32,
 }
 
@@ -58,6 +61,12 @@ impl Swarm {
     /// Like [`Swarm::start`]; without `mesh` every robot links to the world
     /// only.
     pub fn start_with(scenario_file: &str, ids: &[&str], period_ms: u64, mesh: bool) -> Swarm {
+        Swarm::start_staying(scenario_file, ids, period_ms, mesh, true)
+    }
+
+    /// Like [`Swarm::start_with`]; without `stay` the robots exit when the
+    /// world ends the run.
+    pub fn start_staying(scenario_file: &str, ids: &[&str], period_ms: u64, mesh: bool, stay: bool) -> Swarm {
         let n = NEXT.fetch_add(1, Ordering::Relaxed);
         let name = format!("test{}x{n}", std::process::id());
         let dir = std::env::temp_dir().join(format!("iibt-{name}"));
@@ -73,6 +82,7 @@ impl Swarm {
             world: None,
             robots: BTreeMap::new(),
             mesh,
+            stay,
             restarts: 0,
         };
         s.start_world();
@@ -114,6 +124,9 @@ impl Swarm {
             .args(["--id", id, "--swarm", &self.name])
             .args(["--listen", &format!("tcp/127.0.0.1:{}", self.robot_ports[id])])
             .args(["--connect", &self.world_endpoint()]);
+        if self.stay {
+            cmd.arg("--stay");
+        }
         for (other, port) in &self.robot_ports {
             if self.mesh && other.as_str() < id {
                 cmd.args(["--connect", &format!("tcp/127.0.0.1:{port}")]);

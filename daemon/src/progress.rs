@@ -1,0 +1,59 @@
+//! The progress line of `iibt sim` and `iibt run` on stderr, drawn only on
+//! a terminal: the step the run is at and how many robots stand on a goal
+//! (a run's length is not known before it ends, so there is no bar to
+//! fill), finished with the last step when the run ends.
+
+use iibt::scenario::{Scenario, TaskKind};
+use indicatif::{ProgressBar, ProgressStyle};
+
+/// A run's progress line.
+pub struct Progress {
+    bar: ProgressBar,
+    name: String,
+    robots: usize,
+    goals: Vec<usize>,
+    navigation: bool,
+    last: String,
+}
+
+impl Progress {
+    /// The line of a run of `scenario`, named `name`.
+    pub fn new(scenario: &Scenario, name: String) -> Progress {
+        let bar = ProgressBar::new_spinner();
+        bar.set_style(
+            ProgressStyle::with_template("{spinner} {msg} ({elapsed})")
+                .unwrap_or_else(|_| ProgressStyle::default_spinner()),
+        );
+        let p = Progress {
+            bar,
+            name,
+            robots: scenario.robots.len(),
+            goals: scenario.goals.clone(),
+            navigation: scenario.task == TaskKind::Navigation,
+            last: String::new(),
+        };
+        p.bar.set_message(format!("{}: step 0", p.name));
+        p
+    }
+
+    /// After the world's step `step`, with every robot's cell.
+    pub fn step(&mut self, step: u64, cells: impl IntoIterator<Item = usize>) {
+        self.last = if self.navigation {
+            let on_goal = cells.into_iter().filter(|c| self.goals.contains(c)).count();
+            format!("{}: step {step}, {on_goal}/{} robots on goals", self.name, self.robots)
+        } else {
+            format!("{}: step {step}", self.name)
+        };
+        self.bar.set_message(self.last.clone());
+    }
+
+    /// Runs `f` (printing a line) with the progress line out of the way.
+    pub fn suspend<R>(&self, f: impl FnOnce() -> R) -> R {
+        self.bar.suspend(f)
+    }
+
+    /// The run ended: the line stays with its last step.
+    pub fn finish(&self) {
+        self.bar.finish_with_message(self.last.clone());
+    }
+}
