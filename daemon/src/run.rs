@@ -369,7 +369,10 @@ async fn follow(
                     // a robot killed from outside: the others wait for it
                     // (it is not in their alive set) until it is back
                     let n = restarted.get(&name).copied().unwrap_or(0) + 1;
-                    let then = if !supervise.restart {
+                    let then = if status.success() {
+                        // a clean exit (SIGTERM, or the end of the run) is meant
+                        format!("it exited cleanly, so it is not restarted: {}", supervise.by_hand.replace("{id}", &name))
+                    } else if !supervise.restart {
                         format!("restart it by hand: {}", supervise.by_hand.replace("{id}", &name))
                     } else if n > MAX_RESTARTS {
                         format!("it was restarted {MAX_RESTARTS} times already: it stays down")

@@ -85,6 +85,12 @@ async fn ctl_answers_with_the_swarms_real_state_and_steers_the_world() {
     assert!(text.status.success());
     let text = String::from_utf8_lossy(&text.stdout);
     assert!(text.contains("r1") && text.contains("r3") && text.contains("policy"), "{text}");
+    // --port N is tcp/127.0.0.1:N, as iibt run --port 0 prints it
+    let by_port = Command::new(bin())
+        .args(["ctl", "status", "--json", "--swarm", &sw.name, "--port", &sw.world_port.to_string()])
+        .output()
+        .unwrap();
+    assert_eq!(json(&by_port)["robots"].as_array().unwrap().len(), 3);
 
     let r1 = json(&sw.ctl(&["robot", "r1", "--json"]));
     let nodes: Vec<&str> = r1["nodes"].as_array().unwrap().iter().map(|n| n["node"].as_str().unwrap()).collect();
