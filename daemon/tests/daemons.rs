@@ -290,22 +290,32 @@ fn processes_with(needle: &str) -> Vec<(i32, String)> {
     found
 }
 
+/// `iibt run` of the factory on a free port as swarm `swarm`, its output
+/// piped.
+fn spawn_run(swarm: &str, period_ms: u64) -> std::process::Child {
+    Command::new(bin())
+        .arg("run")
+        .arg(scenario("factory.toml"))
+        .args(["--port", "0", "--period-ms", &period_ms.to_string(), "--swarm", swarm])
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap()
+}
+
+/// The process ids of robot `id`'s daemons in swarm `swarm`.
+fn robot_pids(id: &str, swarm: &str) -> Vec<i32> {
+    let needle = format!("--id {id} --tree iibt");
+    processes_with(&needle).into_iter().filter(|(_, c)| c.contains(swarm)).map(|(p, _)| p).collect()
+}
+
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn iibt_run_stops_every_daemon_on_ctrl_c_and_goes_on_when_a_robot_dies() {
     let _one = ONE_AT_A_TIME.lock().await;
     let swarm = format!("stop{}", std::process::id());
-    let mut run = Command::new(bin())
-        .arg("run")
-        .arg(scenario("factory.toml"))
-        .args(["--port", "0", "--period-ms", "300", "--swarm", &swarm])
-        .stdout(std::process::Stdio::piped())
-        .stderr(std::process::Stdio::piped())
-        .spawn()
-        .unwrap();
+    let mut run = spawn_run(&swarm, 300);
     // its children come up: the world and three robots
-    let r3_of = || -> Vec<i32> {
-        processes_with("--id r3 --tree iibt").into_iter().filter(|(_, c)| c.contains(&swarm)).map(|(p, _)| p).collect()
-    };
+    let r3_of = || robot_pids("r3", &swarm);
     let up = Instant::now();
     while (processes_with(&swarm).len() < 5 || r3_of().is_empty()) && up.elapsed() < Duration::from_secs(30) {
         if run.try_wait().unwrap().is_some() {
@@ -423,17 +433,8 @@ async fn robot_daemons_exit_0_when_the_world_ends_the_run() {
 async fn iibt_run_restarts_a_killed_robot_prints_where_ctl_finds_it_and_cleans_up() {
     let _one = ONE_AT_A_TIME.lock().await;
     let swarm = format!("restart{}", std::process::id());
-    let mut run = Command::new(bin())
-        .arg("run")
-        .arg(scenario("factory.toml"))
-        .args(["--port", "0", "--period-ms", "150", "--swarm", &swarm])
-        .stdout(std::process::Stdio::piped())
-        .stderr(std::process::Stdio::piped())
-        .spawn()
-        .unwrap();
-    let r2_of = || -> Vec<i32> {
-        processes_with("--id r2 --tree iibt").into_iter().filter(|(_, c)| c.contains(&swarm)).map(|(p, _)| p).collect()
-    };
+    let mut run = spawn_run(&swarm, 150);
+    let r2_of = || robot_pids("r2", &swarm);
     let up = std::time::Instant::now();
     while r2_of().is_empty() && up.elapsed() < Duration::from_secs(30) && run.try_wait().unwrap().is_none() {
         tokio::time::sleep(Duration::from_millis(50)).await;
