@@ -1,7 +1,6 @@
-//! What the `iibt` daemons share beyond the command line: the conversions
-//! between the engine's types and the wire's (`wire`), and free ports for
-//! daemons started together (`ports`).
+//! What the `iibt` command shares with its tests beyond the command line:
+//! free ports for daemons started together (`ports`). The protocol the
+//! daemons drive is the `iibt-swarm` crate.
 #![deny(missing_docs)]
 
 pub mod ports;
-pub mod wire;

@@ -29,7 +29,7 @@ use crate::launch::{launch, Children, Launch, Plan};
 use crate::load::{load, setup_error, TreeKind};
 use crate::net::{self, Incoming, Mode, ZenohArgs};
 use crate::progress::Progress;
-use iibt_daemon::wire::{decision_in, event_in};
+use iibt_swarm::wire::{decision_in, event_in};
 
 /// Arguments of `iibt run`.
 #[derive(clap::Args, Debug)]

@@ -14,9 +14,9 @@ use std::path::{Path, PathBuf};
 use std::time::Duration;
 
 use anyhow::{anyhow, Context, Result};
-use iibt_daemon::wire::intention_in;
 use iibt_proto::keys::{self, RobotTopic};
 use iibt_proto::messages as wire;
+use iibt_swarm::wire::intention_in;
 use serde_json::json;
 use tokio::time::Instant;
 use zenoh::query::QueryTarget;

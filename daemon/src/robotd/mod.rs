@@ -6,9 +6,7 @@
 //! scenario's rate) and publishes its intention, its summary and its action
 //! request; `robot/<id>/state` answers with its whole state.
 //!
-//! The logic is in `driver` (no network); this file moves bytes.
-
-pub mod driver;
+//! The logic is `iibt_swarm::robot` (no network); this file moves bytes.
 
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -25,7 +23,7 @@ use zenoh::sample::SampleKind;
 use crate::error::BadInput;
 use crate::load::{load, setup_error, TreeKind};
 use crate::net::{self, Incoming, Mode, Outgoing, ZenohArgs};
-use driver::{Driver, Outputs};
+use iibt_swarm::robot::{Driver, Outputs};
 
 /// Arguments of `iibt robot`.
 #[derive(clap::Args, Debug)]

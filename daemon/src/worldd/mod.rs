@@ -8,9 +8,7 @@
 //! robots whether it is there; with `--state FILE` it carries on after a
 //! restart where it stood.
 //!
-//! The logic is in `driver` (no network); this file moves bytes.
-
-pub mod driver;
+//! The logic is `iibt_swarm::world` (no network); this file moves bytes.
 
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
@@ -26,7 +24,7 @@ use zenoh::sample::SampleKind;
 use crate::error::BadInput;
 use crate::load::{load, TreeKind};
 use crate::net::{self, Incoming, Mode, Outgoing, ZenohArgs};
-use driver::{Driver, Saved, Stepped};
+use iibt_swarm::world::{Driver, Saved, Stepped};
 
 /// Arguments of `iibt world`.
 #[derive(clap::Args, Debug)]

@@ -24,7 +24,7 @@ use iibt::robot::Robot;
 use iibt::world::Observation;
 use iibt_proto::messages as wire;
 
-use iibt_daemon::wire::{action_out, decision_out, intention_in, intention_out, observation_in};
+use crate::wire::{action_out, decision_out, intention_in, intention_out, observation_in};
 
 /// How far ahead of its own step a message may be and still count: the
 /// world steps only when every alive robot answered, so peers are at most
@@ -567,17 +567,14 @@ impl Driver {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::load::{load, TreeKind};
-    use iibt_daemon::wire::observation_out;
+    use crate::wire::observation_out;
 
     /// The two-robot scenario's driver for `id`, and the world's first
     /// observations.
     fn setup(id: &str) -> (Driver, Vec<wire::Observation>) {
-        let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../scenarios/two-robot-goals.toml");
-        let l = load(Some(&path), TreeKind::Iibt).unwrap();
-        let s = l.scenario;
+        let (s, forest) = crate::scenarios::load("two-robot-goals.toml");
         let i = s.robots.iter().position(|r| r.id == id).unwrap();
-        let robot = Robot::new(&s, i, &l.forest).unwrap();
+        let robot = Robot::new(&s, i, &forest).unwrap();
         let ids: Vec<String> = s.robots.iter().map(|r| r.id.clone()).collect();
         let mut world = s.world();
         let obs = (0..ids.len()).map(|k| observation_out(&world.observe(k), &ids)).collect();
@@ -648,13 +645,11 @@ mod tests {
     #[test]
     fn a_timeout_gives_up_on_the_silent_peer_only() {
         // r1 leads r2 and r3; r3 is silent, r1 is not
-        let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../scenarios/factory.toml");
-        let l = load(Some(&path), TreeKind::Iibt).unwrap();
-        let s = l.scenario;
+        let (s, forest) = crate::scenarios::load("factory.toml");
         let ids: Vec<String> = s.robots.iter().map(|r| r.id.clone()).collect();
         let mut world = s.world();
         let obs: Vec<wire::Observation> = (0..3).map(|k| observation_out(&world.observe(k), &ids)).collect();
-        let mk = |i: usize| Driver::new(Robot::new(&s, i, &l.forest).unwrap(), ids.clone(), s.grid.cells(), s.tick_ms);
+        let mk = |i: usize| Driver::new(Robot::new(&s, i, &forest).unwrap(), ids.clone(), s.grid.cells(), s.tick_ms);
         let (mut r1, mut r2) = (mk(0), mk(1));
         for (d, peers) in [(&mut r1, ["r2", "r3"]), (&mut r2, ["r1", "r3"])] {
             for p in peers {

@@ -16,7 +16,7 @@ use iibt::world::{Action, Event, Observation, Snapshot, World, WorldEvent};
 use iibt_proto::messages as wire;
 use serde::{Deserialize, Serialize};
 
-use iibt_daemon::wire::{action_in, event_out, observation_out};
+use crate::wire::{action_in, event_out, observation_out};
 
 /// What the world daemon keeps on disk to carry on after a restart.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -380,11 +380,9 @@ impl Driver {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::load::{load, TreeKind};
 
     fn factory() -> Scenario {
-        let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../scenarios/factory.toml");
-        load(Some(&path), TreeKind::Iibt).unwrap().scenario
+        crate::scenarios::load("factory.toml").0
     }
 
     fn request(robot: &str, tick: u64, action: Option<wire::Action>) -> wire::ActionRequest {
