@@ -32,6 +32,10 @@ use crate::wire::{action_out, decision_out, intention_in, intention_out, observa
 /// it (its action timeout).
 const MAX_TICK_JUMP: u64 = 1000;
 
+/// How long a robot waits for a silent peer's report of a step before it
+/// ticks without it, unless told otherwise.
+pub const DEFAULT_PEER_TIMEOUT_MS: u64 = 1000;
+
 /// What to publish after an input, in this order.
 #[derive(Debug, Default, PartialEq)]
 pub struct Outputs {
@@ -124,8 +128,13 @@ pub struct Driver {
     /// Peers not waited for any longer this step (they timed out).
     given_up: BTreeSet<String>,
     /// Bumped whenever what it waits for changes (a new step or phase),
-    /// so that the loop starts a fresh timeout.
-    pub wait_epoch: u64,
+    /// so that a fresh timeout starts.
+    wait_epoch: u64,
+    /// How long a wait for silent peers lasts, milliseconds.
+    peer_timeout_ms: u64,
+    /// When the wait in force gives up (the caller's clock), and which
+    /// wait (`wait_epoch`) that is.
+    deadline: Option<(u64, u64)>,
     /// How often the world came back after being gone.
     world_epoch: u64,
     /// It has seen the world's token once.
@@ -173,6 +182,8 @@ impl Driver {
             observed: 0,
             given_up: BTreeSet::new(),
             wait_epoch: 0,
+            peer_timeout_ms: DEFAULT_PEER_TIMEOUT_MS,
+            deadline: None,
             world_epoch: 0,
             world_was_up: false,
             ticked_in_epoch: 0,
@@ -318,6 +329,42 @@ impl Driver {
         }
         self.world_was_up |= up;
         self.world_alive = up;
+    }
+
+    /// How long a wait for silent peers lasts (at least 1 ms).
+    pub fn set_peer_timeout(&mut self, ms: u64) {
+        self.peer_timeout_ms = ms.max(1);
+    }
+
+    /// When to call [`Driver::handle_timeout`] next, on the caller's clock
+    /// (milliseconds, `now` being the time of this call): every new thing
+    /// it waits for (a step, a phase) gets a fresh timeout; `None` when it
+    /// waits for nothing.
+    pub fn poll_timeout(&mut self, now: u64) -> Option<u64> {
+        if !self.is_waiting() {
+            self.deadline = None;
+            return None;
+        }
+        match self.deadline {
+            Some((at, epoch)) if epoch == self.wait_epoch => Some(at),
+            _ => {
+                let at = now.saturating_add(self.peer_timeout_ms);
+                self.deadline = Some((at, self.wait_epoch));
+                Some(at)
+            }
+        }
+    }
+
+    /// The clock reached `now`: a wait past its deadline gives up on the
+    /// peers still silent ([`Driver::on_timeout`]).
+    pub fn handle_timeout(&mut self, now: u64) -> Outputs {
+        match self.deadline {
+            Some((at, epoch)) if now >= at && epoch == self.wait_epoch => {
+                self.deadline = None;
+                self.on_timeout()
+            }
+            _ => Outputs::default(),
+        }
     }
 
     /// The peers did not answer in time: stop waiting for those missing now
@@ -640,6 +687,36 @@ mod tests {
         let s = out.summary.unwrap();
         assert!(s.decisions.iter().any(|d| d.outcome == wire::Outcome::Wait), "{:?}", s.decisions);
         assert_eq!(r2.waits, 1);
+    }
+
+    #[test]
+    fn the_peer_timeout_runs_on_the_callers_clock_and_starts_afresh_for_each_wait() {
+        let (mut r1, obs) = setup("r1");
+        let (mut r2, _) = setup("r2");
+        let obs2 = setup("r2").1[1].clone();
+        r2.set_peer_timeout(300);
+        r2.on_alive("r1", true);
+        assert_eq!(r2.poll_timeout(0), None, "waits for nothing yet");
+        assert!(r2.on_observation(obs2.clone()).is_empty(), "waits for its leader r1");
+        assert_eq!(r2.poll_timeout(1000), Some(1300));
+        // the same wait keeps its deadline, whatever the clock says now
+        assert_eq!(r2.poll_timeout(1200), Some(1300));
+        assert!(r2.handle_timeout(1299).is_empty(), "not yet");
+        let forced = r2.handle_timeout(1300);
+        assert_eq!(forced.action.map(|a| a.tick), Some(0), "ticks without r1");
+        assert_eq!(r2.timeouts, 1);
+        // a new wait (step 1) gets a fresh deadline from the time it is asked
+        let mut next = obs2;
+        next.tick = 1;
+        assert!(r2.on_observation(next).is_empty());
+        assert!(r2.handle_timeout(1400).is_empty(), "the old deadline is gone with its wait");
+        assert_eq!(r2.poll_timeout(2000), Some(2300));
+        assert!(r2.handle_timeout(2299).is_empty());
+        assert_eq!(r2.handle_timeout(2300).action.map(|a| a.tick), Some(1));
+        // a robot that waits for nobody has no deadline
+        r1.on_alive("r2", true);
+        assert!(r1.on_observation(obs[0].clone()).action.is_some(), "the leader does not wait");
+        assert_eq!(r1.poll_timeout(0), None);
     }
 
     #[test]

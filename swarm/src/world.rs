@@ -54,6 +54,53 @@ pub struct Driver {
     /// Requests dropped: late, for a robot it does not know, an unknown
     /// action.
     pub rejected_requests: u64,
+    timing: Timing,
+    /// When the current step's observations went out, and when they were
+    /// last sent again (the caller's clock, milliseconds).
+    began: u64,
+    resent: u64,
+    /// Paused at the last poll.
+    was_paused: bool,
+    /// Carried on from a saved state: when it stops waiting for every robot
+    /// to be back (set at the first poll).
+    rejoin_by: Option<u64>,
+    resumed: bool,
+}
+
+/// The world's clock settings, milliseconds.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Timing {
+    /// Shortest time between two steps (the scenario's `tick_ms`).
+    pub period_ms: u64,
+    /// How long to wait for an alive robot's action request before stepping
+    /// without it.
+    pub action_timeout_ms: u64,
+    /// How often a step's observation is sent again to the robots that have
+    /// not answered (a lost observation would cost the whole action
+    /// timeout).
+    pub resend_ms: u64,
+    /// After carrying on from a saved state: how long to wait for every
+    /// robot to be back before stepping without the missing ones.
+    pub rejoin_timeout_ms: u64,
+}
+
+impl Timing {
+    /// The daemon's defaults for a world stepping every `period_ms`.
+    pub fn with_period(period_ms: u64) -> Timing {
+        Timing { period_ms, action_timeout_ms: 3000, resend_ms: 1000, rejoin_timeout_ms: 5000 }
+    }
+}
+
+/// One message to publish, in the order [`Driver::poll`] gives them.
+#[derive(Clone, Debug, PartialEq)]
+pub enum Transmit {
+    /// On `world/obs/<id>`, for the robot of this index.
+    Observation(usize, wire::Observation),
+    /// On `world/event`.
+    Event(wire::WorldEvent),
+    /// On `world/step` (a step done, or the end of the run): the moment to
+    /// save the state.
+    Step(wire::Step),
 }
 
 /// What to publish as a step begins: each robot's observation (by id), and
@@ -76,6 +123,7 @@ impl Driver {
         let ids: Vec<String> = scenario.robots.iter().map(|r| r.id.clone()).collect();
         let mut timeline = Timeline::new(&scenario);
         let (mut done, mut finished) = (BTreeSet::new(), None);
+        let (resumed, tick_ms) = (saved.is_some(), scenario.tick_ms);
         if let Some(s) = saved {
             if s.scenario != scenario.name || s.seed != scenario.seed {
                 return Err(format!(
@@ -103,7 +151,91 @@ impl Driver {
             finished,
             started: false,
             rejected_requests: 0,
+            timing: Timing::with_period(tick_ms),
+            began: 0,
+            resent: 0,
+            was_paused: false,
+            rejoin_by: None,
+            resumed,
         })
+    }
+
+    /// Sets the clock settings (default: [`Timing::with_period`] of the
+    /// scenario's `tick_ms`).
+    pub fn set_timing(&mut self, timing: Timing) {
+        self.timing = timing;
+    }
+
+    /// What to publish at `now` (the caller's clock, milliseconds), in
+    /// order: the step it takes when every alive robot answered and the
+    /// period is over, or when the action timeout leaves the silent ones
+    /// standing; the next step's timeline events and observations; a
+    /// step's observations again for the robots that have not answered.
+    /// Call it after every input and at [`Driver::poll_timeout`].
+    pub fn poll(&mut self, now: u64) -> Vec<Transmit> {
+        let mut out = Vec::new();
+        // a resumed step's timeouts count from the resume
+        if self.was_paused && !self.paused {
+            (self.began, self.resent) = (now, now);
+        }
+        self.was_paused = self.paused;
+        if self.resumed && self.rejoin_by.is_none() {
+            self.rejoin_by = Some(now.saturating_add(self.timing.rejoin_timeout_ms));
+        }
+        if self.is_starting() && self.rejoin_by.is_some_and(|at| now >= at) {
+            tracing::warn!("world: {} did not come back; going on without them", self.missing().join(", "));
+            self.start_anyway();
+        }
+        self.begin_at(now, &mut out);
+        let stepped = if self.ready() && now >= self.began.saturating_add(self.timing.period_ms) {
+            Some(self.advance())
+        } else if self.awaiting() && now >= self.began.saturating_add(self.timing.action_timeout_ms) {
+            tracing::warn!("world: no action from {} for step {}; they stay", self.missing().join(", "), self.tick());
+            Some(self.advance())
+        } else {
+            if self.awaiting() && now >= self.resent.saturating_add(self.timing.resend_ms) {
+                self.resent = now;
+                for r in self.missing() {
+                    if let Some(i) = self.ids.iter().position(|id| *id == r) {
+                        out.extend(self.observation(i).map(|(_, o)| Transmit::Observation(i, o)));
+                    }
+                }
+            }
+            None
+        };
+        if let Some(s) = stepped {
+            out.extend(s.events.into_iter().map(Transmit::Event));
+            out.extend(s.step.map(Transmit::Step));
+            self.begin_at(now, &mut out);
+        }
+        out
+    }
+
+    /// The step's timeline events and observations, if they are due.
+    fn begin_at(&mut self, now: u64, out: &mut Vec<Transmit>) {
+        if let Some((obs, events)) = self.begin() {
+            (self.began, self.resent) = (now, now);
+            out.extend(events.into_iter().map(Transmit::Event));
+            out.extend(obs.into_iter().enumerate().map(|(i, (_, o))| Transmit::Observation(i, o)));
+        }
+    }
+
+    /// When [`Driver::poll`] has something to do next without any input
+    /// (the period, the action timeout, a resend, the rejoin timeout).
+    pub fn poll_timeout(&self) -> Option<u64> {
+        let t = &self.timing;
+        let mut next: Vec<u64> = Vec::new();
+        if self.ready() {
+            next.push(self.began.saturating_add(t.period_ms));
+        }
+        if self.awaiting() {
+            next.push(self.began.saturating_add(t.action_timeout_ms));
+            next.push(self.resent.saturating_add(t.resend_ms));
+        }
+        if self.is_starting() {
+            next.extend(self.rejoin_by);
+        }
+        next.into_iter().min()
     }
 
     /// The robots' ids, scenario order.
@@ -413,6 +545,61 @@ mod tests {
         w.on_request(request("r1", 0, None));
         assert!(w.begin().is_some());
         assert_eq!(w.on_alive("r3", true), Some(2));
+    }
+
+    #[test]
+    fn poll_steps_on_the_callers_clock_after_the_period_or_the_action_timeout() {
+        let mut w = Driver::new(factory(), None).unwrap();
+        w.set_timing(Timing { period_ms: 100, action_timeout_ms: 1000, resend_ms: 300, rejoin_timeout_ms: 5000 });
+        assert!(w.poll(0).is_empty(), "nobody is up yet");
+        assert_eq!(w.poll_timeout(), None);
+        for r in ["r1", "r2", "r3"] {
+            w.on_alive(r, true);
+        }
+        let begun = w.poll(10);
+        let observed: Vec<usize> =
+            begun.iter().filter_map(|t| if let Transmit::Observation(i, _) = t { Some(*i) } else { None }).collect();
+        assert_eq!(observed, [0, 1, 2]);
+        // waiting for answers: the resend comes before the action timeout
+        assert_eq!(w.poll_timeout(), Some(310));
+        let again = w.poll(310);
+        assert_eq!(again.len(), 3, "every robot's observation again: {again:?}");
+        assert_eq!(w.poll_timeout(), Some(610));
+        for r in ["r1", "r2", "r3"] {
+            w.on_request(request(r, 0, None));
+        }
+        // everyone answered: the step waits for the period, from the
+        // observations' time
+        assert_eq!(w.poll_timeout(), Some(110));
+        assert!(w.poll(50).is_empty(), "the period is not over");
+        let stepped = w.poll(110);
+        assert!(matches!(stepped.first(), Some(Transmit::Step(s)) if s.tick == 1), "{stepped:?}");
+        assert!(
+            stepped.iter().any(|t| matches!(t, Transmit::Observation(0, o) if o.tick == 1)),
+            "the next step begins"
+        );
+        // r3 does not answer: the action timeout leaves it standing
+        w.on_request(request("r1", 1, None));
+        w.on_request(request("r2", 1, None));
+        assert_eq!(w.poll_timeout(), Some(410), "a resend first");
+        w.poll(410);
+        w.poll(710);
+        assert_eq!(w.poll_timeout(), Some(1010));
+        let late = w.poll(1110);
+        assert!(matches!(late.first(), Some(Transmit::Step(s)) if s.tick == 2), "{late:?}");
+    }
+
+    #[test]
+    fn a_world_carried_on_waits_for_its_robots_until_the_rejoin_timeout() {
+        let mut w = Driver::new(factory(), None).unwrap();
+        let saved = w.saved();
+        w = Driver::new(factory(), Some(saved)).unwrap();
+        w.set_timing(Timing { period_ms: 100, action_timeout_ms: 1000, resend_ms: 300, rejoin_timeout_ms: 500 });
+        w.on_alive("r1", true);
+        assert!(w.poll(1000).is_empty(), "r2 and r3 are not back");
+        assert_eq!(w.poll_timeout(), Some(1500));
+        let begun = w.poll(1500);
+        assert_eq!(begun.iter().filter(|t| matches!(t, Transmit::Observation(..))).count(), 3, "going on without them");
     }
 
     #[test]

@@ -39,7 +39,7 @@ pub struct Args {
     tree: TreeKind,
     /// How long to wait for a silent peer's report of a step before
     /// ticking without it (milliseconds).
-    #[arg(long, default_value_t = 1000, value_name = "MS", value_parser = clap::value_parser!(u64).range(1..))]
+    #[arg(long, default_value_t = iibt_swarm::robot::DEFAULT_PEER_TIMEOUT_MS, value_name = "MS", value_parser = clap::value_parser!(u64).range(1..))]
     peer_timeout_ms: u64,
     /// Keep serving after the world announced the end of the run (by
     /// default the daemon then exits 0).
@@ -142,9 +142,11 @@ async fn serve(args: &Args, mut driver: Driver) -> Result<()> {
     );
 
     let alive_prefix = format!("iibt/{swarm}/alive/");
-    let timeout = Duration::from_millis(args.peer_timeout_ms.max(1));
+    driver.set_peer_timeout(args.peer_timeout_ms);
+    // the driver's clock: milliseconds since the daemon started
+    let t0 = Instant::now();
+    let now = || t0.elapsed().as_millis() as u64;
     let mut deadline: Option<Instant> = None;
-    let mut epoch = driver.wait_epoch;
     let mut out = Outgoing::new(&id);
     let mut incoming = Incoming::default();
     let shutdown = net::shutdown_signal();
@@ -237,8 +239,7 @@ async fn serve(args: &Args, mut driver: Driver) -> Result<()> {
                 Outputs::default()
             }
             _ = tokio::time::sleep_until(deadline.unwrap_or_else(Instant::now)), if deadline.is_some() => {
-                deadline = None;
-                driver.on_timeout()
+                driver.handle_timeout(now())
             }
         };
         if let Some(i) = outputs.intention {
@@ -259,13 +260,7 @@ async fn serve(args: &Args, mut driver: Driver) -> Result<()> {
                 Err(e) => tracing::error!("{id}: action request not sent: {e}"),
             }
         }
-        // a fresh timeout for every new thing it waits for
-        deadline = match (driver.is_waiting(), deadline) {
-            (false, _) => None,
-            (true, Some(d)) if epoch == driver.wait_epoch => Some(d),
-            (true, _) => Some(Instant::now() + timeout),
-        };
-        epoch = driver.wait_epoch;
+        deadline = driver.poll_timeout(now()).map(|at| t0 + Duration::from_millis(at));
     }
     tracing::info!("robot {id} shutting down");
     drop(token);

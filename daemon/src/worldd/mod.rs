@@ -24,7 +24,7 @@ use zenoh::sample::SampleKind;
 use crate::error::BadInput;
 use crate::load::{load, TreeKind};
 use crate::net::{self, Incoming, Mode, Outgoing, ZenohArgs};
-use iibt_swarm::world::{Driver, Saved, Stepped};
+use iibt_swarm::world::{Driver, Saved, Timing, Transmit};
 
 /// Arguments of `iibt world`.
 #[derive(clap::Args, Debug)]
@@ -110,11 +110,11 @@ pub fn run(args: &Args) -> Result<ExitCode> {
         tracing::info!("world: carrying on from step {}", driver.tick());
     }
     args.zenoh.config(Mode::Peer)?;
-    net::runtime()?.block_on(serve(args, driver, period, resumed))?;
+    net::runtime()?.block_on(serve(args, driver, period))?;
     Ok(ExitCode::SUCCESS)
 }
 
-async fn serve(args: &Args, mut driver: Driver, period: Duration, resumed: bool) -> Result<()> {
+async fn serve(args: &Args, mut driver: Driver, period: Duration) -> Result<()> {
     let swarm = args.zenoh.swarm.as_str();
     let session = args.zenoh.open(Mode::Peer).await?;
     let z = |e: zenoh::Error| anyhow!("zenoh: {}", net::brief(&e));
@@ -140,35 +140,39 @@ async fn serve(args: &Args, mut driver: Driver, period: Duration, resumed: bool)
     tracing::info!("world up in swarm {swarm}, waiting for {}", driver.ids().join(", "));
 
     let alive_prefix = format!("iibt/{swarm}/alive/");
-    let action_timeout = Duration::from_millis(args.action_timeout_ms.max(1));
-    let rejoin = resumed.then(|| Instant::now() + Duration::from_millis(args.rejoin_timeout_ms));
+    driver.set_timing(Timing {
+        period_ms: period.as_millis() as u64,
+        action_timeout_ms: args.action_timeout_ms,
+        resend_ms: RESEND.as_millis() as u64,
+        rejoin_timeout_ms: args.rejoin_timeout_ms,
+    });
+    // the driver's clock: milliseconds since the daemon started
+    let t0 = Instant::now();
+    let now = || t0.elapsed().as_millis() as u64;
     let mut out = Outgoing::new("world");
     let mut incoming = Incoming::default();
-    let mut began = Instant::now();
-    let mut resent = began;
     let shutdown = net::shutdown_signal();
     tokio::pin!(shutdown);
-    let mut was_paused = false;
     loop {
-        // a resumed step's timeouts count from the resume
-        if was_paused && !driver.is_paused() {
-            began = Instant::now();
-            resent = began;
-        }
-        was_paused = driver.is_paused();
-        if let Some((obs, events)) = driver.begin() {
-            began = Instant::now();
-            resent = began;
-            for e in events {
-                send(&pub_event, &mut out, e).await?;
+        for t in driver.poll(now()) {
+            match t {
+                Transmit::Observation(i, o) => send(&pub_obs[i], &mut out, o).await?,
+                Transmit::Event(e) => send(&pub_event, &mut out, e).await?,
+                Transmit::Step(step) => {
+                    if let Some(f) = &step.finished {
+                        tracing::info!("world: run finished at step {}: success {}", f.makespan, f.success);
+                    }
+                    send(&pub_step, &mut out, step).await?;
+                    if let Some(p) = &args.state {
+                        // a full disk loses the restart, not the run
+                        if let Err(e) = write_saved(p, &driver.saved()) {
+                            tracing::error!("world: {e:#}");
+                        }
+                    }
+                }
             }
-            for (i, (_, o)) in obs.into_iter().enumerate() {
-                send(&pub_obs[i], &mut out, o).await?;
-            }
         }
-        let ready = driver.ready();
-        let waiting = driver.awaiting();
-        let mut stepped: Option<Stepped> = None;
+        let wake = driver.poll_timeout().map(|at| t0 + Duration::from_millis(at));
         tokio::select! {
             _ = &mut shutdown => break,
             s = actions.recv_async() => {
@@ -237,44 +241,7 @@ async fn serve(args: &Args, mut driver: Driver, period: Duration, resumed: bool)
                     }
                 }
             }
-            _ = tokio::time::sleep_until(began + period), if ready => {
-                stepped = Some(driver.advance());
-            }
-            _ = tokio::time::sleep_until(began + action_timeout), if waiting => {
-                tracing::warn!("world: no action from {} for step {}; they stay", driver.missing().join(", "), driver.tick());
-                stepped = Some(driver.advance());
-            }
-            _ = tokio::time::sleep_until(resent + RESEND), if waiting => {
-                // a lost observation would cost the whole action timeout
-                resent = Instant::now();
-                for r in driver.missing() {
-                    let i = driver.ids().iter().position(|id| *id == r);
-                    if let (Some(i), Some((_, o))) = (i, i.and_then(|i| driver.observation(i))) {
-                        send(&pub_obs[i], &mut out, o).await?;
-                    }
-                }
-            }
-            _ = tokio::time::sleep_until(rejoin.unwrap_or_else(Instant::now)), if rejoin.is_some() && driver.is_starting() => {
-                tracing::warn!("world: {} did not come back; going on without them", driver.missing().join(", "));
-                driver.start_anyway();
-            }
-        }
-        if let Some(s) = stepped {
-            for e in s.events {
-                send(&pub_event, &mut out, e).await?;
-            }
-            if let Some(step) = s.step {
-                if let Some(f) = &step.finished {
-                    tracing::info!("world: run finished at step {}: success {}", f.makespan, f.success);
-                }
-                send(&pub_step, &mut out, step).await?;
-                if let Some(p) = &args.state {
-                    // a full disk loses the restart, not the run
-                    if let Err(e) = write_saved(p, &driver.saved()) {
-                        tracing::error!("world: {e:#}");
-                    }
-                }
-            }
+            _ = tokio::time::sleep_until(wake.unwrap_or_else(Instant::now)), if wake.is_some() => {}
         }
     }
     tracing::info!("world shutting down");
