@@ -94,6 +94,20 @@ enum Command {
         #[arg(long)]
         json: bool,
     },
+    /// The protocol's state machines as a whole team in one process on a
+    /// virtual clock, under seeded faults (drops, delays, a partition, a
+    /// robot killed and restarted): runs that failed and rejected actions.
+    Faults {
+        /// The scenarios (default: the paper's four).
+        #[arg(default_values = ["scenarios/two-robot-goals.toml", "scenarios/conflict-obstacle.toml", "scenarios/factory.toml", "scenarios/manipulation.toml"])]
+        scenarios: Vec<PathBuf>,
+        /// Seeds 1 to N per scenario.
+        #[arg(long, default_value_t = 50, value_parser = clap::value_parser!(u64).range(1..))]
+        seeds: u64,
+        /// Print one JSON object per scenario.
+        #[arg(long)]
+        json: bool,
+    },
     /// CPU of a scenario's robot daemons and world while they tick at its
     /// rate.
     Cpu {
@@ -197,6 +211,10 @@ pub fn run(args: &Args) -> Result<ExitCode> {
         }
         Command::Cpu { scenario, tree, seconds, json } => {
             crate::swarmbench::print_cpu(scenario, *tree, (*seconds).max(1), *json)?;
+            return Ok(ExitCode::SUCCESS);
+        }
+        Command::Faults { scenarios, seeds, json } => {
+            crate::faultbench::print(scenarios, *seeds, *json)?;
             return Ok(ExitCode::SUCCESS);
         }
     };

@@ -8,6 +8,7 @@ use clap::{Parser, Subcommand};
 mod bench;
 mod ctl;
 mod error;
+mod faultbench;
 mod infer;
 mod launch;
 mod load;
@@ -52,7 +53,8 @@ enum Command {
     /// The scenario's world as a daemon on Zenoh.
     World(worldd::Args),
     /// Benchmarks: `coord` (coordination quality against a centralized
-    /// controller), `latency`, `kill` and `cpu` (the swarm over Zenoh).
+    /// controller), `latency`, `kill` and `cpu` (the swarm over Zenoh),
+    /// `faults` (the protocol under seeded faults, in process).
     Bench(bench::Args),
 }
 

@@ -94,3 +94,19 @@ fn swarm_benchmarks_measure_what_they_say() {
     assert_eq!(v["robots"], 2);
     assert!(v["robot_cores"].as_f64().unwrap() >= 0.0 && v["steps"].as_u64().unwrap() >= 1, "{v}");
 }
+
+#[test]
+fn faults_runs_the_protocol_under_seeded_faults_and_reports_per_scenario() {
+    let s = Path::new(env!("CARGO_MANIFEST_DIR")).join("../scenarios/conflict-obstacle.toml");
+    let out = iibt(&["bench", "faults", s.to_str().unwrap(), "--seeds", "3", "--json"]);
+    assert_eq!(out.status.code(), Some(0), "{}", String::from_utf8_lossy(&out.stderr));
+    let rows = rows(&out);
+    assert_eq!(rows.len(), 1);
+    assert_eq!(rows[0]["scenario"], "conflict-obstacle");
+    assert_eq!(rows[0]["runs"], 3);
+    assert_eq!(rows[0]["failed_seeds"], serde_json::json!([]), "{}", rows[0]);
+    assert!(rows[0]["mean_makespan"].as_f64().unwrap() >= 5.0);
+    let text = iibt(&["bench", "faults", s.to_str().unwrap(), "--seeds", "1"]);
+    assert!(String::from_utf8_lossy(&text.stdout).contains("| conflict-obstacle | 1 | 1 | - | - |"));
+    assert_eq!(iibt(&["bench", "faults", "--seeds", "0"]).status.code(), Some(2));
+}

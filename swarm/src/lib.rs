@@ -9,11 +9,15 @@
 //!   set reach the `Robot` before it ticks).
 //! - [`world::Driver`]: the world's side (the timeline, the observations,
 //!   the step once every alive robot answered).
+//! - [`team`]: a whole team of those machines in one process, over an
+//!   in-memory bus on a virtual clock, with drops, delays, partitions,
+//!   kills and restarts.
 //! - [`wire`]: the conversions between the engine's types (`iibt`) and the
 //!   wire's (`iibt_proto`), checked: nothing from the wire is trusted.
 #![deny(missing_docs)]
 
 pub mod robot;
+pub mod team;
 pub mod wire;
 pub mod world;
 

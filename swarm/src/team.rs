@@ -1,0 +1,441 @@
+//! A whole team in one process: the world's and every robot's state
+//! machine ([`crate::world::Driver`], [`crate::robot::Driver`]) over an
+//! in-memory bus on a virtual clock, with the faults a network and an
+//! operator inflict: lost and late messages, partitions between robots,
+//! robots killed and restarted. The same machines the daemons drive over
+//! Zenoh, deterministic for a seed, so that a test can break a team on
+//! purpose and check that it still ends the task without a conflict.
+//!
+//! How the bus models the swarm (docs/SWARM.md):
+//! - every message a robot publishes (intention, summary) goes to each
+//!   running peer it is linked to, and its action request to the world;
+//!   the world's observation to its robot; each copy is lost with
+//!   probability `drop` and takes a delay drawn from `delay_ms`;
+//! - liveliness: a killed robot's token vanishes for its peers and the
+//!   world after `notice_ms` (a closed TCP link), a partitioned peer's
+//!   after `lease_ms` (a silent link); a robot's token appears again
+//!   `notice_ms` after its restart or the end of the partition;
+//! - a partition cuts robots of different groups from each other; the
+//!   world still reaches everyone (a mesh whose robot-to-robot links fail).
+
+use std::cmp::Reverse;
+use std::collections::BinaryHeap;
+
+use iibt::bt::Forest;
+use iibt::robot::{Robot, SetupError};
+use iibt::scenario::Scenario;
+use iibt_proto::messages as wire;
+
+use crate::robot::{self, Outputs};
+use crate::world::{self, Timing, Transmit};
+
+/// Robots `groups` hear only the robots of their own group from `from_ms`
+/// until `until_ms` (a robot in no group hears no peer).
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct Partition {
+    /// Start, virtual milliseconds.
+    pub from_ms: u64,
+    /// End (excluded).
+    pub until_ms: u64,
+    /// Groups of robot ids.
+    pub groups: Vec<Vec<String>>,
+}
+
+/// A robot's process killed at `at_ms` and, if `restart_after_ms`, started
+/// again that much later (a fresh `Robot`, as a restarted daemon).
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct Kill {
+    /// The robot's id.
+    pub robot: String,
+    /// When, virtual milliseconds.
+    pub at_ms: u64,
+    /// How long it stays down; `None`: for good.
+    pub restart_after_ms: Option<u64>,
+}
+
+/// What the bus and the operator do to the team.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Faults {
+    /// Seed of the drops and delays.
+    pub seed: u64,
+    /// Probability that one copy of a message is lost.
+    pub drop: f64,
+    /// The delay of a copy, drawn uniformly from this range (milliseconds).
+    pub delay_ms: (u64, u64),
+    /// Partitions between robots.
+    pub partitions: Vec<Partition>,
+    /// Robots killed (and restarted).
+    pub kills: Vec<Kill>,
+    /// How long a killed robot's token takes to vanish.
+    pub notice_ms: u64,
+    /// How long a partitioned peer's token takes to vanish.
+    pub lease_ms: u64,
+}
+
+impl Default for Faults {
+    fn default() -> Self {
+        Faults {
+            seed: 0,
+            drop: 0.0,
+            delay_ms: (0, 0),
+            partitions: Vec::new(),
+            kills: Vec::new(),
+            notice_ms: 5,
+            lease_ms: 1000,
+        }
+    }
+}
+
+impl Faults {
+    /// Faults drawn from `seed` for a team of `ids`: a drop rate up to
+    /// 10%, delays up to 60 ms, one robot killed within the first 2.2 s and
+    /// restarted 0.1 to 2.1 s later, and the first robot cut from the others
+    /// for 0.5 to 2.5 s starting within the first 3.2 s.
+    pub fn drawn(seed: u64, ids: &[String]) -> Faults {
+        let mut x = seed.wrapping_mul(0x9E37_79B9_7F4A_7C15) | 1;
+        let mut next = |m: u64| {
+            x ^= x << 13;
+            x ^= x >> 7;
+            x ^= x << 17;
+            x % m.max(1)
+        };
+        let victim = ids.get(next(ids.len() as u64) as usize).cloned().unwrap_or_default();
+        let kill_at = 200 + next(2_000);
+        let cut_at = 200 + next(3_000);
+        let split = ids.len().min(1);
+        Faults {
+            seed,
+            drop: next(11) as f64 / 100.0,
+            delay_ms: (0, next(61)),
+            partitions: vec![Partition {
+                from_ms: cut_at,
+                until_ms: cut_at + 500 + next(2_000),
+                groups: vec![ids[..split].to_vec(), ids[split..].to_vec()],
+            }],
+            kills: vec![Kill { robot: victim, at_ms: kill_at, restart_after_ms: Some(100 + next(2_000)) }],
+            ..Faults::default()
+        }
+    }
+}
+
+/// How a run ended.
+#[derive(Clone, Debug, PartialEq)]
+pub struct TeamRun {
+    /// The world's verdict, if the run ended before the time limit.
+    pub finished: Option<wire::Finished>,
+    /// World steps done.
+    pub steps: u64,
+    /// Rejected actions (vertex and edge conflicts, walls), as the world
+    /// counted them.
+    pub violations: u64,
+    /// Virtual time at the end, milliseconds.
+    pub end_ms: u64,
+    /// Copies of messages delivered, and lost (drops and partitions).
+    pub delivered: u64,
+    /// Copies lost.
+    pub lost: u64,
+    /// Times a robot gave up waiting for a silent peer.
+    pub timeouts: u64,
+    /// Every step the world published (tick, each robot's cell).
+    pub trace: Vec<(u64, Vec<(String, u32)>)>,
+    /// What the world reported (step, text): events applied, actions
+    /// rejected, batteries low, waypoints reached.
+    pub events: Vec<(u64, String)>,
+}
+
+#[derive(Clone, Debug)]
+enum Msg {
+    Observation(wire::Observation),
+    Intention(wire::Intention),
+    Summary(wire::Summary),
+    Action(wire::ActionRequest),
+    /// A robot's liveliness token, for a peer or the world.
+    Alive(usize, bool),
+    /// A partitioned peer's lease ran out: its token vanishes, unless the
+    /// partition healed before (a cut shorter than the lease goes
+    /// unnoticed).
+    Lease(usize),
+    /// The world's token, for a robot.
+    WorldAlive,
+    Kill(usize),
+    Restart(usize),
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord)]
+enum To {
+    World,
+    Robot(usize),
+}
+
+/// The team's state: the machines, the bus's queue, the clock.
+struct Bus<'a> {
+    scenario: &'a Scenario,
+    forest: &'a Forest,
+    faults: &'a Faults,
+    ids: Vec<String>,
+    world: world::Driver,
+    robots: Vec<Option<robot::Driver>>,
+    /// When each robot's machine wants its timeout handled.
+    deadlines: Vec<Option<u64>>,
+    queue: BinaryHeap<Reverse<(u64, u64, To, usize)>>,
+    messages: Vec<Option<Msg>>,
+    seq: u64,
+    rng: u64,
+    now: u64,
+    run: TeamRun,
+}
+
+impl Bus<'_> {
+    /// A number in [0, 1) from the faults' seed (splitmix64).
+    fn random(&mut self) -> f64 {
+        self.rng = self.rng.wrapping_add(0x9E37_79B9_7F4A_7C15);
+        let mut z = self.rng;
+        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+        ((z ^ (z >> 31)) >> 11) as f64 / (1u64 << 53) as f64
+    }
+
+    fn at(&mut self, at: u64, to: To, msg: Msg) {
+        self.seq += 1;
+        self.messages.push(Some(msg));
+        self.queue.push(Reverse((at, self.seq, to, self.messages.len() - 1)));
+    }
+
+    /// Robots `a` and `b` hear each other now.
+    fn linked(&self, a: usize, b: usize) -> bool {
+        let (ia, ib) = (&self.ids[a], &self.ids[b]);
+        self.faults
+            .partitions
+            .iter()
+            .filter(|p| (p.from_ms..p.until_ms).contains(&self.now))
+            .all(|p| p.groups.iter().any(|g| g.contains(ia) && g.contains(ib)))
+    }
+
+    /// One copy of a message over the bus: lost, or delivered after a delay.
+    fn send(&mut self, to: To, msg: Msg) {
+        if self.faults.drop > 0.0 && self.random() < self.faults.drop {
+            self.run.lost += 1;
+            return;
+        }
+        let (lo, hi) = self.faults.delay_ms;
+        let delay = lo + (self.random() * (hi.saturating_sub(lo) + 1) as f64) as u64;
+        self.at(self.now + delay.min(hi.max(lo)), to, msg);
+    }
+
+    /// What robot `from` publishes: intention and summary to its linked
+    /// running peers, the action request to the world.
+    fn publish(&mut self, from: usize, out: Outputs) {
+        for j in 0..self.ids.len() {
+            if j == from || self.robots[j].is_none() {
+                continue;
+            }
+            if !self.linked(from, j) {
+                self.run.lost += u64::from(out.intention.is_some()) + u64::from(out.summary.is_some());
+                continue;
+            }
+            if let Some(i) = &out.intention {
+                self.send(To::Robot(j), Msg::Intention(i.clone()));
+            }
+            if let Some(s) = &out.summary {
+                self.send(To::Robot(j), Msg::Summary(s.clone()));
+            }
+        }
+        if let Some(a) = out.action {
+            self.send(To::World, Msg::Action(a));
+        }
+        self.deadlines[from] = self.robots[from].as_mut().and_then(|r| r.poll_timeout(self.now));
+    }
+
+    /// What the world publishes now.
+    fn poll_world(&mut self) -> bool {
+        for t in self.world.poll(self.now) {
+            match t {
+                Transmit::Observation(i, o) => self.send(To::Robot(i), Msg::Observation(o)),
+                Transmit::Event(e) => self.run.events.push((e.tick, e.text)),
+                Transmit::Step(s) => {
+                    self.run.steps = s.tick;
+                    self.run.violations = s.violations;
+                    self.run.trace.push((s.tick, s.robots.iter().map(|(r, c, _)| (r.clone(), *c)).collect()));
+                    if let Some(f) = s.finished {
+                        self.run.finished = Some(f);
+                        return true;
+                    }
+                }
+            }
+        }
+        false
+    }
+
+    /// A fresh robot `i`, as a daemon started again.
+    fn start(&mut self, i: usize) -> Result<(), SetupError> {
+        let mut d = robot::Driver::new(
+            Robot::new(self.scenario, i, self.forest)?,
+            self.ids.clone(),
+            self.scenario.grid.cells(),
+            self.scenario.tick_ms,
+        );
+        d.set_peer_timeout(robot::DEFAULT_PEER_TIMEOUT_MS);
+        self.robots[i] = Some(d);
+        let notice = self.now + self.faults.notice_ms;
+        self.at(notice, To::Robot(i), Msg::WorldAlive);
+        self.at(notice, To::World, Msg::Alive(i, true));
+        for j in (0..self.ids.len()).filter(|&j| j != i) {
+            self.at(notice, To::Robot(j), Msg::Alive(i, true));
+            self.at(notice, To::Robot(i), Msg::Alive(j, true));
+        }
+        Ok(())
+    }
+
+    fn deliver(&mut self, to: To, msg: Msg) -> Result<(), SetupError> {
+        match (to, msg) {
+            (_, Msg::Kill(i)) => {
+                self.robots[i] = None;
+                self.deadlines[i] = None;
+                let notice = self.now + self.faults.notice_ms;
+                self.at(notice, To::World, Msg::Alive(i, false));
+                for j in (0..self.ids.len()).filter(|&j| j != i) {
+                    self.at(notice, To::Robot(j), Msg::Alive(i, false));
+                }
+            }
+            (_, Msg::Restart(i)) => self.start(i)?,
+            (To::World, Msg::Action(a)) => self.world.on_request(a),
+            (To::World, Msg::Alive(i, up)) => {
+                let up = up && self.robots[i].is_some();
+                if let Some((_, o)) =
+                    self.world.on_alive(&self.ids[i].clone(), up).and_then(|k| self.world.observation(k))
+                {
+                    self.send(To::Robot(i), Msg::Observation(o));
+                }
+            }
+            (To::Robot(i), msg) => {
+                let Some(r) = self.robots[i].as_mut() else { return Ok(()) };
+                self.run.delivered += 1;
+                let out = match msg {
+                    Msg::Observation(o) => r.on_observation(o),
+                    Msg::Intention(x) => r.on_intention(x),
+                    Msg::Summary(x) => r.on_summary(x),
+                    Msg::WorldAlive => {
+                        r.on_world_alive(true);
+                        Outputs::default()
+                    }
+                    Msg::Alive(j, up) => {
+                        let up = up && self.robots[j].is_some() && self.linked(i, j);
+                        let id = self.ids[j].clone();
+                        match self.robots[i].as_mut() {
+                            Some(r) => r.on_alive(&id, up),
+                            None => return Ok(()),
+                        }
+                    }
+                    Msg::Lease(j) if !self.linked(i, j) => {
+                        let id = self.ids[j].clone();
+                        match self.robots[i].as_mut() {
+                            Some(r) => r.on_alive(&id, false),
+                            None => return Ok(()),
+                        }
+                    }
+                    _ => Outputs::default(),
+                };
+                self.publish(i, out);
+            }
+            (To::World, _) => {}
+        }
+        Ok(())
+    }
+}
+
+/// Runs `scenario` with the tree of `forest` on every robot, the world's
+/// timing `timing`, under `faults`, until the world ends the run or the
+/// virtual clock passes `limit_ms`.
+pub fn run(
+    scenario: &Scenario,
+    forest: &Forest,
+    timing: Timing,
+    faults: &Faults,
+    limit_ms: u64,
+) -> Result<TeamRun, SetupError> {
+    let mut world = world::Driver::new(scenario.clone(), None).map_err(SetupError::Model)?;
+    world.set_timing(timing);
+    let ids: Vec<String> = scenario.robots.iter().map(|r| r.id.clone()).collect();
+    let n = ids.len();
+    let mut bus = Bus {
+        scenario,
+        forest,
+        faults,
+        ids,
+        world,
+        robots: (0..n).map(|_| None).collect(),
+        deadlines: vec![None; n],
+        queue: BinaryHeap::new(),
+        messages: Vec::new(),
+        seq: 0,
+        rng: faults.seed,
+        now: 0,
+        run: TeamRun {
+            finished: None,
+            steps: 0,
+            violations: 0,
+            end_ms: 0,
+            delivered: 0,
+            lost: 0,
+            timeouts: 0,
+            trace: Vec::new(),
+            events: Vec::new(),
+        },
+    };
+    for i in 0..n {
+        bus.start(i)?;
+    }
+    for k in &faults.kills {
+        let Some(i) = bus.ids.iter().position(|r| *r == k.robot) else {
+            return Err(SetupError::Scenario(format!("a kill of {:?}, who is not in the team", k.robot)));
+        };
+        bus.at(k.at_ms, To::Robot(i), Msg::Kill(i));
+        if let Some(after) = k.restart_after_ms {
+            bus.at(k.at_ms + after, To::Robot(i), Msg::Restart(i));
+        }
+    }
+    // partitions: the tokens across vanish after the lease, come back after
+    // the heal
+    for p in &faults.partitions {
+        for a in 0..n {
+            for b in (0..n).filter(|&b| b != a) {
+                let together = p.groups.iter().any(|g| g.contains(&bus.ids[a]) && g.contains(&bus.ids[b]));
+                if !together {
+                    bus.at(p.from_ms + faults.lease_ms, To::Robot(a), Msg::Lease(b));
+                    bus.at(p.until_ms + faults.notice_ms, To::Robot(a), Msg::Alive(b, true));
+                }
+            }
+        }
+    }
+    loop {
+        let next_msg = bus.queue.peek().map(|Reverse((at, ..))| *at);
+        let next_timer = bus.deadlines.iter().flatten().copied().chain(bus.world.poll_timeout()).min();
+        let Some(next) = next_msg.into_iter().chain(next_timer).min() else { break };
+        if next > limit_ms {
+            break;
+        }
+        bus.now = bus.now.max(next);
+        while let Some(Reverse((at, _, to, k))) = bus.queue.peek().copied() {
+            if at > bus.now {
+                break;
+            }
+            bus.queue.pop();
+            if let Some(msg) = bus.messages[k].take() {
+                bus.deliver(to, msg)?;
+            }
+        }
+        for i in 0..n {
+            if bus.deadlines[i].is_some_and(|d| d <= bus.now) {
+                let now = bus.now;
+                let out = bus.robots[i].as_mut().map(|r| r.handle_timeout(now)).unwrap_or_default();
+                bus.publish(i, out);
+            }
+        }
+        if bus.poll_world() {
+            break;
+        }
+    }
+    bus.run.end_ms = bus.now;
+    bus.run.timeouts = bus.robots.iter().flatten().map(|r| r.timeouts).sum();
+    Ok(bus.run)
+}
