@@ -2,8 +2,7 @@
 //! Timeout, Delay), Rust leaves with ports, stateful halts, status changes,
 //! the tick_once re-tick, and load errors with file, line and column.
 
-use std::cell::RefCell;
-use std::rc::Rc;
+use std::sync::{Arc, Mutex};
 
 use iibt::bt::{
     Blackboards, Category, FnLeaf, Forest, LeafCtx, PortSpec, Registry, Stateful, StatefulLeaf, Status, Tree, Value,
@@ -308,12 +307,12 @@ fn subtree_model_defaults_and_mandatory_ports() {
 
 #[test]
 fn halts_reach_rust_leaves_inside_subtrees() {
-    let counter = Rc::new(RefCell::new(0));
+    let counter = Arc::new(Mutex::new(0));
     let c2 = counter.clone();
     let mut r: Registry<()> = Registry::with_builtins();
     r.register("Spin", Category::Action, vec![], "RUNNING forever", move || {
         let c = c2.clone();
-        struct Spin(Rc<RefCell<i32>>);
+        struct Spin(Arc<Mutex<i32>>);
         impl Stateful<()> for Spin {
             fn on_start(&mut self, _: &mut LeafCtx<'_, ()>) -> Status {
                 Status::Running
@@ -322,7 +321,7 @@ fn halts_reach_rust_leaves_inside_subtrees() {
                 Status::Running
             }
             fn on_halted(&mut self, _: &mut LeafCtx<'_, ()>) {
-                *self.0.borrow_mut() += 1;
+                *self.0.lock().unwrap() += 1;
             }
         }
         Box::new(StatefulLeaf(Spin(c)))
@@ -335,7 +334,7 @@ fn halts_reach_rust_leaves_inside_subtrees() {
     assert_eq!(t.tick_exactly_once(0, &mut ()), R);
     t.blackboards_mut().set(Blackboards::ROOT, "go", Value::Int(0));
     assert_eq!(t.tick_exactly_once(1, &mut ()), F);
-    assert_eq!(*counter.borrow(), 1);
+    assert_eq!(*counter.lock().unwrap(), 1);
     assert_eq!(t.node(t.root()).path, "ReactiveSequence");
     let leaf = (0..t.len()).find(|&i| t.node(i).type_id == "Spin").unwrap();
     assert_eq!(t.node(leaf).path, "ReactiveSequence/S/Spin");

@@ -3,7 +3,7 @@
 //! manipulation decision (section 6.2).
 
 use std::collections::{HashMap, VecDeque};
-use std::rc::Rc;
+use std::sync::Arc;
 
 use iibt::bt::{Category, FnLeaf, Forest, LeafCtx, Registry, Status, Tree};
 use iibt::infer::{ModelFile, Normalize, Policy};
@@ -16,7 +16,7 @@ const FREE: usize = 3;
 #[derive(Default)]
 struct Scripted {
     me: String,
-    tasks: HashMap<String, Rc<TaskModel>>,
+    tasks: HashMap<String, Arc<TaskModel>>,
     clock: u64,
     clock_step: u64,
     observations: VecDeque<Vec<Option<usize>>>,
@@ -35,7 +35,7 @@ impl IibtEnv for Scripted {
             self.me.clone()
         }
     }
-    fn task(&self, name: &str) -> Option<Rc<TaskModel>> {
+    fn task(&self, name: &str) -> Option<Arc<TaskModel>> {
         self.tasks.get(name).cloned()
     }
     fn now_ms(&mut self) -> u64 {
@@ -111,14 +111,14 @@ fn manipulation(policies: &[usize]) -> TaskModel {
         e: vec![],
         gamma: 1.06,
         efe: file.decision.efe,
-        model: Rc::new(file.model),
+        model: Arc::new(file.model),
     }
 }
 
 fn env_with(task: TaskModel) -> Scripted {
     task.check().unwrap();
     Scripted {
-        tasks: HashMap::from([("manip".to_string(), Rc::new(task))]),
+        tasks: HashMap::from([("manip".to_string(), Arc::new(task))]),
         connected: 1,
         battery_ok: true,
         ..Scripted::default()
@@ -385,7 +385,7 @@ fn an_inconsistent_task_model_fails_the_tick_instead_of_panicking() {
     let mut task = manipulation(&all16());
     task.wait = 99;
     let mut env =
-        Scripted { tasks: HashMap::from([("manip".to_string(), Rc::new(task))]), connected: 1, ..Scripted::default() };
+        Scripted { tasks: HashMap::from([("manip".to_string(), Arc::new(task))]), connected: 1, ..Scripted::default() };
     let mut t = tree(r#"<IIBT task="manip"/>"#);
     assert_eq!(t.tick_exactly_once(0, &mut env), Status::Failure);
     assert!(t.take_log()[0].message.contains("task model \"manip\""));

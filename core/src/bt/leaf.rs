@@ -78,7 +78,7 @@ impl<'a, E> LeafCtx<'a, E> {
 /// Tick contract: return SUCCESS or FAILURE when done, RUNNING to be ticked
 /// again; a condition should not return RUNNING. `halt` is called when a
 /// parent halts the node while it is RUNNING.
-pub trait Leaf<E> {
+pub trait Leaf<E>: Send {
     /// One tick.
     fn tick(&mut self, ctx: &mut LeafCtx<'_, E>) -> Status;
     /// The node was halted while RUNNING.
@@ -99,7 +99,7 @@ pub trait Stateful<E> {
 /// Wraps a [`Stateful`] as a [`Leaf`].
 pub struct StatefulLeaf<S>(pub S);
 
-impl<E, S: Stateful<E>> Leaf<E> for StatefulLeaf<S> {
+impl<E, S: Stateful<E> + Send> Leaf<E> for StatefulLeaf<S> {
     fn tick(&mut self, ctx: &mut LeafCtx<'_, E>) -> Status {
         match ctx.status() {
             Status::Running => self.0.on_running(ctx),
@@ -117,7 +117,7 @@ impl<E, S: Stateful<E>> Leaf<E> for StatefulLeaf<S> {
 /// A leaf from a closure (BT.CPP's SimpleActionNode / SimpleConditionNode).
 pub struct FnLeaf<F>(pub F);
 
-impl<E, F: FnMut(&mut LeafCtx<'_, E>) -> Status> Leaf<E> for FnLeaf<F> {
+impl<E, F: FnMut(&mut LeafCtx<'_, E>) -> Status + Send> Leaf<E> for FnLeaf<F> {
     fn tick(&mut self, ctx: &mut LeafCtx<'_, E>) -> Status {
         (self.0)(ctx)
     }

@@ -61,7 +61,7 @@ pub(crate) struct Slot<E> {
     pub(crate) status: Status,
     pub(crate) state: NodeState,
     pub(crate) path: String,
-    pub(crate) file: std::rc::Rc<str>,
+    pub(crate) file: std::sync::Arc<str>,
     pub(crate) line: u32,
 }
 

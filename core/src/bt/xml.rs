@@ -7,7 +7,7 @@
 
 use std::collections::{HashMap, HashSet};
 use std::fmt;
-use std::rc::Rc;
+use std::sync::Arc;
 
 use super::blackboard::{Blackboards, BoardId};
 use super::lenient::{escape, line_col};
@@ -42,7 +42,7 @@ impl std::error::Error for LoadError {}
 /// Where an element stands.
 #[derive(Clone, Debug)]
 struct Pos {
-    file: Rc<str>,
+    file: Arc<str>,
     line: u32,
     column: u32,
 }
@@ -109,7 +109,7 @@ impl Forest {
         first: bool,
     ) -> Result<(), LoadError> {
         seen.insert(file.to_string());
-        let file_rc: Rc<str> = Rc::from(file);
+        let file_rc: Arc<str> = Arc::from(file);
         let escaped = escape(text);
         let pos_of = |offset: usize| {
             let (line, column) = line_col(text, escaped.original_offset(offset));
@@ -237,7 +237,7 @@ impl Forest {
 
     /// Builds tree `id` (or the main tree) with the node types of `registry`.
     pub fn instantiate<E>(&self, registry: &Registry<E>, id: Option<&str>) -> Result<Tree<E>, LoadError> {
-        let no_pos = || Pos { file: Rc::from(""), line: 1, column: 1 };
+        let no_pos = || Pos { file: Arc::from(""), line: 1, column: 1 };
         let id = match id.or(self.main_tree()) {
             Some(id) => id,
             None => {

@@ -12,7 +12,7 @@ mod task;
 pub use algorithm::{DecisionTrace, IibtNode, Outcome};
 pub use task::{Amount, Literal, Predicate, Rule, TaskModel};
 
-use std::rc::Rc;
+use std::sync::Arc;
 
 use crate::bt::{Category, PortSpec, Registry, ValueType};
 
@@ -36,7 +36,7 @@ pub trait IibtEnv {
     /// This robot's id (it announces its intentions under it).
     fn robot(&self) -> String;
     /// The task model named by the node's `task` port.
-    fn task(&self, name: &str) -> Option<Rc<TaskModel>>;
+    fn task(&self, name: &str) -> Option<Arc<TaskModel>>;
     /// The clock (ms): virtual in the simulator, real in daemons. Read
     /// again during the precondition loop, for its timeout.
     fn now_ms(&mut self) -> u64;

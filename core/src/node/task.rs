@@ -5,7 +5,7 @@
 //! specifications" and "Setting Strategy Priorities"), pi_stop and pi_wait.
 //! All of it is data: nothing here is code per task.
 
-use std::rc::Rc;
+use std::sync::Arc;
 
 use crate::infer::{Efe, Model, Policy};
 
@@ -78,7 +78,7 @@ pub struct TaskModel {
     /// A, B, D over the joint factors, shared: a robot compiles its model
     /// once and may hand out a new TaskModel each tick (candidates rebuilt
     /// from its position, say) without copying it.
-    pub model: Rc<Model>,
+    pub model: Arc<Model>,
     /// The factor of the robot running the node (its own actions are the
     /// ones executed).
     pub own_factor: usize,

@@ -3,7 +3,7 @@
 //! the alive set, its battery, and the action the tick chose.
 
 use std::collections::{BTreeMap, BTreeSet};
-use std::rc::Rc;
+use std::sync::Arc;
 
 use super::filter::{argmax, track, Known};
 use super::manipulate::{holds, lying, Manip};
@@ -63,7 +63,7 @@ pub struct RobotEnv {
     pub(super) base_grid: Grid,
     pub(super) grid: Grid,
     pub(super) goals: Vec<usize>,
-    pub(super) model: Rc<Model>,
+    pub(super) model: Arc<Model>,
     /// C without this robot's waypoints (added while they remain).
     pub(super) base_c: Vec<Vec<f64>>,
     pub(super) likelihoods: Vec<Tensor>,
@@ -336,13 +336,13 @@ impl IibtEnv for RobotEnv {
         self.id.clone()
     }
 
-    fn task(&self, name: &str) -> Option<Rc<TaskModel>> {
+    fn task(&self, name: &str) -> Option<Arc<TaskModel>> {
         match &self.manip {
             Some(m) => {
                 let done = if name == "hold" { self.holding_own() } else { self.placed() };
-                m.task(name, done, self.settings.gamma, self.settings.efe).map(Rc::new)
+                m.task(name, done, self.settings.gamma, self.settings.efe).map(Arc::new)
             }
-            None => (name == navigate::TASK).then(|| Rc::new(navigate::task(self))),
+            None => (name == navigate::TASK).then(|| Arc::new(navigate::task(self))),
         }
     }
 

@@ -15,7 +15,7 @@
 //! lowers `place` while the peer is not ready. pi_stop (this robot idles)
 //! is offered once the task's goal is observed.
 
-use std::rc::Rc;
+use std::sync::Arc;
 
 use crate::infer::{Efe, Error, FactorSpec, ModalitySpec, Model, Normalize, Policy, Tensor};
 use crate::node::{Amount, Literal, Predicate, Rule, TaskModel};
@@ -52,7 +52,7 @@ pub struct Manip {
     /// placer, the rendezvous for the receiver.
     pub meet: [usize; 2],
     /// The task model's A, B, D.
-    pub model: Rc<Model>,
+    pub model: Arc<Model>,
 }
 
 /// The model: one factor per robot (named by its id), A the paper's
@@ -261,7 +261,7 @@ mod tests {
             world: [0, 1],
             objects: ["bottle".into(), "plate".into()],
             meet: [37, 38],
-            model: Rc::new(model(&ids).unwrap()),
+            model: Arc::new(model(&ids).unwrap()),
         };
         let t = m.task("hold", false, 1.06, Efe::Standard).unwrap();
         t.check().unwrap();

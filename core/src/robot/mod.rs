@@ -58,7 +58,7 @@ mod manipulate;
 mod navigate;
 
 use std::collections::{BTreeMap, BTreeSet};
-use std::rc::Rc;
+use std::sync::Arc;
 
 pub use env::{Power, RobotEnv, Settings};
 pub use filter::Known;
@@ -113,7 +113,7 @@ fn manipulation(scenario: &Scenario, index: usize, rendezvous: usize) -> Result<
         world: [0, 1],
         objects: [o[0].name.clone(), o[1].name.clone()],
         meet: [side, rendezvous],
-        model: Rc::new(model),
+        model: Arc::new(model),
     })
 }
 
@@ -186,7 +186,8 @@ fn check_tree(tree: &Tree<RobotEnv>, scenario: &Scenario, index: usize, tasks: &
     Ok(())
 }
 
-/// One robot: its tree and its environment.
+/// One robot: its tree and its environment. It is `Send`, so that an
+/// embedder can run it on a task or thread of its own.
 pub struct Robot {
     tree: Tree<RobotEnv>,
     env: RobotEnv,
@@ -262,7 +263,7 @@ impl Robot {
                     }
                     None => nav.build().map_err(|e| SetupError::Model(e.to_string()))?,
                 };
-                (Rc::new(built.model), built.c, None)
+                (Arc::new(built.model), built.c, None)
             }
             TaskKind::Manipulation { rendezvous } => {
                 let m = manipulation(scenario, index, rendezvous)?;
@@ -521,3 +522,9 @@ impl Robot {
         self.tree.take_log().into_iter().map(|l| l.message).collect()
     }
 }
+
+/// `Robot` moves between threads (a compile-time check).
+const _: () = {
+    const fn send<T: Send>() {}
+    send::<Robot>();
+};

@@ -533,337 +533,15 @@ impl Scenario {
         };
         let max_steps = at_least_one(&f.max_steps, "max_steps", DEFAULT_MAX_STEPS, "the steps a run may take")?;
         let tick_ms = at_least_one(&f.tick_ms, "tick_ms", DEFAULT_TICK_MS, "the milliseconds of a step")?;
-
-        let map = f.map.get_ref();
-        let grid = match (&map.rows, &map.file, &map.generate) {
-            (Some(rows), None, None) => {
-                let rows: Vec<&str> = rows.iter().map(String::as_str).collect();
-                Grid::from_rows(&rows)
-                    .map_err(|e| cx.at(f.map.span(), format!("map.rows[{}]", e.line - 1), e.message))?
-            }
-            (None, Some(path), None) => {
-                let text = read_map(path).map_err(|e| cx.at(f.map.span(), "map.file", e))?;
-                Grid::parse_movingai(&text).map_err(|e| cx.at(f.map.span(), "map.file", format!("{path}: {e}")))?
-            }
-            (None, None, Some(g)) => {
-                let style = match g.style.as_str() {
-                    "empty" => MapStyle::Empty,
-                    "random" if (0.0..0.9).contains(&g.density) => MapStyle::Random(g.density),
-                    "random" => {
-                        return Err(cx.at(
-                            f.map.span(),
-                            "map.generate.density",
-                            format!("{} is not in [0, 0.9)", g.density),
-                        ))
-                    }
-                    "rooms" if g.room >= 1 => MapStyle::Rooms(g.room),
-                    other => {
-                        return Err(cx.at(
-                            f.map.span(),
-                            "map.generate.style",
-                            format!(
-                            "{other:?} (with room >= 1) is not a style, expected \"empty\", \"random\" or \"rooms\""
-                        ),
-                        ))
-                    }
-                };
-                if g.width == 0 || g.height == 0 {
-                    return Err(cx.at(f.map.span(), "map.generate", "width and height must be at least 1"));
-                }
-                generate(g.width, g.height, style, g.seed)
-            }
-            _ => return Err(cx.at(f.map.span(), "map", "give exactly one of rows, file or generate")),
-        };
-
-        let sensors = match &f.sensors {
-            None => Sensors { own: 0.9952, peer: 0.904 },
-            Some(s) => {
-                let v = s.get_ref();
-                if !probability(v.own) || !probability(v.peer) {
-                    return Err(cx.at(
-                        s.span(),
-                        "sensors",
-                        "own and peer are probabilities, expected values in [0, 1]",
-                    ));
-                }
-                Sensors { own: v.own, peer: v.peer }
-            }
-        };
-        let goals = f
-            .goals
-            .get_ref()
-            .iter()
-            .enumerate()
-            .map(|(i, c)| cx.cell(&grid, c, &format!("goals[{i}]")))
-            .collect::<Result<Vec<_>, _>>()?;
-        if goals.is_empty() {
-            return Err(cx.at(f.goals.span(), "goals", "is empty, expected one or more goal cells"));
-        }
-        for (i, g) in goals.iter().enumerate() {
-            if let Some(first) = goals[..i].iter().position(|x| x == g) {
-                let span = f.goals.get_ref()[i].span();
-                return Err(cx.at(span, format!("goals[{i}]"), format!("cell {g} is goals[{first}] already")));
-            }
-        }
-
-        let mut robots = Vec::new();
-        let mut ids = HashSet::new();
-        let mut starts = HashSet::new();
-        for (i, r) in f.robots.get_ref().iter().enumerate() {
-            let key = format!("robots[{i}]");
-            let rf = r.get_ref();
-            if !is_valid_id(&rf.id) {
-                return Err(cx.at(
-                    r.span(),
-                    format!("{key}.id"),
-                    format!("{:?} cannot name a robot: expected a non-empty id without / * $ ? # or spaces", rf.id),
-                ));
-            }
-            if !ids.insert(rf.id.clone()) {
-                return Err(cx.at(r.span(), format!("{key}.id"), format!("robot {:?} is defined twice", rf.id)));
-            }
-            let start = cx.cell(&grid, &rf.start, &format!("{key}.start"))?;
-            if !starts.insert(start) {
-                return Err(cx.at(
-                    rf.start.span(),
-                    format!("{key}.start"),
-                    format!("cell {start} is another robot's start"),
-                ));
-            }
-            let charger = rf.charger.as_ref().map(|c| cx.cell(&grid, c, &format!("{key}.charger"))).transpose()?;
-            let battery = match &rf.battery {
-                None => Battery { capacity: 100.0, level: 100.0, drain_per_move: 0.0, low: 0.0, charge_per_step: 0.0 },
-                Some(b) => {
-                    let v = b.get_ref();
-                    let level = v.level.unwrap_or(v.capacity);
-                    let all = [v.capacity, level, v.drain, v.low, v.charge];
-                    if all.iter().any(|x| !x.is_finite() || *x < 0.0) || level > v.capacity || v.low > v.capacity {
-                        return Err(cx.at(
-                            b.span(),
-                            format!("{key}.battery"),
-                            "expected finite numbers >= 0 with level and low at most capacity",
-                        ));
-                    }
-                    Battery {
-                        capacity: v.capacity,
-                        level,
-                        drain_per_move: v.drain,
-                        low: v.low,
-                        charge_per_step: v.charge,
-                    }
-                }
-            };
-            let waypoints = rf
-                .waypoints
-                .iter()
-                .enumerate()
-                .map(|(k, w)| Ok((cx.cell(&grid, &w.cell, &format!("{key}.waypoints[{k}].cell"))?, w.preference)))
-                .collect::<Result<Vec<_>, ScenarioError>>()?;
-            robots.push(RobotSpec { id: rf.id.clone(), start, charger, battery, waypoints });
-        }
-        if robots.is_empty() {
-            return Err(cx.at(f.robots.span(), "robots", "is empty, expected one or more robots"));
-        }
-        let robot_index = |name: &str| robots.iter().position(|r| r.id == name);
-
-        let mut objects = Vec::new();
-        for (i, o) in f.objects.iter().enumerate() {
-            let at = cx.cell(&grid, &o.at, &format!("objects[{i}].at"))?;
-            if objects.iter().any(|x: &Object| x.name == o.name) {
-                return Err(cx.at(
-                    o.at.span(),
-                    format!("objects[{i}].name"),
-                    format!("object {:?} is defined twice", o.name),
-                ));
-            }
-            objects.push(Object { name: o.name.clone(), at: Place::Cell(at) });
-        }
-
-        let mut events = Vec::new();
-        for (i, e) in f.events.iter().enumerate() {
-            let key = format!("events[{i}]");
-            let ev = e.get_ref();
-            let trigger = match (&ev.at_step, &ev.when) {
-                (Some(s), None) => Trigger::AtStep(*s),
-                (None, Some(when)) => {
-                    let mut conds = Vec::new();
-                    for (robot, v) in when {
-                        let Some(r) = robot_index(robot) else {
-                            return Err(cx.at(e.span(), format!("{key}.when.{robot}"), format!("no robot {robot:?}")));
-                        };
-                        conds.push((r, cx.cell(&grid, v, &format!("{key}.when.{robot}"))?));
-                    }
-                    if conds.is_empty() {
-                        return Err(cx.at(e.span(), format!("{key}.when"), "is empty, expected robot = cell pairs"));
-                    }
-                    Trigger::When(conds)
-                }
-                _ => return Err(cx.at(e.span(), key, "give exactly one of at_step or when")),
-            };
-            let robot_of = |name: &str, k: &str| {
-                robot_index(name)
-                    .ok_or_else(|| cx.at(e.span(), format!("{key}.{k}.robot"), format!("no robot {name:?}")))
-            };
-            let mut what = Vec::new();
-            if let Some(c) = &ev.add_obstacle {
-                let cell = cx.cell(&grid, c, &format!("{key}.add_obstacle"))?;
-                if let Some(r) = robots.iter().find(|r| r.start == cell) {
-                    return Err(cx.at(
-                        c.span(),
-                        format!("{key}.add_obstacle"),
-                        format!("cell {cell} is {}'s start: a timeline obstacle may not be put where a robot starts (it may still stand there)", r.id),
-                    ));
-                }
-                what.push(Event::AddObstacle(cell));
-            }
-            if let Some(c) = &ev.remove_obstacle {
-                // removing an obstacle of the map itself is allowed: only the range matters
-                what.push(Event::RemoveObstacle(cx.on_grid(&grid, c, &format!("{key}.remove_obstacle"))?));
-            }
-            if let Some(b) = &ev.set_battery {
-                let r = robot_of(&b.robot, "set_battery")?;
-                if robots[r].charger.is_none() {
-                    return Err(cx.at(
-                        e.span(),
-                        format!("{key}.set_battery.robot"),
-                        format!("{} has no charger: a low battery has nowhere to charge", b.robot),
-                    ));
-                }
-                let capacity = robots[r].battery.capacity;
-                if !b.level.is_finite() || b.level < 0.0 || b.level > capacity {
-                    return Err(cx.at(
-                        e.span(),
-                        format!("{key}.set_battery.level"),
-                        format!("is {}, expected 0 to {capacity} ({}'s battery capacity)", b.level, b.robot),
-                    ));
-                }
-                what.push(Event::SetBattery(r, b.level));
-            }
-            if let Some(w) = &ev.add_waypoint {
-                let r = robot_of(&w.robot, "add_waypoint")?;
-                what.push(Event::AddWaypoint(r, cx.cell(&grid, &w.cell, &format!("{key}.add_waypoint.cell"))?));
-            }
-            if let Some(m) = &ev.move_object {
-                if !objects.iter().any(|o| o.name == m.object) {
-                    return Err(cx.at(
-                        e.span(),
-                        format!("{key}.move_object.object"),
-                        format!("no object {:?}", m.object),
-                    ));
-                }
-                what.push(Event::MoveObject(
-                    m.object.clone(),
-                    cx.cell(&grid, &m.cell, &format!("{key}.move_object.cell"))?,
-                ));
-            }
-            if what.len() != 1 {
-                return Err(cx.at(
-                    e.span(),
-                    key,
-                    "give exactly one of add_obstacle, remove_obstacle, set_battery, add_waypoint, move_object",
-                ));
-            }
-            events.push((trigger, what.remove(0)));
-        }
-
-        let inference_span = f.inference.as_ref().map_or(0..0, |i| i.span());
-        let inference = f.inference.map(Spanned::into_inner).unwrap_or_default();
-        let gamma = inference.gamma.unwrap_or(1.0);
-        if !gamma.is_finite() || gamma < 0.0 {
-            return Err(cx.at(inference_span, "inference.gamma", format!("is {gamma}, expected a finite number >= 0")));
-        }
-        let efe = match inference.efe.as_deref() {
-            None | Some("standard") => Efe::Standard,
-            Some("risk") => Efe::Risk,
-            Some(other) => {
-                return Err(cx.at(
-                    inference_span,
-                    "inference.efe",
-                    format!("is {other:?}, expected \"standard\" or \"risk\""),
-                ))
-            }
-        };
-        let task_file = f.task.get_ref();
-        let task = match task_file.kind.as_str() {
-            "navigation" if goals.len() < robots.len() => {
-                return Err(cx.at(
-                    f.goals.span(),
-                    "goals",
-                    format!(
-                        "has {} cells for {} robots: navigation needs a different goal for every robot",
-                        goals.len(),
-                        robots.len()
-                    ),
-                ))
-            }
-            "navigation" => TaskKind::Navigation,
-            "manipulation" => {
-                let Some(c) = &task_file.rendezvous else {
-                    return Err(cx.at(
-                        f.task.span(),
-                        "task.rendezvous",
-                        "is missing, expected the cell where the second robot holds its object",
-                    ));
-                };
-                let rendezvous = cx.cell(&grid, c, "task.rendezvous")?;
-                if robots.len() != 2 || objects.len() != 2 {
-                    return Err(cx.at(
-                        f.task.span(),
-                        "task.kind",
-                        format!(
-                            "manipulation needs 2 robots and 2 objects (the first robot places the first object \
-                             onto the second), found {} and {}",
-                            robots.len(),
-                            objects.len()
-                        ),
-                    ));
-                }
-                if grid.neighbours(rendezvous).next().is_none() {
-                    return Err(cx.at(c.span(), "task.rendezvous", "has no free neighbour to place from"));
-                }
-                TaskKind::Manipulation { rendezvous }
-            }
-            other => {
-                return Err(cx.at(
-                    f.task.span(),
-                    "task.kind",
-                    format!("is {other:?}, expected \"navigation\" or \"manipulation\""),
-                ))
-            }
-        };
-        let bus_span = f.bus.as_ref().map_or(0..0, |b| b.span());
-        let bus = f.bus.map(Spanned::into_inner).unwrap_or_default();
-        if !probability(bus.drop) {
-            return Err(cx.at(
-                bus_span.clone(),
-                "bus.drop",
-                format!("is {}, expected a probability in [0, 1]", bus.drop),
-            ));
-        }
-        let mut partitions = Vec::new();
-        for (i, p) in bus.partitions.iter().enumerate() {
-            let groups = p
-                .groups
-                .iter()
-                .map(|g| {
-                    g.iter()
-                        .map(|name| {
-                            robot_index(name).ok_or_else(|| {
-                                cx.at(
-                                    bus_span.clone(),
-                                    format!("bus.partitions[{i}].groups"),
-                                    format!("no robot {name:?}"),
-                                )
-                            })
-                        })
-                        .collect::<Result<Vec<_>, _>>()
-                })
-                .collect::<Result<Vec<_>, _>>()?;
-            if p.until_step < p.from_step {
-                return Err(cx.at(bus_span.clone(), format!("bus.partitions[{i}]"), "until_step is before from_step"));
-            }
-            partitions.push((p.from_step, p.until_step, groups));
-        }
+        let grid = map(&cx, &f.map, read_map)?;
+        let sensors = sensors(&cx, &f.sensors)?;
+        let goals = goals(&cx, &grid, &f.goals)?;
+        let robots = robots(&cx, &grid, &f.robots)?;
+        let objects = objects(&cx, &grid, &f.objects)?;
+        let events = events(&cx, &grid, &robots, &objects, &f.events)?;
+        let (gamma, efe) = inference(&cx, f.inference)?;
+        let task = task(&cx, &grid, &f.task, (&f.goals, &goals), &robots, &objects)?;
+        let bus = bus(&cx, f.bus, &robots)?;
         Ok(Scenario {
             name: f.name,
             description: f.description,
@@ -883,7 +561,378 @@ impl Scenario {
             efe,
             task,
             trees: f.trees,
-            bus: Bus { delay_steps: bus.delay_steps, drop: bus.drop, partitions },
+            bus,
         })
     }
+}
+
+/// `[map]`: inline rows, a MovingAI file (read through `read_map`) or a
+/// generated map.
+fn map(
+    cx: &Ctx<'_>,
+    map_file: &Spanned<MapFile>,
+    read_map: &mut dyn FnMut(&str) -> Result<String, String>,
+) -> Result<Grid, ScenarioError> {
+    let map = map_file.get_ref();
+    let grid = match (&map.rows, &map.file, &map.generate) {
+        (Some(rows), None, None) => {
+            let rows: Vec<&str> = rows.iter().map(String::as_str).collect();
+            Grid::from_rows(&rows)
+                .map_err(|e| cx.at(map_file.span(), format!("map.rows[{}]", e.line - 1), e.message))?
+        }
+        (None, Some(path), None) => {
+            let text = read_map(path).map_err(|e| cx.at(map_file.span(), "map.file", e))?;
+            Grid::parse_movingai(&text).map_err(|e| cx.at(map_file.span(), "map.file", format!("{path}: {e}")))?
+        }
+        (None, None, Some(g)) => {
+            let style = match g.style.as_str() {
+                "empty" => MapStyle::Empty,
+                "random" if (0.0..0.9).contains(&g.density) => MapStyle::Random(g.density),
+                "random" => {
+                    return Err(cx.at(
+                        map_file.span(),
+                        "map.generate.density",
+                        format!("{} is not in [0, 0.9)", g.density),
+                    ))
+                }
+                "rooms" if g.room >= 1 => MapStyle::Rooms(g.room),
+                other => {
+                    return Err(cx.at(
+                        map_file.span(),
+                        "map.generate.style",
+                        format!(
+                            "{other:?} (with room >= 1) is not a style, expected \"empty\", \"random\" or \"rooms\""
+                        ),
+                    ))
+                }
+            };
+            if g.width == 0 || g.height == 0 {
+                return Err(cx.at(map_file.span(), "map.generate", "width and height must be at least 1"));
+            }
+            generate(g.width, g.height, style, g.seed)
+        }
+        _ => return Err(cx.at(map_file.span(), "map", "give exactly one of rows, file or generate")),
+    };
+    Ok(grid)
+}
+
+/// `[sensors]` (default the paper's 0.9952 and 0.904).
+fn sensors(cx: &Ctx<'_>, sensors: &Option<Spanned<SensorsFile>>) -> Result<Sensors, ScenarioError> {
+    let sensors = match sensors {
+        None => Sensors { own: 0.9952, peer: 0.904 },
+        Some(s) => {
+            let v = s.get_ref();
+            if !probability(v.own) || !probability(v.peer) {
+                return Err(cx.at(s.span(), "sensors", "own and peer are probabilities, expected values in [0, 1]"));
+            }
+            Sensors { own: v.own, peer: v.peer }
+        }
+    };
+    Ok(sensors)
+}
+
+/// `goals`: one or more cells, all different.
+fn goals(cx: &Ctx<'_>, grid: &Grid, goals_file: &Spanned<Vec<Cell>>) -> Result<Vec<usize>, ScenarioError> {
+    let goals = goals_file
+        .get_ref()
+        .iter()
+        .enumerate()
+        .map(|(i, c)| cx.cell(grid, c, &format!("goals[{i}]")))
+        .collect::<Result<Vec<_>, _>>()?;
+    if goals.is_empty() {
+        return Err(cx.at(goals_file.span(), "goals", "is empty, expected one or more goal cells"));
+    }
+    for (i, g) in goals.iter().enumerate() {
+        if let Some(first) = goals[..i].iter().position(|x| x == g) {
+            let span = goals_file.get_ref()[i].span();
+            return Err(cx.at(span, format!("goals[{i}]"), format!("cell {g} is goals[{first}] already")));
+        }
+    }
+    Ok(goals)
+}
+
+/// `[[robots]]`: ids, starts, chargers, batteries, waypoints.
+fn robots(
+    cx: &Ctx<'_>,
+    grid: &Grid,
+    robots_file: &Spanned<Vec<Spanned<RobotFile>>>,
+) -> Result<Vec<RobotSpec>, ScenarioError> {
+    let mut robots = Vec::new();
+    let mut ids = HashSet::new();
+    let mut starts = HashSet::new();
+    for (i, r) in robots_file.get_ref().iter().enumerate() {
+        let key = format!("robots[{i}]");
+        let rf = r.get_ref();
+        if !is_valid_id(&rf.id) {
+            return Err(cx.at(
+                r.span(),
+                format!("{key}.id"),
+                format!("{:?} cannot name a robot: expected a non-empty id without / * $ ? # or spaces", rf.id),
+            ));
+        }
+        if !ids.insert(rf.id.clone()) {
+            return Err(cx.at(r.span(), format!("{key}.id"), format!("robot {:?} is defined twice", rf.id)));
+        }
+        let start = cx.cell(grid, &rf.start, &format!("{key}.start"))?;
+        if !starts.insert(start) {
+            return Err(cx.at(
+                rf.start.span(),
+                format!("{key}.start"),
+                format!("cell {start} is another robot's start"),
+            ));
+        }
+        let charger = rf.charger.as_ref().map(|c| cx.cell(grid, c, &format!("{key}.charger"))).transpose()?;
+        let battery = match &rf.battery {
+            None => Battery { capacity: 100.0, level: 100.0, drain_per_move: 0.0, low: 0.0, charge_per_step: 0.0 },
+            Some(b) => {
+                let v = b.get_ref();
+                let level = v.level.unwrap_or(v.capacity);
+                let all = [v.capacity, level, v.drain, v.low, v.charge];
+                if all.iter().any(|x| !x.is_finite() || *x < 0.0) || level > v.capacity || v.low > v.capacity {
+                    return Err(cx.at(
+                        b.span(),
+                        format!("{key}.battery"),
+                        "expected finite numbers >= 0 with level and low at most capacity",
+                    ));
+                }
+                Battery { capacity: v.capacity, level, drain_per_move: v.drain, low: v.low, charge_per_step: v.charge }
+            }
+        };
+        let waypoints = rf
+            .waypoints
+            .iter()
+            .enumerate()
+            .map(|(k, w)| Ok((cx.cell(grid, &w.cell, &format!("{key}.waypoints[{k}].cell"))?, w.preference)))
+            .collect::<Result<Vec<_>, ScenarioError>>()?;
+        robots.push(RobotSpec { id: rf.id.clone(), start, charger, battery, waypoints });
+    }
+    if robots.is_empty() {
+        return Err(cx.at(robots_file.span(), "robots", "is empty, expected one or more robots"));
+    }
+    Ok(robots)
+}
+
+/// `[[objects]]`.
+fn objects(cx: &Ctx<'_>, grid: &Grid, objects_file: &[ObjectFile]) -> Result<Vec<Object>, ScenarioError> {
+    let mut objects = Vec::new();
+    for (i, o) in objects_file.iter().enumerate() {
+        let at = cx.cell(grid, &o.at, &format!("objects[{i}].at"))?;
+        if objects.iter().any(|x: &Object| x.name == o.name) {
+            return Err(cx.at(
+                o.at.span(),
+                format!("objects[{i}].name"),
+                format!("object {:?} is defined twice", o.name),
+            ));
+        }
+        objects.push(Object { name: o.name.clone(), at: Place::Cell(at) });
+    }
+
+    Ok(objects)
+}
+
+/// `[[events]]`: the timeline, each event one trigger and one action.
+fn events(
+    cx: &Ctx<'_>,
+    grid: &Grid,
+    robots: &[RobotSpec],
+    objects: &[Object],
+    events_file: &[Spanned<EventFile>],
+) -> Result<Vec<(Trigger, Event)>, ScenarioError> {
+    let mut events = Vec::new();
+    for (i, e) in events_file.iter().enumerate() {
+        let key = format!("events[{i}]");
+        let ev = e.get_ref();
+        let trigger = match (&ev.at_step, &ev.when) {
+            (Some(s), None) => Trigger::AtStep(*s),
+            (None, Some(when)) => {
+                let mut conds = Vec::new();
+                for (robot, v) in when {
+                    let Some(r) = index_of(robots, robot) else {
+                        return Err(cx.at(e.span(), format!("{key}.when.{robot}"), format!("no robot {robot:?}")));
+                    };
+                    conds.push((r, cx.cell(grid, v, &format!("{key}.when.{robot}"))?));
+                }
+                if conds.is_empty() {
+                    return Err(cx.at(e.span(), format!("{key}.when"), "is empty, expected robot = cell pairs"));
+                }
+                Trigger::When(conds)
+            }
+            _ => return Err(cx.at(e.span(), key, "give exactly one of at_step or when")),
+        };
+        let robot_of = |name: &str, k: &str| {
+            index_of(robots, name)
+                .ok_or_else(|| cx.at(e.span(), format!("{key}.{k}.robot"), format!("no robot {name:?}")))
+        };
+        let mut what = Vec::new();
+        if let Some(c) = &ev.add_obstacle {
+            let cell = cx.cell(grid, c, &format!("{key}.add_obstacle"))?;
+            if let Some(r) = robots.iter().find(|r| r.start == cell) {
+                return Err(cx.at(
+                    c.span(),
+                    format!("{key}.add_obstacle"),
+                    format!("cell {cell} is {}'s start: a timeline obstacle may not be put where a robot starts (it may still stand there)", r.id),
+                ));
+            }
+            what.push(Event::AddObstacle(cell));
+        }
+        if let Some(c) = &ev.remove_obstacle {
+            // removing an obstacle of the map itself is allowed: only the range matters
+            what.push(Event::RemoveObstacle(cx.on_grid(grid, c, &format!("{key}.remove_obstacle"))?));
+        }
+        if let Some(b) = &ev.set_battery {
+            let r = robot_of(&b.robot, "set_battery")?;
+            if robots[r].charger.is_none() {
+                return Err(cx.at(
+                    e.span(),
+                    format!("{key}.set_battery.robot"),
+                    format!("{} has no charger: a low battery has nowhere to charge", b.robot),
+                ));
+            }
+            let capacity = robots[r].battery.capacity;
+            if !b.level.is_finite() || b.level < 0.0 || b.level > capacity {
+                return Err(cx.at(
+                    e.span(),
+                    format!("{key}.set_battery.level"),
+                    format!("is {}, expected 0 to {capacity} ({}'s battery capacity)", b.level, b.robot),
+                ));
+            }
+            what.push(Event::SetBattery(r, b.level));
+        }
+        if let Some(w) = &ev.add_waypoint {
+            let r = robot_of(&w.robot, "add_waypoint")?;
+            what.push(Event::AddWaypoint(r, cx.cell(grid, &w.cell, &format!("{key}.add_waypoint.cell"))?));
+        }
+        if let Some(m) = &ev.move_object {
+            if !objects.iter().any(|o| o.name == m.object) {
+                return Err(cx.at(e.span(), format!("{key}.move_object.object"), format!("no object {:?}", m.object)));
+            }
+            what.push(Event::MoveObject(m.object.clone(), cx.cell(grid, &m.cell, &format!("{key}.move_object.cell"))?));
+        }
+        if what.len() != 1 {
+            return Err(cx.at(
+                e.span(),
+                key,
+                "give exactly one of add_obstacle, remove_obstacle, set_battery, add_waypoint, move_object",
+            ));
+        }
+        events.push((trigger, what.remove(0)));
+    }
+
+    Ok(events)
+}
+
+/// `[inference]`: gamma and which G.
+fn inference(cx: &Ctx<'_>, inference_file: Option<Spanned<InferenceFile>>) -> Result<(f64, Efe), ScenarioError> {
+    let inference_span = inference_file.as_ref().map_or(0..0, |i| i.span());
+    let inference = inference_file.map(Spanned::into_inner).unwrap_or_default();
+    let gamma = inference.gamma.unwrap_or(1.0);
+    if !gamma.is_finite() || gamma < 0.0 {
+        return Err(cx.at(inference_span, "inference.gamma", format!("is {gamma}, expected a finite number >= 0")));
+    }
+    let efe = match inference.efe.as_deref() {
+        None | Some("standard") => Efe::Standard,
+        Some("risk") => Efe::Risk,
+        Some(other) => {
+            return Err(cx.at(
+                inference_span,
+                "inference.efe",
+                format!("is {other:?}, expected \"standard\" or \"risk\""),
+            ))
+        }
+    };
+    Ok((gamma, efe))
+}
+
+/// `[task]`: navigation or manipulation, checked against the team.
+fn task(
+    cx: &Ctx<'_>,
+    grid: &Grid,
+    spanned: &Spanned<TaskFile>,
+    (goals_file, goals): (&Spanned<Vec<Cell>>, &[usize]),
+    robots: &[RobotSpec],
+    objects: &[Object],
+) -> Result<TaskKind, ScenarioError> {
+    let task = match spanned.get_ref().kind.as_str() {
+        "navigation" if goals.len() < robots.len() => {
+            return Err(cx.at(
+                goals_file.span(),
+                "goals",
+                format!(
+                    "has {} cells for {} robots: navigation needs a different goal for every robot",
+                    goals.len(),
+                    robots.len()
+                ),
+            ))
+        }
+        "navigation" => TaskKind::Navigation,
+        "manipulation" => {
+            let Some(c) = &spanned.get_ref().rendezvous else {
+                return Err(cx.at(
+                    spanned.span(),
+                    "task.rendezvous",
+                    "is missing, expected the cell where the second robot holds its object",
+                ));
+            };
+            let rendezvous = cx.cell(grid, c, "task.rendezvous")?;
+            if robots.len() != 2 || objects.len() != 2 {
+                return Err(cx.at(
+                    spanned.span(),
+                    "task.kind",
+                    format!(
+                        "manipulation needs 2 robots and 2 objects (the first robot places the first object \
+                         onto the second), found {} and {}",
+                        robots.len(),
+                        objects.len()
+                    ),
+                ));
+            }
+            if grid.neighbours(rendezvous).next().is_none() {
+                return Err(cx.at(c.span(), "task.rendezvous", "has no free neighbour to place from"));
+            }
+            TaskKind::Manipulation { rendezvous }
+        }
+        other => {
+            return Err(cx.at(
+                spanned.span(),
+                "task.kind",
+                format!("is {other:?}, expected \"navigation\" or \"manipulation\""),
+            ))
+        }
+    };
+    Ok(task)
+}
+
+/// `[bus]`: what `iibt sim`'s bus does to messages.
+fn bus(cx: &Ctx<'_>, bus_file: Option<Spanned<BusFile>>, robots: &[RobotSpec]) -> Result<Bus, ScenarioError> {
+    let bus_span = bus_file.as_ref().map_or(0..0, |b| b.span());
+    let bus = bus_file.map(Spanned::into_inner).unwrap_or_default();
+    if !probability(bus.drop) {
+        return Err(cx.at(bus_span.clone(), "bus.drop", format!("is {}, expected a probability in [0, 1]", bus.drop)));
+    }
+    let mut partitions = Vec::new();
+    for (i, p) in bus.partitions.iter().enumerate() {
+        let groups = p
+            .groups
+            .iter()
+            .map(|g| {
+                g.iter()
+                    .map(|name| {
+                        index_of(robots, name).ok_or_else(|| {
+                            cx.at(bus_span.clone(), format!("bus.partitions[{i}].groups"), format!("no robot {name:?}"))
+                        })
+                    })
+                    .collect::<Result<Vec<_>, _>>()
+            })
+            .collect::<Result<Vec<_>, _>>()?;
+        if p.until_step < p.from_step {
+            return Err(cx.at(bus_span.clone(), format!("bus.partitions[{i}]"), "until_step is before from_step"));
+        }
+        partitions.push((p.from_step, p.until_step, groups));
+    }
+    Ok(Bus { delay_steps: bus.delay_steps, drop: bus.drop, partitions })
+}
+
+/// The index of the robot named `name`.
+fn index_of(robots: &[RobotSpec], name: &str) -> Option<usize> {
+    robots.iter().position(|r| r.id == name)
 }
