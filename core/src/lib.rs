@@ -1,11 +1,18 @@
 //! The IIBT engine: active inference for behavior-tree nodes, pure and
-//! deterministic.
+//! deterministic. This crate does no I/O, reads no clock and knows nothing
+//! of tokio or zenoh: callers hand it text, numbers and time.
 //!
-//! The main type so far is [`infer::Model`] (the generative model: factors
-//! with their transitions B, modalities with their likelihoods A) and its
-//! [`infer::Model::infer_policies`], the paper's Algorithm 2. This crate does
-//! no I/O, reads no clock and knows nothing of tokio or zenoh: callers hand it
-//! text, numbers and time.
+//! - [`infer`]: the generative model ([`infer::Model`]: factors with their
+//!   transitions B, modalities with their likelihoods A) and
+//!   [`infer::Model::infer_policies`], the paper's Algorithm 2.
+//! - [`bt`]: behavior trees in BehaviorTree.CPP v4 XML with BT.CPP's
+//!   semantics; [`node`]: the IIBT node (Algorithm 1).
+//! - [`world`], [`plan`], [`scenario`]: the grid world, the planners and
+//!   scenario files; [`robot`]: a robot of a scenario (its tree and what its
+//!   leaves see) as a state machine; [`sim`]: world and robots in one
+//!   process; [`coord`]: the coordination benchmark.
+//!
+//! The swarm protocol that the daemons drive is the crate `iibt-swarm`.
 #![deny(missing_docs)]
 
 pub mod bt;

@@ -1,4 +1,5 @@
-//! Model builders for the paper's tasks (and, later, scenario files).
+//! Scenario files (`file.rs`, docs/SCENARIO_FILE.md) and the model
+//! builder of the paper's navigation task (`navigation.rs`, section 5.1).
 
 mod file;
 pub mod navigation;
