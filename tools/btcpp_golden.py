@@ -33,13 +33,12 @@ FIXTURES = os.path.join(HERE, "..", "core", "tests", "bt", "fixtures")
 GOLDEN = os.path.join(HERE, "..", "core", "tests", "bt", "golden")
 
 
-def run(path):
-    text = open(path).read()
-    m = re.match(r"\s*<!--\s*ticks:\s*(\d+)\s*-->", text)
-    if not m:
-        raise SystemExit(f"{path}: the first line must be <!-- ticks: N -->")
+def tick(text, ticks):
+    """BT.CPP's root status after each of `ticks` tickExactlyOnce, and the
+    root blackboard's entries as get_string prints them (None: declared,
+    never written)."""
     tree = bt.BehaviorTreeFactory().create_tree_from_text(text)
-    statuses = [tree.tick_exactly_once().name for _ in range(int(m.group(1)))]
+    statuses = [tree.tick_exactly_once().name for _ in range(ticks)]
     bb = tree.root_blackboard()
     values = {}
     for key in sorted(bb.get_keys()):
@@ -47,6 +46,15 @@ def run(path):
             values[key] = bb.get_string(key)
         except Exception:  # an entry declared but never written
             values[key] = None
+    return statuses, values
+
+
+def run(path):
+    text = open(path).read()
+    m = re.match(r"\s*<!--\s*ticks:\s*(\d+)\s*-->", text)
+    if not m:
+        raise SystemExit(f"{path}: the first line must be <!-- ticks: N -->")
+    statuses, values = tick(text, int(m.group(1)))
     return {"source": "BehaviorTree.CPP 4.8.2 (behaviortreepy 0.1.4), tickExactlyOnce",
             "statuses": statuses, "blackboard": values}
 

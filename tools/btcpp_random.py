@@ -31,12 +31,8 @@ import subprocess
 import sys
 import tempfile
 
-try:
-    import behaviortreepy as bt
-except ImportError as e:  # a setup problem: say which module is missing and how to set up
-    sys.exit(f"cannot import {e.name or 'behaviortreepy'} ({e}): set up the references with\n"
-             "  python3 -m venv target/ci-venv && target/ci-venv/bin/pip install --no-deps -r tools/requirements.txt\n"
-             "and run this script with target/ci-venv/bin/python (bash .ci/run does both)")
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+from btcpp_golden import tick as btcpp  # noqa: E402  (BT.CPP's statuses and blackboard; says how to set up)
 
 VARS = ["a", "b", "c"]
 CONTROLS = ["Sequence", "Fallback", "ReactiveSequence", "ReactiveFallback", "SequenceWithMemory",
@@ -112,19 +108,6 @@ def tree(seed):
     return (f'<root BTCPP_format="4"><BehaviorTree ID="Main"><Sequence>'
             f'<RunOnce then_skip="true"><Script code="{init}"/></RunOnce>{body}'
             f"</Sequence></BehaviorTree></root>")
-
-
-def btcpp(xml, ticks):
-    t = bt.BehaviorTreeFactory().create_tree_from_text(xml)
-    statuses = [t.tick_exactly_once().name for _ in range(ticks)]
-    bb = t.root_blackboard()
-    values = {}
-    for key in sorted(bb.get_keys()):
-        try:
-            values[key] = bb.get_string(key)
-        except Exception:  # an entry declared but never written
-            values[key] = None
-    return statuses, values
 
 
 def same(ours, theirs):
