@@ -188,19 +188,17 @@ pub fn run_central(s: &Scenario) -> Outcome {
     };
     let mut current = plan(&world, &charging);
     let mut t = 0;
+    // the timeline the trees' runs see (an obstacle on a robot waits)
+    let mut timeline = crate::sim::Timeline::new(s);
+    let mut record = Vec::new();
     for step in 0..s.max_steps {
-        let mut changed = false;
-        for (trigger, e) in &s.events {
-            if *trigger == Trigger::AtStep(step) {
-                for ev in world.apply(e.clone()) {
-                    if let WorldEvent::BatteryLow(i) = ev {
-                        charging[i] = true;
-                    }
-                }
-                changed = true;
+        let fired = timeline.fire(s, &mut world, step, &mut record);
+        for ev in &fired {
+            if let WorldEvent::BatteryLow(i) = ev {
+                charging[*i] = true;
             }
         }
-        if changed {
+        if !fired.is_empty() {
             current = plan(&world, &charging);
             t = 0;
         }

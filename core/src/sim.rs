@@ -15,7 +15,7 @@ use crate::bt::Forest;
 use crate::node::Intention;
 use crate::robot::{Robot, SetupError};
 use crate::scenario::{Scenario, TaskKind, Trigger};
-use crate::world::{Observation, Place, World, WorldEvent};
+use crate::world::{Event, Observation, Place, World, WorldEvent};
 use serde::{Deserialize, Serialize};
 
 /// One decision of one robot.
@@ -126,8 +126,10 @@ impl Bus {
 /// The scenario's timeline (`[[events]]`) as it fires: an event "at step
 /// s" happens once s world steps are done, before the robots decide at
 /// step s (step 0 is the start), and is reported as step s; a "when" fires
-/// once every robot it names stands on its cell. The simulator and the
-/// world daemon run it.
+/// once every robot it names stands on its cell. An obstacle whose cell a
+/// robot stands on when it is due waits until the cell is free (a robot
+/// that stays where it is never breaks a rule), and is reported at the
+/// step it lands. The simulator and the world daemon run it.
 #[derive(Clone, Debug, PartialEq, Eq, Serialize, Deserialize)]
 pub struct Timeline {
     fired: Vec<bool>,
@@ -152,10 +154,13 @@ impl Timeline {
         self.fired.resize(scenario.events.len(), false);
         let mut out = Vec::new();
         for (k, (t, e)) in scenario.events.iter().enumerate() {
-            let due = match t {
-                Trigger::AtStep(s) => *s == done,
-                Trigger::When(conds) => !self.fired[k] && conds.iter().all(|&(r, c)| world.robots()[r].at == c),
-            };
+            let due = !self.fired[k]
+                && match t {
+                    Trigger::AtStep(s) => done >= *s,
+                    Trigger::When(conds) => conds.iter().all(|&(r, c)| world.robots()[r].at == c),
+                };
+            let occupied = matches!(e, Event::AddObstacle(p) if world.robots().iter().any(|r| r.at == *p));
+            let due = due && !occupied;
             if due {
                 self.fired[k] = true;
                 out.extend(world.apply(e.clone()));

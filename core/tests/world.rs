@@ -183,3 +183,28 @@ fn events_are_told_in_words_with_robot_ids() {
     assert_eq!(WorldEvent::Applied(Event::AddObstacle(30)).describe(&robots), "obstacle added at p30");
     assert_eq!(WorldEvent::Rejected(7, Violation::Vertex).describe(&robots), "robot 7's action rejected: Vertex");
 }
+
+#[test]
+fn a_timeline_obstacle_waits_for_the_robot_standing_on_its_cell() {
+    let text = "name = \"t\"\ngoals = [3]\n[map]\nrows = [\"....\"]\n[[robots]]\nid = \"a\"\nstart = 0\n\
+                [[events]]\nat_step = 1\nadd_obstacle = 1\n[task]\nkind = \"navigation\"\n";
+    let s = iibt::scenario::Scenario::parse(text, "t.toml", &mut |_| Err("no map".into())).unwrap();
+    let mut w = s.world();
+    let mut timeline = iibt::sim::Timeline::new(&s);
+    let mut record = Vec::new();
+    assert!(timeline.fire(&s, &mut w, 0, &mut record).is_empty());
+    w.step(&[mv(Move::Right)]);
+    // due at step 1, but robot a stands on p1: it waits (and a, waiting
+    // there, breaks no rule)
+    assert!(timeline.fire(&s, &mut w, 1, &mut record).is_empty(), "{record:?}");
+    w.step(&[None]);
+    assert!(timeline.fire(&s, &mut w, 2, &mut record).is_empty());
+    assert_eq!(w.violations(), 0);
+    w.step(&[mv(Move::Right)]);
+    let fired = timeline.fire(&s, &mut w, 3, &mut record);
+    assert_eq!(fired, [WorldEvent::Applied(Event::AddObstacle(1))]);
+    assert_eq!(record, [(3, WorldEvent::Applied(Event::AddObstacle(1)))], "reported at the step it lands");
+    // once only
+    w.step(&[None]);
+    assert!(timeline.fire(&s, &mut w, 4, &mut record).is_empty());
+}

@@ -212,6 +212,24 @@ async fn one_kill(scenario: &Path, period_ms: u64, run: u32) -> Result<Vec<(Stri
     eps.extend(robot_endpoints);
     let s = zenoh::open(peer_config(None, &eps)?).await.map_err(|e| anyhow!("zenoh: {e}"))?;
     let started = Instant::now();
+    let victim = ids[0].clone();
+    let peers: Vec<String> = ids[1..].to_vec();
+    // the peers' waits before the kill, read first, so that the kill comes
+    // right after the run is under way (a late kill in a short scenario
+    // finds the peers done, with nothing left to wait for)
+    let mut before = Vec::new();
+    for p in &peers {
+        let r = loop {
+            if let Some(r) = ask::<wire::RobotState>(&s, &keys::robot(&swarm, p, RobotTopic::State)).await {
+                break r;
+            }
+            if started.elapsed() > Duration::from_secs(30) {
+                return Err(anyhow!("{p} did not answer (logs in {})", logs.display()));
+            }
+            tokio::time::sleep(Duration::from_millis(5)).await;
+        };
+        before.push(r.waits);
+    }
     loop {
         let w: Option<wire::WorldState> = ask(&s, &keys::world(&swarm, "state")).await;
         if w.is_some_and(|w| w.tick >= 1) {
@@ -221,14 +239,6 @@ async fn one_kill(scenario: &Path, period_ms: u64, run: u32) -> Result<Vec<(Stri
             return Err(anyhow!("the swarm did not start (logs in {})", logs.display()));
         }
         tokio::time::sleep(Duration::from_millis(5)).await;
-    }
-    let victim = ids[0].clone();
-    let peers: Vec<String> = ids[1..].to_vec();
-    let mut before = Vec::new();
-    for p in &peers {
-        let r: wire::RobotState =
-            ask(&s, &keys::robot(&swarm, p, RobotTopic::State)).await.context("a peer did not answer")?;
-        before.push(r.waits);
     }
     let t0 = Instant::now();
     children.kill(&victim)?;

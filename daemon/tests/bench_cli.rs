@@ -5,6 +5,14 @@
 use std::path::Path;
 use std::process::{Command, Output};
 
+/// One test at a time: the swarm benchmarks time real daemons, and the
+/// coordination and fault sweeps beside them would take the two cores.
+static ONE_AT_A_TIME: std::sync::Mutex<()> = std::sync::Mutex::new(());
+
+fn one_at_a_time() -> std::sync::MutexGuard<'static, ()> {
+    ONE_AT_A_TIME.lock().unwrap_or_else(|e| e.into_inner())
+}
+
 fn iibt(args: &[&str]) -> Output {
     Command::new(env!("CARGO_BIN_EXE_iibt")).args(args).output().unwrap()
 }
@@ -15,6 +23,7 @@ fn rows(out: &Output) -> Vec<serde_json::Value> {
 
 #[test]
 fn generated_empty_map_three_robots() {
+    let _one = one_at_a_time();
     let out =
         iibt(&["bench", "coord", "--generate", "--map", "empty-8-8", "--robots", "3", "--instances", "2", "--json"]);
     assert_eq!(out.status.code(), Some(0), "{}", String::from_utf8_lossy(&out.stderr));
@@ -32,6 +41,7 @@ fn generated_empty_map_three_robots() {
 
 #[test]
 fn the_movingai_maps_load_when_present() {
+    let _one = one_at_a_time();
     let maps = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../shared/data/maps");
     if !maps.join("empty-8-8.map").exists() {
         eprintln!("SKIPPED: {} is absent (the MovingAI maps are not part of the project)", maps.display());
@@ -71,6 +81,7 @@ fn bad_flags_exit_2() {
 
 #[test]
 fn swarm_benchmarks_measure_what_they_say() {
+    let _one = one_at_a_time();
     let out = iibt(&["bench", "latency", "--messages", "50", "--json"]);
     assert_eq!(out.status.code(), Some(0), "{}", String::from_utf8_lossy(&out.stderr));
     let v = &rows(&out)[0];
@@ -79,7 +90,8 @@ fn swarm_benchmarks_measure_what_they_say() {
     assert!(v["bytes"].as_u64().unwrap() > 100);
 
     let two = Path::new(env!("CARGO_MANIFEST_DIR")).join("../scenarios/two-robot-goals.toml");
-    let out = iibt(&["bench", "kill", two.to_str().unwrap(), "--runs", "1", "--json"]);
+    // a slow world: the kill lands while r2 still has steps to wait through
+    let out = iibt(&["bench", "kill", two.to_str().unwrap(), "--runs", "1", "--period-ms", "300", "--json"]);
     assert_eq!(out.status.code(), Some(0), "{}", String::from_utf8_lossy(&out.stderr));
     let v = &rows(&out)[0];
     assert_eq!(v["runs"].as_array().unwrap().len(), 1, "r1's peer: {v}");
@@ -97,6 +109,7 @@ fn swarm_benchmarks_measure_what_they_say() {
 
 #[test]
 fn faults_runs_the_protocol_under_seeded_faults_and_reports_per_scenario() {
+    let _one = one_at_a_time();
     let s = Path::new(env!("CARGO_MANIFEST_DIR")).join("../scenarios/conflict-obstacle.toml");
     let out = iibt(&["bench", "faults", s.to_str().unwrap(), "--seeds", "3", "--json"]);
     assert_eq!(out.status.code(), Some(0), "{}", String::from_utf8_lossy(&out.stderr));
