@@ -84,10 +84,23 @@ pub struct Timing {
     pub rejoin_timeout_ms: u64,
 }
 
+/// How long the world waits for an alive robot's request, unless told.
+pub const DEFAULT_ACTION_TIMEOUT_MS: u64 = 3000;
+/// How often it sends a step's observation again, unless told.
+pub const DEFAULT_RESEND_MS: u64 = 1000;
+/// How long a world carried on from its state waits for its robots, unless
+/// told.
+pub const DEFAULT_REJOIN_TIMEOUT_MS: u64 = 5000;
+
 impl Timing {
     /// The daemon's defaults for a world stepping every `period_ms`.
     pub fn with_period(period_ms: u64) -> Timing {
-        Timing { period_ms, action_timeout_ms: 3000, resend_ms: 1000, rejoin_timeout_ms: 5000 }
+        Timing {
+            period_ms,
+            action_timeout_ms: DEFAULT_ACTION_TIMEOUT_MS,
+            resend_ms: DEFAULT_RESEND_MS,
+            rejoin_timeout_ms: DEFAULT_REJOIN_TIMEOUT_MS,
+        }
     }
 }
 

@@ -41,7 +41,7 @@ pub struct Args {
     period_ms: Option<u64>,
     /// How long to wait for an alive robot's action request before
     /// stepping without it, milliseconds.
-    #[arg(long, default_value_t = 3000, value_name = "MS", value_parser = clap::value_parser!(u64).range(1..))]
+    #[arg(long, default_value_t = iibt_swarm::world::DEFAULT_ACTION_TIMEOUT_MS, value_name = "MS", value_parser = clap::value_parser!(u64).range(1..))]
     action_timeout_ms: u64,
     /// Keep the world's state in this file (JSON, rewritten each step) and
     /// carry on from it when the file exists.
@@ -49,7 +49,7 @@ pub struct Args {
     state: Option<PathBuf>,
     /// After carrying on from `--state`: how long to wait for every robot
     /// to be back before stepping without the missing ones, milliseconds.
-    #[arg(long, default_value_t = 5000, value_name = "MS", value_parser = clap::value_parser!(u64).range(1..))]
+    #[arg(long, default_value_t = iibt_swarm::world::DEFAULT_REJOIN_TIMEOUT_MS, value_name = "MS", value_parser = clap::value_parser!(u64).range(1..))]
     rejoin_timeout_ms: u64,
     #[command(flatten)]
     zenoh: ZenohArgs,
@@ -74,10 +74,6 @@ fn write_saved(path: &Path, saved: &Saved) -> Result<()> {
     std::fs::write(&tmp, text).with_context(|| format!("cannot write {}", tmp.display()))?;
     std::fs::rename(&tmp, path).with_context(|| format!("cannot replace {}", path.display()))
 }
-
-/// How often the world sends a step's observation again to the robots
-/// that have not answered.
-const RESEND: Duration = Duration::from_secs(1);
 
 /// Sends one message; one that cannot be encoded is logged, not fatal.
 async fn send<T: serde::Serialize>(p: &zenoh::pubsub::Publisher<'_>, out: &mut Outgoing, body: T) -> Result<()> {
@@ -143,7 +139,7 @@ async fn serve(args: &Args, mut driver: Driver, period: Duration) -> Result<()> 
     driver.set_timing(Timing {
         period_ms: period.as_millis() as u64,
         action_timeout_ms: args.action_timeout_ms,
-        resend_ms: RESEND.as_millis() as u64,
+        resend_ms: iibt_swarm::world::DEFAULT_RESEND_MS,
         rejoin_timeout_ms: args.rejoin_timeout_ms,
     });
     // the driver's clock: milliseconds since the daemon started
