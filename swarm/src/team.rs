@@ -130,7 +130,8 @@ pub struct TeamRun {
     pub violations: u64,
     /// Virtual time at the end, milliseconds.
     pub end_ms: u64,
-    /// Copies of messages delivered, and lost (drops and partitions).
+    /// Messages handed to a robot's machine (observations, peers'
+    /// intentions and summaries, tokens).
     pub delivered: u64,
     /// Copies lost.
     pub lost: u64,
@@ -161,10 +162,39 @@ enum Msg {
     Restart(usize),
 }
 
-#[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
 enum To {
     World,
     Robot(usize),
+}
+
+/// A message on its way: delivered at `at`, in sending order (`seq`)
+/// among those due at once.
+struct Queued {
+    at: u64,
+    seq: u64,
+    to: To,
+    msg: Msg,
+}
+
+impl PartialEq for Queued {
+    fn eq(&self, other: &Self) -> bool {
+        (self.at, self.seq) == (other.at, other.seq)
+    }
+}
+
+impl Eq for Queued {}
+
+impl PartialOrd for Queued {
+    fn partial_cmp(&self, other: &Self) -> Option<std::cmp::Ordering> {
+        Some(self.cmp(other))
+    }
+}
+
+impl Ord for Queued {
+    fn cmp(&self, other: &Self) -> std::cmp::Ordering {
+        (self.at, self.seq).cmp(&(other.at, other.seq))
+    }
 }
 
 /// The team's state: the machines, the bus's queue, the clock.
@@ -177,8 +207,7 @@ struct Bus<'a> {
     robots: Vec<Option<robot::Driver>>,
     /// When each robot's machine wants its timeout handled.
     deadlines: Vec<Option<u64>>,
-    queue: BinaryHeap<Reverse<(u64, u64, To, usize)>>,
-    messages: Vec<Option<Msg>>,
+    queue: BinaryHeap<Reverse<Queued>>,
     seq: u64,
     rng: u64,
     now: u64,
@@ -197,8 +226,7 @@ impl Bus<'_> {
 
     fn at(&mut self, at: u64, to: To, msg: Msg) {
         self.seq += 1;
-        self.messages.push(Some(msg));
-        self.queue.push(Reverse((at, self.seq, to, self.messages.len() - 1)));
+        self.queue.push(Reverse(Queued { at, seq: self.seq, to, msg }));
     }
 
     /// Robots `a` and `b` hear each other now.
@@ -268,13 +296,12 @@ impl Bus<'_> {
 
     /// A fresh robot `i`, as a daemon started again.
     fn start(&mut self, i: usize) -> Result<(), SetupError> {
-        let mut d = robot::Driver::new(
+        let d = robot::Driver::new(
             Robot::new(self.scenario, i, self.forest)?,
             self.ids.clone(),
             self.scenario.grid.cells(),
             self.scenario.tick_ms,
         );
-        d.set_peer_timeout(robot::DEFAULT_PEER_TIMEOUT_MS);
         self.robots[i] = Some(d);
         let notice = self.now + self.faults.notice_ms;
         self.at(notice, To::Robot(i), Msg::WorldAlive);
@@ -289,7 +316,7 @@ impl Bus<'_> {
     fn deliver(&mut self, to: To, msg: Msg) -> Result<(), SetupError> {
         match (to, msg) {
             (_, Msg::Kill(i)) => {
-                self.robots[i] = None;
+                self.run.timeouts += self.robots[i].take().map_or(0, |r| r.timeouts);
                 self.deadlines[i] = None;
                 let notice = self.now + self.faults.notice_ms;
                 self.at(notice, To::World, Msg::Alive(i, false));
@@ -308,33 +335,26 @@ impl Bus<'_> {
                 }
             }
             (To::Robot(i), msg) => {
-                let Some(r) = self.robots[i].as_mut() else { return Ok(()) };
-                self.run.delivered += 1;
-                let out = match msg {
-                    Msg::Observation(o) => r.on_observation(o),
-                    Msg::Intention(x) => r.on_intention(x),
-                    Msg::Summary(x) => r.on_summary(x),
-                    Msg::WorldAlive => {
-                        r.on_world_alive(true);
-                        Outputs::default()
-                    }
-                    Msg::Alive(j, up) => {
-                        let up = up && self.robots[j].is_some() && self.linked(i, j);
-                        let id = self.ids[j].clone();
-                        match self.robots[i].as_mut() {
-                            Some(r) => r.on_alive(&id, up),
-                            None => return Ok(()),
-                        }
-                    }
-                    Msg::Lease(j) if !self.linked(i, j) => {
-                        let id = self.ids[j].clone();
-                        match self.robots[i].as_mut() {
-                            Some(r) => r.on_alive(&id, false),
-                            None => return Ok(()),
-                        }
-                    }
-                    _ => Outputs::default(),
+                // a peer's token as robot i sees it now
+                let token = match &msg {
+                    Msg::Alive(j, up) => Some((*j, *up && self.robots[*j].is_some() && self.linked(i, *j))),
+                    Msg::Lease(j) => (!self.linked(i, *j)).then_some((*j, false)),
+                    _ => None,
                 };
+                let peer = token.map(|(j, up)| (self.ids[j].clone(), up));
+                let Some(r) = self.robots[i].as_mut() else { return Ok(()) };
+                let out = match (msg, peer) {
+                    (_, Some((id, up))) => r.on_alive(&id, up),
+                    (Msg::Observation(o), _) => r.on_observation(o),
+                    (Msg::Intention(x), _) => r.on_intention(x),
+                    (Msg::Summary(x), _) => r.on_summary(x),
+                    (Msg::WorldAlive, _) => {
+                        r.on_world_alive(true);
+                        return Ok(());
+                    }
+                    _ => return Ok(()),
+                };
+                self.run.delivered += 1;
                 self.publish(i, out);
             }
             (To::World, _) => {}
@@ -366,7 +386,6 @@ pub fn run(
         robots: (0..n).map(|_| None).collect(),
         deadlines: vec![None; n],
         queue: BinaryHeap::new(),
-        messages: Vec::new(),
         seq: 0,
         rng: faults.seed,
         now: 0,
@@ -408,21 +427,19 @@ pub fn run(
         }
     }
     loop {
-        let next_msg = bus.queue.peek().map(|Reverse((at, ..))| *at);
+        let next_msg = bus.queue.peek().map(|Reverse(q)| q.at);
         let next_timer = bus.deadlines.iter().flatten().copied().chain(bus.world.poll_timeout()).min();
         let Some(next) = next_msg.into_iter().chain(next_timer).min() else { break };
         if next > limit_ms {
             break;
         }
         bus.now = bus.now.max(next);
-        while let Some(Reverse((at, _, to, k))) = bus.queue.peek().copied() {
-            if at > bus.now {
+        while let Some(Reverse(q)) = bus.queue.pop() {
+            if q.at > bus.now {
+                bus.queue.push(Reverse(q));
                 break;
             }
-            bus.queue.pop();
-            if let Some(msg) = bus.messages[k].take() {
-                bus.deliver(to, msg)?;
-            }
+            bus.deliver(q.to, q.msg)?;
         }
         for i in 0..n {
             if bus.deadlines[i].is_some_and(|d| d <= bus.now) {
@@ -436,6 +453,6 @@ pub fn run(
         }
     }
     bus.run.end_ms = bus.now;
-    bus.run.timeouts = bus.robots.iter().flatten().map(|r| r.timeouts).sum();
+    bus.run.timeouts += bus.robots.iter().flatten().map(|r| r.timeouts).sum::<u64>();
     Ok(bus.run)
 }
