@@ -23,12 +23,6 @@ impl Status {
         matches!(self, Status::Success | Status::Failure)
     }
 
-    /// BT.CPP's `isStatusActive`: neither IDLE nor SKIPPED (a node that
-    /// was skipped starts afresh, as one that never ran).
-    pub fn is_active(self) -> bool {
-        !matches!(self, Status::Idle | Status::Skipped)
-    }
-
     /// BT.CPP's spelling: `IDLE`, `RUNNING`, `SUCCESS`, `FAILURE`, `SKIPPED`.
     pub fn as_str(self) -> &'static str {
         match self {

@@ -19,8 +19,7 @@ pub(crate) fn tick<E>(t: &mut Tree<E>, id: NodeId, env: &mut E) -> Status {
 /// Sequence (`stop_on` FAILURE) and Fallback (`stop_on` SUCCESS).
 pub(crate) fn sequence_like<E>(t: &mut Tree<E>, id: NodeId, env: &mut E, stop_on: Status) -> Status {
     let n = t.child_count(id);
-    // a run starts afresh after IDLE or SKIPPED (BT.CPP's isStatusActive)
-    if !t.status_of(id).is_active() {
+    if t.status_of(id) == Status::Idle {
         t.state(id).count = 0;
     }
     t.set_status(id, Status::Running);
@@ -45,9 +44,9 @@ pub(crate) fn sequence_like<E>(t: &mut Tree<E>, id: NodeId, env: &mut E, stop_on
     let all_skipped = t.state(id).count as usize == n;
     t.reset_children(id, env);
     t.state(id).idx = 0;
-    // a finished run counts its skipped children from zero next time; the
-    // node's own status stays RUNNING when it returns SKIPPED (as in
-    // BT.CPP, where only IDLE resets the count at the start of a tick)
+    // a finished run counts its skipped children from zero next time, as
+    // in BT.CPP: returning SKIPPED leaves the node RUNNING, so the reset
+    // above (at IDLE) would not come
     t.state(id).count = 0;
     if all_skipped {
         Status::Skipped
