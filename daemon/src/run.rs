@@ -200,8 +200,12 @@ pub fn run(args: &Args) -> Result<ExitCode> {
         ctl.push_str(&format!(" --swarm {}", args.swarm));
     }
     eprintln!("world on {world_ep}, logs in {}; watch with: {ctl} status", logs.display());
-    let supervise =
-        Supervise { restart: !args.no_restart, by_hand: by_hand(args, &world_ep), stall: args.stall_timeout };
+    let mut supervise = Supervise {
+        restart: !args.no_restart,
+        by_hand: by_hand(args, &world_ep),
+        stall: args.stall_timeout,
+        robots: BTreeMap::new(),
+    };
     let zenoh = ZenohArgs {
         swarm: args.swarm.clone(),
         zenoh: None,
@@ -211,7 +215,7 @@ pub fn run(args: &Args) -> Result<ExitCode> {
         lease_ms: None,
         multicast: false,
     };
-    let heard = net::runtime()?.block_on(follow(&zenoh, &scenario, port, &mut children, &supervise));
+    let heard = net::runtime()?.block_on(follow(&zenoh, &scenario, port, &mut children, &mut supervise));
     children.stop();
     let heard = match heard {
         Ok(h) => h,
@@ -243,6 +247,51 @@ struct Supervise {
     by_hand: String,
     /// Seconds without a world step before the run gives up.
     stall: u64,
+    /// Each robot daemon restarted so far: how often, and when it is due
+    /// to start again if it is down.
+    robots: BTreeMap<String, (u32, Option<Instant>)>,
+}
+
+impl Supervise {
+    /// Robot daemon `name` exited with `status`: what happens to it, in
+    /// words (a restart after a backoff, or why not).
+    fn exited(&mut self, name: &str, status: std::process::ExitStatus) -> String {
+        let (count, due) = self.robots.entry(name.to_string()).or_default();
+        let by_hand = self.by_hand.replace("{id}", name);
+        if status.success() {
+            // a clean exit (SIGTERM, or the end of the run) is meant
+            format!("it exited cleanly, so it is not restarted: {by_hand}")
+        } else if !self.restart {
+            format!("restart it by hand: {by_hand}")
+        } else if *count >= MAX_RESTARTS {
+            format!("it was restarted {MAX_RESTARTS} times already: it stays down")
+        } else {
+            let wait = backoff(*count + 1);
+            *due = Some(Instant::now() + wait);
+            format!("restarting it in {:.1} s", wait.as_secs_f64())
+        }
+    }
+
+    /// Starts the robot daemons whose backoff is over; a line to report
+    /// for each.
+    fn start_due(&mut self, children: &mut Children) -> Vec<String> {
+        let now = Instant::now();
+        let mut lines = Vec::new();
+        for (name, (count, due)) in &mut self.robots {
+            if due.is_none_or(|at| at > now) {
+                continue;
+            }
+            *due = None;
+            *count += 1;
+            lines.push(match children.restart(name) {
+                Ok(pid) => {
+                    format!("the {name} daemon restarted (pid {pid}, restart {count} of at most {MAX_RESTARTS})")
+                }
+                Err(e) => format!("the {name} daemon could not be restarted: {e:#}"),
+            });
+        }
+        lines
+    }
 }
 
 /// How often a robot daemon is restarted in one run, at most.
@@ -290,7 +339,7 @@ async fn follow(
     scenario: &Scenario,
     port: u16,
     children: &mut Children,
-    supervise: &Supervise,
+    supervise: &mut Supervise,
 ) -> Result<Heard> {
     let stall = supervise.stall;
     let addr = SocketAddr::from(([127, 0, 0, 1], port));
@@ -311,9 +360,6 @@ async fn follow(
     let events = session.declare_subscriber(keys::world(swarm, "event")).await.map_err(z)?;
     let summaries = session.declare_subscriber(keys::robot(swarm, "*", RobotTopic::Summary)).await.map_err(z)?;
     let mut bar = Progress::new(scenario, format!("{} ({} robot daemons)", scenario.name, scenario.robots.len()));
-    // robots to start again: when, and how many times so far
-    let mut restarts: BTreeMap<String, (Instant, u32)> = BTreeMap::new();
-    let mut restarted: BTreeMap<String, u32> = BTreeMap::new();
     let mut heard = Heard::default();
     let mut incoming = Incoming::default();
     let mut last_step = Instant::now();
@@ -368,28 +414,11 @@ async fn follow(
                     }
                     // a robot killed from outside: the others wait for it
                     // (it is not in their alive set) until it is back
-                    let n = restarted.get(&name).copied().unwrap_or(0) + 1;
-                    let then = if status.success() {
-                        // a clean exit (SIGTERM, or the end of the run) is meant
-                        format!("it exited cleanly, so it is not restarted: {}", supervise.by_hand.replace("{id}", &name))
-                    } else if !supervise.restart {
-                        format!("restart it by hand: {}", supervise.by_hand.replace("{id}", &name))
-                    } else if n > MAX_RESTARTS {
-                        format!("it was restarted {MAX_RESTARTS} times already: it stays down")
-                    } else {
-                        restarts.insert(name.clone(), (Instant::now() + backoff(n), n));
-                        format!("restarting it in {:.1} s", backoff(n).as_secs_f64())
-                    };
+                    let then = supervise.exited(&name, status);
                     bar.suspend(|| eprintln!("the {name} daemon exited ({status}); the others wait for it; {then}"));
                 }
-                let due: Vec<String> = restarts.iter().filter(|(_, (at, _))| *at <= Instant::now()).map(|(n, _)| n.clone()).collect();
-                for name in due {
-                    let Some((_, n)) = restarts.remove(&name) else { continue };
-                    restarted.insert(name.clone(), n);
-                    match children.restart(&name) {
-                        Ok(pid) => bar.suspend(|| eprintln!("the {name} daemon restarted (pid {pid}, restart {n} of at most {MAX_RESTARTS})")),
-                        Err(e) => bar.suspend(|| eprintln!("the {name} daemon could not be restarted: {e:#}")),
-                    }
+                for line in supervise.start_due(children) {
+                    bar.suspend(|| eprintln!("{line}"));
                 }
                 if paused {
                     last_step = Instant::now();
