@@ -9,6 +9,7 @@ use std::io::Write;
 use std::path::PathBuf;
 
 use anyhow::Result;
+use iibt_proto::messages::EventKind;
 use iibt_swarm::team::{run, Faults};
 use iibt_swarm::world::Timing;
 use serde_json::json;
@@ -50,9 +51,10 @@ pub fn print(scenarios: &[PathBuf], seeds: u64, json: bool) -> Result<()> {
             } else {
                 row.failed.push(seed);
             }
-            for (_, text) in r.events.iter().filter(|e| e.1.contains("rejected: ")) {
-                let kind = text.rsplit("rejected: ").next().unwrap_or("?").to_string();
-                *row.rejected.entry(kind).or_default() += 1;
+            for e in &r.events {
+                if let EventKind::Rejected { why, .. } = &e.kind {
+                    *row.rejected.entry(why.clone()).or_default() += 1;
+                }
             }
         }
         let mean = if row.makespans.is_empty() {

@@ -139,9 +139,9 @@ pub struct TeamRun {
     pub timeouts: u64,
     /// Every step the world published (tick, each robot's cell).
     pub trace: Vec<(u64, Vec<(String, u32)>)>,
-    /// What the world reported (step, text): events applied, actions
-    /// rejected, batteries low, waypoints reached.
-    pub events: Vec<(u64, String)>,
+    /// What the world reported: events applied, actions rejected,
+    /// batteries low, waypoints reached.
+    pub events: Vec<wire::WorldEvent>,
 }
 
 #[derive(Clone, Debug)]
@@ -279,7 +279,7 @@ impl Bus<'_> {
         for t in self.world.poll(self.now) {
             match t {
                 Transmit::Observation(i, o) => self.send(To::Robot(i), Msg::Observation(o)),
-                Transmit::Event(e) => self.run.events.push((e.tick, e.text)),
+                Transmit::Event(e) => self.run.events.push(e),
                 Transmit::Step(s) => {
                     self.run.steps = s.tick;
                     self.run.violations = s.violations;

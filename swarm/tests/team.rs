@@ -7,6 +7,7 @@ use std::path::{Path, PathBuf};
 
 use iibt::bt::Forest;
 use iibt::scenario::Scenario;
+use iibt_proto::messages::EventKind;
 use iibt_swarm::team::{run, Faults, Kill, Partition, TeamRun};
 use iibt_swarm::world::Timing;
 
@@ -116,7 +117,8 @@ fn seeded_faults_never_break_a_rule_and_the_task_completes() {
             let faults = Faults::drawn(seed, &ids);
             let r = run(&s, &forest, timing(&s), &faults, 600_000).unwrap();
             let f = r.finished.as_ref().unwrap_or_else(|| panic!("{name} seed {seed}: no end by {} ms", r.end_ms));
-            let rejected: Vec<_> = r.events.iter().filter(|e| e.1.contains("rejected")).collect();
+            let rejected: Vec<_> =
+                r.events.iter().filter(|e| matches!(e.kind, EventKind::Rejected { .. })).map(|e| &e.text).collect();
             assert!(f.success && r.violations == 0, "{name} seed {seed}: {faults:?}\n{f:?}, rejected: {rejected:?}");
         }
     }
