@@ -540,7 +540,7 @@ impl Scenario {
         let objects = objects(&cx, &grid, &f.objects)?;
         let events = events(&cx, &grid, &robots, &objects, &f.events)?;
         let (gamma, efe) = inference(&cx, f.inference)?;
-        let task = task(&cx, &grid, &f.task, (&f.goals, &goals), &robots, &objects)?;
+        let task = task(&cx, &grid, &f.task, &f.goals, &goals, &robots, &objects)?;
         let bus = bus(&cx, f.bus, &robots)?;
         Ok(Scenario {
             name: f.name,
@@ -848,7 +848,8 @@ fn task(
     cx: &Ctx<'_>,
     grid: &Grid,
     spanned: &Spanned<TaskFile>,
-    (goals_file, goals): (&Spanned<Vec<Cell>>, &[usize]),
+    goals_file: &Spanned<Vec<Cell>>,
+    goals: &[usize],
     robots: &[RobotSpec],
     objects: &[Object],
 ) -> Result<TaskKind, ScenarioError> {
