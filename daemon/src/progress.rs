@@ -13,7 +13,6 @@ pub struct Progress {
     robots: usize,
     goals: Vec<usize>,
     navigation: bool,
-    last: String,
 }
 
 impl Progress {
@@ -30,7 +29,6 @@ impl Progress {
             robots: scenario.robots.len(),
             goals: scenario.goals.clone(),
             navigation: scenario.task == TaskKind::Navigation,
-            last: String::new(),
         };
         p.bar.set_message(format!("{}: step 0", p.name));
         p
@@ -38,13 +36,13 @@ impl Progress {
 
     /// After the world's step `step`, with every robot's cell.
     pub fn step(&mut self, step: u64, cells: impl IntoIterator<Item = usize>) {
-        self.last = if self.navigation {
+        let line = if self.navigation {
             let on_goal = cells.into_iter().filter(|c| self.goals.contains(c)).count();
             format!("{}: step {step}, {on_goal}/{} robots on goals", self.name, self.robots)
         } else {
             format!("{}: step {step}", self.name)
         };
-        self.bar.set_message(self.last.clone());
+        self.bar.set_message(line);
     }
 
     /// Runs `f` (printing a line) with the progress line out of the way.
@@ -54,6 +52,6 @@ impl Progress {
 
     /// The run ended: the line stays with its last step.
     pub fn finish(&self) {
-        self.bar.finish_with_message(self.last.clone());
+        self.bar.finish();
     }
 }
