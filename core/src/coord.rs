@@ -1,7 +1,7 @@
 //! The coordination benchmark behind `iibt bench coord`: random instances
 //! on a map (robots, goals, an obstacle injected mid-run on a robot's way,
 //! a battery drop), run by the IIBT trees, the traditional trees (both in
-//! the simulator, through `Robot::tick` and `World::step`) and a
+//! the simulator, `iibt_swarm::sim`) and a
 //! centralized controller that sees the true state: Kuhn-Munkres goal
 //! assignment plus prioritized space-time A* with waits so that all arrive
 //! together, replanned whenever the world changes (an obstacle, a robot
@@ -12,10 +12,8 @@ use std::collections::VecDeque;
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
-use crate::bt::Forest;
 use crate::infer::Efe;
 use crate::plan::{centralized_with, shortest_path, Detour};
-use crate::robot::SetupError;
 use crate::scenario::{Bus, RobotSpec, Scenario, TaskKind, Trees, Trigger};
 use crate::world::{Action, Battery, Event, Grid, Move, Sensors, World, WorldEvent};
 
@@ -156,13 +154,6 @@ pub fn instance(name: &str, grid: &Grid, robots: usize, seed: u64, events_kind: 
     })
 }
 
-/// Runs the instance with `forest` on every robot (the simulator); the
-/// outcome and the run.
-pub fn run_trees(s: &Scenario, forest: &Forest) -> Result<(Outcome, crate::sim::SimResult), SetupError> {
-    let r = crate::sim::run(s, forest)?;
-    Ok((Outcome { success: r.success, makespan: r.makespan, violations: r.violations }, r))
-}
-
 /// Runs the instance with the centralized controller.
 pub fn run_central(s: &Scenario) -> Outcome {
     let n = s.robots.len();
@@ -189,7 +180,7 @@ pub fn run_central(s: &Scenario) -> Outcome {
     let mut current = plan(&world, &charging);
     let mut t = 0;
     // the timeline the trees' runs see (an obstacle on a robot waits)
-    let mut timeline = crate::sim::Timeline::new(s);
+    let mut timeline = crate::scenario::Timeline::new(s);
     let mut record = Vec::new();
     for step in 0..s.max_steps {
         let fired = timeline.fire(s, &mut world, step, &mut record);

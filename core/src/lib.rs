@@ -23,5 +23,4 @@ pub mod plan;
 pub mod robot;
 pub mod scenario;
 mod serde_text;
-pub mod sim;
 pub mod world;

@@ -190,7 +190,7 @@ fn a_timeline_obstacle_waits_for_the_robot_standing_on_its_cell() {
                 [[events]]\nat_step = 1\nadd_obstacle = 1\n[task]\nkind = \"navigation\"\n";
     let s = iibt::scenario::Scenario::parse(text, "t.toml", &mut |_| Err("no map".into())).unwrap();
     let mut w = s.world();
-    let mut timeline = iibt::sim::Timeline::new(&s);
+    let mut timeline = iibt::scenario::Timeline::new(&s);
     let mut record = Vec::new();
     assert!(timeline.fire(&s, &mut w, 0, &mut record).is_empty());
     w.step(&[mv(Move::Right)]);

@@ -10,10 +10,12 @@ use std::process::ExitCode;
 
 use anyhow::Result;
 use iibt::bt::Forest;
-use iibt::coord::{instance, run_central, run_trees, Events, Outcome};
+use iibt::coord::{instance, run_central, Events, Outcome};
 use iibt::robot::SetupError;
+use iibt::scenario::Scenario;
 use iibt::world::WorldEvent;
 use iibt::world::{generate, Grid, MapStyle};
+use iibt_swarm::sim::SimResult;
 use indicatif::{ProgressBar, ProgressStyle};
 use serde_json::json;
 
@@ -267,6 +269,7 @@ pub fn run(args: &Args) -> Result<ExitCode> {
                 let setup = |e: SetupError| anyhow::anyhow!("{}: {e}", s.name);
                 let (oa, sa) = run_trees(&s, &iibt).map_err(setup)?;
                 let (ob, sb) = run_trees(&s, &traditional).map_err(setup)?;
+
                 for (method, o, r) in [("IIBT", oa, &sa), ("traditional", ob, &sb)] {
                     if !o.success {
                         let what: Vec<String> = r
@@ -320,4 +323,11 @@ pub fn run(args: &Args) -> Result<ExitCode> {
     }
     bar.finish_and_clear();
     Ok(ExitCode::SUCCESS)
+}
+
+/// Runs the instance with `forest` on every robot (the simulator); the
+/// outcome and the run.
+fn run_trees(s: &Scenario, forest: &Forest) -> Result<(Outcome, SimResult), SetupError> {
+    let r = iibt_swarm::sim::run(s, forest)?;
+    Ok((Outcome { success: r.success, makespan: r.makespan, violations: r.violations }, r))
 }

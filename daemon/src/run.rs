@@ -19,9 +19,9 @@ use std::time::Duration;
 use anyhow::{anyhow, Result};
 use iibt::robot::{navigation_template, Robot};
 use iibt::scenario::{Scenario, TaskKind};
-use iibt::sim::{Decision, SimResult};
 use iibt_proto::keys::{self, RobotTopic};
 use iibt_proto::messages as wire;
+use iibt_swarm::sim::Record;
 use tokio::time::Instant;
 
 use crate::error::BadInput;
@@ -29,7 +29,6 @@ use crate::launch::{launch, Children, Launch, Plan};
 use crate::load::{load, setup_error, TreeKind};
 use crate::net::{self, Incoming, Mode, ZenohArgs};
 use crate::progress::Progress;
-use iibt_swarm::wire::{decision_in, event_in};
 
 /// Arguments of `iibt run`.
 #[derive(clap::Args, Debug)]
@@ -72,89 +71,6 @@ pub struct Args {
     /// Give up when the world has not stepped for this long, seconds.
     #[arg(long, default_value_t = 30, value_name = "S", value_parser = clap::value_parser!(u64).range(1..))]
     stall_timeout: u64,
-}
-
-/// What the run heard.
-#[derive(Default)]
-struct Heard {
-    steps: BTreeMap<u64, wire::Step>,
-    events: Vec<(u64, String)>,
-    world_events: Vec<(u64, iibt::world::WorldEvent)>,
-    decisions: Vec<Decision>,
-    traces: Vec<(String, u64, iibt::node::DecisionTrace)>,
-    log: Vec<String>,
-    delivered: u64,
-    ticks: u64,
-    done: BTreeMap<String, bool>,
-    finished: Option<wire::Finished>,
-}
-
-impl Heard {
-    fn event(&mut self, e: wire::WorldEvent, scenario: &Scenario) {
-        let ids: Vec<String> = scenario.robots.iter().map(|r| r.id.clone()).collect();
-        if let Ok(Some(core)) = event_in(&e, &ids, scenario.grid.cells()) {
-            self.world_events.push((e.tick, core));
-        }
-        self.events.push((e.tick, e.text));
-    }
-
-    fn summary(&mut self, s: wire::Summary, tick_ms: u64, cells: usize) {
-        self.delivered += s.heard;
-        if self.done.get(&s.robot).copied().unwrap_or(false) {
-            return;
-        }
-        self.ticks += 1;
-        for d in s.decisions {
-            self.traces.push((s.robot.clone(), s.tick, decision_in(&d, s.tick.saturating_mul(tick_ms), cells.max(2))));
-            self.decisions.push(Decision {
-                robot: s.robot.clone(),
-                step: s.tick,
-                node: d.node,
-                policy: d.policy,
-                p: d.p,
-            });
-        }
-        self.log.extend(s.log.into_iter().map(|m| format!("{} step {}: {m}", s.robot, s.tick)));
-        self.done.insert(s.robot, s.status == wire::NodeStatus::Success);
-    }
-
-    /// The run as `iibt sim` reports one.
-    fn result(mut self, scenario: &Scenario) -> SimResult {
-        let ids: Vec<String> = scenario.robots.iter().map(|r| r.id.clone()).collect();
-        let mut paths: Vec<Vec<usize>> = scenario.robots.iter().map(|r| vec![r.start]).collect();
-        let mut batteries: Vec<Vec<f64>> = scenario.robots.iter().map(|r| vec![r.battery.level]).collect();
-        for step in self.steps.values() {
-            // the step that only ends the run moves nobody
-            if paths[0].len() as u64 > step.tick {
-                continue;
-            }
-            for (i, id) in ids.iter().enumerate() {
-                if let Some((_, c, b)) = step.robots.iter().find(|(r, _, _)| r == id) {
-                    paths[i].push(*c as usize);
-                    batteries[i].push(*b);
-                }
-            }
-        }
-        let goals = paths.iter().map(|p| p.last().copied().filter(|c| scenario.goals.contains(c))).collect();
-        self.decisions.sort_by(|a, b| a.step.cmp(&b.step).then(a.robot.cmp(&b.robot)));
-        self.traces.sort_by(|a, b| a.1.cmp(&b.1).then(a.0.cmp(&b.0)));
-        let finished = self.finished.unwrap_or(wire::Finished { success: false, makespan: 0 });
-        SimResult {
-            success: finished.success,
-            makespan: finished.makespan,
-            violations: self.steps.values().next_back().map_or(0, |s| s.violations),
-            robots: ids,
-            paths,
-            batteries,
-            goals,
-            decisions: self.decisions,
-            traces: self.traces,
-            messages: self.delivered,
-            ticks: self.ticks,
-            events: self.world_events,
-            log: self.log,
-        }
-    }
 }
 
 /// Runs `iibt run`.
@@ -221,9 +137,8 @@ pub fn run(args: &Args) -> Result<ExitCode> {
         Ok(h) => h,
         Err(e) => return Err(anyhow!("{e:#} (the daemons' logs are in {})", logs.display())),
     };
-    let events = heard.events.clone();
-    let r = heard.result(&scenario);
-    crate::sim::print(&scenario, &r, &events, args.json)?;
+    let r = heard.result();
+    crate::sim::print(&scenario, &r, args.json)?;
     if let Some(dir) = &args.report {
         crate::report::write(dir, &scenario, &r)?;
         eprintln!("report: {}", dir.join("index.html").display());
@@ -340,7 +255,7 @@ async fn follow(
     port: u16,
     children: &mut Children,
     supervise: &mut Supervise,
-) -> Result<Heard> {
+) -> Result<Record> {
     let stall = supervise.stall;
     let addr = SocketAddr::from(([127, 0, 0, 1], port));
     let up_by = Instant::now() + Duration::from_secs(20);
@@ -360,7 +275,7 @@ async fn follow(
     let events = session.declare_subscriber(keys::world(swarm, "event")).await.map_err(z)?;
     let summaries = session.declare_subscriber(keys::robot(swarm, "*", RobotTopic::Summary)).await.map_err(z)?;
     let mut bar = Progress::new(scenario, format!("{} ({} robot daemons)", scenario.name, scenario.robots.len()));
-    let mut heard = Heard::default();
+    let mut heard = Record::new(scenario);
     let mut incoming = Incoming::default();
     let mut last_step = Instant::now();
     let mut paused = false;
@@ -375,10 +290,8 @@ async fn follow(
                 if let Some(e) = incoming.open::<wire::Step>(s.key_expr().as_str(), &s.payload().to_bytes()) {
                     last_step = Instant::now();
                     bar.step(e.body.tick, e.body.robots.iter().map(|(_, c, _)| *c as usize));
-                    let finished = e.body.finished.clone();
-                    heard.steps.insert(e.body.tick, e.body);
-                    if let Some(f) = finished {
-                        heard.finished = Some(f);
+                    heard.step(&e.body);
+                    if e.body.finished.is_some() {
                         break Ok(());
                     }
                 }
@@ -395,13 +308,13 @@ async fn follow(
                         }
                         _ => {}
                     }
-                    heard.event(e.body, scenario);
+                    heard.event(&e.body);
                 }
             }
             s = summaries.recv_async() => {
                 let Ok(s) = s else { break Err(anyhow!("the session closed")) };
                 if let Some(e) = open_summary(&mut incoming, &s, scenario) {
-                    heard.summary(e, scenario.tick_ms, scenario.grid.cells());
+                    heard.summary(&e, Vec::new());
                 }
             }
             _ = check.tick() => {
@@ -409,7 +322,7 @@ async fn follow(
                     if name == "world" {
                         break Err(anyhow!("the world daemon exited ({status}) during the run"));
                     }
-                    if heard.steps.is_empty() {
+                    if !heard.has_steps() {
                         break Err(anyhow!("the {name} daemon exited ({status}) before the first step"));
                     }
                     // a robot killed from outside: the others wait for it
@@ -434,7 +347,7 @@ async fn follow(
     let grace = Instant::now() + Duration::from_millis(200);
     while let Ok(Ok(s)) = tokio::time::timeout_at(grace, summaries.recv_async()).await {
         if let Some(e) = open_summary(&mut incoming, &s, scenario) {
-            heard.summary(e, scenario.tick_ms, scenario.grid.cells());
+            heard.summary(&e, Vec::new());
         }
     }
     net::close(session, Duration::from_millis(1000)).await;

@@ -1,7 +1,8 @@
-//! `iibt sim [SCENARIO]`: the scenario's World and Robots in one process,
-//! in lockstep, deterministic for the seed; a progress bar, then a summary
-//! or JSON, and a report on request. Without a scenario: the paper's
-//! factory scenario, built in.
+//! `iibt sim [SCENARIO]`: the scenario's world and robots in one process
+//! (`iibt_swarm::sim`: the daemons' state machines on a virtual clock),
+//! deterministic for the seed; a progress bar, then a summary or JSON, and
+//! a report on request. Without a scenario: the paper's factory scenario,
+//! built in.
 
 use std::io::Write;
 use std::path::PathBuf;
@@ -9,7 +10,7 @@ use std::process::ExitCode;
 
 use anyhow::Result;
 use iibt::scenario::Scenario;
-use iibt::sim::{Sim, SimResult};
+use iibt_swarm::sim::SimResult;
 use serde_json::{json, Map, Value};
 
 use crate::error::BadInput;
@@ -29,12 +30,12 @@ pub struct Args {
     /// `[inference] gamma`).
     #[arg(long, allow_negative_numbers = true)]
     gamma: Option<f64>,
-    /// Probability that the bus loses an intention (default: the
-    /// scenario's `[bus] drop`).
+    /// Probability that the bus loses a message between robots (an
+    /// intention or a summary; default: the scenario's `[bus] drop`).
     #[arg(long, allow_negative_numbers = true)]
     drop: Option<f64>,
-    /// Steps an intention takes on the bus (default: the scenario's
-    /// `[bus] delay_steps`).
+    /// Steps (of the scenario's `tick_ms`) a message between robots takes
+    /// on the bus (default: the scenario's `[bus] delay_steps`).
     #[arg(long)]
     delay: Option<u64>,
     /// Which of the scenario's trees every robot runs.
@@ -92,13 +93,14 @@ pub fn run(args: &Args) -> Result<ExitCode> {
     if let Some(d) = args.delay {
         scenario.bus.delay_steps = d;
     }
-    let sim = Sim::new(&scenario, &forest).map_err(|e| setup_error(&name, e))?;
     // on stderr, drawn only when it is a terminal
     let mut progress = Progress::new(&scenario, scenario.name.clone());
-    let r = sim.run_observed(&mut |step, world| progress.step(step, world.robots().iter().map(|r| r.at)));
+    let r = iibt_swarm::sim::run_with(&scenario, &forest, &mut |s| {
+        progress.step(s.tick, s.robots.iter().map(|(_, c, _)| *c as usize))
+    });
     progress.finish();
-    let events: Vec<(u64, String)> = r.events.iter().map(|(s, e)| (*s, e.describe(&r.robots))).collect();
-    print(&scenario, &r, &events, args.json)?;
+    let r = r.map_err(|e| setup_error(&name, e))?;
+    print(&scenario, &r, args.json)?;
     // after the summary, so that a report that cannot be written loses nothing
     if let Some(dir) = &args.report {
         crate::report::write(dir, &scenario, &r)?;
@@ -109,7 +111,8 @@ pub fn run(args: &Args) -> Result<ExitCode> {
 
 /// Prints a run's summary (or with `json` one JSON object) on stdout: what
 /// `iibt sim` and `iibt run` end with.
-pub fn print(scenario: &Scenario, r: &SimResult, events: &[(u64, String)], json: bool) -> Result<()> {
+pub fn print(scenario: &Scenario, r: &SimResult, json: bool) -> Result<()> {
+    let events = &r.event_texts;
     let args_json = json;
     let replans = replans(r);
     let mut out = std::io::stdout().lock();

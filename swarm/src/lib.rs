@@ -12,11 +12,14 @@
 //! - [`team`]: a whole team of those machines in one process, over an
 //!   in-memory bus on a virtual clock, with drops, delays, partitions,
 //!   kills and restarts.
+//! - [`sim`]: `iibt sim`, a scenario run as such a team, and the record of
+//!   a run that `iibt sim` and `iibt run` both report.
 //! - [`wire`]: the conversions between the engine's types (`iibt`) and the
 //!   wire's (`iibt_proto`), checked: nothing from the wire is trusted.
 #![deny(missing_docs)]
 
 pub mod robot;
+pub mod sim;
 pub mod team;
 pub mod wire;
 pub mod world;

@@ -149,6 +149,9 @@ pub struct Driver {
     /// Messages that did not fit the swarm (a robot it does not know, a
     /// cell off the map), dropped.
     pub mismatches: u64,
+    /// The full traces of the decisions since the last
+    /// [`Driver::take_traces`], when asked to keep them.
+    kept: Option<Vec<DecisionTrace>>,
 }
 
 impl Driver {
@@ -190,7 +193,20 @@ impl Driver {
             resync: false,
             last_intention: None,
             last_summary: None,
+            kept: None,
         }
+    }
+
+    /// Keeps the full trace of every decision for [`Driver::take_traces`]
+    /// (an in-process run's report; the wire's summary carries only the
+    /// top candidates).
+    pub fn keep_traces(&mut self) {
+        self.kept.get_or_insert_with(Vec::new);
+    }
+
+    /// The traces kept since the last call, oldest first.
+    pub fn take_traces(&mut self) -> Vec<DecisionTrace> {
+        self.kept.as_mut().map(std::mem::take).unwrap_or_default()
     }
 
     /// Its id.
@@ -485,6 +501,15 @@ impl Driver {
                 Phase::After => {
                     let me = self.id.clone();
                     self.deliver(tick, |p| *p < *me.as_str());
+                    // a leader given up on whose plan of this step is not
+                    // here: its older plan does not say where it goes now
+                    for id in self.given_up.iter().filter(|p| **p < me) {
+                        let heard =
+                            self.peers.get(id).and_then(|p| p.intention.as_ref()).is_some_and(|(i, _)| i.tick == tick);
+                        if !heard {
+                            self.robot.handle_plan_missing(id);
+                        }
+                    }
                     self.pending = None;
                     self.wait_epoch += 1;
                     let out = self.tick(tick);
@@ -535,6 +560,9 @@ impl Driver {
             top.sort_by(|a, b| b.1.total_cmp(&a.1));
             top.truncate(5);
             decisions.push(d);
+            if let Some(kept) = &mut self.kept {
+                kept.push(t.clone());
+            }
             self.last_trace = Some(t);
         }
         let log = self.robot.take_log();

@@ -22,8 +22,10 @@ use std::cmp::Reverse;
 use std::collections::BinaryHeap;
 
 use iibt::bt::Forest;
-use iibt::robot::{Robot, SetupError};
-use iibt::scenario::Scenario;
+use iibt::node::DecisionTrace;
+use iibt::robot::{navigation_template, Robot, SetupError};
+use iibt::scenario::navigation::NavigationModel;
+use iibt::scenario::{Scenario, TaskKind};
 use iibt_proto::messages as wire;
 
 use crate::robot::{self, Outputs};
@@ -58,10 +60,17 @@ pub struct Kill {
 pub struct Faults {
     /// Seed of the drops and delays.
     pub seed: u64,
-    /// Probability that one copy of a message is lost.
+    /// Probability that one copy of a message between robots (intention,
+    /// summary) is lost.
     pub drop: f64,
-    /// The delay of a copy, drawn uniformly from this range (milliseconds).
+    /// The delay of such a copy, drawn uniformly from this range
+    /// (milliseconds).
     pub delay_ms: (u64, u64),
+    /// Probability that a message between the world and a robot
+    /// (observation, action request) is lost.
+    pub world_drop: f64,
+    /// The delay of such a message (milliseconds).
+    pub world_delay_ms: (u64, u64),
     /// Partitions between robots.
     pub partitions: Vec<Partition>,
     /// Robots killed (and restarted).
@@ -78,6 +87,8 @@ impl Default for Faults {
             seed: 0,
             drop: 0.0,
             delay_ms: (0, 0),
+            world_drop: 0.0,
+            world_delay_ms: (0, 0),
             partitions: Vec::new(),
             kills: Vec::new(),
             notice_ms: 5,
@@ -88,7 +99,7 @@ impl Default for Faults {
 
 impl Faults {
     /// Faults drawn from `seed` for a team of `ids`: a drop rate up to
-    /// 10%, delays up to 60 ms, one robot killed within the first 2.2 s and
+    /// 10% and delays up to 60 ms on every link, one robot killed within the first 2.2 s and
     /// restarted 0.1 to 2.1 s later, and the first robot cut from the others
     /// for 0.5 to 2.5 s starting within the first 3.2 s.
     pub fn drawn(seed: u64, ids: &[String]) -> Faults {
@@ -103,10 +114,13 @@ impl Faults {
         let kill_at = 200 + next(2_000);
         let cut_at = 200 + next(3_000);
         let split = ids.len().min(1);
+        let (drop, delay_ms) = (next(11) as f64 / 100.0, (0, next(61)));
         Faults {
             seed,
-            drop: next(11) as f64 / 100.0,
-            delay_ms: (0, next(61)),
+            drop,
+            delay_ms,
+            world_drop: drop,
+            world_delay_ms: delay_ms,
             partitions: vec![Partition {
                 from_ms: cut_at,
                 until_ms: cut_at + 500 + next(2_000),
@@ -143,6 +157,23 @@ pub struct TeamRun {
     /// batteries low, waypoints reached.
     pub events: Vec<wire::WorldEvent>,
 }
+
+/// What a run tells as it goes, for a result or a progress line (every
+/// method does nothing unless overridden).
+pub trait Observer {
+    /// A step the world published (or the end of the run).
+    fn step(&mut self, _step: &wire::Step) {}
+    /// An event the world published.
+    fn event(&mut self, _event: &wire::WorldEvent) {}
+    /// A robot's summary of a tick, with the full traces of the decisions
+    /// it lists (in the wire's summary they are cut to the top candidates).
+    fn summary(&mut self, _summary: &wire::Summary, _traces: Vec<DecisionTrace>) {}
+}
+
+/// An observer that keeps nothing.
+struct Quiet;
+
+impl Observer for Quiet {}
 
 #[derive(Clone, Debug)]
 enum Msg {
@@ -201,7 +232,10 @@ impl Ord for Queued {
 struct Bus<'a> {
     scenario: &'a Scenario,
     forest: &'a Forest,
+    /// The team's navigation model, compiled once for every robot.
+    template: Option<NavigationModel>,
     faults: &'a Faults,
+    observer: &'a mut dyn Observer,
     ids: Vec<String>,
     world: world::Driver,
     robots: Vec<Option<robot::Driver>>,
@@ -239,13 +273,19 @@ impl Bus<'_> {
             .all(|p| p.groups.iter().any(|g| g.contains(ia) && g.contains(ib)))
     }
 
-    /// One copy of a message over the bus: lost, or delivered after a delay.
+    /// One copy of a message over the bus: lost, or delivered after a delay
+    /// (the world's links and the robots' links each have their own).
     fn send(&mut self, to: To, msg: Msg) {
-        if self.faults.drop > 0.0 && self.random() < self.faults.drop {
+        let world_link = matches!(to, To::World) || matches!(msg, Msg::Observation(_));
+        let (drop, (lo, hi)) = if world_link {
+            (self.faults.world_drop, self.faults.world_delay_ms)
+        } else {
+            (self.faults.drop, self.faults.delay_ms)
+        };
+        if drop > 0.0 && self.random() < drop {
             self.run.lost += 1;
             return;
         }
-        let (lo, hi) = self.faults.delay_ms;
         let delay = lo + (self.random() * (hi.saturating_sub(lo) + 1) as f64) as u64;
         self.at(self.now + delay.min(hi.max(lo)), to, msg);
     }
@@ -253,6 +293,10 @@ impl Bus<'_> {
     /// What robot `from` publishes: intention and summary to its linked
     /// running peers, the action request to the world.
     fn publish(&mut self, from: usize, out: Outputs) {
+        if let Some(s) = &out.summary {
+            let traces = self.robots[from].as_mut().map(robot::Driver::take_traces).unwrap_or_default();
+            self.observer.summary(s, traces);
+        }
         for j in 0..self.ids.len() {
             if j == from || self.robots[j].is_none() {
                 continue;
@@ -279,8 +323,12 @@ impl Bus<'_> {
         for t in self.world.poll(self.now) {
             match t {
                 Transmit::Observation(i, o) => self.send(To::Robot(i), Msg::Observation(o)),
-                Transmit::Event(e) => self.run.events.push(e),
+                Transmit::Event(e) => {
+                    self.observer.event(&e);
+                    self.run.events.push(e);
+                }
                 Transmit::Step(s) => {
+                    self.observer.step(&s);
                     self.run.steps = s.tick;
                     self.run.violations = s.violations;
                     self.run.trace.push((s.tick, s.robots.iter().map(|(r, c, _)| (r.clone(), *c)).collect()));
@@ -296,12 +344,13 @@ impl Bus<'_> {
 
     /// A fresh robot `i`, as a daemon started again.
     fn start(&mut self, i: usize) -> Result<(), SetupError> {
-        let d = robot::Driver::new(
-            Robot::new(self.scenario, i, self.forest)?,
+        let mut d = robot::Driver::new(
+            Robot::with_template(self.scenario, i, self.forest, self.template.as_ref())?,
             self.ids.clone(),
             self.scenario.grid.cells(),
             self.scenario.tick_ms,
         );
+        d.keep_traces();
         self.robots[i] = Some(d);
         let notice = self.now + self.faults.notice_ms;
         self.at(notice, To::Robot(i), Msg::WorldAlive);
@@ -373,6 +422,23 @@ pub fn run(
     faults: &Faults,
     limit_ms: u64,
 ) -> Result<TeamRun, SetupError> {
+    run_observed(scenario, forest, timing, faults, limit_ms, &mut Quiet)
+}
+
+/// Like [`run`], telling `observer` what the world and the robots publish
+/// as the run goes.
+pub fn run_observed(
+    scenario: &Scenario,
+    forest: &Forest,
+    timing: Timing,
+    faults: &Faults,
+    limit_ms: u64,
+    observer: &mut dyn Observer,
+) -> Result<TeamRun, SetupError> {
+    let template = match scenario.task {
+        TaskKind::Navigation => Some(navigation_template(scenario)?),
+        TaskKind::Manipulation { .. } => None,
+    };
     let mut world = world::Driver::new(scenario.clone(), None).map_err(SetupError::Model)?;
     world.set_timing(timing);
     let ids: Vec<String> = scenario.robots.iter().map(|r| r.id.clone()).collect();
@@ -380,7 +446,9 @@ pub fn run(
     let mut bus = Bus {
         scenario,
         forest,
+        template,
         faults,
+        observer,
         ids,
         world,
         robots: (0..n).map(|_| None).collect(),

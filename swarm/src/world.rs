@@ -11,7 +11,7 @@
 use std::collections::{BTreeMap, BTreeSet};
 
 use iibt::scenario::Scenario;
-use iibt::sim::{outcome, refresh, Outcome, Timeline};
+use iibt::scenario::{refresh, verdict, Timeline, Verdict};
 use iibt::world::{Action, Event, Observation, Snapshot, World, WorldEvent};
 use iibt_proto::messages as wire;
 use serde::{Deserialize, Serialize};
@@ -422,7 +422,7 @@ impl Driver {
     }
 
     fn finish(&mut self, makespan: u64, all_done: bool) -> Stepped {
-        let Outcome { success, .. } = outcome(&self.scenario, &self.world, all_done);
+        let Verdict { success, .. } = verdict(&self.scenario, &self.world, all_done);
         let f = wire::Finished { success, makespan };
         self.finished = Some(f);
         Stepped { events: Vec::new(), step: Some(self.step_message()) }

@@ -39,14 +39,15 @@ fn finished_ok(r: &TeamRun) {
 }
 
 #[test]
-fn without_faults_the_team_ends_as_the_simulator_says() {
+fn without_faults_nobody_waits_out_a_timeout() {
+    // `iibt sim` is this team with the scenario's bus (swarm/src/sim.rs);
+    // its goldens (tests/golden.rs) pin the decisions step by step
     for name in ["two-robot-goals.toml", "conflict-obstacle.toml", "factory.toml", "manipulation.toml"] {
         let (s, forest) = load(name);
-        let sim = iibt::sim::run(&s, &forest).unwrap();
+        let sim = iibt_swarm::sim::run(&s, &forest).unwrap();
         let r = run(&s, &forest, timing(&s), &Faults::default(), 600_000).unwrap();
         finished_ok(&r);
         assert_eq!(r.finished.as_ref().unwrap().makespan, sim.makespan, "{name}");
-        // every robot's cell at every step, as the simulator's paths
         for (tick, cells) in &r.trace {
             for (id, cell) in cells {
                 let i = sim.robots.iter().position(|x| x == id).unwrap();
@@ -55,6 +56,7 @@ fn without_faults_the_team_ends_as_the_simulator_says() {
             }
         }
         assert_eq!(r.timeouts, 0, "{name}: nobody had to give up on a peer");
+        assert_eq!(r.lost, 0, "{name}");
     }
 }
 

@@ -87,6 +87,10 @@ pub struct RobotEnv {
     pub(super) alive: BTreeSet<String>,
     /// Peers whose trees are done: they stay where they are.
     pub(super) stopped: BTreeSet<String>,
+    /// Leading peers whose plan for this step was announced but did not
+    /// arrive (the driver gave up waiting for it): this tick they may go
+    /// anywhere next to them, whatever their older plan says.
+    pub(super) missing_plans: BTreeSet<String>,
     pub(super) power: Power,
     /// The preference of each robot's waypoints (the paper's l = 2),
     /// factor order.
@@ -218,11 +222,13 @@ impl RobotEnv {
     /// `next` this step, or to swap cells with this robot: its filter moved
     /// by its announced move puts more than [`RISK`] on `next` (or on this
     /// robot's cell while it may stand on `next`). A leader in the team
-    /// whose plan for this step did not arrive may go anywhere next to it.
+    /// whose plan for this step did not arrive (none heard, or one it
+    /// announced was lost) may go anywhere next to it.
     pub fn reserved(&self, next: usize) -> bool {
         let here = self.here();
         self.order.iter().enumerate().skip(1).filter(|(_, id)| *id < &self.order[0]).any(|(k, id)| {
             let known = match self.intention_of(id) {
+                _ if self.missing_plans.contains(id) => Known::Unknown,
                 Some((i, age)) => Known::Move(
                     i.factors
                         .iter()

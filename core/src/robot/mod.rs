@@ -318,6 +318,7 @@ impl Robot {
             intentions: BTreeMap::new(),
             explained: Vec::new(),
             stopped: BTreeSet::new(),
+            missing_plans: BTreeSet::new(),
             power: Power {
                 capacity: me.battery.capacity,
                 low: me.battery.low,
@@ -458,6 +459,16 @@ impl Robot {
         }
     }
 
+    /// A leading peer announced a plan for this step that did not arrive
+    /// (lost, or too late): at this tick it may go anywhere next to it, so
+    /// the moves into its reach are refused (Algorithm 1 line 32 without
+    /// the leader's intention). Cleared by the tick.
+    pub fn handle_plan_missing(&mut self, robot: &str) {
+        if self.env.order[1..].iter().any(|id| id == robot) {
+            self.env.missing_plans.insert(robot.to_string());
+        }
+    }
+
     /// A peer that had stopped runs again (its daemon restarted): it moves
     /// and announces again.
     pub fn handle_peer_resumed(&mut self, robot: &str) {
@@ -491,6 +502,7 @@ impl Robot {
         }
         self.env.now_ms = now_ms;
         let s = self.tree.tick_exactly_once(now_ms, &mut self.env);
+        self.env.missing_plans.clear();
         self.done = s == Status::Success;
         if self.done {
             self.env.out_intention = None;

@@ -2,7 +2,7 @@
 
 use anyhow::Result;
 use iibt::scenario::Scenario;
-use iibt::sim::SimResult;
+use iibt_swarm::sim::SimResult;
 use plotters::element::DashedPathElement;
 use plotters::prelude::*;
 

@@ -3,7 +3,7 @@
 use std::fmt::Write as _;
 
 use iibt::scenario::Scenario;
-use iibt::sim::SimResult;
+use iibt_swarm::sim::SimResult;
 
 use super::outcome_name;
 

@@ -13,7 +13,7 @@ use std::path::Path;
 use anyhow::{anyhow, Context, Result};
 use iibt::node::{DecisionTrace, Outcome};
 use iibt::scenario::Scenario;
-use iibt::sim::SimResult;
+use iibt_swarm::sim::SimResult;
 use plotters::coord::Shift;
 use plotters::drawing::DrawingAreaErrorKind;
 use plotters::prelude::*;

@@ -6,8 +6,8 @@ use std::collections::BTreeMap;
 
 use anyhow::Result;
 use iibt::scenario::Scenario;
-use iibt::sim::SimResult;
 use iibt::world::{Event, WorldEvent};
+use iibt_swarm::sim::SimResult;
 use plotters::prelude::*;
 use plotters::style::text_anchor::{HPos, Pos, VPos};
 

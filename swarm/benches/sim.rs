@@ -1,9 +1,10 @@
 //! Simulator throughput (docs/BENCHMARKS.md): robot ticks per second on the
 //! paper's four scenarios with their IIBT trees, each tick of an IIBT node
-//! a full Algorithm 1 decision with the candidates planned afresh; building
-//! the robots (compiling their models) is setup, outside the measurement.
+//! a full Algorithm 1 decision with the candidates planned afresh. A run
+//! includes building the robots (compiling their models) and the world's
+//! and robots' state machines exchanging their messages.
 
-use criterion::{criterion_group, criterion_main, BatchSize, Criterion, Throughput};
+use criterion::{criterion_group, criterion_main, Criterion, Throughput};
 use iibt::bt::Forest;
 use iibt::scenario::Scenario;
 
@@ -17,12 +18,10 @@ fn bench(c: &mut Criterion) {
         let tree = format!("{dir}/{}", scenario.trees.iibt.as_deref().unwrap());
         let xml = std::fs::read_to_string(&tree).unwrap();
         let forest = Forest::parse(&xml, &tree, &mut |p, _| Err(format!("no {p}"))).unwrap();
-        let r = iibt::sim::run(&scenario, &forest).unwrap();
+        let r = iibt_swarm::sim::run(&scenario, &forest).unwrap();
         assert!(r.success, "{name}");
         g.throughput(Throughput::Elements(r.ticks));
-        g.bench_function(name, |b| {
-            b.iter_batched(|| iibt::sim::Sim::new(&scenario, &forest).unwrap(), |sim| sim.run(), BatchSize::SmallInput)
-        });
+        g.bench_function(name, |b| b.iter(|| iibt_swarm::sim::run(&scenario, &forest).unwrap()));
     }
     g.finish();
 }

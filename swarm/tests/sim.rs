@@ -9,8 +9,8 @@ use std::path::Path;
 use iibt::bt::Forest;
 use iibt::robot::DEFAULT_TREE;
 use iibt::scenario::Scenario;
-use iibt::sim::run;
 use iibt::world::{Event, WorldEvent};
+use iibt_swarm::sim::run;
 
 fn scenario(name: &str) -> Scenario {
     let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../scenarios").join(format!("{name}.toml"));
@@ -61,16 +61,31 @@ fn conflict_obstacle_detours_and_still_succeeds() {
 
 #[test]
 fn a_partition_makes_the_team_wait_then_finish() {
+    // 30 steps of 100 ms: longer than the 1 s lease, so each robot's token
+    // vanishes for the other, countConnectedRobot drops and the IIBT nodes
+    // execute pi_wait until the partition heals (Algorithm 1 lines 31-36)
     let mut s = scenario("two-robot-goals");
-    s.bus.partitions = vec![(0, 3, vec![vec![0], vec![1]])];
+    s.bus.partitions = vec![(0, 30, vec![vec![0], vec![1]])];
     for seed in 0..10 {
         s.seed = seed;
         let r = run(&s, &forest()).unwrap();
         assert!(r.success, "seed {seed}: {:?}", r.paths);
-        for p in &r.paths {
-            assert_eq!(&p[..4], &[p[0]; 4], "nobody moves while the peers cannot hear each other: {p:?}");
-        }
-        assert!(r.makespan >= 9, "{}", r.makespan);
+        assert_eq!(r.violations, 0, "seed {seed}: {:?}", r.paths);
+        println!("seed {seed}: {:?}", r.paths);
+        let still = (1..r.makespan as usize)
+            .filter(|&t| {
+                r.paths.iter().all(|p| p.get(t) == p.get(t - 1)) && r.paths.iter().any(|p| p.get(t) != p.last())
+            })
+            .count();
+        assert!(still >= 5, "seed {seed}: they waited for each other {still} steps: {:?}", r.paths);
+    }
+    // a cut shorter than the lease goes unnoticed: a follower gives up on
+    // its silent leader after its timeout and keeps clear of it
+    s.bus.partitions = vec![(0, 3, vec![vec![0], vec![1]])];
+    for seed in 0..10 {
+        s.seed = seed;
+        let r = run(&s, &forest()).unwrap();
+        assert!(r.success && r.violations == 0, "seed {seed}: {:?}", r.paths);
     }
 }
 

@@ -1,6 +1,6 @@
 //! Golden runs of the paper's four scenarios with their IIBT trees: the
 //! decision sequence (robot, step, node, policy, P) and the outcome are
-//! compared with `core/tests/golden/<scenario>.txt`, and the story each
+//! compared with `swarm/tests/golden/<scenario>.txt`, and the story each
 //! scenario tells is asserted on its own (goals, detours, charging,
 //! placement). After an intended change, `IIBT_BLESS=1 cargo test --test
 //! golden` rewrites the files; review their diff like code.
@@ -10,7 +10,7 @@ use std::path::{Path, PathBuf};
 
 use iibt::bt::Forest;
 use iibt::scenario::Scenario;
-use iibt::sim::{run, SimResult};
+use iibt_swarm::sim::{run, SimResult};
 
 fn repo(p: &str) -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("..").join(p)
@@ -47,7 +47,7 @@ fn golden(name: &str) -> SimResult {
     let (s, f) = load(name);
     let r = run(&s, &f).unwrap();
     let text = render(&s, &r);
-    let file = repo(&format!("core/tests/golden/{name}.txt"));
+    let file = repo(&format!("swarm/tests/golden/{name}.txt"));
     if std::env::var_os("IIBT_BLESS").is_some() {
         std::fs::write(&file, &text).unwrap();
     }
