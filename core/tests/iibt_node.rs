@@ -400,3 +400,71 @@ fn check_rejects_inconsistent_tasks() {
     task.policies.push(Policy { name: "bad".into(), steps: vec![vec![0]] });
     assert!(task.check().unwrap_err().contains("bad"));
 }
+
+#[test]
+fn a_task_whose_preconditions_cannot_hold_yet_holds_then_times_out_on_the_clock() {
+    // moveTo needs BatteryOk, which no f_L rule brings about: no candidate
+    // can be executed. The node holds (pi_wait) across ticks and fails once
+    // timeout_ms has passed since the first such tick (lines 26-28), on the
+    // clock the driver gives it
+    let task = manipulation(&[3, 15]);
+    let mut env = env_with(task);
+    env.battery_ok = false;
+    let mut t = tree(r#"<IIBT task="manip" timeout_ms="250"/>"#);
+    for at in [0, 100, 200] {
+        env.clock = at;
+        env.observations.push_back(vec![Some(FREE), Some(FREE)]);
+        assert_eq!(t.tick_exactly_once(at, &mut env), Status::Running, "at {at} ms");
+        assert_eq!(env.traces.last().unwrap().outcome, Outcome::Hold, "at {at} ms");
+    }
+    assert_eq!(env.executed, ["idle", "idle", "idle"], "pi_wait while it holds");
+    env.clock = 300;
+    env.observations.push_back(vec![Some(FREE), Some(FREE)]);
+    assert_eq!(t.tick_exactly_once(300, &mut env), Status::Failure);
+    assert_eq!(env.traces.last().unwrap().outcome, Outcome::Timeout);
+    // the battery back before the timeout: the clock starts over
+    let mut env = env_with(manipulation(&[3, 15]));
+    env.battery_ok = false;
+    let mut t = tree(r#"<IIBT task="manip" timeout_ms="250"/>"#);
+    for (at, ok) in [(0, false), (200, true), (400, false)] {
+        env.clock = at;
+        env.battery_ok = ok;
+        env.observations.push_back(vec![Some(FREE), Some(FREE)]);
+        assert_eq!(t.tick_exactly_once(at, &mut env), Status::Running, "at {at} ms, 400 ms after the first hold");
+    }
+    let outcomes: Vec<Outcome> = env.traces.iter().map(|d| d.outcome).collect();
+    assert_eq!(outcomes[..2], [Outcome::Hold, Outcome::Execute]);
+}
+
+#[test]
+fn f_is_the_free_energy_of_the_belief_given_this_ticks_observation() {
+    let task = manipulation(&all16());
+    let model = task.model.clone();
+    let mut env = env_with(task);
+    let obs = vec![Some(FREE), Some(FREE)];
+    env.observations = VecDeque::from([obs.clone()]);
+    let mut t = tree(r#"<IIBT task="manip"/>"#);
+    t.tick_exactly_once(0, &mut env);
+    let prior: Vec<Vec<f64>> = (0..model.factor_count()).map(|f| model.prior(f).to_vec()).collect();
+    let post = model.infer_states(&prior, &obs).unwrap();
+    let want = model.free_energy(&post.beliefs, &obs);
+    let f = env.traces[0].f;
+    assert!((f - want).abs() < 1e-9, "F {f}, expected {want} (Algorithm 2 line 8 with O)");
+    assert!((f - model.free_energy(&post.beliefs, &[None, None])).abs() > 1e-6, "the observation counts");
+}
+
+#[test]
+fn a_tick_that_waits_for_a_missing_peer_does_not_promote_to_stop() {
+    // beyond the paper's line 37: only an executed policy promotes
+    let mut task = manipulation(&all16());
+    task.stop = Some(15);
+    task.stop_prec = vec![3]; // (moveTo, idle), chosen at the first tick
+    let mut env = env_with(task);
+    env.connected = 0;
+    env.observations = VecDeque::from([vec![Some(FREE), Some(FREE)], vec![Some(FREE), Some(FREE)]]);
+    let mut t = tree(r#"<IIBT task="manip"/>"#);
+    assert_eq!(t.tick_exactly_once(0, &mut env), Status::Running);
+    assert_eq!((env.traces[0].chosen.as_str(), env.traces[0].outcome), ("pi3", Outcome::Wait));
+    assert_eq!(t.tick_exactly_once(100, &mut env), Status::Running, "not promoted while the peer was missing");
+    assert_ne!(env.traces[1].outcome, Outcome::Stop);
+}

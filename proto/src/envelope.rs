@@ -4,7 +4,7 @@ use serde::{de::DeserializeOwned, Deserialize, Serialize};
 use std::fmt;
 
 /// Version of this wire protocol; a message with another is rejected.
-pub const PROTOCOL_VERSION: u16 = 1;
+pub const PROTOCOL_VERSION: u16 = 2;
 
 /// Largest encoded message accepted (64 KiB).
 pub const MAX_MESSAGE_BYTES: usize = 64 * 1024;
@@ -130,9 +130,9 @@ mod tests {
         let mut longer = bytes.clone();
         longer.push(0);
         assert_eq!(decode::<Vec<u32>>(&longer).unwrap_err().kind(), ErrorKind::Garbage);
-        let mut v2 = sample();
-        v2.version = 2;
-        assert_eq!(decode::<Vec<u32>>(&encode(&v2).unwrap()).unwrap_err().kind(), ErrorKind::UnknownVersion);
+        let mut other = sample();
+        other.version = PROTOCOL_VERSION + 1;
+        assert_eq!(decode::<Vec<u32>>(&encode(&other).unwrap()).unwrap_err().kind(), ErrorKind::UnknownVersion);
         assert_eq!(decode::<Vec<u32>>(&vec![0u8; MAX_MESSAGE_BYTES + 1]).unwrap_err().kind(), ErrorKind::Oversized);
     }
 

@@ -95,6 +95,8 @@ pub struct Decision {
     pub c: Vec<Sparse>,
     /// L added by f_L, per modality, sparse.
     pub l: Vec<Sparse>,
+    /// F of the final inference (Algorithm 2 line 8).
+    pub f: f64,
 }
 
 impl Decision {
@@ -122,6 +124,9 @@ pub enum Outcome {
     Stop,
     /// No candidate met its preconditions in time (lines 26-28).
     Timeout,
+    /// No candidate meets its preconditions yet: executed pi_wait, trying
+    /// again next tick until the node's timeout.
+    Hold,
 }
 
 /// A robot's action for the world's next step, sent on
@@ -421,6 +426,7 @@ mod tests {
                 holds: vec![],
                 c: vec![Sparse { len: 49, entries: vec![(24, 1.0)] }],
                 l: vec![],
+                f: 3.5,
             }],
             log: vec![],
             heard: 1,

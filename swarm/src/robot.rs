@@ -545,6 +545,9 @@ impl Driver {
         let alive: Vec<String> = self.alive.iter().filter(|p| self.engaged(p)).cloned().collect();
         self.robot.handle_alive(&alive);
         self.counted = self.alive.clone();
+        // the world's step clock: the same in `iibt sim` (virtual) and in
+        // the daemons, so that time in a tree (an IIBT node's timeout_ms,
+        // Delay, Timeout) counts the same steps under both drivers
         self.status = self.robot.tick(tick * self.tick_ms);
         self.ticks += 1;
         self.last_tick = Some(tick);

@@ -253,6 +253,7 @@ pub fn decision_out(t: &DecisionTrace) -> wire::Decision {
             Outcome::Wait => wire::Outcome::Wait,
             Outcome::Stop => wire::Outcome::Stop,
             Outcome::Timeout => wire::Outcome::Timeout,
+            Outcome::Hold => wire::Outcome::Hold,
         },
         top: q,
         candidates: t.candidates.len() as u32,
@@ -260,6 +261,7 @@ pub fn decision_out(t: &DecisionTrace) -> wire::Decision {
         holds: t.holds.clone(),
         c: t.c.iter().map(|v| sparse(v)).collect(),
         l: t.l.iter().map(|v| sparse(v)).collect(),
+        f: t.f,
     }
 }
 
@@ -281,11 +283,13 @@ pub fn decision_in(d: &wire::Decision, at_ms: u64, max_len: usize) -> DecisionTr
         q: d.top.iter().map(|(_, q)| *q).collect(),
         chosen: d.policy.clone(),
         rounds: d.rounds as usize,
+        f: d.f,
         outcome: match d.outcome {
             wire::Outcome::Execute => Outcome::Execute,
             wire::Outcome::Wait => Outcome::Wait,
             wire::Outcome::Stop => Outcome::Stop,
             wire::Outcome::Timeout => Outcome::Timeout,
+            wire::Outcome::Hold => Outcome::Hold,
         },
     }
 }
@@ -356,6 +360,7 @@ mod tests {
             q: (0..30).map(|k| if k == 29 { 0.0001 } else { 1.0 / 30.0 }).collect(),
             chosen: "pi29".into(),
             rounds: 1,
+            f: 1.25,
             outcome: Outcome::Execute,
         };
         let w = decision_out(&t);

@@ -17,6 +17,11 @@ pub enum Outcome {
     Wait,
     /// pi_stop was chosen, or promoted last tick (lines 13-15).
     Stop,
+    /// No candidate meets its preconditions yet, and `timeout_ms` has not
+    /// passed since the first tick that found none: the wait policy was
+    /// executed and the loop of lines 17-30 goes on at the next tick (the
+    /// loop across ticks, so that the peers and the world can change).
+    Hold,
     /// No candidate met its preconditions in time (lines 26-28).
     Timeout,
 }
@@ -42,6 +47,9 @@ pub struct DecisionTrace {
     pub chosen: String,
     /// Precondition rounds (line 17 loop iterations).
     pub rounds: usize,
+    /// F of the final inference: the variational free energy of the
+    /// belief given the observation O^i_tau (Algorithm 2 line 8).
+    pub f: f64,
     /// What happened.
     pub outcome: Outcome,
 }
@@ -52,8 +60,13 @@ pub struct DecisionTrace {
 #[derive(Debug, Default)]
 pub struct IibtNode {
     belief: Option<Vec<Vec<f64>>>,
+    /// O^i_tau of this tick, for F (Algorithm 2 line 8).
+    observation: Vec<Option<usize>>,
     last_step: Option<Vec<usize>>,
     promoted: bool,
+    /// When the ticks that find no candidate whose preconditions hold
+    /// began (the clock of lines 26-28), if this tick is one of them.
+    unmet_since: Option<u64>,
     ws: Workspace,
 }
 
@@ -129,6 +142,7 @@ impl IibtNode {
         };
         let obs = env.observe(name);
         let post = m.infer_states(&prior, &obs).map_err(|e| format!("observation: {e}"))?;
+        self.observation = obs;
         let mut holds = BTreeSet::new();
         for (pname, p) in &task.predicates {
             let truth = match p {
@@ -257,19 +271,25 @@ impl IibtNode {
         c: &[Vec<f64>],
         pols: Vec<Policy>,
         e: Vec<f64>,
-    ) -> Result<(Vec<Policy>, Vec<f64>, usize), String> {
+    ) -> Result<(Vec<Policy>, Vec<f64>, usize, f64), String> {
         let Some(belief) = self.belief.clone() else { return Err("no belief".into()) };
+        // line 12 infers without the observation, line 25 with it (the
+        // paper's InteractiveInfer(..., O)); F is a constant of the tick,
+        // the same for every policy, so Q is the same either way and both
+        // pass it
+        let mut observations = self.observation.clone();
+        observations.resize(task.model.modality_count(), None);
         let d = Decision {
             beliefs: belief,
             c: c.to_vec(),
-            observations: vec![None; task.model.modality_count()],
+            observations,
             policies: pols,
             e,
             gamma: task.gamma,
             efe: task.efe,
         };
         let r = task.model.infer_policies_with(&d, &mut self.ws).map_err(|e| e.to_string())?;
-        Ok((d.policies, r.q, r.map))
+        Ok((d.policies, r.q, r.map, r.f))
     }
 
     /// One tick: Algorithm 1.
@@ -306,6 +326,7 @@ impl IibtNode {
                 q: Vec::new(),
                 chosen: stop,
                 rounds: 0,
+                f: 0.0,
                 outcome: Outcome::Stop,
             });
             return Ok(Status::Success);
@@ -320,7 +341,7 @@ impl IibtNode {
         // line 12: InteractiveInfer.
         let mut c = task.c.clone();
         let mut l_total: Vec<Vec<f64>> = c.iter().map(|r| vec![0.0; r.len()]).collect();
-        let (mut pols, mut q, mut chosen) = self.infer(&task, &c, pols, e)?;
+        let (mut pols, mut q, mut chosen, mut f) = self.infer(&task, &c, pols, e)?;
         let mut rounds = 0;
         let trace = |env: &mut E,
                      c: &[Vec<f64>],
@@ -328,7 +349,7 @@ impl IibtNode {
                      pols: &[Policy],
                      q: &[f64],
                      chosen: usize,
-                     rounds,
+                     (rounds, f),
                      outcome| {
             let at_ms = env.now_ms();
             env.trace(DecisionTrace {
@@ -341,6 +362,7 @@ impl IibtNode {
                 q: q.to_vec(),
                 chosen: pols[chosen].name.clone(),
                 rounds,
+                f,
                 outcome,
             })
         };
@@ -354,22 +376,34 @@ impl IibtNode {
             })
         };
         if stops(&pols[chosen]) {
-            trace(env, &c, &l_total, &pols, &q, chosen, rounds, Outcome::Stop);
+            trace(env, &c, &l_total, &pols, &q, chosen, (rounds, f), Outcome::Stop);
             return Ok(Status::Success);
         }
-        // lines 17-30: while the preconditions of pi fail.
+        // lines 17-30: while the preconditions of pi fail. The loop's clock
+        // runs from the first tick that found no candidate whose
+        // preconditions hold: within a tick nothing changes once the rounds
+        // are out (no rule of f_L helps further), so the loop goes on at
+        // the next tick, executing pi_wait meanwhile, until timeout_ms.
         let max_rounds = pols.len() + task.rules.len() + 1;
         let mut pruned: Vec<Vec<Vec<usize>>> = Vec::new();
+        let mut out_of_rounds = false;
         loop {
             let unmet = Self::unmet(&task, &pols[chosen], &holds);
             if unmet.is_empty() {
                 break;
             }
             rounds += 1;
-            // lines 26-28: past timeout_ms (or out of rounds), FAILURE.
-            if env.now_ms().saturating_sub(now) > timeout_ms || rounds > max_rounds {
-                trace(env, &c, &l_total, &pols, &q, chosen, rounds, Outcome::Timeout);
+            let since = *self.unmet_since.get_or_insert(now);
+            let elapsed = env.now_ms().saturating_sub(since);
+            // lines 26-28: past timeout_ms, FAILURE.
+            if elapsed > timeout_ms || rounds > max_rounds && elapsed >= timeout_ms {
+                self.unmet_since = None;
+                trace(env, &c, &l_total, &pols, &q, chosen, (rounds, f), Outcome::Timeout);
                 return Ok(Status::Failure);
+            }
+            if rounds > max_rounds {
+                out_of_rounds = true;
+                break;
             }
             // lines 18-19: L^i = f_L(pi.prec); C^i += L^i.
             let l = Self::f_l(&task, &unmet, &c);
@@ -394,16 +428,31 @@ impl IibtNode {
                 e2.retain(|_| *k.next().unwrap_or(&false));
             }
             if p2.is_empty() {
-                trace(env, &c, &l_total, &pols, &q, chosen, rounds, Outcome::Timeout);
-                return Ok(Status::Failure);
+                if env.now_ms().saturating_sub(since) >= timeout_ms {
+                    self.unmet_since = None;
+                    trace(env, &c, &l_total, &pols, &q, chosen, (rounds, f), Outcome::Timeout);
+                    return Ok(Status::Failure);
+                }
+                out_of_rounds = true;
+                break;
             }
             // line 25: InteractiveInfer again.
-            (pols, q, chosen) = self.infer(&task, &c, p2, e2)?;
+            (pols, q, chosen, f) = self.infer(&task, &c, p2, e2)?;
             if stops(&pols[chosen]) {
-                trace(env, &c, &l_total, &pols, &q, chosen, rounds, Outcome::Stop);
+                trace(env, &c, &l_total, &pols, &q, chosen, (rounds, f), Outcome::Stop);
                 return Ok(Status::Success);
             }
         }
+        if out_of_rounds {
+            // no candidate can be executed now: hold (pi_wait) and try
+            // again next tick, within timeout_ms of the first such tick
+            let wait = &task.policies[task.wait];
+            let own = &task.model.actions(task.own_factor)[wait.steps[0][task.own_factor]];
+            env.execute(own, &intention(&task, &robot, wait));
+            trace(env, &c, &l_total, &pols, &q, chosen, (rounds, f), Outcome::Hold);
+            return Ok(Status::Running);
+        }
+        self.unmet_since = None;
         // lines 31-36: execute pi if every peer is connected, else wait.
         let everyone = env.connected_peers() + 1 >= env.team_size();
         let (policy, outcome) =
@@ -411,10 +460,13 @@ impl IibtNode {
         let own = &task.model.actions(task.own_factor)[policy.steps[0][task.own_factor]];
         env.execute(own, &intention(&task, &robot, policy));
         self.last_step = Some(policy.steps[0].clone());
-        trace(env, &c, &l_total, &pols, &q, chosen, rounds, outcome);
+        trace(env, &c, &l_total, &pols, &q, chosen, (rounds, f), outcome);
         // line 33: C^i -= L^i (the baseline is the task's C, kept apart: the
         // rollback is also done after a wait, so C never drifts).
-        // lines 37-38: the termination guard.
+        // lines 37-38: the termination guard, with one condition beyond the
+        // paper's line 37: the policy must have been executed (every peer
+        // connected). A tick that executed pi_wait for a missing peer does
+        // not promote, or the robot would stop on a plan its team never ran.
         if everyone && task.stop_prec.iter().any(|&s| task.policies[s].steps == pols[chosen].steps) {
             self.promoted = true;
         }
@@ -437,5 +489,6 @@ impl<E: IibtEnv> Leaf<E> for IibtNode {
     fn halt(&mut self, _ctx: &mut LeafCtx<'_, E>) {
         self.promoted = false;
         self.last_step = None;
+        self.unmet_since = None;
     }
 }

@@ -32,6 +32,22 @@
 //! - pi_stop (this robot waits) is offered once every robot stands on a
 //!   different goal; a robot in pi_stop announces nothing more.
 //!
+//! Two position beliefs, side by side, both fed by the same sensor
+//! readings:
+//! - the filters above (`RobotEnv::filters`, one per robot over the
+//!   cells): they know what the IIBT node's model does not (a move the
+//!   world rejected, a leader's move of this very step, a leader whose plan
+//!   went missing), and they place the candidates: the estimates the paths
+//!   start from, `reserved` and `occupied` for the first move, the clash
+//!   tests and the pairwise G;
+//! - the IIBT node's belief s^i over the navigation model's position
+//!   factors (Algorithm 1 line 6: the readings as O, B of the executed
+//!   step as the prior): it feeds Q, through G and F (Algorithm 2).
+//!
+//! The node keeps the paper's update; the filters keep the robot safe
+//! between two updates. They agree on where a robot is whenever the
+//! sensor is right (0.9952 for its own cell, 0.904 for a peer's).
+//!
 //! A robot whose battery runs low leaves the team (`is_engaged` is false)
 //! while its MoveToCharger runs; its peers count one robot fewer connected
 //! and their IIBT nodes execute pi_wait until it is back (section 6.1).
@@ -48,7 +64,7 @@
 //! message's old plan taken as current sent a follower into its leader;
 //! an obstacle appearing under a robot made its own cell impossible to its
 //! filter. With all of
-//! them, `core/tests/sim.rs` runs the paper's scenarios for many seeds
+//! them, `swarm/tests/sim.rs` runs the paper's scenarios for many seeds
 //! without a failure.
 
 mod env;

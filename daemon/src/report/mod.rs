@@ -80,6 +80,7 @@ fn outcome_name(o: Outcome) -> &'static str {
         Outcome::Wait => "wait",
         Outcome::Stop => "stop",
         Outcome::Timeout => "timeout",
+        Outcome::Hold => "hold",
     }
 }
 
@@ -95,6 +96,7 @@ fn trace_jsonl(traces: &[(String, u64, DecisionTrace)]) -> String {
             "q": t.q,
             "chosen": t.chosen,
             "rounds": t.rounds,
+            "f": t.f,
             "outcome": outcome_name(t.outcome),
             "holds": t.holds,
             "c": t.c,
@@ -201,6 +203,7 @@ mod tests {
             q: vec![0.25, 0.75],
             chosen: "pi1".into(),
             rounds: 1,
+            f: 0.5,
             outcome: Outcome::Execute,
         }
     }
