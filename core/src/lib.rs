@@ -18,6 +18,7 @@
 pub mod bt;
 pub mod coord;
 pub mod infer;
+pub mod meaning;
 pub mod node;
 pub mod plan;
 pub mod robot;

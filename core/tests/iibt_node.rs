@@ -240,6 +240,7 @@ fn peer_intentions_enter_the_candidate_set() {
             policy: "pi13".into(),
             factors: vec!["r2".into(), "r1".into()],
             steps: vec![vec!["idle".into(), "pick".into()]],
+            parts: vec![],
         }];
     env.observations =
         VecDeque::from([vec![Some(FREE), Some(FREE)], vec![Some(LOC), Some(FREE)], vec![Some(LOC), Some(FREE)]]);
@@ -256,6 +257,7 @@ fn peer_intentions_enter_the_candidate_set() {
         policy: "x".into(),
         factors: vec!["r1".into(), "r2".into()],
         steps: vec![vec!["fly".into(), "idle".into()]],
+        parts: vec![],
     }];
     t.tick_exactly_once(200, &mut env);
     assert_eq!(env.traces[2].candidates, ["pi3", "pi15"]);
@@ -300,6 +302,7 @@ fn followers_lean_to_a_leaders_intention() {
         policy: "hold".into(),
         factors: vec!["r1".into(), "r2".into()],
         steps: vec![vec!["idle".into(), "idle".into()]],
+        parts: vec![],
     };
     for (prior, expect) in [(1.0, "pi7"), (50.0, "pi15")] {
         let mut task = manipulation(&all16());
@@ -327,6 +330,7 @@ fn a_follower_keeps_the_candidates_where_the_leader_does_what_it_announced() {
         policy: "go".into(),
         factors: vec!["r0".into()],
         steps: vec![vec!["moveTo".into()]],
+        parts: vec![],
     }];
     // "r0" names no factor of this model: nothing is filtered
     let mut t = tree(r#"<IIBT task="manip"/>"#);
@@ -345,6 +349,7 @@ fn a_follower_keeps_the_candidates_where_the_leader_does_what_it_announced() {
         policy: "pick".into(),
         factors: vec!["r1".into(), "r2".into()],
         steps: vec![vec!["moveTo".into(), "idle".into()]],
+        parts: vec![],
     }];
     let mut t = tree(r#"<IIBT task="manip"/>"#);
     t.tick_exactly_once(0, &mut env);
@@ -361,6 +366,7 @@ fn a_peer_is_predicted_with_the_action_it_announced() {
         policy: "pi13".into(),
         factors: vec!["r2".into(), "r1".into()],
         steps: vec![vec!["pick".into(), "idle".into()]],
+        parts: vec![],
     };
     // r1's executed joint step assumed r2 idle; r2 said it picks: r2 is
     // predicted to hold, though nothing observes it on the second tick
@@ -397,7 +403,7 @@ fn check_rejects_inconsistent_tasks() {
     task.wait = 99;
     assert!(task.check().is_err());
     let mut task = manipulation(&all16());
-    task.policies.push(Policy { name: "bad".into(), steps: vec![vec![0]] });
+    task.policies.push(Policy { name: "bad".into(), steps: vec![vec![0]], parts: Vec::new() });
     assert!(task.check().unwrap_err().contains("bad"));
 }
 

@@ -111,7 +111,7 @@ fn case(seed: u64) -> Case {
             let k = rng.below(steps);
             s[..k].clone_from_slice(&other[..k]);
         }
-        policies.push(Policy { name: format!("p{p}"), steps: s });
+        policies.push(Policy { name: format!("p{p}"), steps: s, parts: Vec::new() });
     }
     let e = if rng.below(2) == 0 { Vec::new() } else { rng.dist(np) };
     let efe = if rng.below(4) == 0 { Efe::Risk } else { Efe::Standard };

@@ -52,17 +52,13 @@ pub struct Args {
     report: Option<PathBuf>,
 }
 
-/// How many times a robot's decision changed its own goal (the first
-/// part of a navigation policy's name, `goal p24 ...` or `via p4 goal p24`).
+/// How many times a robot's decision changed its own goal (its own part
+/// of the chosen policy, typed).
 pub fn replans(r: &SimResult) -> usize {
-    let goal = |policy: &str| {
-        let own = policy.split(" | ").next().unwrap_or("");
-        own.split("goal ").nth(1).map(|g| g.split(' ').next().unwrap_or("").to_string())
-    };
-    let mut last: std::collections::BTreeMap<&str, String> = Default::default();
+    let mut last: std::collections::BTreeMap<&str, usize> = Default::default();
     let mut n = 0;
     for d in &r.decisions {
-        if let Some(g) = goal(&d.policy) {
+        if let Some(g) = d.own.goal() {
             if last.get(d.robot.as_str()).is_some_and(|prev| *prev != g) {
                 n += 1;
             }
@@ -126,7 +122,7 @@ pub fn print(scenario: &Scenario, r: &SimResult, json: bool) -> Result<()> {
         let decisions: Vec<Value> = r
             .decisions
             .iter()
-            .map(|d| json!({"robot": d.robot, "step": d.step, "node": d.node, "policy": d.policy, "p": d.p}))
+            .map(|d| json!({"robot": d.robot, "step": d.step, "node": d.node, "policy": d.policy, "p": d.p, "own": d.own}))
             .collect();
         let v = json!({
             "scenario": scenario.name,

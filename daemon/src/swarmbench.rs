@@ -57,6 +57,11 @@ fn sample_intention(robot: &str, tick: u64) -> wire::Intention {
         factors,
         top: (0..5).map(|k| (format!("via p4 goal p26 | goal p32 path {k} | wait"), 0.2)).collect(),
         goal: Some(26),
+        parts: vec![
+            wire::Meaning::Goal { goal: 26, rank: 0, waits: 0, via: Some(4) },
+            wire::Meaning::Goal { goal: 32, rank: 0, waits: 0, via: None },
+            wire::Meaning::Goal { goal: 24, rank: 0, waits: 0, via: Some(35) },
+        ],
     }
 }
 
@@ -93,7 +98,7 @@ pub async fn latency(messages: usize) -> Result<(Vec<f64>, Vec<f64>, usize)> {
                     let Ok(s) = s else { break };
                     let Some(e) = incoming.open::<wire::Intention>(s.key_expr().as_str(), &s.payload().to_bytes()) else { continue };
                     let tick = e.body.tick;
-                    if intention_in(e.body).is_err() { continue }
+                    if intention_in(e.body, 49).is_err() { continue }
                     let Ok(bytes) = out.wrap(sample_intention("r2", tick)) else { break };
                     if b_int_pub.put(bytes).await.is_err() { break }
                 }
@@ -138,7 +143,7 @@ pub async fn latency(messages: usize) -> Result<(Vec<f64>, Vec<f64>, usize)> {
             .context("an intention's answer was lost")?
             .map_err(|e| anyhow!("{e}"))?;
         let e = incoming.open::<wire::Intention>(s.key_expr().as_str(), &s.payload().to_bytes());
-        let ok = e.map(|e| intention_in(e.body).is_ok()).unwrap_or(false);
+        let ok = e.map(|e| intention_in(e.body, 49).is_ok()).unwrap_or(false);
         let dt = t.elapsed();
         if !ok {
             return Err(anyhow!("an answer did not decode"));

@@ -261,6 +261,7 @@ async fn garbage_on_the_swarms_keys_is_counted_and_dropped() {
         steps: vec![],
         top: vec![],
         goal: None,
+        parts: vec![],
     };
     s.put(keys::robot(name, "r9", RobotTopic::Intention), envelope(stranger)).congestion_control(block).await.unwrap();
     let counted = wait_for(Duration::from_secs(5), || async {

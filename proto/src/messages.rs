@@ -23,6 +23,44 @@ pub struct Intention {
     pub top: Vec<(String, f64)>,
     /// The goal cell the policy takes this robot to, if any.
     pub goal: Option<u32>,
+    /// What each factor's part is for (`parts[k]` for `factors[k]`);
+    /// empty when the task says nothing.
+    pub parts: Vec<Meaning>,
+}
+
+/// What one robot's part of a policy is for (the engine's
+/// `iibt::meaning::Meaning`; cells as on the wire).
+#[derive(Clone, Debug, PartialEq, Eq, Serialize, Deserialize)]
+pub enum Meaning {
+    /// Nothing said.
+    Unknown,
+    /// To `goal` along the `rank`-th shortest path, `waits` waits inserted,
+    /// through the waypoint `via` first.
+    Goal {
+        /// The goal.
+        goal: u32,
+        /// Which of the k shortest paths.
+        rank: u32,
+        /// Waits inserted.
+        waits: u32,
+        /// A waypoint on the way.
+        via: Option<u32>,
+    },
+    /// To a waypoint.
+    Waypoint(u32),
+    /// To its charger.
+    Charger(u32),
+    /// A step aside to `cell` for `hold` steps, and back.
+    Aside {
+        /// Where.
+        cell: u32,
+        /// How long.
+        hold: u32,
+    },
+    /// It stays.
+    Wait,
+    /// Its task is done.
+    Stop,
 }
 
 /// What a node of the behavior tree returned last.
@@ -97,6 +135,8 @@ pub struct Decision {
     pub l: Vec<Sparse>,
     /// F of the final inference (Algorithm 2 line 8).
     pub f: f64,
+    /// What this robot's part of the chosen policy is for.
+    pub own: Meaning,
 }
 
 impl Decision {
@@ -405,6 +445,7 @@ mod tests {
             steps: vec![vec!["right".into(), "wait".into()]; 6],
             top: vec![("a".into(), 0.6), ("b".into(), 0.4)],
             goal: Some(24),
+            parts: vec![Meaning::Goal { goal: 24, rank: 0, waits: 0, via: None }, Meaning::Wait],
         });
         roundtrip(Summary {
             robot: "r2".into(),
@@ -427,6 +468,7 @@ mod tests {
                 c: vec![Sparse { len: 49, entries: vec![(24, 1.0)] }],
                 l: vec![],
                 f: 3.5,
+                own: Meaning::Goal { goal: 24, rank: 1, waits: 2, via: Some(4) },
             }],
             log: vec![],
             heard: 1,

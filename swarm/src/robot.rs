@@ -78,12 +78,6 @@ struct Peer {
     stopped: bool,
 }
 
-/// The own-goal part of a navigation policy's name (`goal p24 ...`).
-pub fn own_goal(policy: &str) -> Option<u32> {
-    let own = policy.split(" | ").next().unwrap_or("");
-    own.split("goal p").nth(1)?.split(|c: char| !c.is_ascii_digit()).next()?.parse().ok()
-}
-
 fn node_status(s: Status) -> wire::NodeStatus {
     match s {
         Status::Idle => wire::NodeStatus::Idle,
@@ -455,7 +449,7 @@ impl Driver {
                     *seen = true;
                 } else if !*seen && w.tick == upto {
                     *seen = true;
-                    match intention_in(w.clone()) {
+                    match intention_in(w.clone(), self.cells) {
                         Ok(i) => self.robot.handle_intention(i),
                         Err(e) => {
                             self.mismatches += 1;
@@ -571,7 +565,7 @@ impl Driver {
         let log = self.robot.take_log();
         let intention = self.robot.poll_intention().map(|i| {
             self.policy = Some(i.policy.clone());
-            self.goal = own_goal(&i.policy).or(self.goal);
+            self.goal = i.own_part().and_then(|m| m.goal()).map(|g| g as u32).or(self.goal);
             intention_out(&i, tick, top, self.goal.map(|g| g as usize))
         });
         let done = self.robot.is_done();
@@ -819,9 +813,18 @@ mod tests {
     }
 
     #[test]
-    fn goals_are_read_from_the_own_part_of_a_policy() {
-        assert_eq!(own_goal("goal p24 path 0 | wait"), Some(24));
-        assert_eq!(own_goal("via p4 goal p26 | goal p32 path 0"), Some(26));
-        assert_eq!(own_goal("wait | goal p24 path 0"), None);
+    fn goals_are_read_from_the_own_part_of_a_policy_not_its_name() {
+        use iibt::node::{Intention, Meaning};
+        let goal = |g| Meaning::Goal { goal: g, rank: 0, waits: 0, via: None };
+        let i = Intention {
+            robot: "r2".into(),
+            policy: "goal p99 path 0 | wait".into(),
+            factors: vec!["r1".into(), "r2".into()],
+            steps: vec![vec!["wait".into(), "up".into()]],
+            parts: vec![Meaning::Wait, goal(26)],
+        };
+        assert_eq!(i.own_part().and_then(Meaning::goal), Some(26), "r2's own part, whatever the name says");
+        let untold = Intention { parts: vec![], ..i };
+        assert_eq!(untold.own_part(), None);
     }
 }

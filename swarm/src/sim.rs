@@ -12,7 +12,7 @@
 use std::collections::BTreeMap;
 
 use iibt::bt::Forest;
-use iibt::node::DecisionTrace;
+use iibt::node::{DecisionTrace, Meaning};
 use iibt::robot::SetupError;
 use iibt::scenario::Scenario;
 use iibt::world::WorldEvent;
@@ -36,6 +36,8 @@ pub struct Decision {
     pub policy: String,
     /// Its probability.
     pub p: f64,
+    /// What the robot's own part of it is for.
+    pub own: Meaning,
 }
 
 /// What a run did.
@@ -155,6 +157,7 @@ impl Record {
         for d in &s.decisions {
             let t =
                 full.next().unwrap_or_else(|| decision_in(d, s.tick.saturating_mul(self.tick_ms), self.cells.max(2)));
+            let own = t.own.clone();
             self.traces.push((s.robot.clone(), s.tick, t));
             self.decisions.push(Decision {
                 robot: s.robot.clone(),
@@ -162,6 +165,7 @@ impl Record {
                 node: d.node.clone(),
                 policy: d.policy.clone(),
                 p: d.p,
+                own,
             });
         }
         self.log.extend(s.log.iter().map(|m| format!("{} step {}: {m}", s.robot, s.tick)));

@@ -4,7 +4,7 @@
 //! the map, a robot that is not in the team, an unknown action) and say
 //! so; nothing from the network can panic here.
 
-use iibt::node::{DecisionTrace, Intention, Outcome};
+use iibt::node::{DecisionTrace, Intention, Meaning, Outcome};
 use iibt::world::{Action, Event, Move, Object, Observation, Place, Violation, WorldEvent};
 use iibt_proto::messages as wire;
 
@@ -44,12 +44,14 @@ pub fn intention_out(i: &Intention, tick: u64, top: Vec<(String, f64)>, goal: Op
         steps: i.steps.clone(),
         top,
         goal: goal.map(|g| g as u32),
+        parts: i.parts.iter().map(meaning_out).collect(),
     }
 }
 
 /// A peer's intention from the wire; its steps must name one action per
-/// factor.
-pub fn intention_in(w: wire::Intention) -> Result<Intention, Mismatch> {
+/// factor, its parts (if any) say what each factor's part is for, with
+/// cells of a map of `cells` cells.
+pub fn intention_in(w: wire::Intention, cells: usize) -> Result<Intention, Mismatch> {
     if let Some(t) = w.steps.iter().position(|s| s.len() != w.factors.len()) {
         return Err(Mismatch(format!(
             "intention of {}: step {t} has {} actions for {} factors",
@@ -58,7 +60,60 @@ pub fn intention_in(w: wire::Intention) -> Result<Intention, Mismatch> {
             w.factors.len()
         )));
     }
-    Ok(Intention { robot: w.robot, policy: w.policy, factors: w.factors, steps: w.steps })
+    if !w.parts.is_empty() && w.parts.len() != w.factors.len() {
+        return Err(Mismatch(format!(
+            "intention of {}: {} parts for {} factors",
+            w.robot,
+            w.parts.len(),
+            w.factors.len()
+        )));
+    }
+    let parts = w.parts.iter().map(|m| meaning_in(m, cells)).collect::<Result<_, _>>()?;
+    Ok(Intention { robot: w.robot, policy: w.policy, factors: w.factors, steps: w.steps, parts })
+}
+
+/// What a part is for, for the wire.
+pub fn meaning_out(m: &Meaning) -> wire::Meaning {
+    match m {
+        Meaning::Unknown => wire::Meaning::Unknown,
+        Meaning::Goal { goal, rank, waits, via } => wire::Meaning::Goal {
+            goal: *goal as u32,
+            rank: *rank as u32,
+            waits: *waits as u32,
+            via: via.map(|v| v as u32),
+        },
+        Meaning::Waypoint { waypoint } => wire::Meaning::Waypoint(*waypoint as u32),
+        Meaning::Charger { charger } => wire::Meaning::Charger(*charger as u32),
+        Meaning::Aside { cell, hold } => wire::Meaning::Aside { cell: *cell as u32, hold: *hold as u32 },
+        Meaning::Wait => wire::Meaning::Wait,
+        Meaning::Stop => wire::Meaning::Stop,
+    }
+}
+
+/// What a part is for, from the wire: its cells on a map of `cells`.
+pub fn meaning_in(m: &wire::Meaning, cells: usize) -> Result<Meaning, Mismatch> {
+    let cell = |c: u32| {
+        let c = c as usize;
+        if c < cells {
+            Ok(c)
+        } else {
+            Err(Mismatch(format!("a policy's part names cell {c}, off the map of {cells} cells")))
+        }
+    };
+    Ok(match m {
+        wire::Meaning::Unknown => Meaning::Unknown,
+        wire::Meaning::Goal { goal, rank, waits, via } => Meaning::Goal {
+            goal: cell(*goal)?,
+            rank: *rank as usize,
+            waits: *waits as usize,
+            via: via.map(cell).transpose()?,
+        },
+        wire::Meaning::Waypoint(w) => Meaning::Waypoint { waypoint: cell(*w)? },
+        wire::Meaning::Charger(c) => Meaning::Charger { charger: cell(*c)? },
+        wire::Meaning::Aside { cell: c, hold } => Meaning::Aside { cell: cell(*c)?, hold: *hold as usize },
+        wire::Meaning::Wait => Meaning::Wait,
+        wire::Meaning::Stop => Meaning::Stop,
+    })
 }
 
 /// An action for the wire.
@@ -262,6 +317,7 @@ pub fn decision_out(t: &DecisionTrace) -> wire::Decision {
         c: t.c.iter().map(|v| sparse(v)).collect(),
         l: t.l.iter().map(|v| sparse(v)).collect(),
         f: t.f,
+        own: meaning_out(&t.own),
     }
 }
 
@@ -284,6 +340,8 @@ pub fn decision_in(d: &wire::Decision, at_ms: u64, max_len: usize) -> DecisionTr
         chosen: d.policy.clone(),
         rounds: d.rounds as usize,
         f: d.f,
+        // a part naming a cell off the map is reported as not said
+        own: meaning_in(&d.own, max_len).unwrap_or_default(),
         outcome: match d.outcome {
             wire::Outcome::Execute => Outcome::Execute,
             wire::Outcome::Wait => Outcome::Wait,
@@ -330,10 +388,15 @@ mod tests {
             policy: "p".into(),
             factors: vec!["r1".into(), "r2".into()],
             steps: vec![vec!["up".into(), "wait".into()]],
+            parts: vec![Meaning::Goal { goal: 24, rank: 1, waits: 2, via: Some(3) }, Meaning::Wait],
         };
         let w = intention_out(&i, 3, vec![("p".into(), 0.9)], Some(24));
         assert_eq!((w.tick, w.goal), (3, Some(24)));
-        assert_eq!(intention_in(w).unwrap(), i);
+        assert_eq!(intention_in(w.clone(), 49).unwrap(), i);
+        let off = wire::Intention { parts: vec![wire::Meaning::Waypoint(49), wire::Meaning::Wait], ..w.clone() };
+        assert!(intention_in(off, 49).unwrap_err().0.contains("cell 49, off the map"));
+        let short = wire::Intention { parts: vec![wire::Meaning::Wait], ..w };
+        assert!(intention_in(short, 49).unwrap_err().0.contains("1 parts for 2 factors"));
     }
 
     #[test]
@@ -359,6 +422,7 @@ mod tests {
             candidates: (0..30).map(|k| format!("pi{k}")).collect(),
             q: (0..30).map(|k| if k == 29 { 0.0001 } else { 1.0 / 30.0 }).collect(),
             chosen: "pi29".into(),
+            own: Meaning::Goal { goal: 24, rank: 0, waits: 1, via: None },
             rounds: 1,
             f: 1.25,
             outcome: Outcome::Execute,
@@ -367,7 +431,7 @@ mod tests {
         assert_eq!((w.top.len(), w.candidates), (wire::Decision::TOP, 30));
         assert!(w.top.iter().any(|(c, _)| c == "pi29"), "the chosen one is kept");
         let back = decision_in(&w, 300, 49);
-        assert_eq!((back.c, back.l, back.chosen, back.holds), (t.c, t.l, t.chosen, t.holds));
+        assert_eq!((back.c, back.l, back.chosen, back.holds, back.own), (t.c, t.l, t.chosen, t.holds, t.own));
     }
 
     #[test]
@@ -403,7 +467,8 @@ mod tests {
             steps: vec![vec!["up".into()]],
             top: vec![],
             goal: None,
+            parts: vec![],
         };
-        assert!(intention_in(bad).unwrap_err().0.contains("step 0 has 1 actions for 2 factors"));
+        assert!(intention_in(bad, 49).unwrap_err().0.contains("step 0 has 1 actions for 2 factors"));
     }
 }

@@ -87,12 +87,16 @@ pub enum Efe {
 }
 
 /// A policy: a sequence of steps, each one action index per factor.
-#[derive(Clone, Debug, PartialEq, Eq)]
+#[derive(Clone, Debug, Default, PartialEq, Eq)]
 pub struct Policy {
     /// Display name, such as `pi3`.
     pub name: String,
     /// `steps[t][f]`: the action of factor `f` at step `t`.
     pub steps: Vec<Vec<usize>>,
+    /// What each factor's part is for (`parts[f]`), for the code that acts
+    /// on a decision; empty when the task says nothing. Algorithm 2 does
+    /// not read it.
+    pub parts: Vec<crate::meaning::Meaning>,
 }
 
 /// Everything a decision needs besides the model: the inputs of Algorithm 2.

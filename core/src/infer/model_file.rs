@@ -217,7 +217,11 @@ impl ModelFile {
                 }
                 steps.push(actions);
             }
-            policies.push(Policy { name: fp.name.clone().unwrap_or_else(|| format!("pi{p}")), steps });
+            policies.push(Policy {
+                name: fp.name.clone().unwrap_or_else(|| format!("pi{p}")),
+                steps,
+                parts: Vec::new(),
+            });
         }
 
         let e = match file.e {

@@ -4,7 +4,7 @@
 use std::collections::BTreeSet;
 
 use super::task::{Amount, Literal, Predicate, TaskModel};
-use super::{IibtEnv, Intention};
+use super::{IibtEnv, Intention, Meaning};
 use crate::bt::{Leaf, LeafCtx, Status};
 use crate::infer::{Decision, Model, Policy, Workspace};
 
@@ -45,6 +45,8 @@ pub struct DecisionTrace {
     pub q: Vec<f64>,
     /// The chosen policy.
     pub chosen: String,
+    /// What this robot's part of the chosen policy is for.
+    pub own: Meaning,
     /// Precondition rounds (line 17 loop iterations).
     pub rounds: usize,
     /// F of the final inference: the variational free energy of the
@@ -77,6 +79,7 @@ fn intention(task: &TaskModel, robot: &str, p: &Policy) -> Intention {
         policy: p.name.clone(),
         factors: (0..m.factor_count()).map(|f| m.factor_name(f).to_string()).collect(),
         steps: p.steps.iter().map(|s| s.iter().enumerate().map(|(f, &a)| m.actions(f)[a].clone()).collect()).collect(),
+        parts: p.parts.clone(),
     }
 }
 
@@ -96,7 +99,13 @@ fn as_policy(model: &Model, i: &Intention) -> Option<Policy> {
             column.iter().enumerate().map(|(f, &k)| model.action_index(f, &s[k])).collect::<Option<Vec<usize>>>()
         })
         .collect::<Option<Vec<_>>>()?;
-    (!steps.is_empty()).then(|| Policy { name: format!("{}:{}", i.robot, i.policy), steps })
+    // what each part is for, in this model's factor order
+    let parts = if i.parts.len() == i.factors.len() {
+        column.iter().map(|&k| i.parts[k].clone()).collect()
+    } else {
+        Vec::new()
+    };
+    (!steps.is_empty()).then(|| Policy { name: format!("{}:{}", i.robot, i.policy), steps, parts })
 }
 
 /// The leaders (peers whose ids sort before this robot's, whose factor is
@@ -325,6 +334,7 @@ impl IibtNode {
                 candidates: Vec::new(),
                 q: Vec::new(),
                 chosen: stop,
+                own: Meaning::Stop,
                 rounds: 0,
                 f: 0.0,
                 outcome: Outcome::Stop,
@@ -361,6 +371,7 @@ impl IibtNode {
                 candidates: pols.iter().map(|p| p.name.clone()).collect(),
                 q: q.to_vec(),
                 chosen: pols[chosen].name.clone(),
+                own: pols[chosen].parts.get(task.own_factor).cloned().unwrap_or_default(),
                 rounds,
                 f,
                 outcome,

@@ -9,6 +9,7 @@
 mod algorithm;
 mod task;
 
+pub use crate::meaning::Meaning;
 pub use algorithm::{DecisionTrace, IibtNode, Outcome};
 pub use task::{Amount, Literal, Predicate, Rule, TaskModel};
 
@@ -19,16 +20,27 @@ use crate::bt::{Category, PortSpec, Registry, ValueType};
 /// A robot's announced policy: its name and, per step, one action name per
 /// factor, the factors named (each robot orders its joint model with
 /// itself first, so a peer's intention is read by factor name).
-#[derive(Clone, Debug, PartialEq, Eq)]
+#[derive(Clone, Debug, Default, PartialEq, Eq)]
 pub struct Intention {
     /// The announcing robot.
     pub robot: String,
-    /// Its policy's name.
+    /// Its policy's name, for people.
     pub policy: String,
     /// The factor each action of a step belongs to.
     pub factors: Vec<String>,
     /// `steps[t][k]`: the action of factor `factors[k]` at step t.
     pub steps: Vec<Vec<String>>,
+    /// What each factor's part is for (`parts[k]` for `factors[k]`);
+    /// empty when the task says nothing.
+    pub parts: Vec<Meaning>,
+}
+
+impl Intention {
+    /// What the announcing robot's own part is for.
+    pub fn own_part(&self) -> Option<&Meaning> {
+        let k = self.factors.iter().position(|f| *f == self.robot)?;
+        self.parts.get(k)
+    }
 }
 
 /// What an IIBT node needs from the robot around it.

@@ -9,6 +9,7 @@ mod central;
 
 use pathfinding::prelude::{astar, yen};
 
+use crate::meaning::Meaning;
 use crate::world::{Grid, Move};
 
 pub use central::{centralized, centralized_with, CentralPlan, Detour};
@@ -55,8 +56,10 @@ pub fn moves_of(grid: &Grid, path: &[usize]) -> Vec<Move> {
 /// in, and the cells it visits (start included, one per step).
 #[derive(Clone, Debug, PartialEq, Eq)]
 pub struct Candidate {
-    /// A name: `goal p26 path 0 wait 2`, `wait`.
+    /// A name for people: `goal p26 path 0 wait 2`, `wait`.
     pub name: String,
+    /// What it is for.
+    pub meaning: Meaning,
     /// One move per step of the horizon.
     pub moves: Vec<Move>,
     /// The cell per step, start included (`moves.len() + 1` cells).
@@ -74,14 +77,14 @@ fn goal_paths(grid: &Grid, at: usize, goals: &[usize], k: usize, avoid: &[usize]
 }
 
 /// `path` after `delay` waits, cut or padded with waits to `horizon` steps.
-fn delayed(grid: &Grid, path: &[usize], delay: usize, horizon: usize, name: String) -> Candidate {
+fn delayed(grid: &Grid, path: &[usize], delay: usize, horizon: usize, name: String, meaning: Meaning) -> Candidate {
     let at = path[0];
     let mut cells = vec![at; delay];
     cells.extend(path);
     cells.truncate(horizon + 1);
     let last = *cells.last().unwrap_or(&at);
     cells.resize(horizon + 1, last);
-    Candidate { name, moves: moves_of(grid, &cells), cells }
+    Candidate { name, meaning, moves: moves_of(grid, &cells), cells }
 }
 
 /// The candidates of one robot at `at`: for each goal, the `k` shortest
@@ -105,14 +108,25 @@ pub fn candidates(
             } else {
                 format!("goal p{goal} path {n} wait {delay}")
             };
-            let c = delayed(grid, &path, delay, horizon, name);
+            let meaning = Meaning::Goal { goal, rank: n, waits: delay, via: None };
+            let c = delayed(grid, &path, delay, horizon, name, meaning);
             if !out.iter().any(|o: &Candidate| o.moves == c.moves) {
                 out.push(c);
             }
         }
     }
-    out.push(Candidate { name: "wait".into(), moves: vec![Move::Wait; horizon], cells: vec![at; horizon + 1] });
+    out.push(wait(at, horizon));
     out
+}
+
+/// Staying at `at` for `horizon` steps.
+pub fn wait(at: usize, horizon: usize) -> Candidate {
+    Candidate {
+        name: "wait".into(),
+        meaning: Meaning::Wait,
+        moves: vec![Move::Wait; horizon],
+        cells: vec![at; horizon + 1],
+    }
 }
 
 /// Candidates that all arrive exactly at the last step of the horizon: for
@@ -142,12 +156,13 @@ pub fn synchronized(
             }
             out.push(Candidate {
                 name: format!("goal p{goal} path {n} hold {delay}"),
+                meaning: Meaning::Goal { goal, rank: n, waits: delay, via: None },
                 moves: moves_of(grid, &cells),
                 cells,
             });
         }
     }
-    out.push(Candidate { name: "wait".into(), moves: vec![Move::Wait; horizon], cells: vec![at; horizon + 1] });
+    out.push(wait(at, horizon));
     out
 }
 

@@ -9,7 +9,7 @@ use super::filter::{argmax, track, Known};
 use super::manipulate::{holds, lying, Manip};
 use super::navigate;
 use crate::infer::{Efe, Model, Tensor};
-use crate::node::{DecisionTrace, IibtEnv, Intention, TaskModel};
+use crate::node::{DecisionTrace, IibtEnv, Intention, Meaning, TaskModel};
 use crate::plan::shortest_path;
 use crate::world::{Action, Grid, Move, Observation};
 
@@ -260,8 +260,9 @@ impl RobotEnv {
         }
     }
 
-    /// Announces the path to `to` (its own moves only) under `name`.
-    pub fn announce_path(&mut self, name: String, to: usize) {
+    /// Announces the path to `to` (its own moves only) under `name`, for
+    /// what `meaning` says.
+    pub fn announce_path(&mut self, name: String, meaning: Meaning, to: usize) {
         let path = self.path_to(to).unwrap_or_else(|| vec![self.here()]);
         let me = self.order[0].clone();
         let mut steps: Vec<Vec<String>> = path
@@ -274,7 +275,7 @@ impl RobotEnv {
         if steps.is_empty() {
             steps.push(vec!["wait".into()]);
         }
-        self.announce(Intention { robot: me.clone(), policy: name, factors: vec![me], steps });
+        self.announce(Intention { robot: me.clone(), policy: name, factors: vec![me], steps, parts: vec![meaning] });
     }
 
     /// The objects as last observed.

@@ -5,7 +5,7 @@
 //! A* step at a time, wait when the next cell is taken).
 
 use crate::bt::{Category, FnLeaf, LeafCtx, PortSpec, Registry, Status, Value, ValueType};
-use crate::node::Intention;
+use crate::node::{Intention, Meaning};
 use crate::plan::shortest_path;
 use crate::world::{Action, Move};
 
@@ -149,15 +149,14 @@ fn move_to_waypoint(ctx: &mut Ctx<'_>) -> Status {
     let Some(&(w, _)) = env.waypoints().first() else { return Status::Failure };
     let m = env.step_towards(w).filter(|&m| env.free_move(m)).unwrap_or(Move::Wait);
     env.act(Action::Move(m));
-    env.announce_path(format!("waypoint p{w}"), w);
+    env.announce_path(format!("waypoint p{w}"), Meaning::Waypoint { waypoint: w }, w);
     Status::Running
 }
 
 fn select_goal(ctx: &mut Ctx<'_>) -> Status {
     let env = ctx.env();
     let me = env.order[0].clone();
-    let claim_of =
-        |i: &Intention| -> Option<usize> { i.policy.strip_prefix("goal p")?.split(' ').next()?.parse().ok() };
+    let claim_of = |i: &Intention| i.own_part().and_then(Meaning::goal);
     let at = env.estimates();
     // the goals of the robots before it, and the goals a peer already
     // holds (standing on the goal it claims, or done there)
@@ -231,7 +230,7 @@ fn move_to_goal(ctx: &mut Ctx<'_>) -> Status {
     let env = ctx.env();
     let m = env.step_towards(g).unwrap_or(Move::Wait);
     env.act(Action::Move(m));
-    env.announce_path(format!("goal p{g}"), g);
+    env.announce_path(format!("goal p{g}"), Meaning::Goal { goal: g, rank: 0, waits: 0, via: None }, g);
     Status::Running
 }
 
@@ -239,8 +238,18 @@ fn wait(ctx: &mut Ctx<'_>) -> Status {
     let env = ctx.env();
     env.act(Action::Move(Move::Wait));
     let me = env.order[0].clone();
-    let name = env.claim.map_or("wait".to_string(), |g| format!("goal p{g} wait"));
-    env.announce(Intention { robot: me.clone(), policy: name, factors: vec![me], steps: vec![vec!["wait".into()]] });
+    // waiting, it still claims its goal (for the robots after it)
+    let (name, part) = match env.claim {
+        Some(g) => (format!("goal p{g} wait"), Meaning::Goal { goal: g, rank: 0, waits: 1, via: None }),
+        None => ("wait".to_string(), Meaning::Wait),
+    };
+    env.announce(Intention {
+        robot: me.clone(),
+        policy: name,
+        factors: vec![me],
+        steps: vec![vec!["wait".into()]],
+        parts: vec![part],
+    });
     Status::Running
 }
 

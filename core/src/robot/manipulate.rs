@@ -106,6 +106,7 @@ fn policies(role: usize, own: &[usize]) -> Vec<Policy> {
         .map(|k| Policy {
             name: format!("pi{k} ({},{})", ACTIONS[k / 4], ACTIONS[k % 4]),
             steps: vec![vec![k / 4, k % 4]],
+            parts: Vec::new(),
         })
         .collect()
 }

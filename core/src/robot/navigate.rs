@@ -7,8 +7,9 @@ use std::collections::HashMap;
 
 use super::env::RobotEnv;
 use crate::infer::{Decision, Policy};
+use crate::meaning::Meaning;
 use crate::node::{Intention, TaskModel};
-use crate::plan::{candidates, moves_of, shortest_path, Candidate};
+use crate::plan::{self, candidates, moves_of, shortest_path, Candidate};
 use crate::scenario::navigation::{clash, clash_free_joint_policies, joint_policies, ANY_MOVE};
 use crate::world::{Grid, Move};
 
@@ -52,11 +53,11 @@ impl PlanCache {
 }
 
 /// A path of cells padded with waits (or cut) to `horizon` moves.
-fn padded(grid: &Grid, name: String, mut cells: Vec<usize>, horizon: usize) -> Candidate {
+fn padded(grid: &Grid, name: String, meaning: Meaning, mut cells: Vec<usize>, horizon: usize) -> Candidate {
     cells.truncate(horizon + 1);
     let last = *cells.last().unwrap_or(&0);
     cells.resize(horizon + 1, last);
-    Candidate { name, moves: moves_of(grid, &cells), cells }
+    Candidate { name, meaning, moves: moves_of(grid, &cells), cells }
 }
 
 /// The paths through waypoint `w` to each goal: the paper's waypoints "take
@@ -70,7 +71,8 @@ fn via(grid: &Grid, at: usize, w: usize, goals: &[usize], horizon: usize) -> Vec
             let rest = shortest_path(grid, w, g)?;
             let mut cells = first.clone();
             cells.extend_from_slice(&rest[1..]);
-            Some(padded(grid, format!("via p{w} goal p{g}"), cells, horizon))
+            let meaning = Meaning::Goal { goal: g, rank: 0, waits: 0, via: Some(w) };
+            Some(padded(grid, format!("via p{w} goal p{g}"), meaning, cells, horizon))
         })
         .collect()
 }
@@ -85,7 +87,7 @@ fn asides(grid: &Grid, at: usize, horizon: usize) -> Vec<Candidate> {
             let mut cells = vec![at];
             cells.extend(std::iter::repeat_n(n, hold));
             cells.push(at);
-            out.push(padded(grid, format!("aside p{n} {hold}"), cells, horizon));
+            out.push(padded(grid, format!("aside p{n} {hold}"), Meaning::Aside { cell: n, hold }, cells, horizon));
         }
     }
     out
@@ -116,20 +118,29 @@ fn announced(grid: &Grid, at: usize, intention: &Intention, age: usize, horizon:
         let here = *cells.last()?;
         cells.push(grid.step(here, m).filter(|&q| grid.is_free(q)).unwrap_or(here));
     }
-    // its own part of its joint policy's name comes first
+    // its own part of its joint policy's name comes first (the name is for
+    // people; what the part is for travels typed, in `parts`)
     let own = intention.policy.split(" | ").next().unwrap_or(&intention.policy);
-    Some(padded(grid, format!("{own} (announced)"), cells, horizon))
+    let meaning = intention.parts.get(k).cloned().unwrap_or_default();
+    Some(padded(grid, format!("{own} (announced)"), meaning, cells, horizon))
 }
 
 /// Lists a peer's best path to each goal before its second-best ones (the
-/// wait stays last): the order of the joint candidates, and of the
-/// pairwise best responses where G ties.
+/// wait last): the order of the joint candidates, and of the pairwise best
+/// responses where G ties.
 fn best_first(mut c: Vec<Candidate>) -> Vec<Candidate> {
-    let wait = c.pop();
-    let rank = |x: &Candidate| x.name.split(" path ").nth(1).and_then(|r| r.split(' ').next()?.parse().ok());
-    c.sort_by_key(|x| (rank(x).unwrap_or(usize::MAX), x.moves.iter().filter(|&&m| m == Move::Wait).count()));
-    c.extend(wait);
+    // stable: among equals the planner's order stays
+    c.sort_by_key(|x| {
+        let waits = x.moves.iter().filter(|&&m| m == Move::Wait).count();
+        (x.meaning.is_wait(), x.meaning.rank().unwrap_or(usize::MAX), waits)
+    });
     c
+}
+
+/// Where a robot's list holds its wait (by kind); a robot with no wait
+/// among its candidates (a leader's announced plan) keeps its last.
+fn wait_index(list: &[Candidate]) -> usize {
+    list.iter().position(|c| c.meaning.is_wait()).unwrap_or(list.len().saturating_sub(1))
 }
 
 /// Builds the task from the robot's view now.
@@ -166,8 +177,7 @@ pub fn task(env: &RobotEnv) -> TaskModel {
     let s = &env.settings;
     let mut per_robot: Vec<Vec<Candidate>> = Vec::with_capacity(at.len());
     for (k, id) in env.team().iter().enumerate() {
-        let wait =
-            || Candidate { name: "wait".into(), moves: vec![Move::Wait; horizon], cells: vec![at[k]; horizon + 1] };
+        let wait = || plan::wait(at[k], horizon);
         // a leader (id before this robot's) that announced: its plan
         let leader = env.intention_of(id).filter(|_| k > 0 && id < me);
         let list = if k > 0 && env.has_stopped(id) {
@@ -186,7 +196,8 @@ pub fn task(env: &RobotEnv) -> TaskModel {
                 .or_insert_with(|| candidates(grid, at[k], goals, s.k, s.max_delay, horizon, &[]))
                 .clone();
             if in_the_way(grid, &at, k, goals) {
-                let wait = list.pop();
+                // the asides before the wait, which stays last
+                let wait = list.iter().position(|c| c.meaning.is_wait()).map(|w| list.remove(w));
                 list.extend(asides(grid, at[k], horizon));
                 list.extend(wait);
             }
@@ -227,7 +238,7 @@ pub fn task(env: &RobotEnv) -> TaskModel {
         let fallback: Vec<Vec<Candidate>> = per_robot
             .iter()
             .enumerate()
-            .map(|(r, l)| if r == 0 { l[l.len() - 1..].to_vec() } else { l[..1].to_vec() })
+            .map(|(r, l)| if r == 0 { l.get(wait_index(l)).cloned().into_iter().collect() } else { l[..1].to_vec() })
             .collect();
         policies = joint_policies(&fallback);
     }
@@ -236,7 +247,11 @@ pub fn task(env: &RobotEnv) -> TaskModel {
     let wait = match policies.iter().position(own_waits) {
         Some(w) => w,
         None => {
-            policies.push(Policy { name: "wait".into(), steps: vec![vec![WAIT; at.len()]; horizon] });
+            policies.push(Policy {
+                name: "wait".into(),
+                steps: vec![vec![WAIT; at.len()]; horizon],
+                parts: vec![Meaning::Wait; at.len()],
+            });
             policies.len() - 1
         }
     };
@@ -282,7 +297,7 @@ fn pairwise(env: &RobotEnv, per_robot: &[Vec<Candidate>], c: &[Vec<f64>]) -> Vec
             .pop()
     };
     let free: Vec<usize> = (1..n).filter(|&r| per_robot[r].len() > 1).collect();
-    let waiting: Vec<usize> = per_robot.iter().map(|l| l.len() - 1).collect();
+    let waiting: Vec<usize> = per_robot.iter().map(|l| wait_index(l)).collect();
     let mut g = vec![Vec::new(); n];
     for &j in &free {
         let mut pols = Vec::new();
@@ -324,7 +339,7 @@ fn pairwise(env: &RobotEnv, per_robot: &[Vec<Candidate>], c: &[Vec<f64>]) -> Vec
                 gx.total_cmp(&gy)
             });
             let fits = |b: usize| taken.iter().all(|&r| !clash(cells(r, choice[r]), cells(j, b)));
-            choice[j] = order.into_iter().find(|&b| fits(b)).unwrap_or(m - 1);
+            choice[j] = order.into_iter().find(|&b| fits(b)).unwrap_or(waiting[j]);
             taken.push(j);
         }
         out.extend(single(&choice));

@@ -180,7 +180,8 @@ fn joint(per_robot: &[Vec<Candidate>], idx: &[usize], horizon: usize) -> Policy 
         })
         .collect();
     let name = idx.iter().enumerate().map(|(r, &k)| per_robot[r][k].name.as_str()).collect::<Vec<_>>().join(" | ");
-    Policy { name, steps }
+    let parts = idx.iter().enumerate().map(|(r, &k)| per_robot[r][k].meaning.clone()).collect();
+    Policy { name, steps, parts }
 }
 
 /// Every combination of one candidate per robot, in mixed-radix order (the

@@ -202,6 +202,7 @@ mod tests {
             candidates: vec!["pi0".into(), "pi1".into()],
             q: vec![0.25, 0.75],
             chosen: "pi1".into(),
+            own: iibt::node::Meaning::Unknown,
             rounds: 1,
             f: 0.5,
             outcome: Outcome::Execute,
