@@ -46,9 +46,19 @@ pub struct Launch {
     pub robot_endpoints: Vec<String>,
 }
 
-/// A free TCP port on 127.0.0.1 (see `iibt_daemon::ports`).
+/// The name this command was started under (`iibt`, or the binary of an
+/// embedder that calls `iibt_daemon::main_with`), for the commands it
+/// prints.
+pub fn command_name() -> String {
+    std::env::current_exe()
+        .ok()
+        .and_then(|p| p.file_stem().map(|s| s.to_string_lossy().into_owned()))
+        .unwrap_or_else(|| "iibt".to_string())
+}
+
+/// A free TCP port on 127.0.0.1 (see `crate::ports`).
 pub fn free_port() -> Result<u16> {
-    iibt_daemon::ports::free_port().context("cannot find a free port on 127.0.0.1")
+    crate::ports::free_port().context("cannot find a free port on 127.0.0.1")
 }
 
 /// Starts the world and the robots of `plan`.

@@ -1,6 +1,108 @@
-//! What the `iibt` command shares with its tests beyond the command line:
-//! free ports for daemons started together (`ports`). The protocol the
-//! daemons drive is the `iibt-swarm` crate.
+//! The `iibt` command as a library: [`main`] is the `iibt` binary, and
+//! [`main_with`] the same command with the user's leaves, predicates and
+//! task models on every robot. Also what the command shares with its
+//! tests: free ports for daemons started together ([`ports`]). The
+//! protocol the daemons drive is the `iibt-swarm` crate.
 #![deny(missing_docs)]
 
+use std::process::ExitCode;
+
+use clap::{Parser, Subcommand};
+
+mod bench;
+mod ctl;
+mod error;
+mod faultbench;
+mod infer;
+mod launch;
+mod load;
+mod net;
 pub mod ports;
+mod progress;
+mod report;
+mod robotd;
+mod run;
+mod sim;
+mod swarmbench;
+mod tree;
+mod worldd;
+
+use error::BadInput;
+use iibt::robot::Extensions;
+
+/// Interactive Inference Behavior Trees: active-inference decisions for robot
+/// teams.
+#[derive(Parser, Debug)]
+#[command(name = "iibt", version, about, long_about = None)]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand, Debug)]
+enum Command {
+    /// Score a model file's policies by expected free energy (Algorithm 2)
+    /// and print the posterior over policies.
+    Infer(infer::Args),
+    /// Behavior trees in BehaviorTree.CPP v4 XML: run, stats, show, model.
+    Tree(tree::Args),
+    /// Run a scenario's world and robots in one process, deterministically.
+    Sim(sim::Args),
+    /// Run a scenario's swarm on this machine: the world daemon and one
+    /// robot daemon per robot, over Zenoh on loopback.
+    Run(run::Args),
+    /// Query and steer a running swarm: status, robot, world, obstacle,
+    /// battery, waypoint, pause, resume, watch.
+    Ctl(ctl::Args),
+    /// One robot of a scenario as a daemon on Zenoh.
+    Robot(robotd::Args),
+    /// The scenario's world as a daemon on Zenoh.
+    World(worldd::Args),
+    /// Benchmarks: `coord` (coordination quality against a centralized
+    /// controller), `latency`, `kill` and `cpu` (the swarm over Zenoh),
+    /// `faults` (the protocol under seeded faults, in process).
+    Bench(bench::Args),
+}
+
+/// The `iibt` command: parses the command line and runs it.
+pub fn main() -> ExitCode {
+    main_with(Extensions::default())
+}
+
+/// The `iibt` command with the user's leaves, predicates and task models
+/// on every robot it builds (`iibt sim`, `iibt run`, `iibt robot`): a
+/// binary of one's own whose `main` calls this is a whole `iibt` for
+/// one's own robots (examples/docking, docs/EMBEDDING.md). `iibt run`
+/// starts its daemons from that same binary, so they have them too.
+pub fn main_with(ext: Extensions) -> ExitCode {
+    let cli = Cli::parse();
+    let result = match cli.command {
+        Command::Infer(args) => infer::run(&args),
+        Command::Tree(args) => tree::run(&args),
+        Command::Sim(args) => sim::run(&args, &ext),
+        Command::Bench(args) => bench::run(&args),
+        Command::Run(args) => run::run(&args, &ext),
+        Command::Ctl(args) => ctl::run(&args),
+        Command::Robot(args) => robotd::run(&args, &ext),
+        Command::World(args) => worldd::run(&args),
+    };
+    match result {
+        Ok(code) => code,
+        // `iibt sim ... | head`: the reader left, nothing more to say
+        Err(err)
+            if err.chain().any(|e| {
+                e.downcast_ref::<std::io::Error>().is_some_and(|io| io.kind() == std::io::ErrorKind::BrokenPipe)
+            }) =>
+        {
+            ExitCode::SUCCESS
+        }
+        Err(err) => {
+            eprintln!("error: {err:#}");
+            if err.chain().any(|e| e.is::<BadInput>()) {
+                ExitCode::from(2)
+            } else {
+                ExitCode::from(1)
+            }
+        }
+    }
+}

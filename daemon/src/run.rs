@@ -17,7 +17,7 @@ use std::process::ExitCode;
 use std::time::Duration;
 
 use anyhow::{anyhow, Result};
-use iibt::robot::{navigation_template, Robot};
+use iibt::robot::{navigation_template, Extensions, Robot};
 use iibt::scenario::{Scenario, TaskKind};
 use iibt_proto::keys::{self, RobotTopic};
 use iibt_proto::messages as wire;
@@ -74,7 +74,7 @@ pub struct Args {
 }
 
 /// Runs `iibt run`.
-pub fn run(args: &Args) -> Result<ExitCode> {
+pub fn run(args: &Args, ext: &Extensions) -> Result<ExitCode> {
     let loaded = load(args.scenario.as_deref(), args.tree)?;
     let mut scenario = loaded.scenario;
     if let Some(seed) = args.seed {
@@ -90,8 +90,7 @@ pub fn run(args: &Args) -> Result<ExitCode> {
         TaskKind::Manipulation { .. } => None,
     };
     for i in 0..scenario.robots.len() {
-        Robot::with_template(&scenario, i, &loaded.forest, template.as_ref())
-            .map_err(|e| setup_error(&loaded.name, e))?;
+        Robot::with(&scenario, i, &loaded.forest, ext, template.as_ref()).map_err(|e| setup_error(&loaded.name, e))?;
     }
     let logs = match &args.logs {
         Some(d) => d.clone(),
@@ -108,7 +107,7 @@ pub fn run(args: &Args) -> Result<ExitCode> {
         logs: &logs,
     };
     let Launch { mut children, port, world_endpoint: world_ep, .. } = launch(&plan)?;
-    let mut ctl = String::from("iibt ctl");
+    let mut ctl = format!("{} ctl", crate::launch::command_name());
     if port != 7447 {
         ctl.push_str(&format!(" --port {port}"));
     }
@@ -221,7 +220,7 @@ fn backoff(n: u32) -> Duration {
 /// stands for its id): linked to the world's router only, which relays
 /// between it and its peers.
 fn by_hand(args: &Args, world_ep: &str) -> String {
-    let mut cmd = String::from("iibt robot --id {id}");
+    let mut cmd = format!("{} robot --id {{id}}", crate::launch::command_name());
     if let Some(s) = &args.scenario {
         cmd.push_str(&format!(" --scenario {}", s.display()));
     }

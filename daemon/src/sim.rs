@@ -9,6 +9,7 @@ use std::path::PathBuf;
 use std::process::ExitCode;
 
 use anyhow::Result;
+use iibt::robot::Extensions;
 use iibt::scenario::Scenario;
 use iibt_swarm::sim::SimResult;
 use serde_json::{json, Map, Value};
@@ -69,7 +70,7 @@ pub fn replans(r: &SimResult) -> usize {
 }
 
 /// Runs `iibt sim`.
-pub fn run(args: &Args) -> Result<ExitCode> {
+pub fn run(args: &Args, ext: &Extensions) -> Result<ExitCode> {
     let Loaded { mut scenario, forest, name } = load(args.scenario.as_deref(), args.tree)?;
     if let Some(seed) = args.seed {
         scenario.seed = seed;
@@ -91,7 +92,7 @@ pub fn run(args: &Args) -> Result<ExitCode> {
     }
     // on stderr, drawn only when it is a terminal
     let mut progress = Progress::new(&scenario, scenario.name.clone());
-    let r = iibt_swarm::sim::run_with(&scenario, &forest, &mut |s| {
+    let r = iibt_swarm::sim::run_with(&scenario, &forest, ext, &mut |s| {
         progress.step(s.tick, s.robots.iter().map(|(_, c, _)| *c as usize))
     });
     progress.finish();

@@ -13,7 +13,7 @@ use std::collections::BTreeMap;
 
 use iibt::bt::Forest;
 use iibt::node::{DecisionTrace, Meaning};
-use iibt::robot::SetupError;
+use iibt::robot::{Extensions, SetupError};
 use iibt::scenario::Scenario;
 use iibt::world::WorldEvent;
 use iibt_proto::messages as wire;
@@ -89,7 +89,8 @@ pub struct Record {
     texts: Vec<(u64, String)>,
     decisions: Vec<Decision>,
     traces: Vec<(String, u64, DecisionTrace)>,
-    log: Vec<String>,
+    /// (step, robot, line).
+    log: Vec<(u64, String, String)>,
     delivered: u64,
     ticks: u64,
     done: BTreeMap<String, bool>,
@@ -168,7 +169,7 @@ impl Record {
                 own,
             });
         }
-        self.log.extend(s.log.iter().map(|m| format!("{} step {}: {m}", s.robot, s.tick)));
+        self.log.extend(s.log.iter().map(|m| (s.tick, s.robot.clone(), m.clone())));
         self.done.insert(s.robot.clone(), s.status == wire::NodeStatus::Success);
     }
 
@@ -191,6 +192,9 @@ impl Record {
         let goals = paths.iter().map(|p| p.last().copied().filter(|c| self.goals.contains(c))).collect();
         self.decisions.sort_by(|a, b| a.step.cmp(&b.step).then(a.robot.cmp(&b.robot)));
         self.traces.sort_by(|a, b| a.1.cmp(&b.1).then(a.0.cmp(&b.0)));
+        // by step, then robot, as in-process and over the network alike
+        self.log.sort_by(|a, b| (a.0, &a.1).cmp(&(b.0, &b.1)));
+        let log = self.log.into_iter().map(|(t, r, m)| format!("{r} step {t}: {m}")).collect();
         let last = self.steps.values().next_back();
         let finished = self.finished.unwrap_or(wire::Finished { success: false, makespan: last.map_or(0, |s| s.tick) });
         SimResult {
@@ -207,7 +211,7 @@ impl Record {
             ticks: self.ticks,
             events: self.events,
             event_texts: self.texts,
-            log: self.log,
+            log,
         }
     }
 }
@@ -240,14 +244,16 @@ pub fn faults(s: &Scenario) -> Faults {
 /// Runs `scenario` with the tree of `forest` on every robot until the
 /// world ends the run (every tree done, or the scenario's step limit).
 pub fn run(scenario: &Scenario, forest: &Forest) -> Result<SimResult, SetupError> {
-    run_with(scenario, forest, &mut |_| {})
+    run_with(scenario, forest, &Extensions::default(), &mut |_| {})
 }
 
-/// Like [`run`], calling `on_step` with every step the world publishes
-/// (for a progress line).
+/// Like [`run`], the robots built with the user's leaves, predicates and
+/// task models (`ext`), calling `on_step` with every step the world
+/// publishes (for a progress line).
 pub fn run_with(
     scenario: &Scenario,
     forest: &Forest,
+    ext: &Extensions,
     on_step: &mut dyn FnMut(&wire::Step),
 ) -> Result<SimResult, SetupError> {
     struct Gather<'a> {
@@ -278,6 +284,6 @@ pub fn run_with(
         + faults.delay_ms.1;
     let limit = scenario.max_steps.saturating_add(2).saturating_mul(worst_step);
     let mut gather = Gather { record: Record::new(scenario), on_step };
-    team::run_observed(scenario, forest, timing, &faults, limit, &mut gather)?;
+    team::run_observed(scenario, forest, ext, timing, &faults, limit, &mut gather)?;
     Ok(gather.record.result())
 }

@@ -23,7 +23,7 @@ use std::collections::BinaryHeap;
 
 use iibt::bt::Forest;
 use iibt::node::DecisionTrace;
-use iibt::robot::{navigation_template, Robot, SetupError};
+use iibt::robot::{navigation_template, Extensions, Robot, SetupError};
 use iibt::scenario::navigation::NavigationModel;
 use iibt::scenario::{Scenario, TaskKind};
 use iibt_proto::messages as wire;
@@ -234,6 +234,8 @@ struct Bus<'a> {
     forest: &'a Forest,
     /// The team's navigation model, compiled once for every robot.
     template: Option<NavigationModel>,
+    /// The user's leaves, predicates and task models.
+    ext: &'a Extensions,
     faults: &'a Faults,
     observer: &'a mut dyn Observer,
     ids: Vec<String>,
@@ -345,7 +347,7 @@ impl Bus<'_> {
     /// A fresh robot `i`, as a daemon started again.
     fn start(&mut self, i: usize) -> Result<(), SetupError> {
         let mut d = robot::Driver::new(
-            Robot::with_template(self.scenario, i, self.forest, self.template.as_ref())?,
+            Robot::with(self.scenario, i, self.forest, self.ext, self.template.as_ref())?,
             self.ids.clone(),
             self.scenario.grid.cells(),
             self.scenario.tick_ms,
@@ -422,14 +424,16 @@ pub fn run(
     faults: &Faults,
     limit_ms: u64,
 ) -> Result<TeamRun, SetupError> {
-    run_observed(scenario, forest, timing, faults, limit_ms, &mut Quiet)
+    run_observed(scenario, forest, &Extensions::default(), timing, faults, limit_ms, &mut Quiet)
 }
 
-/// Like [`run`], telling `observer` what the world and the robots publish
-/// as the run goes.
+/// Like [`run`], the robots built with the user's leaves, predicates and
+/// task models (`ext`), telling `observer` what the world and the robots
+/// publish as the run goes.
 pub fn run_observed(
     scenario: &Scenario,
     forest: &Forest,
+    ext: &Extensions,
     timing: Timing,
     faults: &Faults,
     limit_ms: u64,
@@ -447,6 +451,7 @@ pub fn run_observed(
         scenario,
         forest,
         template,
+        ext,
         faults,
         observer,
         ids,

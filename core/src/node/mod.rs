@@ -8,10 +8,12 @@
 
 mod algorithm;
 mod task;
+mod task_file;
 
 pub use crate::meaning::Meaning;
 pub use algorithm::{DecisionTrace, IibtNode, Outcome};
 pub use task::{Amount, Literal, Predicate, Rule, TaskModel};
+pub use task_file::{TaskFile, TaskFileError};
 
 use std::sync::Arc;
 

@@ -5,6 +5,7 @@
 use std::collections::{BTreeMap, BTreeSet};
 use std::sync::Arc;
 
+use super::extend::Extensions;
 use super::filter::{argmax, track, Known};
 use super::manipulate::{holds, lying, Manip};
 use super::navigate;
@@ -110,6 +111,12 @@ pub struct RobotEnv {
     pub(super) out_action: Option<Action>,
     pub(super) out_intention: Option<Intention>,
     pub(super) traces: Vec<DecisionTrace>,
+    /// The user's leaves, predicates and task models.
+    pub(super) ext: Extensions,
+    /// Why a user's task model could not be built (for the log).
+    pub(super) build_errors: std::cell::RefCell<Vec<String>>,
+    /// The modalities of the user's task model built last.
+    pub(super) user_modalities: std::cell::Cell<usize>,
 }
 
 impl RobotEnv {
@@ -154,6 +161,11 @@ impl RobotEnv {
     /// The battery and charger.
     pub fn power(&mut self) -> &mut Power {
         &mut self.power
+    }
+
+    /// Its charger's cell, if it has one (the scenario's `charger`).
+    pub fn charger(&self) -> Option<usize> {
+        self.power.charger
     }
 
     /// Team ids, factor order (this robot first).
@@ -344,6 +356,19 @@ impl IibtEnv for RobotEnv {
     }
 
     fn task(&self, name: &str) -> Option<Arc<TaskModel>> {
+        if let Some(t) = self.ext.find_task(name) {
+            return match t.build(self) {
+                Ok(m) => {
+                    self.user_modalities.set(m.model.modality_count());
+                    Some(Arc::new(m))
+                }
+                Err(e) => {
+                    // the node then fails with "no task model": say why
+                    self.build_errors.borrow_mut().push(format!("task model {name:?}: {e}"));
+                    None
+                }
+            };
+        }
         match &self.manip {
             Some(m) => {
                 let done = if name == "hold" { self.holding_own() } else { self.placed() };
@@ -359,6 +384,9 @@ impl IibtEnv for RobotEnv {
 
     fn observe(&mut self, task: &str) -> Vec<Option<usize>> {
         self.current_task = task.to_string();
+        if let Some(t) = self.ext.find_task(task) {
+            return t.observed(self, self.user_modalities.get());
+        }
         if let Some(m) = &self.manip {
             // each robot's state as the task names it, from the cells and
             // where the objects are
@@ -382,7 +410,7 @@ impl IibtEnv for RobotEnv {
             "IsHolding" => Some(self.holding_own()),
             "PeerReady" => Some(self.peer_ready()),
             "Never" => Some(false),
-            _ => None,
+            _ => self.ext.holds(name, self),
         }
     }
 
@@ -407,6 +435,29 @@ impl IibtEnv for RobotEnv {
     }
 
     fn execute(&mut self, action: &str, policy: &Intention) {
+        if let Some(t) = self.ext.find_task(&self.current_task) {
+            // a user's task acts in the world through its own mapping, and
+            // the peers hear the move it made (their safety checks read
+            // world moves, not the task's actions)
+            let a = t.action(self, action);
+            let step = match &a {
+                Some(Action::Move(m)) => m.name().to_string(),
+                _ => "wait".to_string(),
+            };
+            if let Some(a) = a {
+                self.act(a);
+            }
+            let me = self.order[0].clone();
+            let own = policy.own_part().cloned().unwrap_or_default();
+            self.announce(Intention {
+                robot: me.clone(),
+                policy: policy.policy.clone(),
+                factors: vec![me],
+                steps: vec![vec![step]],
+                parts: vec![own],
+            });
+            return;
+        }
         self.walking = None;
         if action == "moveTo" && self.manip.is_some() {
             let at = if self.current_task == "hold" { "object" } else { "meet" };

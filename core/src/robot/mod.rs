@@ -68,6 +68,7 @@
 //! without a failure.
 
 mod env;
+mod extend;
 mod filter;
 mod leaves;
 mod manipulate;
@@ -77,6 +78,7 @@ use std::collections::{BTreeMap, BTreeSet};
 use std::sync::Arc;
 
 pub use env::{Power, RobotEnv, Settings};
+pub use extend::{Extensions, Task};
 pub use filter::Known;
 pub use leaves::declare as declare_leaves;
 
@@ -250,6 +252,18 @@ impl Robot {
         forest: &Forest,
         template: Option<&NavigationModel>,
     ) -> Result<Robot, SetupError> {
+        Robot::with(scenario, index, forest, &Extensions::default(), template)
+    }
+
+    /// Like [`Robot::with_template`], with the user's leaves, predicates
+    /// and task models (`ext`) beside the built-in ones.
+    pub fn with(
+        scenario: &Scenario,
+        index: usize,
+        forest: &Forest,
+        ext: &Extensions,
+        template: Option<&NavigationModel>,
+    ) -> Result<Robot, SetupError> {
         let Some(me) = scenario.robots.get(index) else {
             return Err(SetupError::Model(format!("the scenario has no robot {index}")));
         };
@@ -298,12 +312,15 @@ impl Robot {
             })
             .collect();
         let own_tree = forest.tree_ids().contains(&me.id.as_str()).then_some(me.id.as_str());
-        let tree = forest.instantiate(&registry(), own_tree).map_err(SetupError::Tree)?;
-        let tasks: &[&str] = match &manip {
-            Some(m) => m.task_names(),
-            None => &[navigate::TASK],
+        let mut reg = registry();
+        ext.register(&mut reg);
+        let tree = forest.instantiate(&reg, own_tree).map_err(SetupError::Tree)?;
+        let mut tasks: Vec<&str> = match &manip {
+            Some(m) => m.task_names().to_vec(),
+            None => vec![navigate::TASK],
         };
-        check_tree(&tree, scenario, index, tasks)?;
+        tasks.extend(ext.task_names());
+        check_tree(&tree, scenario, index, &tasks)?;
         let waypoint_prefs = world_index.iter().map(|&j| scenario.robots[j].waypoints.clone()).collect();
         let env = RobotEnv {
             id: me.id.clone(),
@@ -347,6 +364,9 @@ impl Robot {
             out_action: None,
             out_intention: None,
             traces: Vec::new(),
+            ext: ext.clone(),
+            build_errors: Default::default(),
+            user_modalities: Default::default(),
         };
         Ok(Robot { tree, env, done: false })
     }
@@ -547,7 +567,9 @@ impl Robot {
 
     /// Why nodes failed in the last ticks.
     pub fn take_log(&mut self) -> Vec<String> {
-        self.tree.take_log().into_iter().map(|l| l.message).collect()
+        let mut log: Vec<String> = std::mem::take(&mut *self.env.build_errors.borrow_mut());
+        log.extend(self.tree.take_log().into_iter().map(|l| l.message));
+        log
     }
 }
 

@@ -13,7 +13,7 @@ use std::process::ExitCode;
 use std::time::Duration;
 
 use anyhow::{anyhow, Result};
-use iibt::robot::Robot;
+use iibt::robot::{Extensions, Robot};
 use iibt_proto::keys::{self, RobotTopic};
 use iibt_proto::messages as wire;
 use tokio::time::Instant;
@@ -50,7 +50,7 @@ pub struct Args {
 }
 
 /// Runs `iibt robot`.
-pub fn run(args: &Args) -> Result<ExitCode> {
+pub fn run(args: &Args, ext: &Extensions) -> Result<ExitCode> {
     net::init_tracing("warn,iibt=info");
     let loaded = load(args.scenario.as_deref(), args.tree)?;
     let scenario = loaded.scenario;
@@ -67,7 +67,7 @@ pub fn run(args: &Args) -> Result<ExitCode> {
     if !keys::is_valid_chunk(&args.id) {
         return Err(BadInput(format!("--id {:?}: expected a name without / * $ ? #", args.id)).into());
     }
-    let robot = Robot::new(&scenario, index, &loaded.forest).map_err(|e| setup_error(&loaded.name, e))?;
+    let robot = Robot::with(&scenario, index, &loaded.forest, ext, None).map_err(|e| setup_error(&loaded.name, e))?;
     let ids = scenario.robots.iter().map(|r| r.id.clone()).collect();
     let driver = Driver::new(robot, ids, scenario.grid.cells(), scenario.tick_ms);
     // the config is checked before anything starts
