@@ -11,7 +11,7 @@
 
 #![allow(dead_code)]
 
-use iibt::infer::{Decision, Efe, FactorSpec, ModalitySpec, Policy};
+use iibt::infer::{Efe, FactorSpec, Inputs, ModalitySpec, Policy};
 use iibt::plan::candidates;
 use iibt::scenario::navigation::{joint_policies, position_likelihood, Navigation};
 use iibt::world::{Grid, Move, Sensors};
@@ -77,10 +77,10 @@ impl Bench {
     }
 
     /// The model's parts and the decision.
-    pub fn build(&self) -> (Vec<FactorSpec>, Vec<ModalitySpec>, Decision) {
+    pub fn build(&self) -> (Vec<FactorSpec>, Vec<ModalitySpec>, Inputs) {
         let (factors, modalities, c) = self.navigation().specs();
         let observations = vec![None; modalities.len()];
-        let d = Decision {
+        let d = Inputs {
             beliefs: self.beliefs(),
             c,
             observations,

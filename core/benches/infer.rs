@@ -1,4 +1,4 @@
-//! Decision time of Algorithm 2 on the three models of docs/BENCHMARKS.md:
+//! Inputs time of Algorithm 2 on the three models of docs/BENCHMARKS.md:
 //! (a) the paper's manipulation decision, (b) navigation on the 7x7 grid
 //! (2 x 49 states, 16 joint policies of 9 steps), (c) a 32x32 grid (3 x 1024
 //! states, 64 joint policies of 40 steps). Model compilation is excluded, as
@@ -14,7 +14,7 @@ fn bench(c: &mut Criterion) {
     let text = include_str!("../../scenarios/models/manipulation-stage1.json");
     let file = ModelFile::parse(text, Normalize::Reject).expect("shipped model");
     let mut ws = Workspace::default();
-    c.bench_function("a_manipulation", |b| b.iter(|| file.model.infer_policies_with(&file.decision, &mut ws)));
+    c.bench_function("a_manipulation", |b| b.iter(|| file.model.infer_policies_with(&file.inputs, &mut ws)));
 
     for (name, grid) in
         [("b_navigation_7x7", grid_models::navigation_7x7()), ("c_grid_32x32", grid_models::grid_32x32())]

@@ -25,7 +25,7 @@ pub const BATTERY_STEP: u64 = 5;
 
 /// How one run ended.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub struct Outcome {
+pub struct Score {
     /// Every robot on a different goal, every tree done (or the plan
     /// complete), no violation, within the step limit.
     pub success: bool,
@@ -155,7 +155,7 @@ pub fn instance(name: &str, grid: &Grid, robots: usize, seed: u64, events_kind: 
 }
 
 /// Runs the instance with the centralized controller.
-pub fn run_central(s: &Scenario) -> Outcome {
+pub fn run_central(s: &Scenario) -> Score {
     let n = s.robots.len();
     let mut world = s.world();
     let mut charging = vec![false; n];
@@ -196,7 +196,7 @@ pub fn run_central(s: &Scenario) -> Outcome {
         let Some(p) = &current else { break };
         if t >= p.makespan {
             let violations = world.violations();
-            return Outcome { success: violations == 0, makespan: step, violations };
+            return Score { success: violations == 0, makespan: step, violations };
         }
         let actions: Vec<Option<Action>> = (0..n)
             .map(|i| {
@@ -217,7 +217,7 @@ pub fn run_central(s: &Scenario) -> Outcome {
         }
         t += 1;
     }
-    Outcome { success: false, makespan: s.max_steps, violations: world.violations() }
+    Score { success: false, makespan: s.max_steps, violations: world.violations() }
 }
 
 #[cfg(test)]

@@ -4,10 +4,10 @@
 //! counts no violation.
 
 use iibt::plan::{centralized, CentralPlan};
-use iibt::world::{generate, Action, Battery, Grid, MapStyle, Robot, Sensors, World};
+use iibt::world::{generate, Action, Battery, Body, Grid, MapStyle, Sensors, World};
 
-fn robot(i: usize, at: usize) -> Robot {
-    Robot {
+fn robot(i: usize, at: usize) -> Body {
+    Body {
         id: format!("r{i}"),
         at,
         battery: Battery { capacity: 1e9, level: 1e9, drain_per_move: 0.0, low: 0.0, charge_per_step: 0.0 },

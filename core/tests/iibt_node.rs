@@ -76,7 +76,7 @@ fn lit(s: &str) -> Literal {
 fn manipulation(policies: &[usize]) -> TaskModel {
     let file =
         ModelFile::parse(include_str!("../../scenarios/models/manipulation-stage1.json"), Normalize::Reject).unwrap();
-    let all = file.decision.policies.clone();
+    let all = file.inputs.policies.clone();
     let r1 = |p: &[&str]| p.iter().map(|s| lit(s)).collect::<Vec<_>>();
     TaskModel {
         own_factor: 0,
@@ -110,7 +110,7 @@ fn manipulation(policies: &[usize]) -> TaskModel {
         underway: None,
         e: vec![],
         gamma: 1.06,
-        efe: file.decision.efe,
+        efe: file.inputs.efe,
         model: Arc::new(file.model),
     }
 }
@@ -404,7 +404,7 @@ fn check_rejects_inconsistent_tasks() {
     assert!(task.check().is_err());
     let mut task = manipulation(&all16());
     task.policies.push(Policy { name: "bad".into(), steps: vec![vec![0]], parts: Vec::new() });
-    assert!(task.check().unwrap_err().contains("bad"));
+    assert!(task.check().unwrap_err().to_string().contains("bad"));
 }
 
 #[test]

@@ -4,10 +4,10 @@ use iibt::infer::{ModelFile, Normalize};
 
 fn decide(text: &str) -> (usize, f64, String) {
     let file = ModelFile::parse(text, Normalize::Reject).expect("shipped model file is valid");
-    let r = file.model.infer_policies(&file.decision).expect("decision is consistent");
+    let r = file.model.infer_policies(&file.inputs).expect("decision is consistent");
     let sum: f64 = r.q.iter().sum();
     assert!((sum - 1.0).abs() < 1e-12, "posterior sums to {sum}");
-    (r.map, r.q[r.map], file.decision.policies[r.map].name.clone())
+    (r.map, r.q[r.map], file.inputs.policies[r.map].name.clone())
 }
 
 #[test]
@@ -39,7 +39,7 @@ fn paper_raw_a_needs_normalize() {
     assert_eq!(err.path(), "modalities[0].A");
     assert!(err.message().contains("column 0 sums to 0.975"), "{err}");
     let file = ModelFile::parse(&raw_text, Normalize::Columns).unwrap();
-    let r = file.model.infer_policies(&file.decision).unwrap();
+    let r = file.model.infer_policies(&file.inputs).unwrap();
     assert_eq!(r.map, 3);
     assert!((r.q[3] - 0.2552).abs() < 1e-3);
 }

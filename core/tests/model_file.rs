@@ -42,11 +42,11 @@ fn expect(mutate: impl FnOnce(&mut Value), path: &str, message_part: &str) {
 #[test]
 fn the_good_model_loads_with_defaults() {
     let f = ModelFile::parse(&good().to_string(), Normalize::Reject).unwrap();
-    assert_eq!(f.decision.policies[1].name, "pi1");
-    assert_eq!(f.decision.e, vec![0.25, 0.75]);
-    assert_eq!(f.decision.beliefs[1], vec![1.0 / 3.0; 3]);
-    assert_eq!(f.decision.c[1], vec![0.0, 0.0]);
-    let r = f.model.infer_policies(&f.decision).unwrap();
+    assert_eq!(f.inputs.policies[1].name, "pi1");
+    assert_eq!(f.inputs.e, vec![0.25, 0.75]);
+    assert_eq!(f.inputs.beliefs[1], vec![1.0 / 3.0; 3]);
+    assert_eq!(f.inputs.c[1], vec![0.0, 0.0]);
+    let r = f.model.infer_policies(&f.inputs).unwrap();
     assert_eq!(r.q.len(), 2);
 }
 
@@ -158,7 +158,7 @@ fn normalize_renormalises_but_rejects_zero_columns() {
     let mut v = good();
     v["modalities"][0]["A"]["data"] = json!([0.9, 0.2, 0.075, 0.8]);
     let f = ModelFile::parse(&v.to_string(), Normalize::Columns).unwrap();
-    assert!(f.model.infer_policies(&f.decision).is_ok());
+    assert!(f.model.infer_policies(&f.inputs).is_ok());
     v["modalities"][0]["A"]["data"] = json!([0, 0.2, 0, 0.8]);
     let e = ModelFile::parse(&v.to_string(), Normalize::Columns).unwrap_err();
     assert!(e.message().contains("column 0 sums to 0"), "{e}");

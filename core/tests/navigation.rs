@@ -1,7 +1,7 @@
 //! The paper's section 5.1 decision: R1 at p28 and R2 at p2 on the 7x7 grid
 //! choose between the goals p24 and p26 and arrive at the same step.
 
-use iibt::infer::{Decision, Efe};
+use iibt::infer::{Efe, Inputs};
 use iibt::plan::synchronized;
 use iibt::scenario::navigation::{at, joint_policies, Navigation};
 use iibt::world::{Grid, Sensors};
@@ -24,7 +24,7 @@ fn two_robots_take_different_goals_and_arrive_together() {
         vec![synchronized(&grid, 28, &goals, 2, horizon, &[]), synchronized(&grid, 2, &goals, 2, horizon, &[])];
     let policies = joint_policies(&per_robot);
     assert_eq!(policies.len(), 25, "(2 goals x 2 paths + wait) per robot");
-    let d = Decision {
+    let d = Inputs {
         beliefs: vec![at(&grid, 28), at(&grid, 2)],
         c: built.c.clone(),
         observations: vec![None; built.model.modality_count()],

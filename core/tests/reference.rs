@@ -4,7 +4,7 @@
 //! B, zero beliefs and shared policy prefixes.
 
 use iibt::infer::maths::{entropy, ln_clip, log_softmax, softmax};
-use iibt::infer::{Decision, Efe, FactorSpec, ModalitySpec, Model, Normalize, Policy, Tensor};
+use iibt::infer::{Efe, FactorSpec, Inputs, ModalitySpec, Model, Normalize, Policy, Tensor};
 use proptest::prelude::*;
 
 struct Rng(u64);
@@ -44,7 +44,7 @@ impl Rng {
 struct Case {
     factors: Vec<FactorSpec>,
     modalities: Vec<ModalitySpec>,
-    decision: Decision,
+    inputs: Inputs,
 }
 
 fn columns_tensor(rng: &mut Rng, rows: usize, dims: &[usize], background: bool) -> Tensor {
@@ -116,7 +116,7 @@ fn case(seed: u64) -> Case {
     let e = if rng.below(2) == 0 { Vec::new() } else { rng.dist(np) };
     let efe = if rng.below(4) == 0 { Efe::Risk } else { Efe::Standard };
     let gamma = rng.unit() * 3.0;
-    Case { factors, modalities, decision: Decision { beliefs, c, observations, policies, e, gamma, efe } }
+    Case { factors, modalities, inputs: Inputs { beliefs, c, observations, policies, e, gamma, efe } }
 }
 
 /// Outer product of the beliefs of `fs`, row-major.
@@ -133,7 +133,7 @@ fn factor_index(c: &Case, name: &str) -> usize {
 }
 
 fn dense_g(c: &Case) -> Vec<f64> {
-    let d = &c.decision;
+    let d = &c.inputs;
     d.policies
         .iter()
         .map(|pol| {
@@ -165,7 +165,7 @@ fn dense_g(c: &Case) -> Vec<f64> {
 }
 
 fn dense_f(c: &Case) -> f64 {
-    let d = &c.decision;
+    let d = &c.inputs;
     let mut f = 0.0;
     for (m, spec) in c.modalities.iter().enumerate() {
         if let Some(o) = d.observations[m] {
@@ -183,7 +183,7 @@ proptest! {
     fn engine_matches_dense_reference(seed in any::<u64>()) {
         let c = case(seed);
         let model = Model::new(c.factors.clone(), c.modalities.clone(), Normalize::Reject).unwrap();
-        let r = model.infer_policies(&c.decision).unwrap();
+        let r = model.infer_policies(&c.inputs).unwrap();
         let g = dense_g(&c);
         let f = dense_f(&c);
         for (p, (&x, &y)) in r.g.iter().zip(&g).enumerate() {
@@ -191,10 +191,10 @@ proptest! {
         }
         prop_assert!((r.f - f).abs() < 1e-9 * (1.0 + f.abs()), "F: {} vs {}", r.f, f);
         let n = g.len();
-        let e_sum: f64 = c.decision.e.iter().sum();
+        let e_sum: f64 = c.inputs.e.iter().sum();
         let score: Vec<f64> = (0..n).map(|p| {
-            let ln_e = if c.decision.e.is_empty() { -(n as f64).ln() } else { ln_clip(c.decision.e[p] / e_sum) };
-            ln_e - f - c.decision.gamma * g[p]
+            let ln_e = if c.inputs.e.is_empty() { -(n as f64).ln() } else { ln_clip(c.inputs.e[p] / e_sum) };
+            ln_e - f - c.inputs.gamma * g[p]
         }).collect();
         let q = softmax(&score);
         for (&x, &y) in r.q.iter().zip(&q) {
@@ -210,9 +210,9 @@ proptest! {
         prop_assume!(!modalities.is_empty());
         let model = Model::new(c.factors.clone(), modalities.clone(), Normalize::Reject).unwrap();
         let obs: Vec<Option<usize>> = modalities.iter().enumerate().map(|(i, m)| Some(i % m.a.shape[0])).collect();
-        let post = model.infer_states(&c.decision.beliefs, &obs).unwrap();
+        let post = model.infer_states(&c.inputs.beliefs, &obs).unwrap();
         prop_assert_eq!(post.iterations, 1);
-        for (f, prior) in c.decision.beliefs.iter().enumerate() {
+        for (f, prior) in c.inputs.beliefs.iter().enumerate() {
             let mut p: Vec<f64> = prior.iter().map(|&x| x.max(1e-16)).collect();
             for (m, spec) in modalities.iter().enumerate() {
                 if factor_index(&c, &spec.factors[0]) == f {

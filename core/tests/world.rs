@@ -3,10 +3,10 @@
 
 use std::path::Path;
 
-use iibt::world::{Action, Battery, Event, Grid, Move, Object, Place, Robot, Sensors, Violation, World, WorldEvent};
+use iibt::world::{Action, Battery, Body, Event, Grid, Move, Object, Place, Sensors, Violation, World, WorldEvent};
 
-fn robot(id: &str, at: usize) -> Robot {
-    Robot {
+fn robot(id: &str, at: usize) -> Body {
+    Body {
         id: id.into(),
         at,
         battery: Battery { capacity: 100.0, level: 100.0, drain_per_move: 10.0, low: 30.0, charge_per_step: 50.0 },
@@ -18,7 +18,7 @@ fn robot(id: &str, at: usize) -> Robot {
 
 const EXACT: Sensors = Sensors { own: 1.0, peer: 1.0 };
 
-fn world(robots: Vec<Robot>) -> World {
+fn world(robots: Vec<Body>) -> World {
     World::new(Grid::empty(7, 7), robots, Vec::new(), Vec::new(), EXACT, 1)
 }
 

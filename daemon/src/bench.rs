@@ -10,7 +10,7 @@ use std::process::ExitCode;
 
 use anyhow::Result;
 use iibt::bt::Forest;
-use iibt::coord::{instance, run_central, Events, Outcome};
+use iibt::coord::{instance, run_central, Events, Score};
 use iibt::robot::SetupError;
 use iibt::scenario::Scenario;
 use iibt::world::WorldEvent;
@@ -184,7 +184,7 @@ struct Tally {
 }
 
 impl Tally {
-    fn add(&mut self, o: Outcome) {
+    fn add(&mut self, o: Score) {
         self.runs += 1;
         self.violations += o.violations;
         if o.success {
@@ -327,7 +327,7 @@ pub fn run(args: &Args) -> Result<ExitCode> {
 
 /// Runs the instance with `forest` on every robot (the simulator); the
 /// outcome and the run.
-fn run_trees(s: &Scenario, forest: &Forest) -> Result<(Outcome, SimResult), SetupError> {
+fn run_trees(s: &Scenario, forest: &Forest) -> Result<(Score, SimResult), SetupError> {
     let r = iibt_swarm::sim::run(s, forest)?;
-    Ok((Outcome { success: r.success, makespan: r.makespan, violations: r.violations }, r))
+    Ok((Score { success: r.success, makespan: r.makespan, violations: r.violations }, r))
 }

@@ -7,7 +7,7 @@ use std::process::ExitCode;
 use std::time::Instant;
 
 use anyhow::Result;
-use iibt::infer::{Decision, Model, ModelFile, Normalize, PolicyPosterior, StatePosterior, Workspace};
+use iibt::infer::{Inputs, Model, ModelFile, Normalize, PolicyPosterior, StatePosterior, Workspace};
 use serde_json::{json, Map, Value};
 
 use crate::error::{read_input, BadInput};
@@ -54,7 +54,7 @@ pub fn run(args: &Args) -> Result<ExitCode> {
         None => (EMBEDDED_NAME.to_string(), EMBEDDED_MODEL.to_string()),
     };
     let normalize = if args.normalize { Normalize::Columns } else { Normalize::Reject };
-    let ModelFile { model, mut decision } =
+    let ModelFile { model, inputs: mut decision } =
         ModelFile::parse(&text, normalize).map_err(|e| BadInput(format!("{name}: {e}")))?;
 
     let states = if args.update_beliefs {
@@ -113,7 +113,7 @@ fn action_indices(model: &Model, names: &[String]) -> Result<Vec<usize>, String>
 
 fn to_json(
     model: &Model,
-    d: &Decision,
+    d: &Inputs,
     r: &PolicyPosterior,
     states: Option<&StatePosterior>,
     seconds: Option<f64>,
@@ -153,7 +153,7 @@ fn print_table(
     out: &mut impl Write,
     name: &str,
     model: &Model,
-    d: &Decision,
+    d: &Inputs,
     r: &PolicyPosterior,
     states: Option<&StatePosterior>,
     seconds: Option<f64>,

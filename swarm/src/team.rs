@@ -443,7 +443,7 @@ pub fn run_observed(
         TaskKind::Navigation => Some(navigation_template(scenario)?),
         TaskKind::Manipulation { .. } => None,
     };
-    let mut world = world::Driver::new(scenario.clone(), None).map_err(SetupError::Model)?;
+    let mut world = world::Driver::new(scenario.clone(), None).map_err(|e| SetupError::Scenario(e.to_string()))?;
     world.set_timing(timing);
     let ids: Vec<String> = scenario.robots.iter().map(|r| r.id.clone()).collect();
     let n = ids.len();

@@ -12,7 +12,7 @@ use std::collections::{BTreeMap, BTreeSet};
 
 use iibt::scenario::Scenario;
 use iibt::scenario::{refresh, verdict, Timeline, Verdict};
-use iibt::world::{Action, Event, Observation, Snapshot, World, WorldEvent};
+use iibt::world::{Action, Event, Observation, RestoreError, Snapshot, World, WorldEvent};
 use iibt_proto::messages as wire;
 use serde::{Deserialize, Serialize};
 
@@ -129,9 +129,29 @@ pub struct Stepped {
     pub step: Option<wire::Step>,
 }
 
+/// Why a saved state cannot be carried on from.
+#[derive(Clone, Debug, PartialEq, Eq, thiserror::Error)]
+pub enum SavedError {
+    /// It is another scenario's or seed's.
+    #[error("the saved state is of scenario {saved} seed {saved_seed}, not {scenario} seed {seed}")]
+    OtherRun {
+        /// The saved state's scenario.
+        saved: String,
+        /// Its seed.
+        saved_seed: u64,
+        /// This world's scenario.
+        scenario: String,
+        /// Its seed.
+        seed: u64,
+    },
+    /// Its world does not fit this one.
+    #[error(transparent)]
+    World(#[from] RestoreError),
+}
+
 impl Driver {
     /// A world for `scenario`, from its start or from `saved`.
-    pub fn new(scenario: Scenario, saved: Option<Saved>) -> Result<Driver, String> {
+    pub fn new(scenario: Scenario, saved: Option<Saved>) -> Result<Driver, SavedError> {
         let mut world = scenario.world();
         let ids: Vec<String> = scenario.robots.iter().map(|r| r.id.clone()).collect();
         let mut timeline = Timeline::new(&scenario);
@@ -139,10 +159,12 @@ impl Driver {
         let (resumed, tick_ms) = (saved.is_some(), scenario.tick_ms);
         if let Some(s) = saved {
             if s.scenario != scenario.name || s.seed != scenario.seed {
-                return Err(format!(
-                    "the saved state is of scenario {} seed {}, not {} seed {}",
-                    s.scenario, s.seed, scenario.name, scenario.seed
-                ));
+                return Err(SavedError::OtherRun {
+                    saved: s.scenario,
+                    saved_seed: s.seed,
+                    scenario: scenario.name.clone(),
+                    seed: scenario.seed,
+                });
             }
             world.restore(s.world, scenario.seed)?;
             timeline = s.timeline;
@@ -666,10 +688,10 @@ mod tests {
         let mut off = saved.clone();
         off.world.robots[0].at = 4900;
         let Err(e) = Driver::new(factory(), Some(off)) else { panic!("a cell off the map was taken") };
-        assert!(e.contains("cell 4900"), "{e}");
+        assert!(matches!(e, SavedError::World(_)) && e.to_string().contains("cell 4900"), "{e}");
         let mut other = factory();
         other.seed = 9;
         let Err(e) = Driver::new(other, Some(saved)) else { panic!("another seed's state was taken") };
-        assert!(e.contains("seed 1"), "{e}");
+        assert!(matches!(e, SavedError::OtherRun { saved_seed: 1, .. }), "{e}");
     }
 }

@@ -14,7 +14,7 @@ use super::belief::{Accumulator, Belief};
 use super::error::Error;
 use super::likelihood::Prediction;
 use super::maths::{argmax, ln_clip, log_sum_exp};
-use super::model::{Decision, Efe, Model};
+use super::model::{Efe, Inputs, Model};
 
 /// The outcome of one decision (Algorithm 2's output).
 #[derive(Clone, Debug, PartialEq)]
@@ -88,7 +88,7 @@ fn child_joint(nodes: &mut Vec<JointNode>, parent: u32, key: u64, members: impl 
 impl Model {
     /// Algorithm 2 over the decision's candidate set, with fresh scratch
     /// memory. See [`Model::infer_policies_with`].
-    pub fn infer_policies(&self, d: &Decision) -> Result<PolicyPosterior, Error> {
+    pub fn infer_policies(&self, d: &Inputs) -> Result<PolicyPosterior, Error> {
         self.infer_policies_with(d, &mut Workspace::default())
     }
 
@@ -98,8 +98,8 @@ impl Model {
     /// (line 6) over modalities and steps into G (line 7); F as in line 8;
     /// `score = ln E - F - gamma G` (line 9); `Q = softmax(score)` (line 11);
     /// the MAP policy (line 12).
-    pub fn infer_policies_with(&self, d: &Decision, ws: &mut Workspace) -> Result<PolicyPosterior, Error> {
-        self.check_decision(d)?;
+    pub fn infer_policies_with(&self, d: &Inputs, ws: &mut Workspace) -> Result<PolicyPosterior, Error> {
+        self.check_inputs(d)?;
         let g = self.expected_free_energy(d, ws);
         // the roots of the factor tries hold the current beliefs
         let f = self.free_energy_with(|k| &ws.factor_tries[k][0].belief, &d.observations);
@@ -146,8 +146,8 @@ impl Model {
     }
 
     /// G of every policy of the decision (Algorithm 2 lines 2-7), assuming
-    /// [`Model::check_decision`] passed.
-    fn expected_free_energy(&self, d: &Decision, ws: &mut Workspace) -> Vec<f64> {
+    /// [`Model::check_inputs`] passed.
+    fn expected_free_energy(&self, d: &Inputs, ws: &mut Workspace) -> Vec<f64> {
         let nf = self.factors.len();
         ws.ln_p.resize_with(d.c.len(), Vec::new);
         for (lp, c) in ws.ln_p.iter_mut().zip(&d.c) {

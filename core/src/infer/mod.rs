@@ -15,7 +15,7 @@ mod transition;
 
 pub use efe::{PolicyPosterior, Workspace};
 pub use error::{Error, ErrorKind};
-pub use model::{Decision, Efe, FactorSpec, ModalitySpec, Model, Normalize, Policy, SUM_TOLERANCE};
+pub use model::{Efe, FactorSpec, Inputs, ModalitySpec, Model, Normalize, Policy, SUM_TOLERANCE};
 pub use model_file::ModelFile;
 pub use states::{StatePosterior, F_TOLERANCE, MAX_ITERATIONS};
 pub use tensor::Tensor;

@@ -1,6 +1,6 @@
 //! The generative model `M = {A, B, D}` (Algorithm 1 line 3), validated and
 //! compiled once; C, beliefs and policies change per decision and travel in
-//! a [`Decision`].
+//! a [`Inputs`].
 
 use super::error::{Error, ErrorKind};
 use super::likelihood::Likelihood;
@@ -99,9 +99,10 @@ pub struct Policy {
     pub parts: Vec<crate::meaning::Meaning>,
 }
 
-/// Everything a decision needs besides the model: the inputs of Algorithm 2.
+/// Everything one decision needs besides the model: the inputs of
+/// Algorithm 2 (what changes from tick to tick).
 #[derive(Clone, Debug, PartialEq)]
-pub struct Decision {
+pub struct Inputs {
     /// Current belief `s_tau` per factor.
     pub beliefs: Vec<Vec<f64>>,
     /// Log-preferences C per modality (used as `softmax(C)`).
@@ -409,7 +410,7 @@ impl Model {
     /// factor of the right length, one C per modality, observations in range,
     /// policies whose steps give one known action per factor, E of the right
     /// length. Paths are those of the model file.
-    pub fn check_decision(&self, d: &Decision) -> Result<(), Error> {
+    pub fn check_inputs(&self, d: &Inputs) -> Result<(), Error> {
         if d.beliefs.len() != self.factors.len() {
             return Err(Error::invalid(
                 "factors",

@@ -18,7 +18,7 @@ use indexmap::IndexMap;
 use serde::Deserialize;
 
 use super::error::{Error, ErrorKind};
-use super::model::{check_distribution, Decision, Efe, FactorSpec, ModalitySpec, Model, Normalize, Policy};
+use super::model::{check_distribution, Efe, FactorSpec, Inputs, ModalitySpec, Model, Normalize, Policy};
 use super::tensor::Tensor;
 
 #[derive(Deserialize)]
@@ -79,14 +79,14 @@ enum FileEfe {
     Risk,
 }
 
-/// A model file read into a compiled [`Model`] and the [`Decision`] it
+/// A model file read into a compiled [`Model`] and the [`Inputs`] it
 /// describes (beliefs, C, observations, policies, E, gamma, efe).
 #[derive(Clone, Debug)]
 pub struct ModelFile {
     /// A, B and D.
     pub model: Model,
     /// The decision inputs.
-    pub decision: Decision,
+    pub inputs: Inputs,
 }
 
 /// What each part of a model file is, for errors (docs/MODEL_FILE.md).
@@ -255,8 +255,8 @@ impl ModelFile {
             None | Some(FileEfe::Standard) => Efe::Standard,
             Some(FileEfe::Risk) => Efe::Risk,
         };
-        let decision = Decision { beliefs, c, observations, policies, e, gamma, efe };
-        model.check_decision(&decision)?;
-        Ok(ModelFile { model, decision })
+        let inputs = Inputs { beliefs, c, observations, policies, e, gamma, efe };
+        model.check_inputs(&inputs)?;
+        Ok(ModelFile { model, inputs })
     }
 }

@@ -6,7 +6,7 @@ use std::collections::BTreeSet;
 use super::task::{Amount, Literal, Predicate, TaskModel};
 use super::{IibtEnv, Intention, Meaning};
 use crate::bt::{Leaf, LeafCtx, Status};
-use crate::infer::{Decision, Model, Policy, Workspace};
+use crate::infer::{Inputs, Model, Policy, Workspace};
 
 /// What a decision led to.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -288,7 +288,7 @@ impl IibtNode {
         // pass it
         let mut observations = self.observation.clone();
         observations.resize(task.model.modality_count(), None);
-        let d = Decision {
+        let d = Inputs {
             beliefs: belief,
             c: c.to_vec(),
             observations,

@@ -12,7 +12,7 @@ mod task_file;
 
 pub use crate::meaning::Meaning;
 pub use algorithm::{DecisionTrace, IibtNode, Outcome};
-pub use task::{Amount, Literal, Predicate, Rule, TaskModel};
+pub use task::{Amount, Literal, Predicate, Rule, TaskModel, TaskModelError};
 pub use task_file::{TaskFile, TaskFileError};
 
 use std::sync::Arc;

@@ -72,6 +72,13 @@ pub struct Rule {
     pub amount: Amount,
 }
 
+/// Why a task model does not hold together: an index that points nowhere
+/// (a factor, action, outcome, state or policy), or C, E or a policy of
+/// the wrong size.
+#[derive(Clone, Debug, PartialEq, Eq, thiserror::Error)]
+#[error("{0}")]
+pub struct TaskModelError(pub String);
+
 /// The task model of one IIBT node.
 #[derive(Clone, Debug)]
 pub struct TaskModel {
@@ -140,67 +147,88 @@ impl TaskModel {
     /// Checks that every index points into the model: C per modality with
     /// one entry per outcome, policies of the model's arity, `prec` per
     /// factor and action, predicates and rules in range, stop and wait.
-    pub fn check(&self) -> Result<(), String> {
+    pub fn check(&self) -> Result<(), TaskModelError> {
         let m = &self.model;
         if self.own_factor >= m.factor_count() {
-            return Err(format!("own_factor {} is not a factor (there are {})", self.own_factor, m.factor_count()));
+            return Err(TaskModelError(format!(
+                "own_factor {} is not a factor (there are {})",
+                self.own_factor,
+                m.factor_count()
+            )));
         }
         if self.c.len() != m.modality_count() {
-            return Err(format!("C has {} rows, expected one per modality ({})", self.c.len(), m.modality_count()));
+            return Err(TaskModelError(format!(
+                "C has {} rows, expected one per modality ({})",
+                self.c.len(),
+                m.modality_count()
+            )));
         }
         for (k, row) in self.c.iter().enumerate() {
             if row.len() != m.outcomes(k) {
-                return Err(format!("C[{k}] has {} entries, expected {}", row.len(), m.outcomes(k)));
+                return Err(TaskModelError(format!("C[{k}] has {} entries, expected {}", row.len(), m.outcomes(k))));
             }
         }
         if self.policies.is_empty() {
-            return Err("the candidate set is empty".into());
+            return Err(TaskModelError("the candidate set is empty".into()));
         }
         for p in &self.policies {
             if p.steps.is_empty() || p.steps.iter().any(|s| s.len() != m.factor_count()) {
-                return Err(format!("policy {} must have steps of {} actions", p.name, m.factor_count()));
+                return Err(TaskModelError(format!(
+                    "policy {} must have steps of {} actions",
+                    p.name,
+                    m.factor_count()
+                )));
             }
             for s in &p.steps {
                 for (f, &a) in s.iter().enumerate() {
                     if a >= m.actions(f).len() {
-                        return Err(format!("policy {}: action {a} of factor {f} does not exist", p.name));
+                        return Err(TaskModelError(format!(
+                            "policy {}: action {a} of factor {f} does not exist",
+                            p.name
+                        )));
                     }
                 }
             }
         }
         if self.prec.len() > m.factor_count() || self.prec.iter().enumerate().any(|(f, a)| a.len() > m.actions(f).len())
         {
-            return Err("prec must be indexed [factor][action]".into());
+            return Err(TaskModelError("prec must be indexed [factor][action]".into()));
         }
         for (name, p) in &self.predicates {
             if let Predicate::Belief { factor, states, .. } = p {
                 if *factor >= m.factor_count() || states.iter().any(|&s| s >= m.states(*factor).len()) {
-                    return Err(format!("predicate {name} names a state that does not exist"));
+                    return Err(TaskModelError(format!("predicate {name} names a state that does not exist")));
                 }
             }
         }
         for r in &self.rules {
             if r.modality >= m.modality_count() || r.outcome >= m.outcomes(r.modality) {
-                return Err(format!("the f_L rule for {:?} names an outcome that does not exist", r.literal.predicate));
+                return Err(TaskModelError(format!(
+                    "the f_L rule for {:?} names an outcome that does not exist",
+                    r.literal.predicate
+                )));
             }
         }
         let n = self.policies.len();
         if self.wait >= n || self.stop.is_some_and(|s| s >= n) || self.stop_prec.iter().any(|&s| s >= n) {
-            return Err("stop, stop_prec and wait must be indices of the candidate policies".into());
+            return Err(TaskModelError("stop, stop_prec and wait must be indices of the candidate policies".into()));
         }
         if self.unknown_action.len() > m.factor_count()
             || self.unknown_action.iter().enumerate().any(|(f, a)| a.is_some_and(|a| a >= m.actions(f).len()))
         {
-            return Err("unknown_action must name one action per factor".into());
+            return Err(TaskModelError("unknown_action must name one action per factor".into()));
         }
         if self.underway.is_some_and(|a| a >= m.actions(self.own_factor).len()) {
-            return Err("underway must name an action of this robot's factor".into());
+            return Err(TaskModelError("underway must name an action of this robot's factor".into()));
         }
         if !self.intention_prior.is_finite() || self.intention_prior <= 0.0 {
-            return Err(format!("intention_prior is {}, expected a positive number", self.intention_prior));
+            return Err(TaskModelError(format!(
+                "intention_prior is {}, expected a positive number",
+                self.intention_prior
+            )));
         }
         if !self.e.is_empty() && self.e.len() != n {
-            return Err(format!("E has {} entries, expected {n}", self.e.len()));
+            return Err(TaskModelError(format!("E has {} entries, expected {n}", self.e.len())));
         }
         Ok(())
     }

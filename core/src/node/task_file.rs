@@ -104,7 +104,7 @@ impl TaskFile {
             let path = if e.path().is_empty() { "model".to_string() } else { format!("model.{}", e.path()) };
             err(path, e.message().to_string())
         })?;
-        let (m, d) = (&model.model, &model.decision);
+        let (m, d) = (&model.model, &model.inputs);
         let factor = |path: String, name: &str| {
             (0..m.factor_count()).find(|&k| m.factor_name(k) == name).ok_or_else(|| {
                 let names: Vec<&str> = (0..m.factor_count()).map(|k| m.factor_name(k)).collect();
@@ -223,7 +223,7 @@ impl TaskFile {
             efe: d.efe,
             model: Arc::new(model.model),
         };
-        task.check().map_err(|e| err(String::new(), e))?;
+        task.check().map_err(|e| err(String::new(), e.to_string()))?;
         Ok(task)
     }
 }

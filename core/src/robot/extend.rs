@@ -15,7 +15,9 @@ use crate::world::{Action, Move};
 
 type Leaves = Arc<dyn Fn(&mut Registry<RobotEnv>) + Send + Sync>;
 type PredicateFn = Arc<dyn Fn(&RobotEnv) -> bool + Send + Sync>;
-type BuildFn = Arc<dyn Fn(&RobotEnv) -> Result<TaskModel, String> + Send + Sync>;
+/// What a task's builder may fail with: any error (a `String` converts).
+pub type BuildError = Box<dyn std::error::Error + Send + Sync>;
+type BuildFn = Arc<dyn Fn(&RobotEnv) -> Result<TaskModel, BuildError> + Send + Sync>;
 type ObserveFn = Arc<dyn Fn(&RobotEnv) -> Vec<Option<usize>> + Send + Sync>;
 type ActFn = Arc<dyn Fn(&RobotEnv, &str) -> Option<Action> + Send + Sync>;
 
@@ -30,7 +32,7 @@ pub struct Task {
 impl Task {
     /// A task whose model is built from the robot's view at each tick
     /// (its own factor first, candidates from where it stands, say).
-    pub fn new(build: impl Fn(&RobotEnv) -> Result<TaskModel, String> + Send + Sync + 'static) -> Task {
+    pub fn new(build: impl Fn(&RobotEnv) -> Result<TaskModel, BuildError> + Send + Sync + 'static) -> Task {
         Task { build: Arc::new(build), observe: None, act: None }
     }
 
@@ -65,7 +67,7 @@ impl Task {
         self
     }
 
-    pub(super) fn build(&self, env: &RobotEnv) -> Result<TaskModel, String> {
+    pub(super) fn build(&self, env: &RobotEnv) -> Result<TaskModel, BuildError> {
         (self.build)(env)
     }
 

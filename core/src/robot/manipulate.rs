@@ -252,7 +252,7 @@ impl Manip {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::infer::Decision;
+    use crate::infer::Inputs;
 
     #[test]
     fn the_first_decision_is_the_papers_pi3() {
@@ -269,7 +269,7 @@ mod tests {
         // C after l_loc: [2, 1, 0, 0]
         let mut c = t.c.clone();
         c[0][LOC] += 2.0;
-        let d = Decision {
+        let d = Inputs {
             beliefs: vec![vec![0.0, 0.0, 0.0, 1.0]; 2],
             c,
             observations: vec![None; 2],

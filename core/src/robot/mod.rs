@@ -77,9 +77,10 @@ mod navigate;
 use std::collections::{BTreeMap, BTreeSet};
 use std::sync::Arc;
 
-pub use env::{Power, RobotEnv, Settings};
-pub use extend::{Extensions, Task};
-pub use filter::Known;
+use env::Settings;
+pub use env::{Power, RobotEnv};
+pub use extend::{BuildError, Extensions, Task};
+use filter::Known;
 pub use leaves::declare as declare_leaves;
 
 use crate::bt::{Forest, LoadError, Registry, Status, Tree};
@@ -111,7 +112,7 @@ fn cells_seen(obs: &Observation, world_index: &[usize]) -> Vec<Option<usize>> {
 /// stands on the free neighbour of the rendezvous nearest to its object.
 fn manipulation(scenario: &Scenario, index: usize, rendezvous: usize) -> Result<Manip, SetupError> {
     let (Some(r), Some(o)) = (scenario.robots.get(..2), scenario.objects.get(..2)) else {
-        return Err(SetupError::Model("a manipulation task needs two robots and two objects".into()));
+        return Err(SetupError::Scenario("task: a manipulation task needs two robots and two objects".into()));
     };
     let g = &scenario.grid;
     let from = match o[0].at {
@@ -123,9 +124,11 @@ fn manipulation(scenario: &Scenario, index: usize, rendezvous: usize) -> Result<
         .filter_map(|n| shortest_path(g, from, n).map(|p| (p.len(), n)))
         .min()
         .map(|(_, n)| n)
-        .ok_or_else(|| SetupError::Model(format!("no free cell next to the rendezvous p{rendezvous} is reachable")))?;
+        .ok_or_else(|| {
+            SetupError::Scenario(format!("task.rendezvous: no free cell next to p{rendezvous} is reachable"))
+        })?;
     let ids = [r[0].id.clone(), r[1].id.clone()];
-    let model = manipulate::model(&ids).map_err(|e| SetupError::Model(e.to_string()))?;
+    let model = manipulate::model(&ids).map_err(SetupError::Model)?;
     Ok(Manip {
         role: index.min(1),
         world: [0, 1],
@@ -146,7 +149,7 @@ pub fn navigation_template(scenario: &Scenario) -> Result<NavigationModel, Setup
         waypoints: vec![],
         sensors: scenario.sensors,
     };
-    nav.build().map_err(|e| SetupError::Model(e.to_string()))
+    nav.build().map_err(SetupError::Model)
 }
 
 /// The registry a robot's trees are built with: BT.CPP's nodes, the IIBT
@@ -212,29 +215,24 @@ pub struct Robot {
     done: bool,
 }
 
-/// Why a robot could not be set up.
-#[derive(Debug)]
+/// Why a robot could not be set up. `Tree` and `Scenario` are bad input
+/// (the command exits 2); `Model` is a failure to build a model from a
+/// valid scenario (exit 1).
+#[derive(Debug, thiserror::Error)]
 pub enum SetupError {
-    /// The tree did not load.
+    /// The tree did not load (file, line and column).
+    #[error("{0}")]
     Tree(LoadError),
-    /// The robot is not in the scenario, or its model could not be built.
-    Model(String),
-    /// The scenario asks of the robot's tree what the tree cannot do (a
-    /// battery event for a tree without a battery branch); the message
-    /// names the scenario's key, the caller the scenario's file.
+    /// The robot's model could not be built.
+    #[error("the robot's model: {0}")]
+    Model(crate::infer::Error),
+    /// The scenario cannot give the robot what it needs, or asks of its
+    /// tree what the tree cannot do (a battery event for a tree without a
+    /// battery branch); the message names the scenario's key, the caller
+    /// the scenario's file.
+    #[error("{0}")]
     Scenario(String),
 }
-
-impl std::fmt::Display for SetupError {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        match self {
-            SetupError::Tree(e) => write!(f, "{e}"),
-            SetupError::Model(e) | SetupError::Scenario(e) => f.write_str(e),
-        }
-    }
-}
-
-impl std::error::Error for SetupError {}
 
 impl Robot {
     /// Robot `index` of a scenario, running the tree of `forest` whose ID
@@ -265,7 +263,7 @@ impl Robot {
         template: Option<&NavigationModel>,
     ) -> Result<Robot, SetupError> {
         let Some(me) = scenario.robots.get(index) else {
-            return Err(SetupError::Model(format!("the scenario has no robot {index}")));
+            return Err(SetupError::Scenario(format!("robots: there is no robot {index}")));
         };
         let mut world_index: Vec<usize> = (0..scenario.robots.len()).filter(|&j| j != index).collect();
         world_index.sort_by(|&a, &b| scenario.robots[a].id.cmp(&scenario.robots[b].id));
@@ -287,11 +285,10 @@ impl Robot {
                     Some(t) => {
                         let mut names: Vec<String> = order.iter().map(|r| format!("pos_{r}")).collect();
                         names.extend(order[1..].iter().map(|p| format!("result_{}_{p}", order[0])));
-                        let model =
-                            t.model.renamed(order.clone(), names).map_err(|e| SetupError::Model(e.to_string()))?;
+                        let model = t.model.renamed(order.clone(), names).map_err(SetupError::Model)?;
                         NavigationModel { model, c: t.c.clone() }
                     }
-                    None => nav.build().map_err(|e| SetupError::Model(e.to_string()))?,
+                    None => nav.build().map_err(SetupError::Model)?,
                 };
                 (Arc::new(built.model), built.c, None)
             }

@@ -6,7 +6,7 @@
 use std::collections::HashMap;
 
 use super::env::RobotEnv;
-use crate::infer::{Decision, Policy};
+use crate::infer::{Inputs, Policy};
 use crate::meaning::Meaning;
 use crate::node::{Intention, TaskModel};
 use crate::plan::{self, candidates, moves_of, shortest_path, Candidate};
@@ -309,7 +309,7 @@ fn pairwise(env: &RobotEnv, per_robot: &[Vec<Candidate>], c: &[Vec<f64>]) -> Vec
                 pols.extend(single(&choice));
             }
         }
-        let d = Decision {
+        let d = Inputs {
             beliefs: env.filters.clone(),
             c: c.to_vec(),
             observations: vec![None; env.model.modality_count()],

@@ -336,8 +336,8 @@ pub struct RobotSpec {
 
 impl RobotSpec {
     /// The robot as the world holds it at the start.
-    pub fn world_robot(&self) -> crate::world::Robot {
-        crate::world::Robot {
+    pub fn world_body(&self) -> crate::world::Body {
+        crate::world::Body {
             id: self.id.clone(),
             at: self.start,
             battery: self.battery.clone(),
@@ -501,7 +501,7 @@ impl Scenario {
     pub fn world(&self) -> crate::world::World {
         crate::world::World::new(
             self.grid.clone(),
-            self.robots.iter().map(RobotSpec::world_robot).collect(),
+            self.robots.iter().map(RobotSpec::world_body).collect(),
             self.objects.clone(),
             Vec::new(),
             self.sensors,

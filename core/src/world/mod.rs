@@ -6,5 +6,6 @@ mod step;
 
 pub use grid::{generate, Grid, MapError, MapStyle, Move};
 pub use step::{
-    Action, Battery, Event, Object, Observation, Place, Robot, Sensors, Snapshot, Violation, World, WorldEvent,
+    Action, Battery, Body, Event, Object, Observation, Place, RestoreError, Sensors, Snapshot, Violation, World,
+    WorldEvent,
 };

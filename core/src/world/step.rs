@@ -32,9 +32,16 @@ impl Battery {
     }
 }
 
-/// A robot as the world sees it.
+/// Why a snapshot cannot be restored: it does not fit the world (another
+/// map or team).
+#[derive(Clone, Debug, PartialEq, Eq, thiserror::Error)]
+#[error("{0}")]
+pub struct RestoreError(pub String);
+
+/// A robot's body as the world sees it: its cell, battery, charger and what
+/// it holds (the robot that decides is `robot::Robot`).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-pub struct Robot {
+pub struct Body {
     /// Its id.
     pub id: String,
     /// Its cell.
@@ -185,7 +192,7 @@ pub struct Observation {
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Snapshot {
     /// The robots.
-    pub robots: Vec<Robot>,
+    pub robots: Vec<Body>,
     /// The objects.
     pub objects: Vec<Object>,
     /// Cells blocked by events.
@@ -200,7 +207,7 @@ pub struct Snapshot {
 #[derive(Clone, Debug)]
 pub struct World {
     grid: Grid,
-    robots: Vec<Robot>,
+    robots: Vec<Body>,
     objects: Vec<Object>,
     obstacles: Vec<usize>,
     timeline: Vec<(u64, Event)>,
@@ -215,7 +222,7 @@ impl World {
     /// before the step with that number (step 1 is the first `step` call).
     pub fn new(
         grid: Grid,
-        robots: Vec<Robot>,
+        robots: Vec<Body>,
         objects: Vec<Object>,
         timeline: Vec<(u64, Event)>,
         sensors: Sensors,
@@ -240,7 +247,7 @@ impl World {
     }
 
     /// The robots.
-    pub fn robots(&self) -> &[Robot] {
+    pub fn robots(&self) -> &[Body] {
         &self.robots
     }
 
@@ -279,9 +286,13 @@ impl World {
     /// Carries on from `snapshot` (taken of a world built from the same
     /// grid): the sensor noise is reseeded from `seed` and the step, so a
     /// restarted world does not replay the draws of the one it replaces.
-    pub fn restore(&mut self, snapshot: Snapshot, seed: u64) -> Result<(), String> {
+    pub fn restore(&mut self, snapshot: Snapshot, seed: u64) -> Result<(), RestoreError> {
         if snapshot.robots.len() != self.robots.len() {
-            return Err(format!("the snapshot has {} robots, the world {}", snapshot.robots.len(), self.robots.len()));
+            return Err(RestoreError(format!(
+                "the snapshot has {} robots, the world {}",
+                snapshot.robots.len(),
+                self.robots.len()
+            )));
         }
         let cells = self.grid.cells();
         let n = snapshot.robots.len();
@@ -292,23 +303,26 @@ impl World {
         });
         if let Some(c) = robot_cells.chain(object_cells).chain(snapshot.obstacles.iter().copied()).find(|&c| c >= cells)
         {
-            return Err(format!("the snapshot names cell {c}, the map has {cells}"));
+            return Err(RestoreError(format!("the snapshot names cell {c}, the map has {cells}")));
         }
         for o in &snapshot.objects {
             match &o.at {
                 Place::Held(i) if *i >= n || snapshot.robots[*i].holding.as_deref() != Some(o.name.as_str()) => {
-                    return Err(format!("the snapshot has {} held by robot {i}, which does not hold it", o.name));
+                    return Err(RestoreError(format!(
+                        "the snapshot has {} held by robot {i}, which does not hold it",
+                        o.name
+                    )));
                 }
                 Place::On(t) if !snapshot.objects.iter().any(|x| x.name == *t) => {
-                    return Err(format!("the snapshot has {} on {t}, which is not an object", o.name));
+                    return Err(RestoreError(format!("the snapshot has {} on {t}, which is not an object", o.name)));
                 }
                 _ => {}
             }
         }
         let holds_nothing_real =
-            |r: &Robot| r.holding.as_ref().is_some_and(|h| !snapshot.objects.iter().any(|o| o.name == *h));
+            |r: &Body| r.holding.as_ref().is_some_and(|h| !snapshot.objects.iter().any(|o| o.name == *h));
         if let Some(r) = snapshot.robots.iter().find(|r| holds_nothing_real(r)) {
-            return Err(format!("the snapshot has {} holding an object that does not exist", r.id));
+            return Err(RestoreError(format!("the snapshot has {} holding an object that does not exist", r.id)));
         }
         for &p in &self.obstacles {
             self.grid.set_blocked(p, false);

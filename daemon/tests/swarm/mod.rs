@@ -214,12 +214,23 @@ async fn ask<T: serde::de::DeserializeOwned>(s: &zenoh::Session, key: &str) -> V
     out
 }
 
+/// The first reply to a query, asked up to three times: on a loaded
+/// machine one query's 500 ms can pass before a busy daemon answers.
+async fn ask_first<T: serde::de::DeserializeOwned>(s: &zenoh::Session, key: &str) -> Option<T> {
+    for _ in 0..3 {
+        if let Some(v) = ask(s, key).await.into_iter().next() {
+            return Some(v);
+        }
+    }
+    None
+}
+
 pub async fn robot_state(s: &zenoh::Session, swarm: &str, id: &str) -> Option<wire::RobotState> {
-    ask(s, &keys::robot(swarm, id, RobotTopic::State)).await.into_iter().next()
+    ask_first(s, &keys::robot(swarm, id, RobotTopic::State)).await
 }
 
 pub async fn world_state(s: &zenoh::Session, swarm: &str) -> Option<wire::WorldState> {
-    ask(s, &keys::world(swarm, "state")).await.into_iter().next()
+    ask_first(s, &keys::world(swarm, "state")).await
 }
 
 /// Polls `f` every 20 ms until it returns Some, for at most `limit`.
