@@ -11,6 +11,7 @@ use std::process::ExitCode;
 use anyhow::Result;
 use iibt::bt::Forest;
 use iibt::coord::{instance, run_central, Events, Score};
+use iibt::plan::makespan_lower_bound;
 use iibt::robot::SetupError;
 use iibt::scenario::Scenario;
 use iibt::world::WorldEvent;
@@ -254,7 +255,7 @@ pub fn run(args: &Args) -> Result<ExitCode> {
         writeln!(out)?;
         writeln!(
             out,
-            "| map | robots | method | success | mean makespan | makespan / centralized | violations |\n|---|---:|---|---:|---:|---:|---:|"
+            "| map | robots | method | success | mean makespan | makespan / centralized | makespan / optimal | violations |\n|---|---:|---|---:|---:|---:|---:|---:|"
         )?;
     }
     for (name, grid) in &maps {
@@ -263,6 +264,10 @@ pub fn run(args: &Args) -> Result<ExitCode> {
             let (mut a, mut b, mut c) = (Tally::default(), Tally::default(), Tally::default());
             // makespan ratios over the instances all three solved
             let (mut ra, mut rb) = (Vec::new(), Vec::new());
+            // makespan over the optimal lower bound, per method, over the
+            // instances it solved (without events only: the bound knows
+            // nothing of obstacles and batteries to come)
+            let mut opt: [Vec<f64>; 3] = Default::default();
             for k in 0..*instances {
                 bar.inc(1);
                 let Some(s) = instance(name, grid, n, seed + k, events) else { continue };
@@ -284,6 +289,17 @@ pub fn run(args: &Args) -> Result<ExitCode> {
                     }
                 }
                 let oc = run_central(&s);
+                if events == Events::None {
+                    let starts: Vec<usize> = s.robots.iter().map(|r| r.start).collect();
+                    let bound = makespan_lower_bound(&s.grid, &starts, &s.goals, s.max_steps as usize);
+                    if let Some(b) = bound.filter(|&b| b > 0) {
+                        for (k, o) in [oa, ob, oc].iter().enumerate() {
+                            if o.success {
+                                opt[k].push(o.makespan as f64 / b as f64);
+                            }
+                        }
+                    }
+                }
                 if oa.success && ob.success && oc.success && oc.makespan > 0 {
                     ra.push(oa.makespan as f64 / oc.makespan as f64);
                     rb.push(ob.makespan as f64 / oc.makespan as f64);
@@ -294,9 +310,12 @@ pub fn run(args: &Args) -> Result<ExitCode> {
             }
             let mean = |v: &[f64]| if v.is_empty() { f64::NAN } else { v.iter().sum::<f64>() / v.len() as f64 };
             let mean_u = |v: &[u64]| mean(&v.iter().map(|&x| x as f64).collect::<Vec<_>>());
-            for (method, t, ratio) in
+            for (k, (method, t, ratio)) in
                 [("IIBT", &a, mean(&ra)), ("traditional", &b, mean(&rb)), ("centralized", &c, 1.0)]
+                    .into_iter()
+                    .enumerate()
             {
+                let optimal = mean(&opt[k]);
                 if t.runs == 0 {
                     continue;
                 }
@@ -306,15 +325,17 @@ pub fn run(args: &Args) -> Result<ExitCode> {
                         "map": name, "robots": n, "method": method, "runs": t.runs, "events": format!("{events:?}"),
                         "success_rate": rate / 100.0, "mean_makespan": mean_u(&t.makespans),
                         "makespan_ratio": ratio, "violations": t.violations, "compared": ra.len(),
+                        "makespan_optimal_ratio": if optimal.is_nan() { None } else { Some(optimal) },
                     });
                     writeln!(out, "{row}")?;
                 } else {
                     writeln!(
                         out,
-                        "| {name} | {n} | {method} | {rate:.0}% ({}/{}) | {:.1} | {ratio:.3} | {} |",
+                        "| {name} | {n} | {method} | {rate:.0}% ({}/{}) | {:.1} | {ratio:.3} | {} | {} |",
                         t.successes,
                         t.runs,
                         mean_u(&t.makespans),
+                        if optimal.is_nan() { "-".to_string() } else { format!("{optimal:.3}") },
                         t.violations
                     )?;
                 }

@@ -2,11 +2,14 @@
 //! paper's four scenarios with their IIBT trees, each tick of an IIBT node
 //! a full Algorithm 1 decision with the candidates planned afresh. A run
 //! includes building the robots (compiling their models) and the world's
-//! and robots' state machines exchanging their messages.
+//! and robots' state machines exchanging their messages; `sim-setup`
+//! measures the building alone, so that the ticks' share is the
+//! difference.
 
 use criterion::{criterion_group, criterion_main, Criterion, Throughput};
 use iibt::bt::Forest;
-use iibt::scenario::Scenario;
+use iibt::robot::{navigation_template, Robot};
+use iibt::scenario::{Scenario, TaskKind};
 
 fn bench(c: &mut Criterion) {
     let mut g = c.benchmark_group("sim");
@@ -22,6 +25,17 @@ fn bench(c: &mut Criterion) {
         assert!(r.success, "{name}");
         g.throughput(Throughput::Elements(r.ticks));
         g.bench_function(name, |b| b.iter(|| iibt_swarm::sim::run(&scenario, &forest).unwrap()));
+        g.bench_function(format!("{name} setup"), |b| {
+            b.iter(|| {
+                let template = match scenario.task {
+                    TaskKind::Navigation => Some(navigation_template(&scenario).unwrap()),
+                    TaskKind::Manipulation { .. } => None,
+                };
+                (0..scenario.robots.len())
+                    .map(|i| Robot::with_template(&scenario, i, &forest, template.as_ref()).unwrap())
+                    .collect::<Vec<_>>()
+            })
+        });
     }
     g.finish();
 }

@@ -193,7 +193,8 @@ impl Driver {
 
     /// Keeps the full trace of every decision for [`Driver::take_traces`]
     /// (an in-process run's report; the wire's summary carries only the
-    /// top candidates).
+    /// top candidates). They are handed over rather than kept for
+    /// [`Driver::state`], whose posterior is then empty.
     pub fn keep_traces(&mut self) {
         self.kept.get_or_insert_with(Vec::new);
     }
@@ -557,10 +558,12 @@ impl Driver {
             top.sort_by(|a, b| b.1.total_cmp(&a.1));
             top.truncate(5);
             decisions.push(d);
-            if let Some(kept) = &mut self.kept {
-                kept.push(t.clone());
+            // kept traces go to the caller whole (in process); otherwise
+            // the last one stays for the state queryable
+            match &mut self.kept {
+                Some(kept) => kept.push(t),
+                None => self.last_trace = Some(t),
             }
-            self.last_trace = Some(t);
         }
         let log = self.robot.take_log();
         let intention = self.robot.poll_intention().map(|i| {

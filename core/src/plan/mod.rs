@@ -5,6 +5,7 @@
 //! that team members can arrive at the same step, and the pure wait policy.
 //! Paths that cross a known obstacle are dropped.
 
+mod bound;
 mod central;
 
 use pathfinding::prelude::{astar, yen};
@@ -12,6 +13,7 @@ use pathfinding::prelude::{astar, yen};
 use crate::meaning::Meaning;
 use crate::world::{Grid, Move};
 
+pub use bound::makespan_lower_bound;
 pub use central::{centralized, centralized_with, CentralPlan, Detour};
 
 fn manhattan(grid: &Grid, p: usize, q: usize) -> usize {
