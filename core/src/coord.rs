@@ -220,6 +220,78 @@ pub fn run_central(s: &Scenario) -> Score {
     Score { success: false, makespan: s.max_steps, violations: world.violations() }
 }
 
+/// Runs the instance with PIBT (`plan::Pibt`), centralized and seeing the
+/// true state, as the centralized controller does: goals assigned once by
+/// Kuhn-Munkres on the distances, one step planned at a time; an obstacle
+/// makes it measure the map again, a robot whose battery drops heads for
+/// its charger, charges to full and heads back for its goal.
+pub fn run_pibt(s: &Scenario) -> Score {
+    let n = s.robots.len();
+    let mut world = s.world();
+    let starts: Vec<usize> = s.robots.iter().map(|r| r.start).collect();
+    let Some(goals) = assign(world.grid(), &starts, &s.goals) else {
+        return Score { success: false, makespan: s.max_steps, violations: 0 };
+    };
+    let mut pibt = crate::plan::Pibt::new(world.grid(), goals.clone());
+    let mut charging = vec![false; n];
+    let mut timeline = crate::scenario::Timeline::new(s);
+    let mut record = Vec::new();
+    for step in 0..s.max_steps {
+        let fired = timeline.fire(s, &mut world, step, &mut record);
+        if fired.iter().any(|e| matches!(e, WorldEvent::Applied(Event::AddObstacle(_) | Event::RemoveObstacle(_)))) {
+            pibt.remap(world.grid());
+        }
+        for ev in &fired {
+            if let WorldEvent::BatteryLow(i) = ev {
+                if let Some(c) = world.robots()[*i].charger {
+                    charging[*i] = true;
+                    pibt.retarget(world.grid(), *i, c);
+                }
+            }
+        }
+        let at: Vec<usize> = world.robots().iter().map(|r| r.at).collect();
+        if (0..n).all(|i| !charging[i] && at[i] == goals[i]) {
+            let violations = world.violations();
+            return Score { success: violations == 0, makespan: step, violations };
+        }
+        let next = pibt.step(world.grid(), &at);
+        let actions: Vec<Option<Action>> = (0..n)
+            .map(|i| {
+                let r = &world.robots()[i];
+                if charging[i] && r.charger == Some(at[i]) && next[i] == at[i] {
+                    Some(Action::Charge)
+                } else {
+                    Some(Action::Move(world.grid().move_between(at[i], next[i]).unwrap_or(Move::Wait)))
+                }
+            })
+            .collect();
+        world.step(&actions);
+        for i in 0..n {
+            let b = &world.robots()[i].battery;
+            if charging[i] && b.level >= b.capacity {
+                charging[i] = false;
+                pibt.retarget(world.grid(), i, goals[i]);
+            }
+        }
+    }
+    Score { success: false, makespan: s.max_steps, violations: world.violations() }
+}
+
+/// Each robot's goal: Kuhn-Munkres on the path lengths (the sum of
+/// distances, least; one breadth-first search per goal); `None` when some
+/// robot reaches no goal.
+fn assign(grid: &Grid, starts: &[usize], goals: &[usize]) -> Option<Vec<usize>> {
+    let big = 1_000_000i64;
+    let from_goal: Vec<Vec<u32>> = goals.iter().map(|&g| crate::plan::distances(grid, g)).collect();
+    let rows: Vec<Vec<i64>> = starts
+        .iter()
+        .map(|&s| from_goal.iter().map(|d| if d[s] == u32::MAX { big } else { i64::from(d[s]) }).collect())
+        .collect();
+    let m = pathfinding::matrix::Matrix::from_rows(rows.clone()).ok()?;
+    let (_, a) = pathfinding::kuhn_munkres::kuhn_munkres_min(&m);
+    (a.iter().enumerate().all(|(i, &g)| rows[i][g] < big)).then(|| a.iter().map(|&g| goals[g]).collect())
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -235,6 +307,8 @@ mod tests {
         assert!(a.events.iter().any(|(_, e)| matches!(e, Event::SetBattery(3, _))));
         let o = run_central(&a);
         assert!(o.success, "{o:?}");
+        let p = run_pibt(&a);
+        assert!(p.success && p.violations == 0, "PIBT: {p:?}");
         assert_eq!(o.violations, 0);
         // the robot that charges goes home first: longer than the plain plan
         let starts: Vec<usize> = a.robots.iter().map(|r| r.start).collect();

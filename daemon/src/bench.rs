@@ -10,7 +10,7 @@ use std::process::ExitCode;
 
 use anyhow::Result;
 use iibt::bt::Forest;
-use iibt::coord::{instance, run_central, Events, Score};
+use iibt::coord::{instance, run_central, run_pibt, Events, Score};
 use iibt::plan::makespan_lower_bound;
 use iibt::robot::SetupError;
 use iibt::scenario::Scenario;
@@ -261,13 +261,13 @@ pub fn run(args: &Args) -> Result<ExitCode> {
     for (name, grid) in &maps {
         for &n in robots {
             bar.set_message(format!("{name}, {n} robots"));
-            let (mut a, mut b, mut c) = (Tally::default(), Tally::default(), Tally::default());
+            let (mut a, mut b, mut c, mut d) = (Tally::default(), Tally::default(), Tally::default(), Tally::default());
             // makespan ratios over the instances all three solved
-            let (mut ra, mut rb) = (Vec::new(), Vec::new());
+            let (mut ra, mut rb, mut rd) = (Vec::new(), Vec::new(), Vec::new());
             // makespan over the optimal lower bound, per method, over the
             // instances it solved (without events only: the bound knows
             // nothing of obstacles and batteries to come)
-            let mut opt: [Vec<f64>; 3] = Default::default();
+            let mut opt: [Vec<f64>; 4] = Default::default();
             for k in 0..*instances {
                 bar.inc(1);
                 let Some(s) = instance(name, grid, n, seed + k, events) else { continue };
@@ -289,11 +289,12 @@ pub fn run(args: &Args) -> Result<ExitCode> {
                     }
                 }
                 let oc = run_central(&s);
+                let od = run_pibt(&s);
                 if events == Events::None {
                     let starts: Vec<usize> = s.robots.iter().map(|r| r.start).collect();
                     let bound = makespan_lower_bound(&s.grid, &starts, &s.goals, s.max_steps as usize);
                     if let Some(b) = bound.filter(|&b| b > 0) {
-                        for (k, o) in [oa, ob, oc].iter().enumerate() {
+                        for (k, o) in [oa, ob, oc, od].iter().enumerate() {
                             if o.success {
                                 opt[k].push(o.makespan as f64 / b as f64);
                             }
@@ -304,18 +305,24 @@ pub fn run(args: &Args) -> Result<ExitCode> {
                     ra.push(oa.makespan as f64 / oc.makespan as f64);
                     rb.push(ob.makespan as f64 / oc.makespan as f64);
                 }
+                if od.success && oc.success && oc.makespan > 0 {
+                    rd.push(od.makespan as f64 / oc.makespan as f64);
+                }
                 a.add(oa);
                 b.add(ob);
                 c.add(oc);
+                d.add(od);
             }
             let mean = |v: &[f64]| if v.is_empty() { f64::NAN } else { v.iter().sum::<f64>() / v.len() as f64 };
             let mean_u = |v: &[u64]| mean(&v.iter().map(|&x| x as f64).collect::<Vec<_>>());
-            for (k, (method, t, ratio)) in
-                [("IIBT", &a, mean(&ra)), ("traditional", &b, mean(&rb)), ("centralized", &c, 1.0)]
-                    .into_iter()
-                    .enumerate()
-            {
-                let optimal = mean(&opt[k]);
+            let rows = [
+                ("IIBT", &a, mean(&ra), &opt[0]),
+                ("traditional", &b, mean(&rb), &opt[1]),
+                ("PIBT", &d, mean(&rd), &opt[3]),
+                ("centralized", &c, 1.0, &opt[2]),
+            ];
+            for (method, t, ratio, opt) in rows {
+                let optimal = mean(opt);
                 if t.runs == 0 {
                     continue;
                 }

@@ -29,7 +29,7 @@ fn generated_empty_map_three_robots() {
     assert_eq!(out.status.code(), Some(0), "{}", String::from_utf8_lossy(&out.stderr));
     let rows = rows(&out);
     let methods: Vec<&str> = rows.iter().map(|r| r["method"].as_str().unwrap()).collect();
-    assert_eq!(methods, ["IIBT", "traditional", "centralized"]);
+    assert_eq!(methods, ["IIBT", "traditional", "PIBT", "centralized"]);
     for r in &rows {
         assert_eq!(r["runs"], 2);
         assert_eq!(r["violations"], 0, "{r}");
@@ -37,6 +37,19 @@ fn generated_empty_map_three_robots() {
         assert!(r["mean_makespan"].as_f64().unwrap() > 0.0);
     }
     assert!(rows[0]["makespan_ratio"].as_f64().unwrap() >= 1.0, "no one beats the centralized controller here");
+    assert!(rows.iter().all(|r| r["makespan_optimal_ratio"].is_null()), "with events the bound is not reported");
+}
+
+#[test]
+fn without_events_no_method_beats_the_optimal_lower_bound() {
+    let _one = one_at_a_time();
+    let args = "bench coord --generate --map empty-8-8 --robots 4 --instances 3 --events none --json";
+    let out = iibt(&args.split(' ').collect::<Vec<_>>());
+    assert_eq!(out.status.code(), Some(0), "{}", String::from_utf8_lossy(&out.stderr));
+    for r in rows(&out) {
+        let ratio = r["makespan_optimal_ratio"].as_f64().unwrap_or_else(|| panic!("no bound: {r}"));
+        assert!(ratio >= 1.0, "{} beat the lower bound: {r}", r["method"]);
+    }
 }
 
 #[test]

@@ -7,6 +7,7 @@
 
 mod bound;
 mod central;
+mod pibt;
 
 use pathfinding::prelude::{astar, yen};
 
@@ -15,6 +16,7 @@ use crate::world::{Grid, Move};
 
 pub use bound::makespan_lower_bound;
 pub use central::{centralized, centralized_with, CentralPlan, Detour};
+pub use pibt::{distances, Pibt};
 
 fn manhattan(grid: &Grid, p: usize, q: usize) -> usize {
     let ((px, py), (qx, qy)) = (grid.coords(p), grid.coords(q));
