@@ -488,3 +488,70 @@ fn iibt_run_says_what_is_wrong_with_a_tree_before_starting_anything() {
     assert!(processes_with(&format!("--swarm {swarm}")).is_empty(), "a daemon was started");
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// `iibt world --exit` with two robots linked to it: the world's exit code
+/// once the run ended (every daemon is stopped either way).
+fn world_exit_code(scenario: &std::path::Path) -> Option<i32> {
+    let port = iibt_daemon::ports::free_port().unwrap();
+    let ep = format!("tcp/127.0.0.1:{port}");
+    let mut world = Command::new(bin())
+        .arg("world")
+        .arg("--scenario")
+        .arg(scenario)
+        .args(["--mode", "router", "--listen", &ep, "--period-ms", "30", "--exit", "--swarm", "exitcode"])
+        .stderr(std::process::Stdio::null())
+        .spawn()
+        .unwrap();
+    let robots: Vec<_> = ["r1", "r2"]
+        .iter()
+        .map(|id| {
+            Command::new(bin())
+                .arg("robot")
+                .arg("--scenario")
+                .arg(scenario)
+                .args(["--id", id, "--connect", &ep, "--stay", "--swarm", "exitcode"])
+                .stderr(std::process::Stdio::null())
+                .spawn()
+                .unwrap()
+        })
+        .collect();
+    let t = Instant::now();
+    let code = loop {
+        if let Some(st) = world.try_wait().unwrap() {
+            break st.code();
+        }
+        if t.elapsed() > Duration::from_secs(40) {
+            let _ = world.kill();
+            break None;
+        }
+        std::thread::sleep(Duration::from_millis(50));
+    };
+    for mut r in robots {
+        let _ = r.kill();
+        let _ = r.wait();
+    }
+    code
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn the_world_with_exit_ends_with_the_runs_verdict() {
+    let _one = ONE_AT_A_TIME.lock().await;
+    assert_eq!(world_exit_code(&scenario("two-robot-goals.toml")), Some(0), "a run that succeeds");
+    // the same run with too few steps to finish
+    let dir = std::env::temp_dir().join(format!("iibt-exit-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let text = std::fs::read_to_string(scenario("two-robot-goals.toml")).unwrap();
+    let short: String = text
+        .lines()
+        .map(|l| if l.starts_with("max_steps") { "max_steps = 2" } else { l })
+        .collect::<Vec<_>>()
+        .join("\n");
+    let file = dir.join("short.toml");
+    std::fs::write(&file, short).unwrap();
+    std::fs::create_dir_all(dir.join("trees")).unwrap();
+    for tree in ["navigation-iibt.xml", "navigation-traditional.xml"] {
+        std::fs::copy(scenario("trees").join(tree), dir.join("trees").join(tree)).unwrap();
+    }
+    assert_eq!(world_exit_code(&file), Some(1), "a run out of steps");
+    let _ = std::fs::remove_dir_all(&dir);
+}

@@ -387,6 +387,7 @@ impl IibtNode {
             })
         };
         if stops(&pols[chosen]) {
+            self.unmet_since = None;
             trace(env, &c, &l_total, &pols, &q, chosen, (rounds, f), Outcome::Stop);
             return Ok(Status::Success);
         }
@@ -450,6 +451,7 @@ impl IibtNode {
             // line 25: InteractiveInfer again.
             (pols, q, chosen, f) = self.infer(&task, &c, p2, e2)?;
             if stops(&pols[chosen]) {
+                self.unmet_since = None;
                 trace(env, &c, &l_total, &pols, &q, chosen, (rounds, f), Outcome::Stop);
                 return Ok(Status::Success);
             }
@@ -460,6 +462,7 @@ impl IibtNode {
             let wait = &task.policies[task.wait];
             let own = &task.model.actions(task.own_factor)[wait.steps[0][task.own_factor]];
             env.execute(own, &intention(&task, &robot, wait));
+            self.last_step = Some(wait.steps[0].clone());
             trace(env, &c, &l_total, &pols, &q, chosen, (rounds, f), Outcome::Hold);
             return Ok(Status::Running);
         }

@@ -51,6 +51,11 @@ pub struct Args {
     /// to be back before stepping without the missing ones, milliseconds.
     #[arg(long, default_value_t = iibt_swarm::world::DEFAULT_REJOIN_TIMEOUT_MS, value_name = "MS", value_parser = clap::value_parser!(u64).range(1..))]
     rejoin_timeout_ms: u64,
+    /// Exit when the run ends, a second later (so that the last messages
+    /// go out): 0 when it succeeded, 1 when not. For containers and
+    /// scripts; by default the world keeps serving its state.
+    #[arg(long)]
+    exit: bool,
     #[command(flatten)]
     zenoh: ZenohArgs,
 }
@@ -106,11 +111,16 @@ pub fn run(args: &Args) -> Result<ExitCode> {
         tracing::info!("world: carrying on from step {}", driver.tick());
     }
     args.zenoh.config(Mode::Peer)?;
-    net::runtime()?.block_on(serve(args, driver, period))?;
-    Ok(ExitCode::SUCCESS)
+    let ended = net::runtime()?.block_on(serve(args, driver, period))?;
+    Ok(match ended {
+        Some(false) => ExitCode::from(1),
+        _ => ExitCode::SUCCESS,
+    })
 }
 
-async fn serve(args: &Args, mut driver: Driver, period: Duration) -> Result<()> {
+/// Serves the world until shut down, or with `--exit` until the run ended;
+/// whether the run succeeded, if it ended.
+async fn serve(args: &Args, mut driver: Driver, period: Duration) -> Result<Option<bool>> {
     let swarm = args.zenoh.swarm.as_str();
     let session = args.zenoh.open(Mode::Peer).await?;
     let z = |e: zenoh::Error| anyhow!("zenoh: {}", net::brief(&e));
@@ -149,6 +159,8 @@ async fn serve(args: &Args, mut driver: Driver, period: Duration) -> Result<()> 
     let mut incoming = Incoming::default();
     let shutdown = net::shutdown_signal();
     tokio::pin!(shutdown);
+    // with --exit: how the run ended and when to go
+    let mut ended: Option<(bool, Instant)> = None;
     loop {
         for t in driver.poll(now()) {
             match t {
@@ -157,6 +169,9 @@ async fn serve(args: &Args, mut driver: Driver, period: Duration) -> Result<()> 
                 Transmit::Step(step) => {
                     if let Some(f) = &step.finished {
                         tracing::info!("world: run finished at step {}: success {}", f.makespan, f.success);
+                        if args.exit && ended.is_none() {
+                            ended = Some((f.success, Instant::now() + Duration::from_secs(1)));
+                        }
                     }
                     send(&pub_step, &mut out, step).await?;
                     if let Some(p) = &args.state {
@@ -168,7 +183,16 @@ async fn serve(args: &Args, mut driver: Driver, period: Duration) -> Result<()> 
                 }
             }
         }
+        if let Some((_, at)) = ended {
+            if Instant::now() >= at {
+                break;
+            }
+        }
         let wake = driver.poll_timeout().map(|at| t0 + Duration::from_millis(at));
+        let wake = match (wake, ended) {
+            (Some(w), Some((_, at))) => Some(w.min(at)),
+            (w, e) => w.or(e.map(|(_, at)| at)),
+        };
         tokio::select! {
             _ = &mut shutdown => break,
             s = actions.recv_async() => {
@@ -243,5 +267,5 @@ async fn serve(args: &Args, mut driver: Driver, period: Duration) -> Result<()> 
     tracing::info!("world shutting down");
     drop(token);
     net::close(session, Duration::from_millis(1500)).await;
-    Ok(())
+    Ok(ended.map(|(success, _)| success))
 }

@@ -1,0 +1,46 @@
+# The paper's factory (built into the binary) as a swarm of containers on
+# a private network of its own: the world as a Zenoh router, each robot a
+# peer linked to it by its fixed address (a statically linked binary
+# resolves no service names). The world exits when the run ends, with 0
+# when it succeeded; the robots stay (`--stay`) so that the world's exit
+# code is the one `--exit-code-from world` reports. Build the image first
+# (deploy/smoke.sh does both):
+#
+#   docker-compose -f deploy/compose.yaml up --exit-code-from world
+#
+# `iibt ctl --connect tcp/172.30.0.10:7447 status` from the host reads the
+# swarm while it runs.
+services:
+  world:
+    image: iibt:local
+    command: ["world", "--mode", "router", "--listen", "tcp/0.0.0.0:7447", "--exit"]
+    networks:
+      swarm:
+        ipv4_address: 172.30.0.10
+  r1:
+    image: iibt:local
+    command: ["robot", "--id", "r1", "--connect", "tcp/172.30.0.10:7447", "--stay"]
+    depends_on: [world]
+    networks:
+      swarm:
+        ipv4_address: 172.30.0.11
+  r2:
+    image: iibt:local
+    command: ["robot", "--id", "r2", "--connect", "tcp/172.30.0.10:7447", "--stay"]
+    depends_on: [world]
+    networks:
+      swarm:
+        ipv4_address: 172.30.0.12
+  r3:
+    image: iibt:local
+    command: ["robot", "--id", "r3", "--connect", "tcp/172.30.0.10:7447", "--stay"]
+    depends_on: [world]
+    networks:
+      swarm:
+        ipv4_address: 172.30.0.13
+networks:
+  swarm:
+    driver: bridge
+    ipam:
+      config:
+        - subnet: 172.30.0.0/24
