@@ -282,7 +282,7 @@ pub fn run_pibt(s: &Scenario) -> Score {
 /// robot reaches no goal.
 fn assign(grid: &Grid, starts: &[usize], goals: &[usize]) -> Option<Vec<usize>> {
     let big = 1_000_000i64;
-    let from_goal: Vec<Vec<u32>> = goals.iter().map(|&g| crate::plan::distances(grid, g)).collect();
+    let from_goal: Vec<Vec<u32>> = goals.iter().map(|&g| crate::plan::distances(grid, &[g])).collect();
     let rows: Vec<Vec<i64>> = starts
         .iter()
         .map(|&s| from_goal.iter().map(|d| if d[s] == u32::MAX { big } else { i64::from(d[s]) }).collect())

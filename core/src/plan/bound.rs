@@ -139,27 +139,6 @@ impl Net {
     }
 }
 
-/// Distances on the free cells from the nearest of `from` (BFS).
-fn distances(grid: &Grid, from: &[usize]) -> Vec<u32> {
-    let mut d = vec![u32::MAX; grid.cells()];
-    let mut queue = VecDeque::new();
-    for &c in from {
-        if d[c] == u32::MAX {
-            d[c] = 0;
-            queue.push_back(c);
-        }
-    }
-    while let Some(c) = queue.pop_front() {
-        for n in grid.neighbours(c) {
-            if d[n] == u32::MAX {
-                d[n] = d[c] + 1;
-                queue.push_back(n);
-            }
-        }
-    }
-    d
-}
-
 /// Whether every robot can reach a distinct goal in `t` steps without two
 /// robots on one cell or swapping cells. Only the cells a robot can be on
 /// at a step and still reach a goal by `t` enter the network (`ds`, `dg`:
@@ -243,7 +222,7 @@ pub fn makespan_lower_bound(grid: &Grid, starts: &[usize], goals: &[usize], limi
         return None;
     }
     // each robot needs at least its distance to the nearest goal
-    let (ds, dg) = (distances(grid, starts), distances(grid, goals));
+    let (ds, dg) = (super::distances(grid, starts), super::distances(grid, goals));
     let mut t = 0;
     for &s in starts {
         if dg[s] == u32::MAX {

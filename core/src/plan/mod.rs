@@ -16,7 +16,7 @@ use crate::world::{Grid, Move};
 
 pub use bound::makespan_lower_bound;
 pub use central::{centralized, centralized_with, CentralPlan, Detour};
-pub use pibt::{distances, Pibt};
+pub use pibt::Pibt;
 
 fn manhattan(grid: &Grid, p: usize, q: usize) -> usize {
     let ((px, py), (qx, qy)) = (grid.coords(p), grid.coords(q));
@@ -49,6 +49,29 @@ pub fn k_shortest_paths(grid: &Grid, from: usize, to: usize, k: usize) -> Vec<Ve
         .into_iter()
         .map(|(path, _)| path)
         .collect()
+}
+
+/// The distance of every cell from the nearest of `from` by breadth-first
+/// search over the free cells (`u32::MAX`: unreachable; cells of `from`
+/// that are off the map or blocked are left out).
+pub fn distances(grid: &Grid, from: &[usize]) -> Vec<u32> {
+    let mut d = vec![u32::MAX; grid.cells()];
+    let mut queue = std::collections::VecDeque::new();
+    for &c in from {
+        if c < d.len() && grid.is_free(c) && d[c] == u32::MAX {
+            d[c] = 0;
+            queue.push_back(c);
+        }
+    }
+    while let Some(c) = queue.pop_front() {
+        for n in grid.neighbours(c) {
+            if d[n] == u32::MAX {
+                d[n] = d[c] + 1;
+                queue.push_back(n);
+            }
+        }
+    }
+    d
 }
 
 /// The moves along a path of adjacent cells.

@@ -10,29 +10,8 @@
 //! small initial tie-breaker once there, so that nobody waits forever. Two
 //! robots never share a cell or swap.
 
-use std::collections::VecDeque;
-
+use super::distances;
 use crate::world::Grid;
-
-/// Distances to a target from every cell (`u32::MAX`: unreachable), by
-/// breadth-first search.
-pub fn distances(grid: &Grid, to: usize) -> Vec<u32> {
-    let mut d = vec![u32::MAX; grid.cells()];
-    if to >= d.len() || !grid.is_free(to) {
-        return d;
-    }
-    d[to] = 0;
-    let mut queue = VecDeque::from([to]);
-    while let Some(c) = queue.pop_front() {
-        for n in grid.neighbours(c) {
-            if d[n] == u32::MAX {
-                d[n] = d[c] + 1;
-                queue.push_back(n);
-            }
-        }
-    }
-    d
-}
 
 /// A team's PIBT state: its targets, their distance tables and the
 /// robots' priorities.
@@ -50,7 +29,7 @@ impl Pibt {
     pub fn new(grid: &Grid, targets: Vec<usize>) -> Pibt {
         let n = targets.len();
         let epsilon: Vec<f64> = (0..n).map(|i| (i as f64 + 1.0) / (n as f64 + 1.0)).collect();
-        let dist = targets.iter().map(|&t| distances(grid, t)).collect();
+        let dist = targets.iter().map(|&t| distances(grid, &[t])).collect();
         Pibt { targets, dist, priority: epsilon.clone(), epsilon }
     }
 
@@ -64,13 +43,13 @@ impl Pibt {
     pub fn retarget(&mut self, grid: &Grid, i: usize, target: usize) {
         if self.targets[i] != target {
             self.targets[i] = target;
-            self.dist[i] = distances(grid, target);
+            self.dist[i] = distances(grid, &[target]);
         }
     }
 
     /// The map changed (an obstacle): the distances are computed again.
     pub fn remap(&mut self, grid: &Grid) {
-        self.dist = self.targets.iter().map(|&t| distances(grid, t)).collect();
+        self.dist = self.targets.iter().map(|&t| distances(grid, &[t])).collect();
     }
 
     /// Every robot's next cell from `at` (one step; a robot may stay).
