@@ -41,35 +41,61 @@ impl<'a, E> LeafCtx<'a, E> {
 
     /// Reads input port `name` as `ty`: a literal from the XML or default,
     /// or the blackboard entry it is remapped to. Errors say which.
-    pub fn input(&self, name: &str, ty: ValueType) -> Result<Value, String> {
-        read_port(self.ports, self.boards, self.board, name, ty)
+    pub fn input(&self, name: &str, ty: ValueType) -> Result<Value, PortError> {
+        read_port(self.ports, self.boards, self.board, name, ty).map_err(|message| PortError::new(name, message))
     }
 
     /// Reads an integer input.
-    pub fn input_i64(&self, name: &str) -> Result<i64, String> {
-        self.input(name, ValueType::Int)
-            .and_then(|v| v.as_i64().ok_or_else(|| format!("port [{name}] is not an integer")))
+    pub fn input_i64(&self, name: &str) -> Result<i64, PortError> {
+        self.input(name, ValueType::Int)?
+            .as_i64()
+            .ok_or_else(|| PortError::new(name, format!("port [{name}] is not an integer")))
     }
 
     /// Reads a double input.
-    pub fn input_f64(&self, name: &str) -> Result<f64, String> {
-        self.input(name, ValueType::Double)
-            .and_then(|v| v.as_f64().ok_or_else(|| format!("port [{name}] is not a number")))
+    pub fn input_f64(&self, name: &str) -> Result<f64, PortError> {
+        self.input(name, ValueType::Double)?
+            .as_f64()
+            .ok_or_else(|| PortError::new(name, format!("port [{name}] is not a number")))
     }
 
     /// Reads a string input.
-    pub fn input_str(&self, name: &str) -> Result<String, String> {
+    pub fn input_str(&self, name: &str) -> Result<String, PortError> {
         self.input(name, ValueType::Str).map(|v| v.to_string())
     }
 
     /// Writes output port `name` (remapped to a blackboard key).
-    pub fn output(&mut self, name: &str, value: Value) -> Result<(), String> {
-        write_port(self.ports, self.boards, self.board, name, value)
+    pub fn output(&mut self, name: &str, value: Value) -> Result<(), PortError> {
+        write_port(self.ports, self.boards, self.board, name, value).map_err(|message| PortError::new(name, message))
     }
 
     /// Adds a line to the tree's log (a reason for a failure, say).
     pub fn log(&mut self, message: impl Into<String>) {
         self.log.push(LogEntry { node: self.node, at_ms: self.now_ms, message: message.into() });
+    }
+}
+
+/// Why a leaf could not read or write one of its ports: the port, and
+/// what was wrong (not declared, not set, not of the type, a blackboard
+/// entry missing). Its text is what BT.CPP would say.
+#[derive(Clone, Debug, PartialEq, Eq, thiserror::Error)]
+#[error("{message}")]
+pub struct PortError {
+    /// The port.
+    pub port: String,
+    /// What was wrong.
+    pub message: String,
+}
+
+impl PortError {
+    fn new(port: &str, message: String) -> PortError {
+        PortError { port: port.to_string(), message }
+    }
+}
+
+impl From<PortError> for String {
+    fn from(e: PortError) -> String {
+        e.message
     }
 }
 

@@ -22,7 +22,7 @@ mod value;
 mod xml;
 
 pub use blackboard::{Blackboards, BoardId};
-pub use leaf::{FnLeaf, Leaf, LeafCtx, Stateful, StatefulLeaf};
+pub use leaf::{FnLeaf, Leaf, LeafCtx, PortError, Stateful, StatefulLeaf};
 pub use registry::{Builtin, Category, Direction, PortSpec, Registration, Registry};
 pub use stats::{nodes_model_xml, render, TreeStats};
 pub use status::Status;
