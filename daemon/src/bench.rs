@@ -111,6 +111,24 @@ enum Command {
         #[arg(long)]
         json: bool,
     },
+    /// How an IIBT robot's tick grows with the team, in process: per-robot
+    /// tick (mean, p50, p99) and robot ticks per second for teams on
+    /// random-32-32-10.
+    Scale {
+        /// Team sizes.
+        #[arg(long, value_delimiter = ',', default_values_t = [10, 20, 50])]
+        robots: Vec<usize>,
+        /// Steps each team runs.
+        #[arg(long, default_value_t = 3, value_parser = clap::value_parser!(u64).range(1..))]
+        steps: u64,
+        /// Folder with random-32-32-10.map (default ../shared/data/maps when
+        /// it exists, else the generator's map of that style).
+        #[arg(long)]
+        maps: Option<PathBuf>,
+        /// Print one JSON object per team size.
+        #[arg(long)]
+        json: bool,
+    },
     /// CPU of a scenario's robot daemons and world while they tick at its
     /// rate.
     Cpu {
@@ -218,6 +236,14 @@ pub fn run(args: &Args) -> Result<ExitCode> {
         }
         Command::Faults { scenarios, seeds, json } => {
             crate::faultbench::print(scenarios, *seeds, *json)?;
+            return Ok(ExitCode::SUCCESS);
+        }
+        Command::Scale { robots, steps, maps, json } => {
+            if robots.contains(&0) {
+                return Err(BadInput("--robots must be at least 1".into()).into());
+            }
+            let iibt = forest(IIBT_TREE, "factory-iibt.xml")?;
+            crate::scalebench::print(&iibt, robots, *steps, maps.as_deref(), *json)?;
             return Ok(ExitCode::SUCCESS);
         }
     };

@@ -22,6 +22,7 @@ mod progress;
 mod report;
 mod robotd;
 mod run;
+mod scalebench;
 mod sim;
 mod swarmbench;
 mod tree;

@@ -136,3 +136,21 @@ fn faults_runs_the_protocol_under_seeded_faults_and_reports_per_scenario() {
     assert!(String::from_utf8_lossy(&text.stdout).contains("| conflict-obstacle | 1 | 1 | - | - |"));
     assert_eq!(iibt(&["bench", "faults", "--seeds", "0"]).status.code(), Some(2));
 }
+
+#[test]
+fn scale_times_the_robots_ticks_per_team_size() {
+    let _one = one_at_a_time();
+    let out = iibt(&["bench", "scale", "--robots", "2,3", "--steps", "2", "--json"]);
+    assert_eq!(out.status.code(), Some(0), "{}", String::from_utf8_lossy(&out.stderr));
+    let rows = rows(&out);
+    assert_eq!(rows.iter().map(|r| r["robots"].as_u64().unwrap()).collect::<Vec<_>>(), [2, 3]);
+    for r in &rows {
+        // every robot decides at each of the two steps; the first tick of
+        // the run (it spans building the team) is left out
+        assert_eq!(r["ticks"].as_u64().unwrap() + 1, 2 * r["robots"].as_u64().unwrap(), "{r}");
+        let (p50, p99) = (r["p50_ms"].as_f64().unwrap(), r["p99_ms"].as_f64().unwrap());
+        assert!(p50 > 0.0 && p99 >= p50, "{r}");
+    }
+    let bad = iibt(&["bench", "scale", "--robots", "0"]);
+    assert_eq!(bad.status.code(), Some(2));
+}

@@ -1,0 +1,120 @@
+//! `iibt bench scale`: how an IIBT robot's tick grows with the team, in
+//! process. Teams of N robots on random-32-32-10 (from the MovingAI
+//! folder, else the generator's map of that style; the warehouse map of
+//! 170 x 84 cells does not fit: the navigation model's pairwise result
+//! modalities are quadratic in the cells, docs/BENCHMARKS.md),
+//! goals at random (`coord::instance`, no events), run as `iibt sim` runs
+//! them (the protocol's state machines, `iibt_swarm::team`) for a few
+//! steps. A robot's tick is timed from the message before it to its
+//! summary: its decision (Algorithm 1 over its candidates) and the
+//! messages around it, which the decision dominates.
+
+use std::io::Write;
+use std::path::Path;
+use std::time::Instant;
+
+use anyhow::{anyhow, Result};
+use iibt::bt::Forest;
+use iibt::coord::{instance, Events};
+use iibt::node::DecisionTrace;
+use iibt::robot::Extensions;
+use iibt::world::{generate, Grid, MapStyle};
+use iibt_proto::messages as wire;
+use iibt_swarm::team::{self, Faults, Observer};
+use iibt_swarm::world::Timing;
+use serde_json::json;
+
+use crate::error::{read_input, BadInput};
+
+/// Times the robots' ticks: the wall time from the previous message of
+/// the run to each summary that reports a decision (the first one also
+/// spans building the team, and is left out).
+struct Clock {
+    last: Instant,
+    ticks: Vec<f64>,
+    started: bool,
+}
+
+impl Observer for Clock {
+    fn step(&mut self, _: &wire::Step) {
+        self.last = Instant::now();
+    }
+    fn event(&mut self, _: &wire::WorldEvent) {
+        self.last = Instant::now();
+    }
+    fn summary(&mut self, s: &wire::Summary, _: Vec<DecisionTrace>) {
+        let now = Instant::now();
+        if !s.decisions.is_empty() && self.started {
+            self.ticks.push((now - self.last).as_secs_f64());
+        }
+        self.started = true;
+        self.last = now;
+    }
+}
+
+fn quantile(sorted: &[f64], q: f64) -> f64 {
+    if sorted.is_empty() {
+        return f64::NAN;
+    }
+    sorted[((sorted.len() - 1) as f64 * q).round() as usize]
+}
+
+/// The map: random-32-32-10 when `dir` (default ../shared/data/maps) has
+/// it, else the generator's map of that style; and its name.
+fn map(dir: Option<&Path>) -> Result<(Grid, String)> {
+    let default = Path::new("../shared/data/maps");
+    let dir = dir.unwrap_or(default);
+    let path = dir.join("random-32-32-10.map");
+    if path.exists() {
+        let text = read_input(&path)?;
+        let g = Grid::parse_movingai(&text).map_err(|e| BadInput(format!("{}: {e}", path.display())))?;
+        return Ok((g, "random-32-32-10".into()));
+    }
+    Ok((generate(32, 32, MapStyle::Random(0.1), 1), "random-32-32-10 (generated)".into()))
+}
+
+/// Runs the scale benchmark and prints its table (or one JSON object per
+/// team size).
+pub fn print(forest: &Forest, robots: &[usize], steps: u64, maps: Option<&Path>, json: bool) -> Result<()> {
+    let (grid, name) = map(maps)?;
+    let mut out = std::io::stdout().lock();
+    if !json {
+        writeln!(out, "IIBT robots on {name}, {steps} steps each, in process (iibt_swarm::team)")?;
+        writeln!(out)?;
+        writeln!(out, "| robots | robot ticks | mean tick | p50 | p99 | robot ticks per second |")?;
+        writeln!(out, "|---:|---:|---:|---:|---:|---:|")?;
+    }
+    for &n in robots {
+        let Some(mut s) = instance(&name, &grid, n, 0, Events::None) else {
+            return Err(BadInput(format!("--robots {n}: {name} has too few free cells")).into());
+        };
+        s.max_steps = steps;
+        let mut clock = Clock { last: Instant::now(), ticks: Vec::new(), started: false };
+        let timing = Timing::with_period(s.tick_ms);
+        let limit = (steps + 2) * 10_000;
+        let t0 = Instant::now();
+        team::run_observed(&s, forest, &Extensions::default(), timing, &Faults::default(), limit, &mut clock)
+            .map_err(|e| anyhow!("{}: {e}", s.name))?;
+        let wall = t0.elapsed().as_secs_f64();
+        let mut t = clock.ticks;
+        t.sort_by(f64::total_cmp);
+        let mean = t.iter().sum::<f64>() / t.len().max(1) as f64;
+        let (p50, p99) = (quantile(&t, 0.5), quantile(&t, 0.99));
+        let rate = t.len() as f64 / wall;
+        if json {
+            let row = json!({"map": name, "robots": n, "steps": steps, "ticks": t.len(),
+                "mean_ms": mean * 1e3, "p50_ms": p50 * 1e3, "p99_ms": p99 * 1e3, "ticks_per_s": rate});
+            writeln!(out, "{row}")?;
+        } else {
+            writeln!(
+                out,
+                "| {n} | {} | {:.2} ms | {:.2} ms | {:.2} ms | {rate:.0} |",
+                t.len(),
+                mean * 1e3,
+                p50 * 1e3,
+                p99 * 1e3
+            )?;
+        }
+    }
+    Ok(())
+}
