@@ -1,10 +1,9 @@
-//! The robot daemon's logic without the network: what arrives (the world's
-//! observation, peers' intentions and summaries, who is alive) goes in,
-//! what to publish comes out. The async loop in `robotd` only moves bytes.
-//!
-//! Each world step the daemon reproduces the order `iibt sim` feeds the
-//! same `Robot` (core/src/sim.rs), so that a scenario ends the same way
-//! under both drivers:
+//! A robot's side of the protocol without the network: what arrives (the
+//! world's observation, peers' intentions and summaries, who is alive)
+//! goes in, what to publish comes out. `iibt sim` drives this machine in
+//! process (`crate::sim`), the robot daemon over Zenoh (its async loop
+//! only moves bytes): the step order below exists here only, so a
+//! scenario ends the same way under both drivers. Each world step:
 //! 1. the intentions its followers (peers whose id sorts after its own)
 //!    announced last step, then the observation;
 //! 2. the intentions its leaders announced this step (a follower sees its

@@ -1,6 +1,7 @@
-//! The world daemon's logic without the network: the same `World::step`
-//! and timeline as `iibt sim` (core/src/sim.rs), stepped when every robot
-//! that is alive has sent its action request for the step.
+//! The world's side of the protocol without the network: `World::step`
+//! and the scenario's timeline, stepped when every robot that is alive has
+//! sent its action request for the step. `iibt sim` drives this machine in
+//! process (`crate::sim`), the world daemon over Zenoh.
 //!
 //! A step `t` (the steps done so far): the timeline fires, each robot gets
 //! its observation of `t`, the requests for `t` come in; once the alive
