@@ -406,9 +406,8 @@ impl IibtNode {
             }
             rounds += 1;
             let since = *self.unmet_since.get_or_insert(now);
-            let elapsed = env.now_ms().saturating_sub(since);
             // lines 26-28: past timeout_ms, FAILURE.
-            if elapsed > timeout_ms || rounds > max_rounds && elapsed >= timeout_ms {
+            if env.now_ms().saturating_sub(since) > timeout_ms {
                 self.unmet_since = None;
                 trace(env, &c, &l_total, &pols, &q, chosen, (rounds, f), Outcome::Timeout);
                 return Ok(Status::Failure);
@@ -440,11 +439,6 @@ impl IibtNode {
                 e2.retain(|_| *k.next().unwrap_or(&false));
             }
             if p2.is_empty() {
-                if env.now_ms().saturating_sub(since) >= timeout_ms {
-                    self.unmet_since = None;
-                    trace(env, &c, &l_total, &pols, &q, chosen, (rounds, f), Outcome::Timeout);
-                    return Ok(Status::Failure);
-                }
                 out_of_rounds = true;
                 break;
             }
@@ -457,8 +451,15 @@ impl IibtNode {
             }
         }
         if out_of_rounds {
-            // no candidate can be executed now: hold (pi_wait) and try
-            // again next tick, within timeout_ms of the first such tick
+            // no candidate can be executed now: fail once timeout_ms has
+            // passed since the first such tick (lines 26-28; at once for
+            // 0), else hold (pi_wait) and try again next tick
+            let since = self.unmet_since.unwrap_or(now);
+            if env.now_ms().saturating_sub(since) >= timeout_ms {
+                self.unmet_since = None;
+                trace(env, &c, &l_total, &pols, &q, chosen, (rounds, f), Outcome::Timeout);
+                return Ok(Status::Failure);
+            }
             let wait = &task.policies[task.wait];
             let own = &task.model.actions(task.own_factor)[wait.steps[0][task.own_factor]];
             env.execute(own, &intention(&task, &robot, wait));
