@@ -287,9 +287,8 @@ fn assign(grid: &Grid, starts: &[usize], goals: &[usize]) -> Option<Vec<usize>> 
         .iter()
         .map(|&s| from_goal.iter().map(|d| if d[s] == u32::MAX { big } else { i64::from(d[s]) }).collect())
         .collect();
-    let m = pathfinding::matrix::Matrix::from_rows(rows.clone()).ok()?;
-    let (_, a) = pathfinding::kuhn_munkres::kuhn_munkres_min(&m);
-    (a.iter().enumerate().all(|(i, &g)| rows[i][g] < big)).then(|| a.iter().map(|&g| goals[g]).collect())
+    let a = crate::plan::assign_min_sum(&rows, big)?;
+    Some(a.iter().map(|&g| goals[g]).collect())
 }
 
 #[cfg(test)]

@@ -61,6 +61,18 @@ pub fn centralized(grid: &Grid, starts: &[usize], goals: &[usize], max_steps: us
 /// there (a robot that must charge first).
 pub type Detour = Option<(usize, usize)>;
 
+/// The goal (column) of each robot (row) that makes the sum of
+/// `lengths[i][g]` least (Kuhn-Munkres); `None` when a robot's is
+/// `unreachable` or more, or there are fewer goals than robots.
+pub fn assign_min_sum(lengths: &[Vec<i64>], unreachable: i64) -> Option<Vec<usize>> {
+    let weights = Matrix::from_rows(lengths.to_vec()).ok()?;
+    if weights.rows > weights.columns {
+        return None;
+    }
+    let (_, assignment) = kuhn_munkres_min(&weights);
+    assignment.iter().enumerate().all(|(i, &g)| lengths[i][g] < unreachable).then_some(assignment)
+}
+
 /// Like [`centralized`], robot i first going to `detours[i]` and staying
 /// there for its steps when it has one; those robots are planned first
 /// (the others move around them).
@@ -88,11 +100,7 @@ pub fn centralized_with(
                 .collect()
         })
         .collect();
-    let weights = Matrix::from_rows(lengths.clone()).ok()?;
-    let (_, assignment) = kuhn_munkres_min(&weights);
-    if assignment.iter().enumerate().any(|(i, &g)| lengths[i][g] >= unreachable) {
-        return None;
-    }
+    let assignment = assign_min_sum(&lengths, unreachable)?;
     let bound = (0..n).map(|i| lengths[i][assignment[i]] as usize).max().unwrap_or(0);
     // detours first, then the longest first: they have the least slack
     let mut order: Vec<usize> = (0..n).collect();

@@ -15,7 +15,7 @@ use crate::meaning::Meaning;
 use crate::world::{Grid, Move};
 
 pub use bound::makespan_lower_bound;
-pub use central::{centralized, centralized_with, CentralPlan, Detour};
+pub use central::{assign_min_sum, centralized, centralized_with, CentralPlan, Detour};
 pub use pibt::Pibt;
 
 fn manhattan(grid: &Grid, p: usize, q: usize) -> usize {
