@@ -6,20 +6,20 @@
 use criterion::{criterion_group, criterion_main, Criterion};
 use iibt::coord::{instance, Events};
 use iibt::plan::makespan_lower_bound;
-use iibt::world::{generate, Grid, MapStyle};
+use iibt::world::{generate, Map, MapStyle};
 
 fn bench(c: &mut Criterion) {
     let mut g = c.benchmark_group("bound");
     g.sample_size(10);
-    let maps = [("random-32-32-10", generate(32, 32, MapStyle::Random(0.1), 1)), ("empty-8-8", Grid::empty(8, 8))];
+    let maps = [("random-32-32-10", generate(32, 32, MapStyle::Random(0.1), 1)), ("empty-8-8", Map::empty(8, 8))];
     for (name, grid) in &maps {
         for n in [16, 50] {
             let Some(s) = instance(name, grid, n, 0, Events::None) else { continue };
             let starts: Vec<usize> = s.robots.iter().map(|r| r.start).collect();
-            let t = makespan_lower_bound(&s.grid, &starts, &s.goals, s.max_steps as usize);
+            let t = makespan_lower_bound(&s.map, &starts, &s.goals, s.max_steps as usize);
             assert!(t.is_some(), "{name} {n}");
             g.bench_function(format!("{name} {n} robots (T = {})", t.unwrap_or(0)), |b| {
-                b.iter(|| makespan_lower_bound(&s.grid, &starts, &s.goals, s.max_steps as usize))
+                b.iter(|| makespan_lower_bound(&s.map, &starts, &s.goals, s.max_steps as usize))
             });
         }
     }

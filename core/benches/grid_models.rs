@@ -14,11 +14,11 @@
 use iibt::infer::{Efe, FactorSpec, Inputs, ModalitySpec, Policy};
 use iibt::plan::candidates;
 use iibt::scenario::navigation::{joint_policies, position_likelihood, Navigation};
-use iibt::world::{Grid, Move, Sensors};
+use iibt::world::{Map, Move, Sensors};
 
-/// Grid and team of a benchmark model.
+/// Map and team of a benchmark model.
 pub struct Bench {
-    pub grid: Grid,
+    pub grid: Map,
     pub starts: Vec<usize>,
     pub goals: Vec<usize>,
     pub steps: usize,
@@ -27,13 +27,13 @@ pub struct Bench {
 /// (b): two robots on the paper's 7x7 grid, R1 at p28, R2 at p2, goals p24
 /// and p26, 4 x 4 joint policies of 9 steps.
 pub fn navigation_7x7() -> Bench {
-    Bench { grid: Grid::empty(7, 7), starts: vec![28, 2], goals: vec![24, 26], steps: 9 }
+    Bench { grid: Map::empty(7, 7), starts: vec![28, 2], goals: vec![24, 26], steps: 9 }
 }
 
 /// (c): three robots on a 32x32 grid, 4 x 4 x 4 joint policies of 40 steps.
 pub fn grid_32x32() -> Bench {
     Bench {
-        grid: Grid::empty(32, 32),
+        grid: Map::empty(32, 32),
         starts: vec![32 + 1, 32 * 30 + 2, 32 * 2 + 29],
         goals: vec![32 * 16 + 16, 32 * 20 + 8, 32 * 9 + 22],
         steps: 40,
@@ -45,7 +45,7 @@ const SENSORS: Sensors = Sensors { own: 0.9952, peer: 0.904 };
 impl Bench {
     fn navigation(&self) -> Navigation<'_> {
         Navigation {
-            grid: &self.grid,
+            map: &self.grid,
             robots: (1..=self.starts.len()).map(|r| format!("r{r}")).collect(),
             goals: self.goals.clone(),
             obstacles: vec![],
@@ -60,7 +60,7 @@ impl Bench {
             .iter()
             .map(|&s| candidates(&self.grid, s, &self.goals[..2], 2, 0, self.steps, &[]).into_iter().take(4).collect())
             .collect();
-        joint_policies(&per_robot)
+        joint_policies(&self.grid, &per_robot)
     }
 
     fn beliefs(&self) -> Vec<Vec<f64>> {
@@ -113,8 +113,8 @@ impl Bench {
             .policies
             .iter()
             .map(|p| {
-                let steps: Vec<Vec<&str>> =
-                    p.steps.iter().map(|s| s.iter().map(|&a| Move::ALL[a].name()).collect()).collect();
+                let steps: Vec<Vec<String>> =
+                    p.steps.iter().map(|s| s.iter().map(|&a| Move::ALL[a].name().into_owned()).collect()).collect();
                 serde_json::json!({"name": p.name, "steps": steps})
             })
             .collect();

@@ -15,7 +15,7 @@ use rand_chacha::ChaCha8Rng;
 use crate::infer::Efe;
 use crate::plan::{centralized_with, shortest_path, Detour};
 use crate::scenario::{Bus, RobotSpec, Scenario, TaskKind, Trees, Trigger};
-use crate::world::{Action, Battery, Event, Grid, Move, Sensors, World, WorldEvent};
+use crate::world::{Action, Battery, Event, Map, Move, Sensors, World, WorldEvent};
 
 /// The step at which the obstacle appears (after two moves, before the
 /// robots decide at step 2).
@@ -36,7 +36,7 @@ pub struct Score {
 }
 
 /// The free cells connected to the most others.
-fn largest_component(grid: &Grid) -> Vec<usize> {
+fn largest_component(grid: &Map) -> Vec<usize> {
     let mut seen = vec![false; grid.cells()];
     let mut best = Vec::new();
     for s in 0..grid.cells() {
@@ -63,7 +63,7 @@ fn largest_component(grid: &Grid) -> Vec<usize> {
 }
 
 /// Whether every cell of `cells` reaches every other on `grid`.
-fn connected(grid: &Grid, cells: &[usize]) -> bool {
+fn connected(grid: &Map, cells: &[usize]) -> bool {
     cells.iter().skip(1).all(|&c| shortest_path(grid, cells[0], c).is_some())
 }
 
@@ -85,7 +85,7 @@ pub enum Events {
 /// the cells connected); at step [`BATTERY_STEP`] the last robot's
 /// battery drops below its threshold. `None` when the map is too small.
 /// The same seed gives the same robots and goals whatever `events` is.
-pub fn instance(name: &str, grid: &Grid, robots: usize, seed: u64, events_kind: Events) -> Option<Scenario> {
+pub fn instance(name: &str, grid: &Map, robots: usize, seed: u64, events_kind: Events) -> Option<Scenario> {
     let mut rng = ChaCha8Rng::seed_from_u64(seed);
     let mut free = largest_component(grid);
     if free.len() < 2 * robots + 1 || robots == 0 {
@@ -129,7 +129,7 @@ pub fn instance(name: &str, grid: &Grid, robots: usize, seed: u64, events_kind: 
         seed,
         max_steps: 3 * longest + 60,
         tick_ms: 100,
-        grid: grid.clone(),
+        map: grid.clone(),
         sensors: Sensors { own: 0.9952, peer: 0.904 },
         goals,
         robots: (0..robots)
@@ -168,14 +168,14 @@ pub fn run_central(s: &Scenario) -> Score {
             .zip(charging)
             .map(|(r, &c)| {
                 let charger = r.charger.filter(|_| c)?;
-                let way = shortest_path(world.grid(), r.at, charger)?.len() - 1;
+                let way = shortest_path(world.map(), r.at, charger)?.len() - 1;
                 let b = &r.battery;
                 let arriving = (b.level - b.drain_per_move * way as f64).max(0.0);
                 let hold = ((b.capacity - arriving) / b.charge_per_step).ceil().max(0.0) as usize;
                 Some((charger, hold))
             })
             .collect();
-        centralized_with(world.grid(), &starts, &s.goals, &detours, horizon)
+        centralized_with(world.map(), &starts, &s.goals, &detours, horizon)
     };
     let mut current = plan(&world, &charging);
     let mut t = 0;
@@ -205,7 +205,7 @@ pub fn run_central(s: &Scenario) -> Score {
                 if from == to && charging[i] && r.charger == Some(from) {
                     Some(Action::Charge)
                 } else {
-                    Some(Action::Move(world.grid().move_between(from, to).unwrap_or(Move::Wait)))
+                    Some(Action::Move(world.map().move_between(from, to).unwrap_or(Move::Wait)))
                 }
             })
             .collect();
@@ -229,23 +229,23 @@ pub fn run_pibt(s: &Scenario) -> Score {
     let n = s.robots.len();
     let mut world = s.world();
     let starts: Vec<usize> = s.robots.iter().map(|r| r.start).collect();
-    let Some(goals) = assign(world.grid(), &starts, &s.goals) else {
+    let Some(goals) = assign(world.map(), &starts, &s.goals) else {
         return Score { success: false, makespan: s.max_steps, violations: 0 };
     };
-    let mut pibt = crate::plan::Pibt::new(world.grid(), goals.clone());
+    let mut pibt = crate::plan::Pibt::new(world.map(), goals.clone());
     let mut charging = vec![false; n];
     let mut timeline = crate::scenario::Timeline::new(s);
     let mut record = Vec::new();
     for step in 0..s.max_steps {
         let fired = timeline.fire(s, &mut world, step, &mut record);
         if fired.iter().any(|e| matches!(e, WorldEvent::Applied(Event::AddObstacle(_) | Event::RemoveObstacle(_)))) {
-            pibt.remap(world.grid());
+            pibt.remap(world.map());
         }
         for ev in &fired {
             if let WorldEvent::BatteryLow(i) = ev {
                 if let Some(c) = world.robots()[*i].charger {
                     charging[*i] = true;
-                    pibt.retarget(world.grid(), *i, c);
+                    pibt.retarget(world.map(), *i, c);
                 }
             }
         }
@@ -254,14 +254,14 @@ pub fn run_pibt(s: &Scenario) -> Score {
             let violations = world.violations();
             return Score { success: violations == 0, makespan: step, violations };
         }
-        let next = pibt.step(world.grid(), &at);
+        let next = pibt.step(world.map(), &at);
         let actions: Vec<Option<Action>> = (0..n)
             .map(|i| {
                 let r = &world.robots()[i];
                 if charging[i] && r.charger == Some(at[i]) && next[i] == at[i] {
                     Some(Action::Charge)
                 } else {
-                    Some(Action::Move(world.grid().move_between(at[i], next[i]).unwrap_or(Move::Wait)))
+                    Some(Action::Move(world.map().move_between(at[i], next[i]).unwrap_or(Move::Wait)))
                 }
             })
             .collect();
@@ -270,7 +270,7 @@ pub fn run_pibt(s: &Scenario) -> Score {
             let b = &world.robots()[i].battery;
             if charging[i] && b.level >= b.capacity {
                 charging[i] = false;
-                pibt.retarget(world.grid(), i, goals[i]);
+                pibt.retarget(world.map(), i, goals[i]);
             }
         }
     }
@@ -280,7 +280,7 @@ pub fn run_pibt(s: &Scenario) -> Score {
 /// Each robot's goal: Kuhn-Munkres on the path lengths (the sum of
 /// distances, least; one breadth-first search per goal); `None` when some
 /// robot reaches no goal.
-fn assign(grid: &Grid, starts: &[usize], goals: &[usize]) -> Option<Vec<usize>> {
+fn assign(grid: &Map, starts: &[usize], goals: &[usize]) -> Option<Vec<usize>> {
     let big = 1_000_000i64;
     let from_goal: Vec<Vec<u32>> = goals.iter().map(|&g| crate::plan::distances(grid, &[g])).collect();
     let rows: Vec<Vec<i64>> = starts
@@ -313,7 +313,7 @@ mod tests {
         let starts: Vec<usize> = a.robots.iter().map(|r| r.start).collect();
         let plain = crate::plan::centralized(&g, &starts, &a.goals, 200).unwrap();
         assert!(o.makespan as usize >= plain.makespan, "{} vs {}", o.makespan, plain.makespan);
-        assert!(instance("tiny", &Grid::empty(2, 2), 3, 0, Events::All).is_none());
+        assert!(instance("tiny", &Map::empty(2, 2), 3, 0, Events::All).is_none());
         let quiet = instance("random-16-16", &g, 4, 7, Events::None).unwrap();
         assert!(quiet.events.is_empty());
         assert_eq!(quiet.goals, a.goals, "the same robots and goals");

@@ -4,7 +4,7 @@
 //! counts no violation.
 
 use iibt::plan::{centralized, CentralPlan};
-use iibt::world::{generate, Action, Battery, Body, Grid, MapStyle, Sensors, World};
+use iibt::world::{generate, Action, Battery, Body, Map, MapStyle, Sensors, World};
 
 fn robot(i: usize, at: usize) -> Body {
     Body {
@@ -18,7 +18,7 @@ fn robot(i: usize, at: usize) -> Body {
 }
 
 /// Runs the plan in the world; returns (violations, final cells).
-fn run(grid: &Grid, starts: &[usize], plan: &CentralPlan) -> (u64, Vec<usize>) {
+fn run(grid: &Map, starts: &[usize], plan: &CentralPlan) -> (u64, Vec<usize>) {
     let robots = starts.iter().enumerate().map(|(i, &s)| robot(i, s)).collect();
     let mut w = World::new(grid.clone(), robots, vec![], vec![], Sensors { own: 1.0, peer: 1.0 }, 1);
     for t in 0..plan.makespan {
@@ -31,7 +31,7 @@ fn run(grid: &Grid, starts: &[usize], plan: &CentralPlan) -> (u64, Vec<usize>) {
 
 #[test]
 fn the_papers_two_robots() {
-    let grid = Grid::empty(7, 7);
+    let grid = Map::empty(7, 7);
     let (starts, goals) = ([28, 2], [24, 26]);
     let plan = centralized(&grid, &starts, &goals, 50).unwrap();
     assert_eq!(plan.makespan, 6);
@@ -82,7 +82,7 @@ fn random_instances_are_conflict_free() {
 
 #[test]
 fn impossible_instances_are_none() {
-    let walled = Grid::from_rows(&["..@..", "..@..", "..@.."]).unwrap();
+    let walled = Map::from_rows(&["..@..", "..@..", "..@.."]).unwrap();
     assert!(centralized(&walled, &[0], &[4], 50).is_none());
     assert!(centralized(&walled, &[0, 1], &[5], 50).is_none(), "fewer goals than robots");
 }

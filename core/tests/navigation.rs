@@ -4,14 +4,14 @@
 use iibt::infer::{Efe, Inputs};
 use iibt::plan::synchronized;
 use iibt::scenario::navigation::{at, joint_policies, Navigation};
-use iibt::world::{Grid, Sensors};
+use iibt::world::{Map, Sensors};
 
 #[test]
 fn two_robots_take_different_goals_and_arrive_together() {
-    let grid = Grid::empty(7, 7);
+    let grid = Map::empty(7, 7);
     let goals = vec![24, 26];
     let nav = Navigation {
-        grid: &grid,
+        map: &grid,
         robots: vec!["r1".into(), "r2".into()],
         goals: goals.clone(),
         obstacles: vec![],
@@ -22,7 +22,7 @@ fn two_robots_take_different_goals_and_arrive_together() {
     let horizon = 6;
     let per_robot =
         vec![synchronized(&grid, 28, &goals, 2, horizon, &[]), synchronized(&grid, 2, &goals, 2, horizon, &[])];
-    let policies = joint_policies(&per_robot);
+    let policies = joint_policies(&grid, &per_robot);
     assert_eq!(policies.len(), 25, "(2 goals x 2 paths + wait) per robot");
     let d = Inputs {
         beliefs: vec![at(&grid, 28), at(&grid, 2)],
@@ -61,14 +61,14 @@ fn clashing_joint_candidates_are_left_out() {
     assert!(!clash(&[1, 2, 3], &[2, 3, 4]), "following is fine");
     // head-on in a corridor: any move runs into the other; both waiting is
     // the only clash-free joint candidate
-    let grid = Grid::from_rows(&["....."]).unwrap();
+    let grid = Map::from_rows(&["....."]).unwrap();
     let per_robot = vec![candidates(&grid, 0, &[4], 1, 0, 4, &[]), candidates(&grid, 4, &[0], 1, 0, 4, &[])];
-    assert_eq!(joint_policies(&per_robot).len(), 4);
-    let free = clash_free_joint_policies(&per_robot);
+    assert_eq!(joint_policies(&grid, &per_robot).len(), 4);
+    let free = clash_free_joint_policies(&grid, &per_robot);
     assert_eq!(free.len(), 1);
     assert!(free[0].steps.iter().all(|s| s == &vec![4, 4]), "wait, wait");
-    let open = Grid::empty(3, 3);
+    let open = Map::empty(3, 3);
     let per_robot = vec![candidates(&open, 0, &[2], 2, 0, 2, &[]), candidates(&open, 2, &[0], 2, 0, 2, &[])];
-    let free = clash_free_joint_policies(&per_robot);
-    assert!(!free.is_empty() && free.len() < joint_policies(&per_robot).len());
+    let free = clash_free_joint_policies(&grid, &per_robot);
+    assert!(!free.is_empty() && free.len() < joint_policies(&grid, &per_robot).len());
 }

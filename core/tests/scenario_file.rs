@@ -112,7 +112,7 @@ fn errors_name_line_and_key() {
         "no robot",
     );
     let both = GOOD.replace("rows = [", "file = \"x.map\"\nrows = [");
-    expect(&both, 4, "map", "exactly one of rows, file or generate");
+    expect(&both, 4, "map", "exactly one of rows, file, generate or graph");
     let missing_map = GOOD.replace("rows = [\"...\", \"..@\", \"...\"]", "file = \"x.map\"");
     expect(&missing_map, 4, "map.file", "no map x.map");
 }
@@ -125,11 +125,11 @@ fn maps_from_files_and_generators() {
         Ok("type octile\nheight 3\nwidth 3\nmap\n...\n..@\n...\n".to_string())
     };
     let s = Scenario::parse(&text, "s.toml", &mut read).unwrap();
-    assert!(!s.grid.is_free(5));
+    assert!(!s.map.is_free(5));
     let generated = GOOD
         .replace("rows = [\"...\", \"..@\", \"...\"]", "generate = { style = \"empty\", width = 4, height = 3 }")
         .replace("goals = [4, \"p6\"]", "goals = [5, 6]");
-    assert_eq!(parse(&generated).unwrap().grid.width(), 4);
+    assert_eq!(parse(&generated).unwrap().map.width(), 4);
 }
 
 #[test]
@@ -138,7 +138,7 @@ fn a_cell_is_an_index_a_name_or_x_y_and_nothing_else() {
         parse(&GOOD.replace("start = 0", "start = \"p0\"").replace("goals = [4, \"p6\"]", "goals = [\"p4\", [0, 2]]"))
             .unwrap();
     assert_eq!((s.robots[0].start, s.goals.as_slice()), (0, [4, 6].as_slice()));
-    let forms = "a cell: an index such as 24, \"p24\", or [x, y]";
+    let forms = "a cell: an index such as 24, \"p24\", [x, y], or a station's name";
     expect(&GOOD.replace("start = 0", "start = -1"), 9, "robots[0].start", forms);
     expect(&GOOD.replace("start = 0", "start = \"q4\""), 9, "robots[0].start", forms);
     expect(&GOOD.replace("start = 0", "start = \"p\""), 9, "robots[0].start", forms);
@@ -188,4 +188,38 @@ fn what_could_not_run_is_refused_at_load() {
     assert_eq!(s.events[0].0, Trigger::When(vec![(0, 1), (1, 7)]));
     // removing an obstacle of the map itself is allowed, in every form
     assert!(parse(&with_event("at_step = 2\nremove_obstacle = [2, 1]")).is_ok());
+}
+
+const GRAPH: &str = r#"name = "g"
+goals = ["shelf", "bay"]
+
+[map.graph]
+stations = ["dock", { name = "hall", at = [1, 0] }, "shelf", "bay"]
+edges = [["dock", "hall"], ["hall", "shelf"], ["hall", "bay"]]
+
+[[robots]]
+id = "a"
+start = "dock"
+
+[[robots]]
+id = "b"
+start = 2
+
+[task]
+kind = "navigation"
+"#;
+
+#[test]
+fn a_graph_of_stations_is_a_map() {
+    let s = parse(GRAPH).unwrap_or_else(|e| panic!("{e}"));
+    assert!(!s.map.is_grid());
+    assert_eq!((s.map.cells(), s.goals.as_slice()), (4, [2, 3].as_slice()));
+    assert_eq!((s.robots[0].start, s.robots[1].start), (0, 2));
+    assert_eq!(s.map.neighbours(1).collect::<Vec<_>>(), vec![0, 2, 3]);
+    assert_eq!(s.map.coords(1), (1, 0));
+    expect(&GRAPH.replace("start = \"dock\"", "start = \"attic\""), 10, "robots[0].start", "no station \"attic\"");
+    expect(&GRAPH.replace("[\"hall\", \"bay\"]", "[\"hall\", \"roof\"]"), 4, "map.graph.edges[2][1]", "roof");
+    expect(&GRAPH.replace(", [\"hall\", \"bay\"]", ""), 4, "map.graph.edges", "not all connected");
+    expect(&GRAPH.replace("\"bay\"]\nedges", "\"dock\"]\nedges"), 4, "map.graph", "already station 0");
+    expect(&GRAPH.replace("start = 2", "start = [5, 5]"), 14, "robots[1].start", "no station is drawn at [5, 5]");
 }

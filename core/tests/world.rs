@@ -3,7 +3,7 @@
 
 use std::path::Path;
 
-use iibt::world::{Action, Battery, Body, Event, Grid, Move, Object, Place, Sensors, Violation, World, WorldEvent};
+use iibt::world::{Action, Battery, Body, Event, Map, Move, Object, Place, Sensors, Violation, World, WorldEvent};
 
 fn robot(id: &str, at: usize) -> Body {
     Body {
@@ -19,7 +19,7 @@ fn robot(id: &str, at: usize) -> Body {
 const EXACT: Sensors = Sensors { own: 1.0, peer: 1.0 };
 
 fn world(robots: Vec<Body>) -> World {
-    World::new(Grid::empty(7, 7), robots, Vec::new(), Vec::new(), EXACT, 1)
+    World::new(Map::empty(7, 7), robots, Vec::new(), Vec::new(), EXACT, 1)
 }
 
 fn mv(m: Move) -> Option<Action> {
@@ -100,7 +100,7 @@ fn batteries_drain_on_moves_and_charge_at_the_charger() {
 #[test]
 fn timeline_events_apply_before_their_step() {
     let timeline = vec![(2, Event::AddObstacle(30)), (3, Event::AddWaypoint(0, 29)), (3, Event::SetBattery(0, 25.0))];
-    let mut w = World::new(Grid::empty(7, 7), vec![robot("a", 28)], Vec::new(), timeline, EXACT, 1);
+    let mut w = World::new(Map::empty(7, 7), vec![robot("a", 28)], Vec::new(), timeline, EXACT, 1);
     w.step(&[mv(Move::Right)]);
     let (obs, ev) = w.step(&[mv(Move::Right)]);
     assert_eq!(ev, [WorldEvent::Applied(Event::AddObstacle(30)), WorldEvent::Rejected(0, Violation::Obstacle)]);
@@ -114,7 +114,7 @@ fn timeline_events_apply_before_their_step() {
 #[test]
 fn objects_are_picked_carried_and_placed() {
     let objects = vec![Object { name: "bottle".into(), at: Place::Cell(1) }];
-    let mut w = World::new(Grid::empty(7, 7), vec![robot("a", 0)], objects, Vec::new(), EXACT, 1);
+    let mut w = World::new(Map::empty(7, 7), vec![robot("a", 0)], objects, Vec::new(), EXACT, 1);
     assert_eq!(w.step(&[Some(Action::Pick("bottle".into()))]).1, [WorldEvent::Rejected(0, Violation::Invalid)]);
     w.step(&[mv(Move::Right)]);
     w.step(&[Some(Action::Pick("bottle".into()))]);
@@ -130,7 +130,7 @@ fn sensor_noise_has_the_scenario_accuracy_and_is_seeded() {
     let sensors = Sensors { own: 0.9952, peer: 0.904 };
     let run = |seed| {
         let mut w =
-            World::new(Grid::empty(7, 7), vec![robot("a", 24), robot("b", 10)], Vec::new(), Vec::new(), sensors, seed);
+            World::new(Map::empty(7, 7), vec![robot("a", 24), robot("b", 10)], Vec::new(), Vec::new(), sensors, seed);
         let (mut own_ok, mut peer_ok) = (0, 0);
         let n = 20_000;
         for _ in 0..n {
@@ -160,7 +160,7 @@ fn the_benchmark_maps_parse() {
         let path = entry.unwrap().path();
         if path.extension().is_some_and(|e| e == "map") {
             let text = std::fs::read_to_string(&path).unwrap();
-            let g = Grid::parse_movingai(&text).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+            let g = Map::parse_movingai(&text).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
             let name = path.file_stem().unwrap().to_string_lossy().to_string();
             let dims: Vec<usize> = name.split('-').filter_map(|s| s.parse().ok()).take(2).collect();
             if name.starts_with("empty")
@@ -179,9 +179,15 @@ fn the_benchmark_maps_parse() {
 #[test]
 fn events_are_told_in_words_with_robot_ids() {
     let robots = ["r1".to_string(), "r2".to_string()];
-    assert_eq!(WorldEvent::BatteryLow(1).describe(&robots), "r2's battery is low");
-    assert_eq!(WorldEvent::Applied(Event::AddObstacle(30)).describe(&robots), "obstacle added at p30");
-    assert_eq!(WorldEvent::Rejected(7, Violation::Vertex).describe(&robots), "robot 7's action rejected: Vertex");
+    assert_eq!(WorldEvent::BatteryLow(1).describe(&robots, &Map::empty(7, 7)), "r2's battery is low");
+    assert_eq!(
+        WorldEvent::Applied(Event::AddObstacle(30)).describe(&robots, &Map::empty(7, 7)),
+        "obstacle added at p30"
+    );
+    assert_eq!(
+        WorldEvent::Rejected(7, Violation::Vertex).describe(&robots, &Map::empty(7, 7)),
+        "robot 7's action rejected: Vertex"
+    );
 }
 
 #[test]

@@ -15,7 +15,7 @@ use iibt::plan::makespan_lower_bound;
 use iibt::robot::SetupError;
 use iibt::scenario::Scenario;
 use iibt::world::WorldEvent;
-use iibt::world::{generate, Grid, MapStyle};
+use iibt::world::{generate, Map, MapStyle};
 use iibt_swarm::sim::SimResult;
 use indicatif::{ProgressBar, ProgressStyle};
 use serde_json::json;
@@ -155,7 +155,7 @@ enum EventsArg {
 }
 
 /// The benchmark's maps: name and grid.
-fn maps(dir: Option<&Path>, generate_only: bool, only: &[String]) -> Result<(Vec<(String, Grid)>, String)> {
+fn maps(dir: Option<&Path>, generate_only: bool, only: &[String]) -> Result<(Vec<(String, Map)>, String)> {
     let all = [
         ("empty-8-8", 8, MapStyle::Empty),
         ("random-32-32-10", 32, MapStyle::Random(0.10)),
@@ -173,7 +173,7 @@ fn maps(dir: Option<&Path>, generate_only: bool, only: &[String]) -> Result<(Vec
             for (name, _, _) in styles {
                 let path = d.join(format!("{name}.map"));
                 let text = read_input(&path)?;
-                let g = Grid::parse_movingai(&text).map_err(|e| BadInput(format!("{}: {e}", path.display())))?;
+                let g = Map::parse_movingai(&text).map_err(|e| BadInput(format!("{}: {e}", path.display())))?;
                 out.push((name.to_string(), g));
             }
             format!("MovingAI maps from {}", d.display())
@@ -307,7 +307,7 @@ pub fn run(args: &Args) -> Result<ExitCode> {
                             .events
                             .iter()
                             .filter(|(_, e)| matches!(e, WorldEvent::Rejected(..)))
-                            .map(|(t, e)| format!("step {t}: {}", e.describe(&r.robots)))
+                            .map(|(t, e)| format!("step {t}: {}", e.describe(&r.robots, &s.map)))
                             .collect();
                         bar.suspend(|| {
                             eprintln!("{} with {method}: failed in {} steps; {}", s.name, o.makespan, what.join(", "))
@@ -318,7 +318,7 @@ pub fn run(args: &Args) -> Result<ExitCode> {
                 let od = run_pibt(&s);
                 if events == Events::None {
                     let starts: Vec<usize> = s.robots.iter().map(|r| r.start).collect();
-                    let bound = makespan_lower_bound(&s.grid, &starts, &s.goals, s.max_steps as usize);
+                    let bound = makespan_lower_bound(&s.map, &starts, &s.goals, s.max_steps as usize);
                     if let Some(b) = bound.filter(|&b| b > 0) {
                         for (k, o) in [oa, ob, oc, od].iter().enumerate() {
                             if o.success {

@@ -18,7 +18,7 @@ use iibt::bt::Forest;
 use iibt::coord::{instance, Events};
 use iibt::node::DecisionTrace;
 use iibt::robot::Extensions;
-use iibt::world::{generate, Grid, MapStyle};
+use iibt::world::{generate, Map, MapStyle};
 use iibt_proto::messages as wire;
 use iibt_swarm::team::{self, Faults, Observer};
 use iibt_swarm::world::Timing;
@@ -61,13 +61,13 @@ fn quantile(sorted: &[f64], q: f64) -> f64 {
 
 /// The map: random-32-32-10 when `dir` (default ../shared/data/maps) has
 /// it, else the generator's map of that style; and its name.
-fn map(dir: Option<&Path>) -> Result<(Grid, String)> {
+fn map(dir: Option<&Path>) -> Result<(Map, String)> {
     let default = Path::new("../shared/data/maps");
     let dir = dir.unwrap_or(default);
     let path = dir.join("random-32-32-10.map");
     if path.exists() {
         let text = read_input(&path)?;
-        let g = Grid::parse_movingai(&text).map_err(|e| BadInput(format!("{}: {e}", path.display())))?;
+        let g = Map::parse_movingai(&text).map_err(|e| BadInput(format!("{}: {e}", path.display())))?;
         return Ok((g, "random-32-32-10".into()));
     }
     Ok((generate(32, 32, MapStyle::Random(0.1), 1), "random-32-32-10 (generated)".into()))

@@ -151,8 +151,8 @@ pub fn print(scenario: &Scenario, r: &SimResult, json: bool) -> Result<()> {
             r.messages
         )?;
         for (i, id) in r.robots.iter().enumerate() {
-            let goal = r.goals[i].map_or("none".to_string(), |g| format!("p{g}"));
-            let path: Vec<String> = r.paths[i].iter().map(|c| format!("p{c}")).collect();
+            let goal = r.goals[i].map_or("none".to_string(), |g| scenario.map.name(g));
+            let path: Vec<String> = r.paths[i].iter().map(|&c| scenario.map.name(c)).collect();
             writeln!(out, "  {id}: goal {goal}, path {}", path.join(" "))?;
         }
         for line in &r.log {

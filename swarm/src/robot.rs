@@ -652,7 +652,7 @@ mod tests {
         let ids: Vec<String> = s.robots.iter().map(|r| r.id.clone()).collect();
         let mut world = s.world();
         let obs = (0..ids.len()).map(|k| observation_out(&world.observe(k), &ids)).collect();
-        (Driver::new(robot, ids, s.grid.cells(), s.tick_ms), obs)
+        (Driver::new(robot, ids, s.map.cells(), s.tick_ms), obs)
     }
 
     #[test]
@@ -753,7 +753,7 @@ mod tests {
         let ids: Vec<String> = s.robots.iter().map(|r| r.id.clone()).collect();
         let mut world = s.world();
         let obs: Vec<wire::Observation> = (0..3).map(|k| observation_out(&world.observe(k), &ids)).collect();
-        let mk = |i: usize| Driver::new(Robot::new(&s, i, &forest).unwrap(), ids.clone(), s.grid.cells(), s.tick_ms);
+        let mk = |i: usize| Driver::new(Robot::new(&s, i, &forest).unwrap(), ids.clone(), s.map.cells(), s.tick_ms);
         let (mut r1, mut r2) = (mk(0), mk(1));
         for (d, peers) in [(&mut r1, ["r2", "r3"]), (&mut r2, ["r1", "r3"])] {
             for p in peers {

@@ -105,7 +105,7 @@ impl Record {
     pub fn new(scenario: &Scenario) -> Record {
         Record {
             ids: scenario.robots.iter().map(|r| r.id.clone()).collect(),
-            cells: scenario.grid.cells(),
+            cells: scenario.map.cells(),
             tick_ms: scenario.tick_ms,
             starts: scenario.robots.iter().map(|r| (r.start, r.battery.level)).collect(),
             goals: scenario.goals.clone(),

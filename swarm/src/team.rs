@@ -349,7 +349,7 @@ impl Bus<'_> {
         let mut d = robot::Driver::new(
             Robot::with(self.scenario, i, self.forest, self.ext, self.template.as_ref())?,
             self.ids.clone(),
-            self.scenario.grid.cells(),
+            self.scenario.map.cells(),
             self.scenario.tick_ms,
         );
         d.keep_traces();

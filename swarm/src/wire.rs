@@ -5,7 +5,7 @@
 //! so; nothing from the network can panic here.
 
 use iibt::node::{DecisionTrace, Intention, Meaning, Outcome};
-use iibt::world::{Action, Event, Move, Object, Observation, Place, Violation, WorldEvent};
+use iibt::world::{Action, Event, Map, Move, Object, Observation, Place, Violation, WorldEvent};
 use iibt_proto::messages as wire;
 
 /// Why a message from the wire does not fit this swarm.
@@ -213,8 +213,8 @@ pub fn observation_in(w: wire::Observation, ids: &[String], cells: usize) -> Res
     })
 }
 
-/// A world event for the wire, robots named by `ids`.
-pub fn event_out(e: &WorldEvent, tick: u64, ids: &[String]) -> wire::WorldEvent {
+/// A world event for the wire, robots named by `ids`, places by `map`.
+pub fn event_out(e: &WorldEvent, tick: u64, ids: &[String], map: &Map) -> wire::WorldEvent {
     let id = |i: usize| ids.get(i).cloned().unwrap_or_else(|| format!("robot {i}"));
     let kind = match e {
         WorldEvent::Applied(Event::AddObstacle(p)) => wire::EventKind::ObstacleAdded(*p as u32),
@@ -232,7 +232,7 @@ pub fn event_out(e: &WorldEvent, tick: u64, ids: &[String]) -> wire::WorldEvent 
         WorldEvent::BatteryLow(i) => wire::EventKind::BatteryLow(id(*i)),
         WorldEvent::Waypoint(i, p) => wire::EventKind::WaypointReached { robot: id(*i), cell: *p as u32 },
     };
-    wire::WorldEvent { tick, text: e.describe(ids), kind }
+    wire::WorldEvent { tick, text: e.describe(ids, map), kind }
 }
 
 /// A world event from the wire (`None`: pause and resume, which are not
@@ -409,8 +409,8 @@ mod tests {
             WorldEvent::BatteryLow(0),
         ];
         for e in events {
-            let w = event_out(&e, 3, &ids());
-            assert_eq!(w.text, e.describe(&ids()));
+            let w = event_out(&e, 3, &ids(), &Map::empty(7, 7));
+            assert_eq!(w.text, e.describe(&ids(), &Map::empty(7, 7)));
             assert_eq!(event_in(&w, &ids(), 49).unwrap(), Some(e));
         }
         let t = DecisionTrace {

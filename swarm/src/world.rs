@@ -365,7 +365,7 @@ impl Driver {
     }
 
     fn event(&self, tick: u64, e: &WorldEvent) -> wire::WorldEvent {
-        event_out(e, tick, &self.ids)
+        event_out(e, tick, &self.ids, self.world.map())
     }
 
     /// A robot's request; a late one, or one that does not fit, is
@@ -464,7 +464,7 @@ impl Driver {
     /// first), or why not.
     pub fn on_command(&mut self, c: wire::Command) -> Result<Vec<wire::WorldEvent>, String> {
         let t = self.world.steps();
-        let cells = self.scenario.grid.cells();
+        let cells = self.scenario.map.cells();
         let cell = |p: u32| -> Result<usize, String> {
             let p = p as usize;
             if p < cells {
@@ -491,7 +491,7 @@ impl Driver {
                 if self.world.robots().iter().any(|r| r.at == p) {
                     return Err(format!("a robot stands on p{p}"));
                 }
-                if !self.scenario.grid.is_free(p) {
+                if !self.scenario.map.is_free(p) {
                     return Err(format!("p{p} is a wall of the map"));
                 }
                 Event::AddObstacle(p)
@@ -513,7 +513,7 @@ impl Driver {
             }
             wire::Command::AddWaypoint { robot: id, cell: p } => {
                 let p = cell(*p)?;
-                if !self.world.grid().is_free(p) {
+                if !self.world.map().is_free(p) {
                     return Err(format!("p{p} is not free"));
                 }
                 Event::AddWaypoint(robot(id)?, p)
@@ -526,7 +526,7 @@ impl Driver {
 
     /// The reply of `world/state`; `decode_errors` from the loop.
     pub fn state(&self, decode_errors: u64) -> wire::WorldState {
-        let g = self.world.grid();
+        let g = self.world.map();
         let rows = g.to_rows();
         wire::WorldState {
             tick: self.world.steps(),

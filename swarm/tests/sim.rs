@@ -38,6 +38,30 @@ fn two_robot_goals_succeeds_for_every_seed() {
 }
 
 #[test]
+fn a_roadmap_of_stations_is_navigated_as_the_grid_is() {
+    let mut s = scenario("stations");
+    assert!(!s.map.is_grid());
+    let aisle = s.map.named("aisle_2").unwrap();
+    for seed in 0..30 {
+        s.seed = seed;
+        let r = run(&s, &forest()).unwrap();
+        assert!(r.success, "seed {seed}: {:?} violations {} log {:?}", r.paths, r.violations, r.log);
+        let mut goals: Vec<_> = r.goals.iter().map(|g| g.unwrap()).collect();
+        goals.sort_unstable();
+        assert_eq!(goals, s.goals, "seed {seed}: every shelf taken");
+        // along the edges only, and never onto the closed aisle once closed
+        let closed =
+            r.events.iter().find(|(_, e)| *e == WorldEvent::Applied(Event::AddObstacle(aisle))).map(|(t, _)| *t);
+        for p in &r.paths {
+            assert!(p.windows(2).all(|w| w[0] == w[1] || s.map.neighbours(w[0]).any(|q| q == w[1]) || w[1] == aisle));
+            if let Some(t) = closed {
+                assert!(p[t as usize + 1..].iter().all(|&c| c != aisle), "seed {seed}: {p:?}");
+            }
+        }
+    }
+}
+
+#[test]
 fn conflict_obstacle_detours_and_still_succeeds() {
     let mut s = scenario("conflict-obstacle");
     let mut fired = 0;

@@ -11,7 +11,7 @@
 
 use std::collections::VecDeque;
 
-use crate::world::Grid;
+use crate::world::Map;
 
 /// A flow network with unit capacities, for Dinic's algorithm.
 struct Net {
@@ -143,7 +143,7 @@ impl Net {
 /// robots on one cell or swapping cells. Only the cells a robot can be on
 /// at a step and still reach a goal by `t` enter the network (`ds`, `dg`:
 /// the distances from the nearest start and to the nearest goal).
-fn feasible(grid: &Grid, starts: &[usize], goals: &[usize], t: usize, ds: &[u32], dg: &[u32]) -> bool {
+fn feasible(grid: &Map, starts: &[usize], goals: &[usize], t: usize, ds: &[u32], dg: &[u32]) -> bool {
     let cells = grid.cells();
     let live = |step: usize, c: usize| (ds[c] as usize) <= step && (dg[c] as usize).saturating_add(step) <= t;
     let mut b = Builder { nodes: 0, from: Vec::new(), head: Vec::new(), cap: Vec::new() };
@@ -216,7 +216,7 @@ fn feasible(grid: &Grid, starts: &[usize], goals: &[usize], t: usize, ds: &[u32]
 /// on distinct cells of `goals` (which robot on which goal is free), at
 /// most `limit`; `None` when there is none within it (a robot walled in,
 /// fewer goals than robots, a start or goal off the free cells).
-pub fn makespan_lower_bound(grid: &Grid, starts: &[usize], goals: &[usize], limit: usize) -> Option<usize> {
+pub fn makespan_lower_bound(grid: &Map, starts: &[usize], goals: &[usize], limit: usize) -> Option<usize> {
     let ok = |c: &usize| *c < grid.cells() && grid.is_free(*c);
     if goals.len() < starts.len() || !starts.iter().all(ok) || !goals.iter().all(ok) {
         return None;
@@ -271,16 +271,16 @@ mod tests {
     fn the_bound_counts_waits_and_forbids_swaps() {
         // a corridor of three cells: robots at both ends want each other's
         // cell; they cannot swap, and no cell lets one step aside: none
-        let g = Grid::empty(3, 1);
+        let g = Map::empty(3, 1);
         assert_eq!(makespan_lower_bound(&g, &[0, 2], &[2, 0], 20), Some(0), "unlabeled: they are on goals");
         assert_eq!(makespan_lower_bound(&g, &[0], &[2], 20), Some(2));
         // two robots in a row, two goals ahead: the one behind follows
         assert_eq!(makespan_lower_bound(&g, &[0, 1], &[1, 2], 20), Some(1), "a robot may enter a cell being left");
         // a 2x2 block: all four rotate one cell
-        let g = Grid::empty(2, 2);
+        let g = Map::empty(2, 2);
         assert_eq!(makespan_lower_bound(&g, &[0, 1], &[3, 2], 20), Some(1));
         // the paper's 7x7 two-robot scenario: p28 and p2 to p24 and p26
-        let g = Grid::empty(7, 7);
+        let g = Map::empty(7, 7);
         assert_eq!(makespan_lower_bound(&g, &[28, 2], &[24, 26], 40), Some(6), "the paper: both paths take 6 moves");
         assert_eq!(makespan_lower_bound(&g, &[28, 2], &[24], 40), None, "fewer goals than robots");
     }
@@ -289,7 +289,7 @@ mod tests {
     fn a_row_shifts_in_one_step_and_a_robot_on_a_goal_stays() {
         // three robots in a row of four shift right by one: each enters the
         // cell the next one leaves, one step
-        let g = Grid::empty(4, 1);
+        let g = Map::empty(4, 1);
         assert_eq!(makespan_lower_bound(&g, &[0, 1, 2], &[1, 2, 3], 10), Some(1));
         // one robot, one goal behind another robot that must reach the
         // first cell: 0 -> 3 and 1 -> 0 in a row of 4: they cannot pass
@@ -303,7 +303,7 @@ mod tests {
     /// The exact unlabeled optimum by breadth-first search over the joint
     /// states, with the world's rules: no two robots on a cell, no swap,
     /// following into a cell being left allowed.
-    fn brute_force(g: &Grid, starts: &[usize], goals: &[usize], limit: usize) -> Option<usize> {
+    fn brute_force(g: &Map, starts: &[usize], goals: &[usize], limit: usize) -> Option<usize> {
         use std::collections::{HashSet, VecDeque};
         let done = |s: &[usize]| {
             let mut left: Vec<usize> = goals.to_vec();
@@ -363,7 +363,7 @@ mod tests {
         };
         let mut checked = 0;
         for _ in 0..60 {
-            let mut g = Grid::empty(4, 3);
+            let mut g = Map::empty(4, 3);
             for _ in 0..next(3) {
                 g.set_blocked(next(12), true);
             }

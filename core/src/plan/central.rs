@@ -10,7 +10,7 @@ use std::collections::HashSet;
 use pathfinding::prelude::{astar, kuhn_munkres_min, Matrix};
 
 use super::shortest_path;
-use crate::world::Grid;
+use crate::world::Map;
 
 /// A plan for the whole team.
 #[derive(Clone, Debug, PartialEq, Eq)]
@@ -53,7 +53,7 @@ impl Reservations {
 /// Plans every robot from `starts` to a distinct goal of `goals` (at least
 /// as many goals as robots), or `None` when a robot cannot reach any goal
 /// or no conflict-free schedule is found within `max_steps`.
-pub fn centralized(grid: &Grid, starts: &[usize], goals: &[usize], max_steps: usize) -> Option<CentralPlan> {
+pub fn centralized(grid: &Map, starts: &[usize], goals: &[usize], max_steps: usize) -> Option<CentralPlan> {
     centralized_with(grid, starts, goals, &vec![None; starts.len()], max_steps)
 }
 
@@ -77,7 +77,7 @@ pub fn assign_min_sum(lengths: &[Vec<i64>], unreachable: i64) -> Option<Vec<usiz
 /// there for its steps when it has one; those robots are planned first
 /// (the others move around them).
 pub fn centralized_with(
-    grid: &Grid,
+    grid: &Map,
     starts: &[usize],
     goals: &[usize],
     detours: &[Detour],
@@ -144,7 +144,7 @@ pub fn centralized_with(
 /// reservations; at the goal (`park`) not before step `bound` and free to
 /// stay there.
 fn leg(
-    grid: &Grid,
+    grid: &Map,
     res: &Reservations,
     start: (usize, usize),
     to: usize,
@@ -163,11 +163,7 @@ fn leg(
             .map(|q| ((q, t + 1), 1))
             .collect()
     };
-    let heuristic = |&(c, t): &(usize, usize)| {
-        let (x, y) = grid.coords(c);
-        let (gx, gy) = grid.coords(to);
-        (x.abs_diff(gx) + y.abs_diff(gy)).max(bound.saturating_sub(t))
-    };
+    let heuristic = |&(c, t): &(usize, usize)| grid.heuristic(c, to).max(bound.saturating_sub(t));
     let done = |&(c, t): &(usize, usize)| {
         c == to && t >= bound && (!park || !res.cells.iter().any(|&(rc, rt)| rc == to && rt > t))
     };

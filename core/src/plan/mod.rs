@@ -12,28 +12,23 @@ mod pibt;
 use pathfinding::prelude::{astar, yen};
 
 use crate::meaning::Meaning;
-use crate::world::{Grid, Move};
+use crate::world::{Map, Move};
 
 pub use bound::makespan_lower_bound;
 pub use central::{assign_min_sum, centralized, centralized_with, CentralPlan, Detour};
 pub use pibt::Pibt;
 
-fn manhattan(grid: &Grid, p: usize, q: usize) -> usize {
-    let ((px, py), (qx, qy)) = (grid.coords(p), grid.coords(q));
-    px.abs_diff(qx) + py.abs_diff(qy)
-}
-
-/// A shortest 4-connected path from `from` to `to` (both included), by A*.
+/// A shortest path (in moves) from `from` to `to` (both included), by A*.
 /// `from` may be blocked (an obstacle appeared under the robot: it can
 /// still leave).
-pub fn shortest_path(grid: &Grid, from: usize, to: usize) -> Option<Vec<usize>> {
+pub fn shortest_path(grid: &Map, from: usize, to: usize) -> Option<Vec<usize>> {
     if from >= grid.cells() || !grid.is_free(to) {
         return None;
     }
     astar(
         &from,
         |&p| grid.neighbours(p).map(|q| (q, 1usize)).collect::<Vec<_>>(),
-        |&p| manhattan(grid, p, to),
+        |&p| grid.heuristic(p, to),
         |&p| p == to,
     )
     .map(|(path, _)| path)
@@ -41,7 +36,7 @@ pub fn shortest_path(grid: &Grid, from: usize, to: usize) -> Option<Vec<usize>> 
 
 /// Up to `k` shortest loopless paths from `from` to `to`, shortest first
 /// (Yen's algorithm); ties in the crate's deterministic order.
-pub fn k_shortest_paths(grid: &Grid, from: usize, to: usize, k: usize) -> Vec<Vec<usize>> {
+pub fn k_shortest_paths(grid: &Map, from: usize, to: usize, k: usize) -> Vec<Vec<usize>> {
     if k == 0 || from >= grid.cells() || !grid.is_free(to) {
         return Vec::new();
     }
@@ -54,7 +49,7 @@ pub fn k_shortest_paths(grid: &Grid, from: usize, to: usize, k: usize) -> Vec<Ve
 /// The distance of every cell from the nearest of `from` by breadth-first
 /// search over the free cells (`u32::MAX`: unreachable; cells of `from`
 /// that are off the map or blocked are left out).
-pub fn distances(grid: &Grid, from: &[usize]) -> Vec<u32> {
+pub fn distances(grid: &Map, from: &[usize]) -> Vec<u32> {
     let mut d = vec![u32::MAX; grid.cells()];
     let mut queue = std::collections::VecDeque::new();
     for &c in from {
@@ -75,7 +70,7 @@ pub fn distances(grid: &Grid, from: &[usize]) -> Vec<u32> {
 }
 
 /// The moves along a path of adjacent cells.
-pub fn moves_of(grid: &Grid, path: &[usize]) -> Vec<Move> {
+pub fn moves_of(grid: &Map, path: &[usize]) -> Vec<Move> {
     path.windows(2).map(|w| grid.move_between(w[0], w[1]).unwrap_or(Move::Wait)).collect()
 }
 
@@ -95,7 +90,7 @@ pub struct Candidate {
 
 /// `(goal, rank, path)` for the `k` shortest paths to each goal that avoid
 /// every cell of `avoid`.
-fn goal_paths(grid: &Grid, at: usize, goals: &[usize], k: usize, avoid: &[usize]) -> Vec<(usize, usize, Vec<usize>)> {
+fn goal_paths(grid: &Map, at: usize, goals: &[usize], k: usize, avoid: &[usize]) -> Vec<(usize, usize, Vec<usize>)> {
     goals
         .iter()
         .flat_map(|&goal| k_shortest_paths(grid, at, goal, k).into_iter().enumerate().map(move |(n, p)| (goal, n, p)))
@@ -104,7 +99,7 @@ fn goal_paths(grid: &Grid, at: usize, goals: &[usize], k: usize, avoid: &[usize]
 }
 
 /// `path` after `delay` waits, cut or padded with waits to `horizon` steps.
-fn delayed(grid: &Grid, path: &[usize], delay: usize, horizon: usize, name: String, meaning: Meaning) -> Candidate {
+fn delayed(grid: &Map, path: &[usize], delay: usize, horizon: usize, name: String, meaning: Meaning) -> Candidate {
     let at = path[0];
     let mut cells = vec![at; delay];
     cells.extend(path);
@@ -119,7 +114,7 @@ fn delayed(grid: &Grid, path: &[usize], delay: usize, horizon: usize, name: Stri
 /// with waits to `horizon` steps (paths longer than the horizon are cut);
 /// then the pure wait. Candidates crossing a cell of `avoid` are dropped.
 pub fn candidates(
-    grid: &Grid,
+    grid: &Map,
     at: usize,
     goals: &[usize],
     k: usize,
@@ -131,9 +126,9 @@ pub fn candidates(
     for (goal, n, path) in goal_paths(grid, at, goals, k, avoid) {
         for delay in 0..=max_delay {
             let name = if delay == 0 {
-                format!("goal p{goal} path {n}")
+                format!("goal {} path {n}", grid.name(goal))
             } else {
-                format!("goal p{goal} path {n} wait {delay}")
+                format!("goal {} path {n} wait {delay}", grid.name(goal))
             };
             let meaning = Meaning::Goal { goal, rank: n, waits: delay, via: None };
             let c = delayed(grid, &path, delay, horizon, name, meaning);
@@ -163,7 +158,7 @@ pub fn wait(at: usize, horizon: usize) -> Candidate {
 /// robot replanning every tick keeps moving), paths longer than the horizon
 /// left out; then the pure wait.
 pub fn synchronized(
-    grid: &Grid,
+    grid: &Map,
     at: usize,
     goals: &[usize],
     k: usize,
@@ -182,7 +177,7 @@ pub fn synchronized(
                 cells.resize(horizon + 1, at);
             }
             out.push(Candidate {
-                name: format!("goal p{goal} path {n} hold {delay}"),
+                name: format!("goal {} path {n} hold {delay}", grid.name(goal)),
                 meaning: Meaning::Goal { goal, rank: n, waits: delay, via: None },
                 moves: moves_of(grid, &cells),
                 cells,
@@ -199,7 +194,7 @@ mod tests {
 
     #[test]
     fn paths_on_the_papers_grid() {
-        let g = Grid::empty(7, 7);
+        let g = Map::empty(7, 7);
         let p = shortest_path(&g, 28, 26).unwrap();
         assert_eq!(p.len(), 7, "p28 to p26: 6 moves");
         assert_eq!((p[0], p[6]), (28, 26));
@@ -211,19 +206,19 @@ mod tests {
 
     #[test]
     fn obstacles_are_avoided_and_unreachable_goals_give_nothing() {
-        let mut g = Grid::empty(7, 7);
+        let mut g = Map::empty(7, 7);
         g.set_blocked(30, true);
         let p = shortest_path(&g, 29, 31).unwrap();
         assert!(!p.contains(&30));
         assert_eq!(p.len(), 5, "a detour of two extra moves");
-        let walled = Grid::from_rows(&["..@..", "..@..", "..@.."]).unwrap();
+        let walled = Map::from_rows(&["..@..", "..@..", "..@.."]).unwrap();
         assert!(shortest_path(&walled, 0, 4).is_none());
         assert!(k_shortest_paths(&walled, 0, 4, 3).is_empty());
     }
 
     #[test]
     fn candidates_with_waits_and_the_wait_policy() {
-        let g = Grid::empty(7, 7);
+        let g = Map::empty(7, 7);
         let c = candidates(&g, 28, &[26], 2, 1, 8, &[]);
         assert_eq!(c.len(), 5, "2 paths x (no delay, 1 wait) + wait");
         assert!(c.iter().all(|x| x.moves.len() == 8 && x.cells.len() == 9));

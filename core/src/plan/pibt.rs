@@ -11,7 +11,7 @@
 //! robots never share a cell or swap.
 
 use super::distances;
-use crate::world::Grid;
+use crate::world::Map;
 
 /// A team's PIBT state: its targets, their distance tables and the
 /// robots' priorities.
@@ -26,7 +26,7 @@ pub struct Pibt {
 impl Pibt {
     /// A planner for robots heading for `targets` (one per robot) on
     /// `grid`.
-    pub fn new(grid: &Grid, targets: Vec<usize>) -> Pibt {
+    pub fn new(grid: &Map, targets: Vec<usize>) -> Pibt {
         let n = targets.len();
         let epsilon: Vec<f64> = (0..n).map(|i| (i as f64 + 1.0) / (n as f64 + 1.0)).collect();
         let dist = targets.iter().map(|&t| distances(grid, &[t])).collect();
@@ -40,7 +40,7 @@ impl Pibt {
 
     /// Points robot `i` at `target` (a charger, then its goal again), on
     /// the map as it is now.
-    pub fn retarget(&mut self, grid: &Grid, i: usize, target: usize) {
+    pub fn retarget(&mut self, grid: &Map, i: usize, target: usize) {
         if self.targets[i] != target {
             self.targets[i] = target;
             self.dist[i] = distances(grid, &[target]);
@@ -48,12 +48,12 @@ impl Pibt {
     }
 
     /// The map changed (an obstacle): the distances are computed again.
-    pub fn remap(&mut self, grid: &Grid) {
+    pub fn remap(&mut self, grid: &Map) {
         self.dist = self.targets.iter().map(|&t| distances(grid, &[t])).collect();
     }
 
     /// Every robot's next cell from `at` (one step; a robot may stay).
-    pub fn step(&mut self, grid: &Grid, at: &[usize]) -> Vec<usize> {
+    pub fn step(&mut self, grid: &Map, at: &[usize]) -> Vec<usize> {
         let n = at.len();
         for (i, &a) in at.iter().enumerate() {
             self.priority[i] = if a == self.targets[i] { self.epsilon[i] } else { self.priority[i] + 1.0 };
@@ -81,7 +81,7 @@ impl Pibt {
     #[allow(clippy::too_many_arguments)]
     fn choose(
         &self,
-        grid: &Grid,
+        grid: &Map,
         at: &[usize],
         standing: &[usize],
         next: &mut [usize],
@@ -128,7 +128,7 @@ mod tests {
 
     /// Runs PIBT until every robot is on its target or `limit` steps,
     /// checking the rules at every step; the steps taken.
-    fn run(grid: &Grid, starts: &[usize], targets: &[usize], limit: usize) -> Option<usize> {
+    fn run(grid: &Map, starts: &[usize], targets: &[usize], limit: usize) -> Option<usize> {
         let mut p = Pibt::new(grid, targets.to_vec());
         let mut at = starts.to_vec();
         for t in 0..limit {
@@ -152,7 +152,7 @@ mod tests {
     fn robots_trade_places_around_a_ring() {
         // a ring of eight cells around a wall: four robots each head for
         // the cell opposite; they go round without a swap
-        let mut g = Grid::empty(3, 3);
+        let mut g = Map::empty(3, 3);
         g.set_blocked(4, true);
         let steps = run(&g, &[0, 2, 8, 6], &[8, 6, 0, 2], 40).expect("all arrive");
         assert!(steps >= 4, "{steps}");
@@ -164,7 +164,7 @@ mod tests {
         // cycle; in a corridor with one side pocket two robots trading ends
         // can go back and forth (LaCAM's search on top of PIBT is the
         // field's answer): this is the limit of the baseline, bounded
-        let mut g = Grid::empty(5, 2);
+        let mut g = Map::empty(5, 2);
         for c in [5, 6, 8, 9] {
             g.set_blocked(c, true);
         }
@@ -173,7 +173,7 @@ mod tests {
 
     #[test]
     fn a_crowd_on_an_open_map_arrives_without_conflicts() {
-        let g = Grid::empty(8, 8);
+        let g = Map::empty(8, 8);
         let starts: Vec<usize> = (0..16).collect();
         let targets: Vec<usize> = (48..64).collect();
         assert!(run(&g, &starts, &targets, 100).is_some());

@@ -12,7 +12,7 @@ use super::navigate;
 use crate::infer::{Efe, Model, Tensor};
 use crate::node::{DecisionTrace, IibtEnv, Intention, Meaning, TaskModel};
 use crate::plan::shortest_path;
-use crate::world::{Action, Grid, Move, Observation};
+use crate::world::{Action, Map, Move, Observation};
 
 /// `i` without its first `age` steps, if any remain.
 pub fn shifted(i: &Intention, age: usize) -> Option<Intention> {
@@ -61,8 +61,8 @@ pub struct RobotEnv {
     /// World index of each robot in factor order.
     pub(super) world_index: Vec<usize>,
     /// The scenario's map, and the map with the obstacles observed now.
-    pub(super) base_grid: Grid,
-    pub(super) grid: Grid,
+    pub(super) base_map: Map,
+    pub(super) map: Map,
     pub(super) goals: Vec<usize>,
     pub(super) model: Arc<Model>,
     /// C without this robot's waypoints (added while they remain).
@@ -131,8 +131,8 @@ impl RobotEnv {
     }
 
     /// The map with the obstacles the world reports.
-    pub fn grid(&self) -> &Grid {
-        &self.grid
+    pub fn map(&self) -> &Map {
+        &self.map
     }
 
     /// The goal cells.
@@ -216,18 +216,18 @@ impl RobotEnv {
     /// or already there.
     pub fn step_towards(&self, to: usize) -> Option<Move> {
         let path = self.path_to(to)?;
-        (path.len() >= 2).then(|| self.grid.move_between(path[0], path[1])).flatten()
+        (path.len() >= 2).then(|| self.map.move_between(path[0], path[1])).flatten()
     }
 
     fn path_to(&self, to: usize) -> Option<Vec<usize>> {
         let here = self.here();
-        let mut around = self.grid.clone();
+        let mut around = self.map.clone();
         for &p in &self.estimates()[1..] {
             if p != to && p != here {
                 around.set_blocked(p, true);
             }
         }
-        shortest_path(&around, here, to).or_else(|| shortest_path(&self.grid, here, to))
+        shortest_path(&around, here, to).or_else(|| shortest_path(&self.map, here, to))
     }
 
     /// Whether a leading peer (id before this robot's) plans to enter
@@ -252,7 +252,7 @@ impl RobotEnv {
                 None if self.alive.contains(id) && !self.stopped.contains(id) => Known::Unknown,
                 None => return false,
             };
-            let after = track(&self.base_grid, &self.likelihoods[k], &self.filters[k], known, None);
+            let after = track(&self.base_map, &self.likelihoods[k], &self.filters[k], known, None);
             after[next] > RISK || (after[here] > RISK && self.filters[k][next] > RISK)
         })
     }
@@ -266,7 +266,7 @@ impl RobotEnv {
     /// Whether the move's target is free of peers and reservations.
     pub fn free_move(&self, m: Move) -> bool {
         let here = self.here();
-        match self.grid.step(here, m) {
+        match self.map.step(here, m) {
             Some(next) if next != here => !self.occupied(next) && !self.reserved(next),
             _ => true,
         }
@@ -279,7 +279,7 @@ impl RobotEnv {
         let me = self.order[0].clone();
         let mut steps: Vec<Vec<String>> = path
             .windows(2)
-            .map(|w| vec![self.grid.move_between(w[0], w[1]).unwrap_or(Move::Wait).name().to_string()])
+            .map(|w| vec![self.map.move_between(w[0], w[1]).unwrap_or(Move::Wait).name().to_string()])
             .collect();
         if let Some(Action::Move(Move::Wait)) = self.out_action {
             steps.insert(0, vec!["wait".into()]);

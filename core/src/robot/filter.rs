@@ -3,7 +3,7 @@
 //! sensor's observation (section 5.1's A: 0.9952 own, 0.904 peer).
 
 use crate::infer::Tensor;
-use crate::world::{Grid, Move};
+use crate::world::{Map, Move};
 
 /// Probability that a robot's move was carried out (the rest: rejected, it
 /// stayed).
@@ -29,7 +29,7 @@ pub enum Known {
 
 /// The prediction of `belief` after `known`, then the posterior given the
 /// cell the sensor `a` reported (`None`: the prediction alone).
-pub fn track(grid: &Grid, a: &Tensor, belief: &[f64], known: Known, observed: Option<usize>) -> Vec<f64> {
+pub fn track(grid: &Map, a: &Tensor, belief: &[f64], known: Known, observed: Option<usize>) -> Vec<f64> {
     let mut prior = vec![0.0; grid.cells()];
     for (s, &p) in belief.iter().enumerate() {
         if p == 0.0 {
@@ -74,7 +74,7 @@ mod tests {
 
     #[test]
     fn a_known_move_is_followed_and_an_unknown_one_is_found_by_the_sensor() {
-        let g = Grid::empty(5, 5);
+        let g = Map::empty(5, 5);
         let a = position_likelihood(&g, 0.904);
         let mut b = vec![0.0; 25];
         b[12] = 1.0;

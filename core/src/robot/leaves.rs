@@ -149,7 +149,7 @@ fn move_to_waypoint(ctx: &mut Ctx<'_>) -> Status {
     let Some(&(w, _)) = env.waypoints().first() else { return Status::Failure };
     let m = env.step_towards(w).filter(|&m| env.free_move(m)).unwrap_or(Move::Wait);
     env.act(Action::Move(m));
-    env.announce_path(format!("waypoint p{w}"), Meaning::Waypoint { waypoint: w }, w);
+    env.announce_path(format!("waypoint {}", env.map.name(w)), Meaning::Waypoint { waypoint: w }, w);
     Status::Running
 }
 
@@ -177,14 +177,14 @@ fn select_goal(ctx: &mut Ctx<'_>) -> Status {
     // keep the goal chosen before while no leader claims it (no flapping
     // between goals at equal distance)
     let kept = env.claim.filter(|g| !claimed.contains(g)).and_then(|g| {
-        let p = shortest_path(&env.grid, here, g)?;
+        let p = shortest_path(&env.map, here, g)?;
         Some((p.len(), g))
     });
     let best = kept.or_else(|| {
         env.goals
             .iter()
             .filter(|g| !claimed.contains(g))
-            .filter_map(|&g| shortest_path(&env.grid, here, g).map(|p| (p.len(), g)))
+            .filter_map(|&g| shortest_path(&env.map, here, g).map(|p| (p.len(), g)))
             .min()
     });
     match best {
@@ -204,7 +204,7 @@ fn select_goal(ctx: &mut Ctx<'_>) -> Status {
 
 fn goal(ctx: &mut Ctx<'_>) -> Result<usize, String> {
     let g = ctx.input_i64("goal")?;
-    let cells = ctx.env().grid.cells();
+    let cells = ctx.env().map.cells();
     usize::try_from(g).ok().filter(|&g| g < cells).ok_or_else(|| format!("goal {g} is not a cell of the map"))
 }
 
@@ -216,7 +216,7 @@ fn next_check(ctx: &mut Ctx<'_>, ok: impl Fn(&RobotEnv, usize) -> bool) -> Statu
     };
     let env = ctx.env();
     let here = env.here();
-    match env.step_towards(g).and_then(|m| env.grid.step(here, m)) {
+    match env.step_towards(g).and_then(|m| env.map.step(here, m)) {
         Some(next) => status(ok(env, next)),
         None => Status::Failure,
     }
@@ -230,7 +230,7 @@ fn move_to_goal(ctx: &mut Ctx<'_>) -> Status {
     let env = ctx.env();
     let m = env.step_towards(g).unwrap_or(Move::Wait);
     env.act(Action::Move(m));
-    env.announce_path(format!("goal p{g}"), Meaning::Goal { goal: g, rank: 0, waits: 0, via: None }, g);
+    env.announce_path(format!("goal {}", env.map.name(g)), Meaning::Goal { goal: g, rank: 0, waits: 0, via: None }, g);
     Status::Running
 }
 
@@ -240,7 +240,7 @@ fn wait(ctx: &mut Ctx<'_>) -> Status {
     let me = env.order[0].clone();
     // waiting, it still claims its goal (for the robots after it)
     let (name, part) = match env.claim {
-        Some(g) => (format!("goal p{g} wait"), Meaning::Goal { goal: g, rank: 0, waits: 1, via: None }),
+        Some(g) => (format!("goal {} wait", env.map.name(g)), Meaning::Goal { goal: g, rank: 0, waits: 1, via: None }),
         None => ("wait".to_string(), Meaning::Wait),
     };
     env.announce(Intention {

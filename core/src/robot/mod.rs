@@ -114,7 +114,7 @@ fn manipulation(scenario: &Scenario, index: usize, rendezvous: usize) -> Result<
     let (Some(r), Some(o)) = (scenario.robots.get(..2), scenario.objects.get(..2)) else {
         return Err(SetupError::Scenario("task: a manipulation task needs two robots and two objects".into()));
     };
-    let g = &scenario.grid;
+    let g = &scenario.map;
     let from = match o[0].at {
         Place::Cell(c) => c,
         _ => r[0].start,
@@ -142,7 +142,7 @@ fn manipulation(scenario: &Scenario, index: usize, rendezvous: usize) -> Result<
 /// `f0`, `f1`, ...) for [`Robot::with_template`].
 pub fn navigation_template(scenario: &Scenario) -> Result<NavigationModel, SetupError> {
     let nav = Navigation {
-        grid: &scenario.grid,
+        map: &scenario.map,
         robots: (0..scenario.robots.len()).map(|k| format!("f{k}")).collect(),
         goals: scenario.goals.clone(),
         obstacles: vec![],
@@ -271,7 +271,7 @@ impl Robot {
         let order: Vec<String> = world_index.iter().map(|&j| scenario.robots[j].id.clone()).collect();
         let sensors = scenario.sensors;
         let nav = Navigation {
-            grid: &scenario.grid,
+            map: &scenario.map,
             robots: order.clone(),
             goals: scenario.goals.clone(),
             obstacles: vec![],
@@ -298,12 +298,12 @@ impl Robot {
             }
         };
         let likelihoods = (0..order.len())
-            .map(|k| position_likelihood(&scenario.grid, if k == 0 { sensors.own } else { sensors.peer }))
+            .map(|k| position_likelihood(&scenario.map, if k == 0 { sensors.own } else { sensors.peer }))
             .collect();
         let filters = world_index
             .iter()
             .map(|&j| {
-                let mut b = vec![0.0; scenario.grid.cells()];
+                let mut b = vec![0.0; scenario.map.cells()];
                 b[scenario.robots[j].start] = 1.0;
                 b
             })
@@ -325,8 +325,8 @@ impl Robot {
             alive: order[1..].iter().cloned().collect(),
             order,
             world_index,
-            base_grid: scenario.grid.clone(),
-            grid: scenario.grid.clone(),
+            base_map: scenario.map.clone(),
+            map: scenario.map.clone(),
             goals: scenario.goals.clone(),
             model,
             base_c,
@@ -388,14 +388,14 @@ impl Robot {
     pub fn handle_observation(&mut self, obs: Observation) {
         let env = &mut self.env;
         // plan around the obstacles the world reports (the paper's pi_obs)
-        env.grid = env.base_grid.clone();
+        env.map = env.base_map.clone();
         for &c in &obs.obstacles {
-            env.grid.set_blocked(c, true);
+            env.map.set_blocked(c, true);
         }
         // the filters move on the map without the event obstacles: an
         // obstacle can appear under a robot, which then still stands there
         for (k, seen) in cells_seen(&obs, &env.world_index).into_iter().enumerate() {
-            env.filters[k] = track(&env.base_grid, &env.likelihoods[k], &env.filters[k], env.pending[k], seen);
+            env.filters[k] = track(&env.base_map, &env.likelihoods[k], &env.filters[k], env.pending[k], seen);
             // until told otherwise: this robot stays, a stopped peer stays,
             // any other peer's move is unknown
             env.pending[k] =
@@ -419,9 +419,9 @@ impl Robot {
     pub fn resync(&mut self, obs: &Observation) {
         let env = &mut self.env;
         for (k, seen) in cells_seen(obs, &env.world_index).into_iter().enumerate() {
-            let Some(o) = seen.filter(|&o| o < env.base_grid.cells()) else { continue };
+            let Some(o) = seen.filter(|&o| o < env.base_map.cells()) else { continue };
             let a = &env.likelihoods[k];
-            let mut b: Vec<f64> = (0..env.base_grid.cells()).map(|s| a.at(o, s)).collect();
+            let mut b: Vec<f64> = (0..env.base_map.cells()).map(|s| a.at(o, s)).collect();
             let z: f64 = b.iter().sum();
             if z > 0.0 {
                 b.iter_mut().for_each(|x| *x /= z);

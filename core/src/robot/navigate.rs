@@ -10,18 +10,19 @@ use crate::infer::{Inputs, Policy};
 use crate::meaning::Meaning;
 use crate::node::{Intention, TaskModel};
 use crate::plan::{self, candidates, moves_of, shortest_path, Candidate};
-use crate::scenario::navigation::{clash, clash_free_joint_policies, joint_policies, ANY_MOVE};
-use crate::world::{Grid, Move};
+use crate::scenario::navigation::{any_move, clash, clash_free_joint_policies, joint_policies};
+use crate::world::{Map, Move};
 
 /// The task's name in `<IIBT task="navigate"/>`.
 pub const TASK: &str = "navigate";
 
+/// The mass of the own filter from which a place counts as one this robot
+/// may be standing on, for the first move's check.
+const PLAUSIBLE: f64 = 0.005;
+
 /// Above this many joint candidates the robot reasons pairwise, as the
 /// paper does "to reduce computational load" (R1 with R2, then R1 with R3).
 const PAIRWISE_ABOVE: usize = 512;
-
-/// The index of `wait` among a position factor's actions.
-const WAIT: usize = 4;
 
 /// Paths already planned on the current map: robots that stand still (and
 /// the peers every robot plans for) ask for the same ones tick after tick.
@@ -38,7 +39,7 @@ pub struct PlanCache {
 const CACHE_LIMIT: usize = 4096;
 
 impl PlanCache {
-    fn sync(&mut self, grid: &Grid) {
+    fn sync(&mut self, grid: &Map) {
         let blocked: Vec<usize> = (0..grid.cells()).filter(|&p| !grid.is_free(p)).collect();
         let full = self.dist.len() + self.cands.len() + self.vias.len() > CACHE_LIMIT;
         if blocked != self.blocked || full {
@@ -47,13 +48,13 @@ impl PlanCache {
     }
 
     /// Length in moves of the shortest path, if any.
-    fn distance(&mut self, grid: &Grid, from: usize, to: usize) -> Option<usize> {
+    fn distance(&mut self, grid: &Map, from: usize, to: usize) -> Option<usize> {
         *self.dist.entry((from, to)).or_insert_with(|| shortest_path(grid, from, to).map(|p| p.len() - 1))
     }
 }
 
 /// A path of cells padded with waits (or cut) to `horizon` moves.
-fn padded(grid: &Grid, name: String, meaning: Meaning, mut cells: Vec<usize>, horizon: usize) -> Candidate {
+fn padded(grid: &Map, name: String, meaning: Meaning, mut cells: Vec<usize>, horizon: usize) -> Candidate {
     cells.truncate(horizon + 1);
     let last = *cells.last().unwrap_or(&0);
     cells.resize(horizon + 1, last);
@@ -63,7 +64,7 @@ fn padded(grid: &Grid, name: String, meaning: Meaning, mut cells: Vec<usize>, ho
 /// The paths through waypoint `w` to each goal: the paper's waypoints "take
 /// precedence over pi_goal", so while one remains these (and wait) are the
 /// robot's own candidates.
-fn via(grid: &Grid, at: usize, w: usize, goals: &[usize], horizon: usize) -> Vec<Candidate> {
+fn via(grid: &Map, at: usize, w: usize, goals: &[usize], horizon: usize) -> Vec<Candidate> {
     let Some(first) = shortest_path(grid, at, w) else { return Vec::new() };
     goals
         .iter()
@@ -72,7 +73,7 @@ fn via(grid: &Grid, at: usize, w: usize, goals: &[usize], horizon: usize) -> Vec
             let mut cells = first.clone();
             cells.extend_from_slice(&rest[1..]);
             let meaning = Meaning::Goal { goal: g, rank: 0, waits: 0, via: Some(w) };
-            Some(padded(grid, format!("via p{w} goal p{g}"), meaning, cells, horizon))
+            Some(padded(grid, format!("via {} goal {}", grid.name(w), grid.name(g)), meaning, cells, horizon))
         })
         .collect()
 }
@@ -80,14 +81,20 @@ fn via(grid: &Grid, at: usize, w: usize, goals: &[usize], horizon: usize) -> Vec
 /// For a robot on a goal: step aside to a free neighbour, stay there for
 /// `hold` steps and come back (a robot parked in a corridor otherwise
 /// blocks the others' only way for good).
-fn asides(grid: &Grid, at: usize, horizon: usize) -> Vec<Candidate> {
+fn asides(grid: &Map, at: usize, horizon: usize) -> Vec<Candidate> {
     let mut out = Vec::new();
     for n in grid.neighbours(at) {
         for hold in [2, 5] {
             let mut cells = vec![at];
             cells.extend(std::iter::repeat_n(n, hold));
             cells.push(at);
-            out.push(padded(grid, format!("aside p{n} {hold}"), Meaning::Aside { cell: n, hold }, cells, horizon));
+            out.push(padded(
+                grid,
+                format!("aside {} {hold}", grid.name(n)),
+                Meaning::Aside { cell: n, hold },
+                cells,
+                horizon,
+            ));
         }
     }
     out
@@ -95,7 +102,7 @@ fn asides(grid: &Grid, at: usize, horizon: usize) -> Vec<Candidate> {
 
 /// Whether robot `k` stands on a goal that lies on another robot's
 /// shortest way to a goal nobody holds (it may have to step aside).
-fn in_the_way(grid: &Grid, at: &[usize], k: usize, goals: &[usize]) -> bool {
+fn in_the_way(grid: &Map, at: &[usize], k: usize, goals: &[usize]) -> bool {
     if !goals.contains(&at[k]) {
         return false;
     }
@@ -110,7 +117,7 @@ fn in_the_way(grid: &Grid, at: &[usize], k: usize, goals: &[usize]) -> bool {
 
 /// A leader's announced moves for itself from step `age` of its plan on
 /// (the steps before are past), as one candidate from `at`.
-fn announced(grid: &Grid, at: usize, intention: &Intention, age: usize, horizon: usize) -> Option<Candidate> {
+fn announced(grid: &Map, at: usize, intention: &Intention, age: usize, horizon: usize) -> Option<Candidate> {
     let k = intention.factors.iter().position(|f| *f == intention.robot)?;
     let mut cells = vec![at];
     for s in intention.steps.get(age..)? {
@@ -149,7 +156,7 @@ pub fn task(env: &RobotEnv) -> TaskModel {
     let at = env.estimates();
     // plan around the robots that stay where they are: trees done, or
     // leaders that announced to wait (parked on their goals, say)
-    let mut around = env.grid().clone();
+    let mut around = env.map().clone();
     let me = &env.team()[0];
     for (k, id) in env.team().iter().enumerate().skip(1) {
         let parked = id < me
@@ -215,9 +222,17 @@ pub fn task(env: &RobotEnv) -> TaskModel {
     // out of the way would make the move fail); the joint candidates'
     // clash test only sees the most probable cells
     let here = at[0];
+    // and the move must exist wherever this robot may be: after a wrong
+    // reading of its own place its filter is split, and a move planned from
+    // the wrong place can be one the world has not from the right one (on a
+    // graph a move to a station exists only from its neighbours; on a grid
+    // a direction can lead into a wall)
+    let plausible: Vec<usize> = (0..env.filters[0].len()).filter(|&p| env.filters[0][p] >= PLAUSIBLE).collect();
     per_robot[0].retain(|cand| {
         let next = cand.cells.get(1).copied().unwrap_or(here);
-        next == here || !env.reserved(next) && !env.occupied(next)
+        let exists =
+            |m: Move| plausible.iter().all(|&p| env.map.step(p, m).is_some_and(|q| env.map.is_free(q) || q == p));
+        (next == here || !env.reserved(next) && !env.occupied(next)) && cand.moves.first().is_none_or(|&m| exists(m))
     });
     // the waypoints' preferences on each robot's position modality
     let mut c = env.base_c.clone();
@@ -229,8 +244,11 @@ pub fn task(env: &RobotEnv) -> TaskModel {
         }
     }
     let product = per_robot.iter().map(Vec::len).try_fold(1usize, |p, n| p.checked_mul(n)).unwrap_or(usize::MAX);
-    let mut policies =
-        if product > PAIRWISE_ABOVE { pairwise(env, &per_robot, &c) } else { clash_free_joint_policies(&per_robot) };
+    let mut policies = if product > PAIRWISE_ABOVE {
+        pairwise(env, &per_robot, &c)
+    } else {
+        clash_free_joint_policies(&env.map, &per_robot)
+    };
     if policies.is_empty() {
         // every combination clashes (the estimates disagree with the
         // world): deciding on a clash beats deciding nothing
@@ -240,16 +258,17 @@ pub fn task(env: &RobotEnv) -> TaskModel {
             .enumerate()
             .map(|(r, l)| if r == 0 { l.get(wait_index(l)).cloned().into_iter().collect() } else { l[..1].to_vec() })
             .collect();
-        policies = joint_policies(&fallback);
+        policies = joint_policies(&env.map, &fallback);
     }
     // pi_wait: this robot waits (the others as the first such policy says)
-    let own_waits = |p: &Policy| p.steps.iter().all(|s| s[0] == WAIT);
+    let wait_action = env.map.wait_action();
+    let own_waits = |p: &Policy| p.steps.iter().all(|s| s[0] == wait_action);
     let wait = match policies.iter().position(own_waits) {
         Some(w) => w,
         None => {
             policies.push(Policy {
                 name: "wait".into(),
-                steps: vec![vec![WAIT; at.len()]; horizon],
+                steps: vec![vec![wait_action; at.len()]; horizon],
                 parts: vec![Meaning::Wait; at.len()],
             });
             policies.len() - 1
@@ -260,7 +279,7 @@ pub fn task(env: &RobotEnv) -> TaskModel {
         cells.sort_unstable();
         cells.windows(2).all(|w| w[0] != w[1])
     };
-    let mut unknown = vec![Some(ANY_MOVE); at.len()];
+    let mut unknown = vec![Some(any_move(&env.map)); at.len()];
     unknown[0] = None;
     TaskModel {
         model: env.model.clone(),
@@ -293,8 +312,11 @@ pub fn task(env: &RobotEnv) -> TaskModel {
 fn pairwise(env: &RobotEnv, per_robot: &[Vec<Candidate>], c: &[Vec<f64>]) -> Vec<Policy> {
     let n = per_robot.len();
     let single = |choice: &[usize]| {
-        joint_policies(&choice.iter().enumerate().map(|(r, &k)| vec![per_robot[r][k].clone()]).collect::<Vec<_>>())
-            .pop()
+        joint_policies(
+            &env.map,
+            &choice.iter().enumerate().map(|(r, &k)| vec![per_robot[r][k].clone()]).collect::<Vec<_>>(),
+        )
+        .pop()
     };
     let free: Vec<usize> = (1..n).filter(|&r| per_robot[r].len() > 1).collect();
     let waiting: Vec<usize> = per_robot.iter().map(|l| wait_index(l)).collect();

@@ -6,7 +6,9 @@
 //!
 //! A cell is written as its index `p = y * width + x` (the paper's p0..p48)
 //! or as `[x, y]`. The map is inline `rows`, a MovingAI `file` (read through
-//! the caller's callback: the core reads no file), or `generate`d.
+//! the caller's callback: the core reads no file), `generate`d, or a `graph`
+//! of named stations; on a graph a place is written as its station's name
+//! (or index).
 
 use std::collections::HashSet;
 use std::fmt;
@@ -15,7 +17,7 @@ use serde::Deserialize;
 use toml::Spanned;
 
 use crate::infer::Efe;
-use crate::world::{generate, Battery, Event, Grid, MapStyle, Object, Place, Sensors};
+use crate::world::{generate, Battery, Event, Map, MapStyle, Object, Place, Sensors, Station};
 
 /// A scenario that could not be read.
 #[derive(Clone, Debug, PartialEq, Eq)]
@@ -44,16 +46,19 @@ impl fmt::Display for ScenarioError {
 
 impl std::error::Error for ScenarioError {}
 
-/// A cell as written: `24`, `"p24"` or `[x, y]`.
+/// A cell as written: `24`, `"p24"`, `[x, y]`, or a station's name.
 enum CellFile {
     Index(u64),
     Xy([u64; 2]),
+    Name(String),
 }
 
 /// What each table of a scenario file is, for errors (docs/SCENARIO_FILE.md).
 const FORMS: &[(&str, &str)] = &[
     ("File", "a scenario (docs/SCENARIO_FILE.md)"),
-    ("MapFile", "a [map] table with one of rows, file or generate"),
+    ("MapFile", "a [map] table with one of rows, file, generate or graph"),
+    ("GraphFile", "a table { stations, edges }"),
+    ("StationFile", "a station: a name, or a table { name, at = [x, y] }"),
     ("GenerateFile", "a table { style, width, height, density, room, seed }"),
     ("SensorsFile", "a table { own, peer }"),
     ("RobotFile", "a [[robots]] table { id, start, charger, battery, waypoints }"),
@@ -73,7 +78,7 @@ const FORMS: &[(&str, &str)] = &[
 ];
 
 /// The forms a cell may take, for every error about one.
-const CELL_FORMS: &str = "a cell: an index such as 24, \"p24\", or [x, y]";
+const CELL_FORMS: &str = "a cell: an index such as 24, \"p24\", [x, y], or a station's name";
 
 impl CellFile {
     /// Reads `"p24"` (or `"24"`).
@@ -103,7 +108,7 @@ impl<'de> Deserialize<'de> for CellFile {
                     .map_err(|_| E::custom(format!("{v} is negative, expected {CELL_FORMS}")))
             }
             fn visit_str<E: serde::de::Error>(self, v: &str) -> Result<CellFile, E> {
-                CellFile::from_name(v).ok_or_else(|| E::custom(format!("{v:?} is not {CELL_FORMS}")))
+                Ok(CellFile::from_name(v).unwrap_or_else(|| CellFile::Name(v.to_string())))
             }
             fn visit_seq<A: serde::de::SeqAccess<'de>>(self, mut seq: A) -> Result<CellFile, A::Error> {
                 let bad =
@@ -161,6 +166,26 @@ struct MapFile {
     rows: Option<Vec<String>>,
     file: Option<String>,
     generate: Option<GenerateFile>,
+    graph: Option<GraphFile>,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct GraphFile {
+    stations: Vec<StationFile>,
+    /// Pairs of station names, both ways.
+    edges: Vec<[String; 2]>,
+}
+
+#[derive(Deserialize)]
+#[serde(untagged)]
+enum StationFile {
+    Name(String),
+    Table {
+        name: String,
+        #[serde(default)]
+        at: Option<[usize; 2]>,
+    },
 }
 
 #[derive(Deserialize)]
@@ -398,7 +423,7 @@ pub struct Scenario {
     /// Milliseconds per step.
     pub tick_ms: u64,
     /// The map.
-    pub grid: Grid,
+    pub map: Map,
     /// Sensor accuracies (default the paper's 0.9952 and 0.904).
     pub sensors: Sensors,
     /// Goal cells.
@@ -444,40 +469,64 @@ impl Ctx<'_> {
     }
 
     /// A free cell of the map.
-    fn cell(&self, grid: &Grid, c: &Cell, key: &str) -> Result<usize, ScenarioError> {
+    fn cell(&self, grid: &Map, c: &Cell, key: &str) -> Result<usize, ScenarioError> {
         let p = self.on_grid(grid, c, key)?;
         if !grid.is_free(p) {
             let (x, y) = grid.coords(p);
-            return Err(self.at(c.span(), key, format!("cell {p} ({x}, {y}) is blocked on the map")));
+            let what = if grid.is_grid() { format!("cell {p} ({x}, {y})") } else { grid.name(p) };
+            return Err(self.at(c.span(), key, format!("{what} is blocked on the map")));
         }
         Ok(p)
     }
 
     /// A cell of the map, free or not.
-    fn on_grid(&self, grid: &Grid, c: &Cell, key: &str) -> Result<usize, ScenarioError> {
+    fn on_grid(&self, grid: &Map, c: &Cell, key: &str) -> Result<usize, ScenarioError> {
         let p = match c.get_ref() {
             CellFile::Index(p) => *p as usize,
             CellFile::Xy([x, y]) => {
-                if *x as usize >= grid.width() || *y as usize >= grid.height() {
+                if grid.is_grid() && (*x as usize >= grid.width() || *y as usize >= grid.height()) {
                     return Err(self.at(
                         c.span(),
                         key,
                         format!("[{x}, {y}] is outside the {}x{} grid", grid.width(), grid.height()),
                     ));
                 }
-                grid.index(*x as usize, *y as usize)
+                match grid.index(*x as usize, *y as usize) {
+                    Some(p) => p,
+                    None => {
+                        return Err(self.at(c.span(), key, format!("no station is drawn at [{x}, {y}] on the map")))
+                    }
+                }
             }
+            CellFile::Name(name) => match grid.named(name) {
+                Some(p) => p,
+                None if grid.is_grid() => {
+                    return Err(self.at(c.span(), key, format!("{name:?} is not {CELL_FORMS} (the map is a grid)")))
+                }
+                None => {
+                    let names: Vec<String> = (0..grid.cells()).map(|p| grid.name(p)).collect();
+                    return Err(self.at(
+                        c.span(),
+                        key,
+                        format!("no station {name:?} on the map, expected one of {}", names.join(", ")),
+                    ));
+                }
+            },
         };
         if p >= grid.cells() {
             return Err(self.at(
                 c.span(),
                 key,
-                format!(
-                    "cell {p} is outside the {}x{} grid (cells 0 to {})",
-                    grid.width(),
-                    grid.height(),
-                    grid.cells() - 1
-                ),
+                if grid.is_grid() {
+                    format!(
+                        "cell {p} is outside the {}x{} grid (cells 0 to {})",
+                        grid.width(),
+                        grid.height(),
+                        grid.cells() - 1
+                    )
+                } else {
+                    format!("station {p} is not on the map (stations 0 to {})", grid.cells() - 1)
+                },
             ));
         }
         Ok(p)
@@ -500,7 +549,7 @@ impl Scenario {
     /// event lands before the robots decide.
     pub fn world(&self) -> crate::world::World {
         crate::world::World::new(
-            self.grid.clone(),
+            self.map.clone(),
             self.robots.iter().map(RobotSpec::world_body).collect(),
             self.objects.clone(),
             Vec::new(),
@@ -548,7 +597,7 @@ impl Scenario {
             seed: f.seed,
             max_steps,
             tick_ms,
-            grid,
+            map: grid,
             sensors,
             goals,
             robots,
@@ -572,19 +621,19 @@ fn map(
     cx: &Ctx<'_>,
     map_file: &Spanned<MapFile>,
     read_map: &mut dyn FnMut(&str) -> Result<String, String>,
-) -> Result<Grid, ScenarioError> {
+) -> Result<Map, ScenarioError> {
     let map = map_file.get_ref();
-    let grid = match (&map.rows, &map.file, &map.generate) {
-        (Some(rows), None, None) => {
+    let grid = match (&map.rows, &map.file, &map.generate, &map.graph) {
+        (None, None, None, Some(graph)) => station_graph(cx, map_file, graph)?,
+        (Some(rows), None, None, None) => {
             let rows: Vec<&str> = rows.iter().map(String::as_str).collect();
-            Grid::from_rows(&rows)
-                .map_err(|e| cx.at(map_file.span(), format!("map.rows[{}]", e.line - 1), e.message))?
+            Map::from_rows(&rows).map_err(|e| cx.at(map_file.span(), format!("map.rows[{}]", e.line - 1), e.message))?
         }
-        (None, Some(path), None) => {
+        (None, Some(path), None, None) => {
             let text = read_map(path).map_err(|e| cx.at(map_file.span(), "map.file", e))?;
-            Grid::parse_movingai(&text).map_err(|e| cx.at(map_file.span(), "map.file", format!("{path}: {e}")))?
+            Map::parse_movingai(&text).map_err(|e| cx.at(map_file.span(), "map.file", format!("{path}: {e}")))?
         }
-        (None, None, Some(g)) => {
+        (None, None, Some(g), None) => {
             let style = match g.style.as_str() {
                 "empty" => MapStyle::Empty,
                 "random" if (0.0..0.9).contains(&g.density) => MapStyle::Random(g.density),
@@ -611,9 +660,47 @@ fn map(
             }
             generate(g.width, g.height, style, g.seed)
         }
-        _ => return Err(cx.at(map_file.span(), "map", "give exactly one of rows, file or generate")),
+        _ => return Err(cx.at(map_file.span(), "map", "give exactly one of rows, file, generate or graph")),
     };
     Ok(grid)
+}
+
+/// `[map.graph]`: stations (names, or tables with a name and where to draw
+/// it) and edges between them by name.
+fn station_graph(cx: &Ctx<'_>, map_file: &Spanned<MapFile>, graph: &GraphFile) -> Result<Map, ScenarioError> {
+    let stations: Vec<Station> = graph
+        .stations
+        .iter()
+        .map(|s| match s {
+            StationFile::Name(name) => Station { name: name.clone(), at: None },
+            StationFile::Table { name, at } => Station { name: name.clone(), at: at.map(|[x, y]| (x, y)) },
+        })
+        .collect();
+    // the names first, so that a name given twice is told as such
+    Map::graph(stations.clone(), &[]).map_err(|e| cx.at(map_file.span(), "map.graph", e.message))?;
+    let index = |k: usize, end: usize, name: &str| -> Result<usize, ScenarioError> {
+        stations.iter().position(|s| s.name == name).ok_or_else(|| {
+            let names: Vec<&str> = stations.iter().map(|s| s.name.as_str()).collect();
+            cx.at(
+                map_file.span(),
+                format!("map.graph.edges[{k}][{end}]"),
+                format!("no station {name:?}, expected one of {}", names.join(", ")),
+            )
+        })
+    };
+    let mut edges = Vec::with_capacity(graph.edges.len());
+    for (k, [a, b]) in graph.edges.iter().enumerate() {
+        edges.push((index(k, 0, a)?, index(k, 1, b)?));
+    }
+    let map = Map::graph(stations, &edges).map_err(|e| cx.at(map_file.span(), "map.graph", e.message))?;
+    if !map.is_connected() {
+        return Err(cx.at(
+            map_file.span(),
+            "map.graph.edges",
+            "the stations are not all connected, expected a path between every two",
+        ));
+    }
+    Ok(map)
 }
 
 /// `[sensors]` (default the paper's 0.9952 and 0.904).
@@ -632,7 +719,7 @@ fn sensors(cx: &Ctx<'_>, sensors: &Option<Spanned<SensorsFile>>) -> Result<Senso
 }
 
 /// `goals`: one or more cells, all different.
-fn goals(cx: &Ctx<'_>, grid: &Grid, goals_file: &Spanned<Vec<Cell>>) -> Result<Vec<usize>, ScenarioError> {
+fn goals(cx: &Ctx<'_>, grid: &Map, goals_file: &Spanned<Vec<Cell>>) -> Result<Vec<usize>, ScenarioError> {
     let goals = goals_file
         .get_ref()
         .iter()
@@ -654,7 +741,7 @@ fn goals(cx: &Ctx<'_>, grid: &Grid, goals_file: &Spanned<Vec<Cell>>) -> Result<V
 /// `[[robots]]`: ids, starts, chargers, batteries, waypoints.
 fn robots(
     cx: &Ctx<'_>,
-    grid: &Grid,
+    grid: &Map,
     robots_file: &Spanned<Vec<Spanned<RobotFile>>>,
 ) -> Result<Vec<RobotSpec>, ScenarioError> {
     let mut robots = Vec::new();
@@ -713,7 +800,7 @@ fn robots(
 }
 
 /// `[[objects]]`.
-fn objects(cx: &Ctx<'_>, grid: &Grid, objects_file: &[ObjectFile]) -> Result<Vec<Object>, ScenarioError> {
+fn objects(cx: &Ctx<'_>, grid: &Map, objects_file: &[ObjectFile]) -> Result<Vec<Object>, ScenarioError> {
     let mut objects = Vec::new();
     for (i, o) in objects_file.iter().enumerate() {
         let at = cx.cell(grid, &o.at, &format!("objects[{i}].at"))?;
@@ -733,7 +820,7 @@ fn objects(cx: &Ctx<'_>, grid: &Grid, objects_file: &[ObjectFile]) -> Result<Vec
 /// `[[events]]`: the timeline, each event one trigger and one action.
 fn events(
     cx: &Ctx<'_>,
-    grid: &Grid,
+    grid: &Map,
     robots: &[RobotSpec],
     objects: &[Object],
     events_file: &[Spanned<EventFile>],
@@ -846,7 +933,7 @@ fn inference(cx: &Ctx<'_>, inference_file: Option<Spanned<InferenceFile>>) -> Re
 /// `[task]`: navigation or manipulation, checked against the team.
 fn task(
     cx: &Ctx<'_>,
-    grid: &Grid,
+    grid: &Map,
     spanned: &Spanned<TaskFile>,
     goals_file: &Spanned<Vec<Cell>>,
     goals: &[usize],

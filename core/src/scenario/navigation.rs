@@ -1,10 +1,11 @@
 //! The navigation model of the paper's section 5.1, for a robot and the
 //! peers it reasons about (pairwise in large teams, as the paper does).
 //!
-//! Factors: one position factor per robot (the cells of the grid; actions
-//! up, down, left, right, wait; B one-hot, a move into a wall or off the
-//! grid stays; and `any`, their mean, to predict a peer whose move is not
-//! known). Modalities: the robot's own position (accuracy `own`, the
+//! Factors: one position factor per robot (the map's places; actions the
+//! map's moves: up, down, left, right, wait on a grid, a move to each
+//! station and wait on a graph; B one-hot, a move into a wall, off the grid
+//! or to a station that is not adjacent stays; and `any`, the spread over
+//! what one move can reach, to predict a peer whose move is not known). Modalities: the robot's own position (accuracy `own`, the
 //! paper's 0.9952), each peer's position (accuracy `peer`, 0.904), both with
 //! the error mass on the free 4-neighbours as the world's sensors report
 //! it; and for each peer a result over (own, peer): success when both stand
@@ -14,7 +15,7 @@
 
 use crate::infer::{Error, FactorSpec, ModalitySpec, Model, Normalize, Policy, Tensor};
 use crate::plan::Candidate;
-use crate::world::{Grid, Move, Sensors};
+use crate::world::{Map, Sensors};
 
 /// Outcomes of a result modality.
 pub const RESULT_OUTCOMES: [&str; 3] = ["success", "failure", "null"];
@@ -23,7 +24,7 @@ pub const RESULT_OUTCOMES: [&str; 3] = ["success", "failure", "null"];
 #[derive(Clone, Debug)]
 pub struct Navigation<'a> {
     /// The map (with the obstacles known now blocked).
-    pub grid: &'a Grid,
+    pub map: &'a Map,
     /// Robot ids, the deciding robot first.
     pub robots: Vec<String>,
     /// Goal cells.
@@ -48,7 +49,7 @@ pub struct NavigationModel {
 /// The position likelihood `A[o, s]`: `accuracy` on the diagonal, the rest
 /// spread over the free neighbours (all of it on the diagonal where a cell
 /// has none).
-pub fn position_likelihood(grid: &Grid, accuracy: f64) -> Tensor {
+pub fn position_likelihood(grid: &Map, accuracy: f64) -> Tensor {
     let n = grid.cells();
     let mut a = Tensor::filled(vec![n, n], 0.0);
     for s in 0..n {
@@ -65,15 +66,21 @@ pub fn position_likelihood(grid: &Grid, accuracy: f64) -> Tensor {
     a
 }
 
-/// Index of the action `any` (the mean of the five moves), for predicting
-/// a peer whose move is not known.
-pub const ANY_MOVE: usize = 5;
+/// Index of the action `any` (a move not known: the spread of
+/// [`Map::reach`], the mean of the five moves on a grid), for predicting a
+/// peer whose move is not known: after the map's moves.
+pub fn any_move(map: &Map) -> usize {
+    map.moves().len()
+}
 
-fn moves_b(grid: &Grid) -> Vec<(String, Tensor)> {
+/// B of one robot's position factor: each of the map's moves (a move that
+/// is not possible, or into a blocked place, stays) and `any`.
+fn moves_b(grid: &Map) -> Vec<(String, Tensor)> {
     let n = grid.cells();
-    let mut b: Vec<(String, Tensor)> = Move::ALL
-        .iter()
-        .map(|&m| {
+    let mut b: Vec<(String, Tensor)> = grid
+        .moves()
+        .into_iter()
+        .map(|m| {
             let mut t = Tensor::filled(vec![n, n], 0.0);
             for s in 0..n {
                 let to = grid.step(s, m).filter(|&q| grid.is_free(q)).unwrap_or(s);
@@ -83,16 +90,18 @@ fn moves_b(grid: &Grid) -> Vec<(String, Tensor)> {
         })
         .collect();
     let mut any = Tensor::filled(vec![n, n], 0.0);
-    for (_, t) in &b {
-        for (x, y) in any.data.iter_mut().zip(&t.data) {
-            *x += y / Move::ALL.len() as f64;
+    for s in 0..n {
+        let reach = grid.reach(s);
+        for &to in &reach {
+            let v = any.at(to, s) + 1.0 / reach.len() as f64;
+            any.set(to, s, v);
         }
     }
     b.push(("any".to_string(), any));
     b
 }
 
-fn result_likelihood(grid: &Grid, goals: &[usize]) -> Tensor {
+fn result_likelihood(grid: &Map, goals: &[usize]) -> Tensor {
     let n = grid.cells();
     let mut a = Tensor::filled(vec![3, n, n], 0.0);
     for s1 in 0..n {
@@ -119,9 +128,9 @@ impl Navigation<'_> {
     /// The model's parts before compilation, and C (to write as a model
     /// file, say).
     pub fn specs(&self) -> (Vec<FactorSpec>, Vec<ModalitySpec>, Vec<Vec<f64>>) {
-        let n = self.grid.cells();
-        let b = moves_b(self.grid);
-        let states: Vec<String> = (0..n).map(|p| format!("p{p}")).collect();
+        let n = self.map.cells();
+        let b = moves_b(self.map);
+        let states: Vec<String> = (0..n).map(|p| self.map.name(p)).collect();
         let factors = self
             .robots
             .iter()
@@ -151,11 +160,11 @@ impl Navigation<'_> {
             modalities.push(ModalitySpec {
                 name: format!("pos_{r}"),
                 factors: vec![r.clone()],
-                a: position_likelihood(self.grid, acc),
+                a: position_likelihood(self.map, acc),
             });
             c.push(position_c(k == 0));
         }
-        let result = result_likelihood(self.grid, &self.goals);
+        let result = result_likelihood(self.map, &self.goals);
         for peer in self.robots.iter().skip(1) {
             modalities.push(ModalitySpec {
                 name: format!("result_{}_{peer}", self.robots[0]),
@@ -170,14 +179,9 @@ impl Navigation<'_> {
 
 /// The joint policy of one candidate per robot (`idx[r]` of robot r) over
 /// `horizon` steps, named by the candidates' names joined by " | ".
-fn joint(per_robot: &[Vec<Candidate>], idx: &[usize], horizon: usize) -> Policy {
+fn joint(map: &Map, per_robot: &[Vec<Candidate>], idx: &[usize], horizon: usize) -> Policy {
     let steps = (0..horizon)
-        .map(|t| {
-            idx.iter()
-                .enumerate()
-                .map(|(r, &k)| Move::ALL.iter().position(|&m| m == per_robot[r][k].moves[t]).unwrap_or(4))
-                .collect()
-        })
+        .map(|t| idx.iter().enumerate().map(|(r, &k)| map.action_index(per_robot[r][k].moves[t])).collect())
         .collect();
     let name = idx.iter().enumerate().map(|(r, &k)| per_robot[r][k].name.as_str()).collect::<Vec<_>>().join(" | ");
     let parts = idx.iter().enumerate().map(|(r, &k)| per_robot[r][k].meaning.clone()).collect();
@@ -186,7 +190,7 @@ fn joint(per_robot: &[Vec<Candidate>], idx: &[usize], horizon: usize) -> Policy 
 
 /// Every combination of one candidate per robot, in mixed-radix order (the
 /// last robot's index turning fastest), those `keep` accepts.
-fn combinations(per_robot: &[Vec<Candidate>], mut keep: impl FnMut(&[usize]) -> bool) -> Vec<Policy> {
+fn combinations(map: &Map, per_robot: &[Vec<Candidate>], mut keep: impl FnMut(&[usize]) -> bool) -> Vec<Policy> {
     let horizon = per_robot.iter().flatten().map(|c| c.moves.len()).min().unwrap_or(0);
     let mut out = Vec::new();
     if per_robot.is_empty() || per_robot.iter().any(Vec::is_empty) {
@@ -195,7 +199,7 @@ fn combinations(per_robot: &[Vec<Candidate>], mut keep: impl FnMut(&[usize]) -> 
     let mut idx = vec![0usize; per_robot.len()];
     loop {
         if keep(&idx) {
-            out.push(joint(per_robot, &idx, horizon));
+            out.push(joint(map, per_robot, &idx, horizon));
         }
         let mut r = per_robot.len();
         loop {
@@ -215,8 +219,8 @@ fn combinations(per_robot: &[Vec<Candidate>], mut keep: impl FnMut(&[usize]) -> 
 /// The joint policies of a team: every combination of one candidate per
 /// robot (robot order as the model's factors), over the shortest horizon
 /// among them; named by their candidates' names joined by " | ".
-pub fn joint_policies(per_robot: &[Vec<Candidate>]) -> Vec<Policy> {
-    combinations(per_robot, |_| true)
+pub fn joint_policies(map: &Map, per_robot: &[Vec<Candidate>]) -> Vec<Policy> {
+    combinations(map, per_robot, |_| true)
 }
 
 /// Whether two robots' cell sequences meet: the same cell at a step
@@ -229,7 +233,7 @@ pub fn clash(a: &[usize], b: &[usize]) -> bool {
 /// Like [`joint_policies`], leaving out every combination in which two
 /// robots clash (over the shortest horizon). Empty when every one does.
 /// The clashes of each pair of candidates are found once.
-pub fn clash_free_joint_policies(per_robot: &[Vec<Candidate>]) -> Vec<Policy> {
+pub fn clash_free_joint_policies(map: &Map, per_robot: &[Vec<Candidate>]) -> Vec<Policy> {
     let horizon = per_robot.iter().flatten().map(|c| c.moves.len()).min().unwrap_or(0);
     let n = per_robot.len();
     // table[a][b][i][j] for robots a < b: candidate i of a clashes with j of b
@@ -250,11 +254,11 @@ pub fn clash_free_joint_policies(per_robot: &[Vec<Candidate>]) -> Vec<Policy> {
                 .collect()
         })
         .collect();
-    combinations(per_robot, |idx| !(0..n).any(|a| (a + 1..n).any(|b| table[a][b][idx[a]][idx[b]])))
+    combinations(map, per_robot, |idx| !(0..n).any(|a| (a + 1..n).any(|b| table[a][b][idx[a]][idx[b]])))
 }
 
 /// A belief that is certain of one cell.
-pub fn at(grid: &Grid, cell: usize) -> Vec<f64> {
+pub fn at(grid: &Map, cell: usize) -> Vec<f64> {
     let mut b = vec![0.0; grid.cells()];
     b[cell] = 1.0;
     b

@@ -8,7 +8,7 @@ use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
 
-use super::grid::{Grid, Move};
+use super::map::{Map, Move};
 
 /// A robot's battery.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -136,18 +136,20 @@ pub enum WorldEvent {
 }
 
 impl WorldEvent {
-    /// The event in words, robots named by `robots` (their ids by index).
-    pub fn describe(&self, robots: &[String]) -> String {
+    /// The event in words, robots named by `robots` (their ids by index),
+    /// places as `map` names them.
+    pub fn describe(&self, robots: &[String], map: &Map) -> String {
         let id = |i: &usize| robots.get(*i).cloned().unwrap_or_else(|| format!("robot {i}"));
+        let at = |p: &usize| map.name(*p);
         match self {
-            WorldEvent::Applied(Event::AddObstacle(p)) => format!("obstacle added at p{p}"),
-            WorldEvent::Applied(Event::RemoveObstacle(p)) => format!("obstacle removed from p{p}"),
+            WorldEvent::Applied(Event::AddObstacle(p)) => format!("obstacle added at {}", at(p)),
+            WorldEvent::Applied(Event::RemoveObstacle(p)) => format!("obstacle removed from {}", at(p)),
             WorldEvent::Applied(Event::SetBattery(i, level)) => format!("{}'s battery set to {level}", id(i)),
-            WorldEvent::Applied(Event::AddWaypoint(i, p)) => format!("waypoint p{p} added for {}", id(i)),
-            WorldEvent::Applied(Event::MoveObject(name, p)) => format!("object {name} moved to p{p}"),
+            WorldEvent::Applied(Event::AddWaypoint(i, p)) => format!("waypoint {} added for {}", at(p), id(i)),
+            WorldEvent::Applied(Event::MoveObject(name, p)) => format!("object {name} moved to {}", at(p)),
             WorldEvent::Rejected(i, v) => format!("{}'s action rejected: {v:?}", id(i)),
             WorldEvent::BatteryLow(i) => format!("{}'s battery is low", id(i)),
-            WorldEvent::Waypoint(i, p) => format!("{} reached its waypoint p{p}", id(i)),
+            WorldEvent::Waypoint(i, p) => format!("{} reached its waypoint {}", id(i), at(p)),
         }
     }
 }
@@ -206,7 +208,7 @@ pub struct Snapshot {
 /// The world.
 #[derive(Clone, Debug)]
 pub struct World {
-    grid: Grid,
+    map: Map,
     robots: Vec<Body>,
     objects: Vec<Object>,
     obstacles: Vec<usize>,
@@ -221,7 +223,7 @@ impl World {
     /// A world with robots and objects on a grid; `timeline` events apply
     /// before the step with that number (step 1 is the first `step` call).
     pub fn new(
-        grid: Grid,
+        map: Map,
         robots: Vec<Body>,
         objects: Vec<Object>,
         timeline: Vec<(u64, Event)>,
@@ -229,7 +231,7 @@ impl World {
         seed: u64,
     ) -> World {
         World {
-            grid,
+            map,
             robots,
             objects,
             obstacles: Vec::new(),
@@ -242,8 +244,8 @@ impl World {
     }
 
     /// The grid, with the obstacles events added.
-    pub fn grid(&self) -> &Grid {
-        &self.grid
+    pub fn map(&self) -> &Map {
+        &self.map
     }
 
     /// The robots.
@@ -294,7 +296,7 @@ impl World {
                 self.robots.len()
             )));
         }
-        let cells = self.grid.cells();
+        let cells = self.map.cells();
         let n = snapshot.robots.len();
         let robot_cells = snapshot.robots.iter().flat_map(|r| std::iter::once(r.at).chain(r.waypoints.iter().copied()));
         let object_cells = snapshot.objects.iter().filter_map(|o| match o.at {
@@ -325,10 +327,10 @@ impl World {
             return Err(RestoreError(format!("the snapshot has {} holding an object that does not exist", r.id)));
         }
         for &p in &self.obstacles {
-            self.grid.set_blocked(p, false);
+            self.map.set_blocked(p, false);
         }
         for &p in &snapshot.obstacles {
-            self.grid.set_blocked(p, true);
+            self.map.set_blocked(p, true);
         }
         self.robots = snapshot.robots;
         self.objects = snapshot.objects;
@@ -344,13 +346,13 @@ impl World {
         let mut out = Vec::new();
         match &e {
             Event::AddObstacle(p) => {
-                self.grid.set_blocked(*p, true);
+                self.map.set_blocked(*p, true);
                 if !self.obstacles.contains(p) {
                     self.obstacles.push(*p);
                 }
             }
             Event::RemoveObstacle(p) => {
-                self.grid.set_blocked(*p, false);
+                self.map.set_blocked(*p, false);
                 self.obstacles.retain(|q| q != p);
             }
             Event::SetBattery(i, level) => {
@@ -395,9 +397,9 @@ impl World {
         let mut rejected: Vec<Option<Violation>> = vec![None; n];
         for i in 0..n {
             match actions.get(i).cloned().flatten() {
-                Some(Action::Move(m)) => match self.grid.step(from[i], m) {
+                Some(Action::Move(m)) => match self.map.step(from[i], m) {
                     None => rejected[i] = Some(Violation::OffGrid),
-                    Some(q) if !self.grid.is_free(q) => rejected[i] = Some(Violation::Obstacle),
+                    Some(q) if !self.map.is_free(q) => rejected[i] = Some(Violation::Obstacle),
                     Some(q) => to[i] = q,
                 },
                 Some(Action::Pick(name)) => {
@@ -419,7 +421,7 @@ impl World {
                     None => rejected[i] = Some(Violation::Invalid),
                 },
                 Some(Action::PlaceOn(target)) => {
-                    let reach = |c: usize| c == from[i] || self.grid.neighbours(from[i]).any(|q| q == c);
+                    let reach = |c: usize| c == from[i] || self.map.neighbours(from[i]).any(|q| q == c);
                     let there = self.objects.iter().find(|o| o.name == target).and_then(|o| match &o.at {
                         Place::Cell(c) => Some(*c),
                         Place::Held(j) => Some(from[*j]),
@@ -504,7 +506,7 @@ impl World {
         if self.rng.random::<f64>() < accuracy {
             return p;
         }
-        let near: Vec<usize> = self.grid.neighbours(p).collect();
+        let near: Vec<usize> = self.map.neighbours(p).collect();
         if near.is_empty() {
             p
         } else {

@@ -57,9 +57,9 @@ pub(super) fn page(scenario: &Scenario, r: &SimResult, q_names: &[String]) -> St
     );
     h.push_str("<h2>Robots</h2>\n<table><tr><th>robot</th><th>goal</th><th>steps</th><th>path</th></tr>\n");
     for (i, id) in r.robots.iter().enumerate() {
-        let goal = r.goals.get(i).copied().flatten().map_or("none".to_string(), |g| format!("p{g}"));
+        let goal = r.goals.get(i).copied().flatten().map_or("none".to_string(), |g| scenario.map.name(g));
         let path = r.paths.get(i).map(Vec::as_slice).unwrap_or_default();
-        let cells: Vec<String> = path.iter().map(|c| format!("p{c}")).collect();
+        let cells: Vec<String> = path.iter().map(|&c| scenario.map.name(c)).collect();
         let _ = writeln!(
             h,
             "<tr><td>{}</td><td>{goal}</td><td>{}</td><td class=\"path\">{}</td></tr>",
@@ -73,7 +73,7 @@ pub(super) fn page(scenario: &Scenario, r: &SimResult, q_names: &[String]) -> St
     if !r.log.is_empty() || !r.events.is_empty() {
         h.push_str("<h2>Events and log</h2>\n<ul>\n");
         for (step, ev) in &r.events {
-            let _ = writeln!(h, "<li>step {step}: {}</li>", e(&ev.describe(&r.robots)));
+            let _ = writeln!(h, "<li>step {step}: {}</li>", e(&ev.describe(&r.robots, &scenario.map)));
         }
         for line in &r.log {
             let _ = writeln!(h, "<li>{}</li>", e(line));

@@ -42,7 +42,7 @@ fn changes_text(changes: &[(u64, bool)]) -> String {
 
 /// The SVG of the map and the paths.
 pub(super) fn chart(scenario: &Scenario, r: &SimResult) -> Result<String> {
-    let g = &scenario.grid;
+    let g = &scenario.map;
     let (w, h) = (g.width().max(1), g.height().max(1));
     let c = (640 / w.max(h)).clamp(6, 64) as i32;
     let small = w <= 16 && h <= 16;
@@ -63,22 +63,22 @@ pub(super) fn chart(scenario: &Scenario, r: &SimResult) -> Result<String> {
     for (i, id) in r.robots.iter().enumerate() {
         let path = r.paths.get(i).map(Vec::as_slice).unwrap_or_default();
         let ends = match (path.first(), path.last()) {
-            (Some(a), Some(b)) => format!("p{a} to p{b}"),
+            (Some(&a), Some(&b)) => format!("{} to {}", g.name(a), g.name(b)),
             _ => "no path".into(),
         };
-        let goal = r.goals.get(i).copied().flatten().map_or("no goal".into(), |g| format!("goal p{g}"));
+        let goal = r.goals.get(i).copied().flatten().map_or("no goal".into(), |goal| format!("goal {}", g.name(goal)));
         legend.push(truncate(&format!("{id}: {ends}, {goal}"), 32));
     }
     let mut notes: Vec<String> = Vec::new();
     for (p, ch) in changes.iter().take(10) {
-        notes.push(truncate(&format!("obstacle p{p}: {}", changes_text(ch)), 36));
+        notes.push(truncate(&format!("obstacle {}: {}", g.name(*p), changes_text(ch)), 36));
     }
     if changes.len() > 10 {
         notes.push(format!("... {} more obstacles", changes.len() - 10));
     }
     for (i, p, what) in waypoints.iter().take(10) {
         let id = r.robots.get(*i).map_or("?", String::as_str);
-        notes.push(truncate(&format!("waypoint of {id}: p{p}, {what}"), 34));
+        notes.push(truncate(&format!("waypoint of {id}: {}, {what}", g.name(*p)), 34));
     }
     let keys = 8;
     let legend_h = 40 + 20 * (legend.len() + keys + notes.len() + 2) as i32;
@@ -87,14 +87,26 @@ pub(super) fn chart(scenario: &Scenario, r: &SimResult) -> Result<String> {
     let steps = r.paths.iter().map(|p| p.len().saturating_sub(1)).max().unwrap_or(0);
     let title = format!("{}: {} robots, {} steps", scenario.name, n, steps);
 
-    let origin = |p: usize| -> (i32, i32) { (ox + (p % w) as i32 * c, oy + (p / w) as i32 * c) };
+    let origin = |p: usize| -> (i32, i32) {
+        let (x, y) = g.coords(p);
+        (ox + x as i32 * c, oy + y as i32 * c)
+    };
+    // a graph's stations are drawn smaller than their squares, its edges
+    // as lines between them
+    let inset = if g.is_grid() { 0 } else { (c / 6).max(1) };
     let font = |size: f64| ("sans-serif", size).into_font();
     let label_size = (c as f64 * 0.24).clamp(8.0, 13.0);
     let centred = Pos::new(HPos::Center, VPos::Center);
     svg("trajectory.svg", (width, height), |root| {
         root.draw(&Text::new(title.clone(), (ox, 14), font(18.0)))?;
-        for p in 0..w * h {
+        for (a, b) in if g.is_grid() { Vec::new() } else { g.edges() } {
+            let ((xa, ya), (xb, yb)) = (origin(a), origin(b));
+            let line = vec![(xa + c / 2, ya + c / 2), (xb + c / 2, yb + c / 2)];
+            root.draw(&PathElement::new(line, FREE_EDGE.stroke_width((c / 10).clamp(1, 6) as u32)))?;
+        }
+        for p in 0..g.cells() {
             let (x, y) = origin(p);
+            let (x, y, c) = (x + inset, y + inset, c - 2 * inset);
             let fill = match changes.get(&p).and_then(|ch| ch.last()) {
                 Some((_, true)) => OBSTACLE,
                 Some((_, false)) => REMOVED,
@@ -138,11 +150,12 @@ pub(super) fn chart(scenario: &Scenario, r: &SimResult) -> Result<String> {
             root.draw(&Polygon::new(diamond, robot_colour(*i).filled()))?;
         }
         if small {
-            for p in 0..w * h {
+            for p in 0..g.cells() {
                 let (x, y) = origin(p);
+                let (x, y) = (x + inset, y + inset);
                 let colour = if !g.is_free(p) && !changes.contains_key(&p) { RGBColor(200, 200, 200) } else { GREY };
                 let style = TextStyle::from(font(label_size)).color(&colour).pos(Pos::new(HPos::Left, VPos::Top));
-                root.draw(&Text::new(format!("p{p}"), (x + 3, y + 3), style))?;
+                root.draw(&Text::new(truncate(&g.name(p), (c as usize / 7).max(3)), (x + 3, y + 3), style))?;
             }
         }
         if c >= 10 {

@@ -69,7 +69,7 @@ pub fn run(args: &Args, ext: &Extensions) -> Result<ExitCode> {
     }
     let robot = Robot::with(&scenario, index, &loaded.forest, ext, None).map_err(|e| setup_error(&loaded.name, e))?;
     let ids = scenario.robots.iter().map(|r| r.id.clone()).collect();
-    let driver = Driver::new(robot, ids, scenario.grid.cells(), scenario.tick_ms);
+    let driver = Driver::new(robot, ids, scenario.map.cells(), scenario.tick_ms);
     // the config is checked before anything starts
     args.zenoh.config(Mode::Peer)?;
     net::runtime()?.block_on(serve(args, driver))?;

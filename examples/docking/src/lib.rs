@@ -33,7 +33,7 @@ fn dock(env: &RobotEnv) -> Option<usize> {
 /// 1 or 2 (`near`), 0 (`dock`).
 fn distance_state(env: &RobotEnv) -> Option<usize> {
     let to = dock(env)?;
-    let cells = shortest_path(env.grid(), env.here(), to)?.len() - 1;
+    let cells = shortest_path(env.map(), env.here(), to)?.len() - 1;
     Some(match cells {
         0 => 2,
         1 | 2 => 1,
