@@ -326,7 +326,11 @@ async fn command(args: &Args, zenoh: &ZenohArgs, session: &zenoh::Session) -> Re
             }
             writeln!(out, "step {}, {} violations{}", w.tick, w.violations, if w.paused { ", paused" } else { "" })?;
             if w.rows.is_empty() {
-                writeln!(out, "  (the {}x{} map is too large to send in one message)", w.width, w.height)?;
+                writeln!(
+                    out,
+                    "  (no picture: the map is a roadmap of stations, or a {}x{} grid too large to send in one message)",
+                    w.width, w.height
+                )?;
             }
             for line in draw(&w) {
                 writeln!(out, "{line}")?;
