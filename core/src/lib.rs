@@ -7,12 +7,14 @@
 //!   [`infer::Model::infer_policies`], the paper's Algorithm 2.
 //! - [`bt`]: behavior trees in BehaviorTree.CPP v4 XML with BT.CPP's
 //!   semantics; [`node`]: the IIBT node (Algorithm 1).
-//! - [`world`], [`plan`], [`scenario`]: the grid world, the planners and
-//!   scenario files; [`robot`]: a robot of a scenario (its tree and what its
-//!   leaves see) as a state machine; [`sim`]: world and robots in one
-//!   process; [`coord`]: the coordination benchmark.
+//! - [`world`], [`plan`], [`scenario`]: the world (its map a grid or a
+//!   roadmap of stations), the planners and scenario files; [`robot`]: a
+//!   robot of a scenario (its tree and what its leaves see) as a state
+//!   machine; [`meaning`]: what a robot's part of a policy is for;
+//!   [`coord`]: the coordination benchmark.
 //!
-//! The swarm protocol that the daemons drive is the crate `iibt-swarm`.
+//! The swarm protocol that the daemons and `iibt sim` drive is the crate
+//! `iibt-swarm`.
 #![deny(missing_docs)]
 
 pub mod bt;
