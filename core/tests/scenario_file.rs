@@ -43,7 +43,7 @@ fn the_shipped_scenarios_load() {
         }
     }
     names.sort();
-    assert_eq!(names, ["conflict-obstacle", "corridor", "factory", "manipulation", "two-robot-goals"]);
+    assert_eq!(names, ["conflict-obstacle", "corridor", "factory", "manipulation", "stations", "two-robot-goals"]);
 }
 
 const GOOD: &str = r#"name = "t"
