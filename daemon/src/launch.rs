@@ -12,6 +12,7 @@ use std::time::Duration;
 
 use anyhow::{anyhow, Context, Result};
 
+use crate::certs::Issued;
 use crate::load::TreeKind;
 
 /// What to start.
@@ -32,6 +33,9 @@ pub struct Plan<'a> {
     pub tree: TreeKind,
     /// Folder of the logs and of the world's state file.
     pub logs: &'a Path,
+    /// Mutual TLS and access control with these certificates (`tls/`
+    /// endpoints, each daemon's zenoh configuration); none: plain TCP.
+    pub certs: Option<&'a Issued>,
 }
 
 /// A started swarm.
@@ -40,7 +44,7 @@ pub struct Launch {
     pub children: Children,
     /// The world's port.
     pub port: u16,
-    /// `tcp/127.0.0.1:<port>`.
+    /// `tcp/127.0.0.1:<port>` (`tls/` with certificates).
     pub world_endpoint: String,
     /// Each robot's endpoint, scenario order.
     pub robot_endpoints: Vec<String>,
@@ -69,7 +73,11 @@ pub fn launch(plan: &Plan) -> Result<Launch> {
     }
     std::fs::create_dir_all(plan.logs).with_context(|| format!("cannot create {}", plan.logs.display()))?;
     let exe = std::env::current_exe().context("cannot find the iibt binary")?;
-    let world_ep = format!("tcp/127.0.0.1:{port}");
+    let scheme = if plan.certs.is_some() { "tls" } else { "tcp" };
+    let world_ep = format!("{scheme}/127.0.0.1:{port}");
+    let config = |name: &str| -> Vec<String> {
+        plan.certs.map(|c| vec!["--zenoh".into(), c.config(name).display().to_string()]).unwrap_or_default()
+    };
     let mut common: Vec<String> = vec!["--swarm".into(), plan.swarm.to_string()];
     if let Some(p) = plan.scenario {
         common.extend(["--scenario".into(), p.display().to_string()]);
@@ -87,6 +95,7 @@ pub fn launch(plan: &Plan) -> Result<Launch> {
     let mut world_args: Vec<String> =
         vec!["world".into(), "--mode".into(), "router".into(), "--listen".into(), world_ep.clone()];
     world_args.extend(["--state".into(), state.display().to_string()]);
+    world_args.extend(config(crate::certs::WORLD));
     if let Some(seed) = plan.seed {
         world_args.extend(["--seed".into(), seed.to_string()]);
     }
@@ -96,10 +105,11 @@ pub fn launch(plan: &Plan) -> Result<Launch> {
     start("world", world_args, &mut children)?;
     let mut robot_eps: Vec<String> = Vec::new();
     for id in &plan.ids {
-        let ep = format!("tcp/127.0.0.1:{}", free_port()?);
+        let ep = format!("{scheme}/127.0.0.1:{}", free_port()?);
         let mut argv: Vec<String> =
             vec!["robot".into(), "--id".into(), id.clone(), "--tree".into(), plan.tree.as_str().into()];
         argv.extend(["--listen".into(), ep.clone(), "--connect".into(), world_ep.clone()]);
+        argv.extend(config(id));
         for other in &robot_eps {
             argv.extend(["--connect".into(), other.clone()]);
         }

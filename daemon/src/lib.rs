@@ -10,6 +10,7 @@ use std::process::ExitCode;
 use clap::{Parser, Subcommand};
 
 mod bench;
+mod certs;
 mod ctl;
 mod error;
 mod faultbench;
@@ -59,6 +60,9 @@ enum Command {
     Robot(robotd::Args),
     /// The scenario's world as a daemon on Zenoh.
     World(worldd::Args),
+    /// A certificate authority, one certificate per daemon and each one's
+    /// zenoh configuration: mutual TLS and access control by common name.
+    Certs(certs::Args),
     /// Benchmarks: `coord` (coordination quality against a centralized
     /// controller), `latency`, `kill` and `cpu` (the swarm over Zenoh),
     /// `faults` (the protocol under seeded faults, in process).
@@ -86,6 +90,7 @@ pub fn main_with(ext: Extensions) -> ExitCode {
         Command::Ctl(args) => ctl::run(&args),
         Command::Robot(args) => robotd::run(&args, &ext),
         Command::World(args) => worldd::run(&args),
+        Command::Certs(args) => certs::run(&args),
     };
     match result {
         Ok(code) => code,

@@ -31,8 +31,9 @@ pub struct ZenohArgs {
     #[arg(long, default_value = "default", global = true)]
     pub swarm: String,
     /// A zenoh JSON5 configuration file, taken as it is (mode, endpoints,
-    /// scouting, timeouts; this build speaks TCP only); the options below
-    /// are applied on top.
+    /// scouting, timeouts, TLS certificates and access control: `iibt
+    /// certs` writes one per daemon; this build speaks TCP and TLS); the
+    /// options below are applied on top.
     #[arg(long, value_name = "CONFIG.json5", global = true)]
     pub zenoh: Option<PathBuf>,
     /// peer, client or router (default: the config's, else peer; `iibt ctl`

@@ -68,6 +68,12 @@ pub struct Args {
     /// (the others then wait until it is restarted by hand).
     #[arg(long)]
     no_restart: bool,
+    /// Over mutual TLS with access control: a CA and a certificate per
+    /// daemon are made for this run in the logs folder (as `iibt certs`
+    /// makes them), each daemon runs with its own, and a robot may publish
+    /// only under its own keys (docs/SECURITY.md).
+    #[arg(long)]
+    secure: bool,
     /// Give up when the world has not stepped for this long, seconds.
     #[arg(long, default_value_t = 30, value_name = "S", value_parser = clap::value_parser!(u64).range(1..))]
     stall_timeout: u64,
@@ -96,6 +102,15 @@ pub fn run(args: &Args, ext: &Extensions) -> Result<ExitCode> {
         Some(d) => d.clone(),
         None => std::env::temp_dir().join(format!("iibt-run-{}", std::process::id())),
     };
+    let certs = match args.secure {
+        true => {
+            let ids: Vec<String> = scenario.robots.iter().map(|r| r.id.clone()).collect();
+            let dir = logs.join("certs");
+            let _ = std::fs::remove_dir_all(&dir);
+            Some(crate::certs::issue(&dir, &ids, &args.swarm, &[], None, 30)?)
+        }
+        false => None,
+    };
     let plan = Plan {
         scenario: args.scenario.as_deref(),
         ids: scenario.robots.iter().map(|r| r.id.clone()).collect(),
@@ -105,10 +120,13 @@ pub fn run(args: &Args, ext: &Extensions) -> Result<ExitCode> {
         period_ms: args.period_ms,
         tree: args.tree,
         logs: &logs,
+        certs: certs.as_ref(),
     };
     let Launch { mut children, port, world_endpoint: world_ep, .. } = launch(&plan)?;
     let mut ctl = format!("{} ctl", crate::launch::command_name());
-    if port != 7447 {
+    if let Some(c) = &certs {
+        ctl.push_str(&format!(" --zenoh {} --connect {world_ep}", c.config(crate::certs::CTL).display()));
+    } else if port != 7447 {
         ctl.push_str(&format!(" --port {port}"));
     }
     if args.swarm != "default" {
@@ -117,13 +135,13 @@ pub fn run(args: &Args, ext: &Extensions) -> Result<ExitCode> {
     eprintln!("world on {world_ep}, logs in {}; watch with: {ctl} status", logs.display());
     let mut supervise = Supervise {
         restart: !args.no_restart,
-        by_hand: by_hand(args, &world_ep),
+        by_hand: by_hand(args, &world_ep, certs.as_ref()),
         stall: args.stall_timeout,
         robots: BTreeMap::new(),
     };
     let zenoh = ZenohArgs {
         swarm: args.swarm.clone(),
-        zenoh: None,
+        zenoh: certs.as_ref().map(|c| c.config(crate::certs::CTL)),
         mode: Some(Mode::Client),
         listen: Vec::new(),
         connect: vec![world_ep],
@@ -219,7 +237,7 @@ fn backoff(n: u32) -> Duration {
 /// The command line that restarts a robot of this run by hand (`{id}`
 /// stands for its id): linked to the world's router only, which relays
 /// between it and its peers.
-fn by_hand(args: &Args, world_ep: &str) -> String {
+fn by_hand(args: &Args, world_ep: &str, certs: Option<&crate::certs::Issued>) -> String {
     let mut cmd = format!("{} robot --id {{id}}", crate::launch::command_name());
     if let Some(s) = &args.scenario {
         cmd.push_str(&format!(" --scenario {}", s.display()));
@@ -231,6 +249,9 @@ fn by_hand(args: &Args, world_ep: &str) -> String {
         cmd.push_str(&format!(" --swarm {}", args.swarm));
     }
     cmd.push_str(&format!(" --connect {world_ep}"));
+    if let Some(c) = certs {
+        cmd.push_str(&format!(" --zenoh {}", c.dir.join("{id}.json5").display()));
+    }
     cmd
 }
 

@@ -201,7 +201,7 @@ fn plan_for<'a>(
     tree: TreeKind,
     logs: &'a Path,
 ) -> Plan<'a> {
-    Plan { scenario, ids, swarm, port: 0, seed: None, period_ms: Some(period_ms), tree, logs }
+    Plan { scenario, ids, swarm, port: 0, seed: None, period_ms: Some(period_ms), tree, logs, certs: None }
 }
 
 /// One SIGKILL: milliseconds until each peer counts the robot gone and

@@ -49,6 +49,9 @@ pub struct Swarm {
     /// Robots keep serving after the end of the run (`--stay`), so that
     /// the tests can query them then; on by default.
     pub stay: bool,
+    /// Mutual TLS and access control with the certificates `iibt certs`
+    /// made in this folder (`tls/` endpoints); none: plain TCP.
+    pub certs: Option<PathBuf>,
     restarts: u32,
 }
 
@@ -67,6 +70,16 @@ impl Swarm {
     /// Like [`Swarm::start_with`]; without `stay` the robots exit when the
     /// world ends the run.
     pub fn start_staying(scenario_file: &str, ids: &[&str], period_ms: u64, mesh: bool, stay: bool) -> Swarm {
+        Swarm::start_full(scenario_file, ids, period_ms, mesh, stay, false)
+    }
+
+    /// Like [`Swarm::start`], over mutual TLS with access control: the
+    /// certificates of `iibt certs` for this swarm in `dir/certs`.
+    pub fn start_secure(scenario_file: &str, ids: &[&str], period_ms: u64) -> Swarm {
+        Swarm::start_full(scenario_file, ids, period_ms, true, true, true)
+    }
+
+    fn start_full(scenario_file: &str, ids: &[&str], period_ms: u64, mesh: bool, stay: bool, secure: bool) -> Swarm {
         let n = NEXT.fetch_add(1, Ordering::Relaxed);
         let name = format!("test{}x{n}", std::process::id());
         let dir = std::env::temp_dir().join(format!("iibt-{name}"));
@@ -83,8 +96,14 @@ impl Swarm {
             robots: BTreeMap::new(),
             mesh,
             stay,
+            certs: None,
             restarts: 0,
         };
+        if secure {
+            let certs = s.dir.join("certs");
+            make_certs(&s.scenario, &s.name, &certs);
+            s.certs = Some(certs);
+        }
         s.start_world();
         for id in ids {
             s.start_robot(id);
@@ -93,7 +112,19 @@ impl Swarm {
     }
 
     pub fn world_endpoint(&self) -> String {
-        format!("tcp/127.0.0.1:{}", self.world_port)
+        self.endpoint(self.world_port)
+    }
+
+    fn endpoint(&self, port: u16) -> String {
+        format!("{}/127.0.0.1:{port}", if self.certs.is_some() { "tls" } else { "tcp" })
+    }
+
+    /// `--zenoh <name>.json5` when secure.
+    fn zenoh_args(&self, name: &str) -> Vec<String> {
+        match &self.certs {
+            Some(dir) => vec!["--zenoh".into(), dir.join(format!("{name}.json5")).display().to_string()],
+            None => vec![],
+        }
     }
 
     fn log(&mut self, name: &str) -> std::fs::File {
@@ -109,6 +140,7 @@ impl Swarm {
             .args(["--swarm", &self.name, "--mode", "router", "--listen", &self.world_endpoint()])
             .args(["--period-ms", &self.period_ms.to_string(), "--state"])
             .arg(self.dir.join("world.json"))
+            .args(self.zenoh_args("world"))
             .stdout(Stdio::null())
             .stderr(log)
             .spawn()
@@ -122,14 +154,15 @@ impl Swarm {
         cmd.args(["robot", "--scenario"])
             .arg(&self.scenario)
             .args(["--id", id, "--swarm", &self.name])
-            .args(["--listen", &format!("tcp/127.0.0.1:{}", self.robot_ports[id])])
-            .args(["--connect", &self.world_endpoint()]);
+            .args(["--listen", &self.endpoint(self.robot_ports[id])])
+            .args(["--connect", &self.world_endpoint()])
+            .args(self.zenoh_args(id));
         if self.stay {
             cmd.arg("--stay");
         }
         for (other, port) in &self.robot_ports {
             if self.mesh && other.as_str() < id {
-                cmd.args(["--connect", &format!("tcp/127.0.0.1:{port}")]);
+                cmd.args(["--connect", &self.endpoint(*port)]);
             }
         }
         let child = cmd.stdout(Stdio::null()).stderr(log).spawn().unwrap();
@@ -162,6 +195,30 @@ impl Swarm {
         eps.extend(self.robot_ports.values().map(|p| format!("tcp/127.0.0.1:{p}")));
         c.insert_json5("connect/endpoints", &serde_json::to_string(&eps).unwrap()).unwrap();
         zenoh::open(c).await.unwrap()
+    }
+
+    /// A session with `config` (a zenoh configuration file, such as one
+    /// that `iibt certs` wrote), a peer linked to every daemon.
+    pub async fn session_with(&self, config: &Path) -> zenoh::Session {
+        let mut c = zenoh::Config::from_file(config).unwrap();
+        c.insert_json5("mode", "\"peer\"").unwrap();
+        c.insert_json5("scouting/multicast/enabled", "false").unwrap();
+        c.insert_json5("listen/endpoints", "[]").unwrap();
+        let mut eps = vec![self.world_endpoint()];
+        eps.extend(self.robot_ports.values().map(|&p| self.endpoint(p)));
+        c.insert_json5("connect/endpoints", &serde_json::to_string(&eps).unwrap()).unwrap();
+        zenoh::open(c).await.unwrap()
+    }
+
+    /// `iibt ctl` as `name` (its certificate's configuration).
+    pub fn ctl_as(&self, config: &Path, args: &[&str]) -> std::process::Output {
+        Command::new(bin())
+            .arg("ctl")
+            .args(args)
+            .args(["--swarm", &self.name, "--connect", &self.world_endpoint(), "--zenoh"])
+            .arg(config)
+            .output()
+            .unwrap()
     }
 
     pub fn logs(&self) -> String {
@@ -199,6 +256,13 @@ impl Drop for Swarm {
         self.kill_world();
         let _ = std::fs::remove_dir_all(&self.dir);
     }
+}
+
+/// `iibt certs SCENARIO --out DIR --swarm NAME`.
+pub fn make_certs(scenario: &Path, swarm: &str, dir: &Path) {
+    let out =
+        Command::new(bin()).arg("certs").arg(scenario).args(["--swarm", swarm, "--out"]).arg(dir).output().unwrap();
+    assert!(out.status.success(), "iibt certs: {}", String::from_utf8_lossy(&out.stderr));
 }
 
 async fn ask<T: serde::de::DeserializeOwned>(s: &zenoh::Session, key: &str) -> Vec<T> {
