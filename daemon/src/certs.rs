@@ -45,6 +45,11 @@ pub struct Args {
     /// where they are written.
     #[arg(long, value_name = "DIR")]
     path_in_config: Option<PathBuf>,
+    /// A per-host router (`iibt router`) that gets a certificate of its
+    /// own and may relay the swarm's messages, as the world does
+    /// (repeatable).
+    #[arg(long = "router", value_name = "NAME")]
+    routers: Vec<String>,
     /// How long the certificates are valid, from a day before now.
     #[arg(long, default_value_t = 365, value_parser = clap::value_parser!(u32).range(1..=36500))]
     days: u32,
@@ -77,7 +82,8 @@ impl Issued {
 pub fn run(args: &Args) -> Result<ExitCode> {
     let loaded = load(args.scenario.as_deref(), TreeKind::Iibt)?;
     let ids: Vec<String> = loaded.scenario.robots.iter().map(|r| r.id.clone()).collect();
-    let issued = issue(&args.out, &ids, &args.swarm, &args.hosts, args.path_in_config.as_deref(), args.days)?;
+    let who = Members { robots: ids, routers: args.routers.clone() };
+    let issued = issue(&args.out, &who, &args.swarm, &args.hosts, args.path_in_config.as_deref(), args.days)?;
     println!(
         "wrote a CA and certificates for {} into {} (ca.pem, ca.key, <name>.pem, <name>.key, <name>.json5)",
         issued.names.join(", "),
@@ -90,11 +96,21 @@ pub fn run(args: &Args) -> Result<ExitCode> {
     Ok(ExitCode::SUCCESS)
 }
 
-/// Writes the CA, a certificate and key for every robot of `ids`, the
-/// world and both ctl, and each one's zenoh configuration, into `dir`.
+/// Who gets a certificate besides the world and both ctl.
+#[derive(Clone, Debug, Default)]
+pub struct Members {
+    /// The robots' ids.
+    pub robots: Vec<String>,
+    /// Per-host routers' names.
+    pub routers: Vec<String>,
+}
+
+/// Writes the CA, a certificate and key for every robot and router of
+/// `who`, the world and both ctl, and each one's zenoh configuration, into
+/// `dir`.
 pub fn issue(
     dir: &Path,
-    ids: &[String],
+    who: &Members,
     swarm: &str,
     hosts: &[String],
     in_config: Option<&Path>,
@@ -103,7 +119,13 @@ pub fn issue(
     if !iibt_proto::keys::is_valid_chunk(swarm) {
         return Err(BadInput(format!("--swarm {swarm:?}: expected a name without / * $ ? #")).into());
     }
-    let mut names: Vec<String> = ids.to_vec();
+    let mut names: Vec<String> = who.robots.clone();
+    for r in &who.routers {
+        if !iibt_proto::keys::is_valid_chunk(r) || names.contains(r) {
+            return Err(BadInput(format!("--router {r:?}: expected a name of its own without / * $ ? #")).into());
+        }
+        names.push(r.clone());
+    }
     for fixed in [WORLD, CTL, CTL_ADMIN] {
         if names.iter().any(|n| n == fixed) {
             return Err(
@@ -137,7 +159,7 @@ pub fn issue(
     write(&dir.join("ca.pem"), &ca_cert.pem(), false)?;
     write(&dir.join("ca.key"), &ca_key.serialize_pem(), true)?;
     let issuer = Issuer::new(ca, ca_key);
-    let acl = access_control(swarm, ids);
+    let acl = access_control(swarm, who);
     for name in &names {
         let key = KeyPair::generate().with_context(|| format!("cannot make {name}'s key"))?;
         let mut params = CertificateParams::new(sans.clone()).map_err(|e| BadInput(format!("--host: {e}")))?;
@@ -221,7 +243,8 @@ const ALL: [&str; 9] = [
 /// The access rules, the same in every daemon: each filters what it
 /// receives by the sender's certificate (ingress), and sends to members
 /// only. Whatever a rule does not allow is denied.
-pub fn access_control(swarm: &str, ids: &[String]) -> Value {
+pub fn access_control(swarm: &str, who: &Members) -> Value {
+    let ids = &who.robots;
     let p = format!("iibt/{swarm}");
     let listen = ["declare_subscriber", "declare_liveliness_subscriber", "liveliness_query"];
     let rule = |id: &str, messages: &[&str], keys: Vec<String>| json!({ "id": id, "permission": "allow", "flows": ["ingress"], "messages": messages, "key_exprs": keys });
@@ -229,20 +252,21 @@ pub fn access_control(swarm: &str, ids: &[String]) -> Value {
         json!({ "id": "send to members", "permission": "allow", "flows": ["egress"], "messages": ALL,
                 "key_exprs": [format!("{p}/**")] }),
         // the world's, and the router's: it relays what the others said
-        rule("world", &ALL, vec![format!("{p}/**")]),
+        rule("relay", &ALL, vec![format!("{p}/**")]),
         rule("listen", &listen, vec![format!("{p}/**")]),
         rule("read the state", &["query"], vec![format!("{p}/robot/*/state"), format!("{p}/world/state")]),
         rule("command the world", &["query", "put"], vec![format!("{p}/world/cmd")]),
     ];
+    let relays: Vec<String> = std::iter::once(WORLD.to_string()).chain(who.routers.iter().cloned()).collect();
     let mut subjects = vec![
-        json!({ "id": "members", "cert_common_names": names(ids) }),
-        json!({ "id": WORLD, "cert_common_names": [WORLD] }),
+        json!({ "id": "members", "cert_common_names": names(who) }),
+        json!({ "id": "relays", "cert_common_names": relays }),
         json!({ "id": "readers", "cert_common_names": [CTL, CTL_ADMIN] }),
         json!({ "id": CTL_ADMIN, "cert_common_names": [CTL_ADMIN] }),
     ];
     let mut policies = vec![
         json!({ "rules": ["send to members"], "subjects": ["members"] }),
-        json!({ "rules": ["world"], "subjects": [WORLD] }),
+        json!({ "rules": ["relay"], "subjects": ["relays"] }),
         json!({ "rules": ["listen", "read the state"], "subjects": ["readers"] }),
         json!({ "rules": ["command the world"], "subjects": [CTL_ADMIN] }),
     ];
@@ -264,8 +288,8 @@ pub fn access_control(swarm: &str, ids: &[String]) -> Value {
     json!({ "enabled": true, "default_permission": "deny", "rules": rules, "subjects": subjects, "policies": policies })
 }
 
-fn names(ids: &[String]) -> Vec<String> {
-    let mut all: Vec<String> = ids.to_vec();
+fn names(who: &Members) -> Vec<String> {
+    let mut all: Vec<String> = who.robots.iter().chain(&who.routers).cloned().collect();
     all.extend([WORLD, CTL, CTL_ADMIN].map(String::from));
     all
 }
@@ -276,7 +300,7 @@ mod tests {
 
     #[test]
     fn each_robot_is_confined_to_its_own_keys() {
-        let acl = access_control("s", &["r1".into(), "r2".into()]);
+        let acl = access_control("s", &Members { robots: vec!["r1".into(), "r2".into()], routers: vec![] });
         let rules = acl["rules"].as_array().unwrap();
         let keys = |id: &str| rules.iter().find(|r| r["id"] == id).unwrap()["key_exprs"].clone();
         assert_eq!(keys("robot r1 publishes"), json!(["iibt/s/robot/r1/**"]));
@@ -290,7 +314,8 @@ mod tests {
     fn nothing_is_overwritten_and_keys_are_private() {
         let dir = std::env::temp_dir().join(format!("iibt-certs-unit-{}", std::process::id()));
         let _ = std::fs::remove_dir_all(&dir);
-        let issued = issue(&dir, &["r1".into()], "s", &[], None, 30).unwrap();
+        let one = Members { robots: vec!["r1".into()], routers: vec![] };
+        let issued = issue(&dir, &one, "s", &[], None, 30).unwrap();
         assert_eq!(issued.names, ["r1", "world", "ctl", "ctl-admin"]);
         let config: Value = serde_json::from_str(&std::fs::read_to_string(issued.config("r1")).unwrap()).unwrap();
         assert_eq!(config["transport"]["link"]["tls"]["enable_mtls"], true);
@@ -300,9 +325,13 @@ mod tests {
             let mode = std::fs::metadata(dir.join("r1.key")).unwrap().permissions().mode();
             assert_eq!(mode & 0o077, 0, "r1.key is readable by others");
         }
-        let again = issue(&dir, &["r1".into()], "s", &[], None, 30).unwrap_err();
+        let again = issue(&dir, &one, "s", &[], None, 30).unwrap_err();
         assert!(again.to_string().contains("already holds a CA key"), "{again}");
-        assert!(issue(&dir.join("x"), &["world".into()], "s", &[], None, 30).is_err(), "a robot called world");
+        assert!(
+            issue(&dir.join("x"), &Members { robots: vec!["world".into()], routers: vec![] }, "s", &[], None, 30)
+                .is_err(),
+            "a robot called world"
+        );
         let _ = std::fs::remove_dir_all(&dir);
     }
 }

@@ -22,6 +22,7 @@ pub mod ports;
 mod progress;
 mod report;
 mod robotd;
+mod router;
 mod run;
 mod scalebench;
 mod sim;
@@ -60,6 +61,9 @@ enum Command {
     Robot(robotd::Args),
     /// The scenario's world as a daemon on Zenoh.
     World(worldd::Args),
+    /// A Zenoh router and nothing else: one per host, or the hub of a swarm
+    /// whose links do not form a full mesh.
+    Router(router::Args),
     /// A certificate authority, one certificate per daemon and each one's
     /// zenoh configuration: mutual TLS and access control by common name.
     Certs(certs::Args),
@@ -91,6 +95,7 @@ pub fn main_with(ext: Extensions) -> ExitCode {
         Command::Robot(args) => robotd::run(&args, &ext),
         Command::World(args) => worldd::run(&args),
         Command::Certs(args) => certs::run(&args),
+        Command::Router(args) => router::run(&args),
     };
     match result {
         Ok(code) => code,

@@ -104,10 +104,13 @@ pub fn run(args: &Args, ext: &Extensions) -> Result<ExitCode> {
     };
     let certs = match args.secure {
         true => {
-            let ids: Vec<String> = scenario.robots.iter().map(|r| r.id.clone()).collect();
+            let who = crate::certs::Members {
+                robots: scenario.robots.iter().map(|r| r.id.clone()).collect(),
+                routers: Vec::new(),
+            };
             let dir = logs.join("certs");
             let _ = std::fs::remove_dir_all(&dir);
-            Some(crate::certs::issue(&dir, &ids, &args.swarm, &[], None, 30)?)
+            Some(crate::certs::issue(&dir, &who, &args.swarm, &[], None, 30)?)
         }
         false => None,
     };

@@ -557,3 +557,39 @@ async fn the_world_with_exit_ends_with_the_runs_verdict() {
     assert_eq!(world_exit_code(&file), Some(1), "a run out of steps");
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// A swarm with no direct link between any two daemons: the world and the
+/// robots are clients of `iibt router`, which carries everything.
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn a_swarm_whose_only_links_go_through_iibt_router_finishes() {
+    let _one = ONE_AT_A_TIME.lock().await;
+    let ep = format!("tcp/127.0.0.1:{}", iibt_daemon::ports::free_port().unwrap());
+    let swarm = format!("hub{}", std::process::id());
+    let file = scenario("two-robot-goals.toml");
+    let daemon = |args: &[&str]| {
+        Command::new(bin()).args(args).args(["--swarm", &swarm]).stderr(std::process::Stdio::null()).spawn().unwrap()
+    };
+    let mut router = daemon(&["router", "--listen", &ep]);
+    let file_arg = file.display().to_string();
+    let mut world = daemon(&["world", "--scenario", &file_arg, "--mode", "client", "--connect", &ep, "--exit"]);
+    let mut robots: Vec<_> = ["r1", "r2"]
+        .iter()
+        .map(|id| daemon(&["robot", "--scenario", &file_arg, "--id", id, "--mode", "client", "--connect", &ep]))
+        .collect();
+    let t = Instant::now();
+    let code = loop {
+        if let Some(st) = world.try_wait().unwrap() {
+            break st.code();
+        }
+        if t.elapsed() > Duration::from_secs(40) {
+            let _ = world.kill();
+            break None;
+        }
+        tokio::time::sleep(Duration::from_millis(50)).await;
+    };
+    for r in robots.iter_mut().chain([&mut router]) {
+        let _ = r.kill();
+        let _ = r.wait();
+    }
+    assert_eq!(code, Some(0), "the world's verdict through the router");
+}
