@@ -34,6 +34,9 @@ pub struct Saved {
     pub done: Vec<String>,
     /// How the run ended, if it has.
     pub finished: Option<wire::Finished>,
+    /// Steps taken while a robot of the team was gone (older states: 0).
+    #[serde(default)]
+    pub short: u64,
 }
 
 /// One world daemon's state.
@@ -50,6 +53,9 @@ pub struct Driver {
     done: BTreeSet<String>,
     paused: bool,
     finished: Option<wire::Finished>,
+    /// Steps taken while a robot of the team was gone: they do not count
+    /// toward the scenario's step limit ([`OUTAGE_ALLOWANCE`]).
+    short: u64,
     /// Every robot was alive once since the daemon started.
     started: bool,
     /// Requests dropped: late, for a robot it does not know, an unknown
@@ -84,6 +90,12 @@ pub struct Timing {
     /// robot to be back before stepping without the missing ones.
     pub rejoin_timeout_ms: u64,
 }
+
+/// The scenario's step limit counts the steps the whole team could act: a
+/// step taken while a robot is gone (its peers wait for it in place) does
+/// not count, up to this many times the limit in all, so that a robot that
+/// never comes back still ends the run.
+pub const OUTAGE_ALLOWANCE: u64 = 4;
 
 /// How long the world waits for an alive robot's request, unless told.
 pub const DEFAULT_ACTION_TIMEOUT_MS: u64 = 3000;
@@ -156,7 +168,7 @@ impl Driver {
         let mut world = scenario.world();
         let ids: Vec<String> = scenario.robots.iter().map(|r| r.id.clone()).collect();
         let mut timeline = Timeline::new(&scenario);
-        let (mut done, mut finished) = (BTreeSet::new(), None);
+        let (mut done, mut finished, mut short) = (BTreeSet::new(), None, 0);
         let (resumed, tick_ms) = (saved.is_some(), scenario.tick_ms);
         if let Some(s) = saved {
             if s.scenario != scenario.name || s.seed != scenario.seed {
@@ -171,6 +183,7 @@ impl Driver {
             timeline = s.timeline;
             done = s.done.into_iter().filter(|d| ids.contains(d)).collect();
             finished = s.finished;
+            short = s.short;
         }
         let observations = (0..ids.len()).map(|i| world.observe(i)).collect();
         Ok(Driver {
@@ -185,6 +198,7 @@ impl Driver {
             done,
             paused: false,
             finished,
+            short,
             started: false,
             rejected_requests: 0,
             timing: Timing::with_period(tick_ms),
@@ -293,6 +307,7 @@ impl Driver {
             timeline: self.timeline.clone(),
             done: self.done.iter().cloned().collect(),
             finished: self.finished.clone(),
+            short: self.short,
         }
     }
 
@@ -431,12 +446,23 @@ impl Driver {
             return self.finish(t, true);
         }
         let actions: Vec<Option<Action>> = (0..n).map(|i| self.requests.get(&i).cloned().flatten()).collect();
+        if self.ids.iter().any(|id| !self.alive.contains(id)) {
+            self.short += 1;
+        }
         let (obs, evs) = self.world.step(&actions);
         self.observations = obs;
         self.requests.clear();
         self.published = false;
         let mut events: Vec<wire::WorldEvent> = evs.iter().map(|e| self.event(t, e)).collect();
-        if self.world.steps() >= self.scenario.max_steps {
+        let steps = self.world.steps();
+        let limit = self.scenario.max_steps;
+        if steps - self.short.min(steps) >= limit || steps >= limit.saturating_mul(OUTAGE_ALLOWANCE) {
+            if self.short > 0 {
+                tracing::warn!(
+                    "world: the step limit ({limit}) is reached after {steps} steps, {} of them with a robot gone",
+                    self.short
+                );
+            }
             let end = self.finish(self.world.steps(), false);
             events.extend(end.events);
             return Stepped { events, step: end.step };

@@ -125,3 +125,26 @@ fn seeded_faults_never_break_a_rule_and_the_task_completes() {
         }
     }
 }
+
+#[test]
+fn the_step_limit_counts_the_steps_the_whole_team_could_act() {
+    // the factory ends in 22 steps; r3 away for 2.5 s (25 steps of 100 ms)
+    // would make 47 under a limit of 35: the steps without it do not count
+    let (mut s, forest) = load("factory.toml");
+    s.max_steps = 35;
+    let away = Faults {
+        kills: vec![Kill { robot: "r3".into(), at_ms: 800, restart_after_ms: Some(2500) }],
+        ..Faults::default()
+    };
+    let r = run(&s, &forest, timing(&s), &away, 600_000).unwrap();
+    let f = r.finished.as_ref().unwrap_or_else(|| panic!("no end: {r:?}"));
+    assert!(f.success && r.violations == 0, "{f:?}");
+    assert!(f.makespan > s.max_steps, "the run took {} steps, the limit is {}", f.makespan, s.max_steps);
+    // a robot that never comes back still ends the run, at 4 times the limit
+    let gone =
+        Faults { kills: vec![Kill { robot: "r3".into(), at_ms: 800, restart_after_ms: None }], ..Faults::default() };
+    let r = run(&s, &forest, timing(&s), &gone, 600_000).unwrap();
+    let f = r.finished.as_ref().unwrap_or_else(|| panic!("no end: {r:?}"));
+    assert!(!f.success);
+    assert_eq!(f.makespan, 4 * s.max_steps);
+}
