@@ -493,6 +493,22 @@ fn iibt_run_says_what_is_wrong_with_a_tree_before_starting_anything() {
 
 /// `iibt world --exit` with two robots linked to it: the world's exit code
 /// once the run ended (every daemon is stopped either way).
+/// The exit code of `child` once it exits, or `None` (and it is killed)
+/// after `limit`.
+fn exit_code_within(child: &mut std::process::Child, limit: Duration) -> Option<i32> {
+    let t = Instant::now();
+    loop {
+        if let Some(st) = child.try_wait().unwrap() {
+            return st.code();
+        }
+        if t.elapsed() > limit {
+            let _ = child.kill();
+            return None;
+        }
+        std::thread::sleep(Duration::from_millis(50));
+    }
+}
+
 fn world_exit_code(scenario: &std::path::Path) -> Option<i32> {
     let port = iibt_daemon::ports::free_port().unwrap();
     let ep = format!("tcp/127.0.0.1:{port}");
@@ -517,17 +533,7 @@ fn world_exit_code(scenario: &std::path::Path) -> Option<i32> {
                 .unwrap()
         })
         .collect();
-    let t = Instant::now();
-    let code = loop {
-        if let Some(st) = world.try_wait().unwrap() {
-            break st.code();
-        }
-        if t.elapsed() > Duration::from_secs(40) {
-            let _ = world.kill();
-            break None;
-        }
-        std::thread::sleep(Duration::from_millis(50));
-    };
+    let code = exit_code_within(&mut world, Duration::from_secs(40));
     for mut r in robots {
         let _ = r.kill();
         let _ = r.wait();
@@ -576,17 +582,7 @@ async fn a_swarm_whose_only_links_go_through_iibt_router_finishes() {
         .iter()
         .map(|id| daemon(&["robot", "--scenario", &file_arg, "--id", id, "--mode", "client", "--connect", &ep]))
         .collect();
-    let t = Instant::now();
-    let code = loop {
-        if let Some(st) = world.try_wait().unwrap() {
-            break st.code();
-        }
-        if t.elapsed() > Duration::from_secs(40) {
-            let _ = world.kill();
-            break None;
-        }
-        tokio::time::sleep(Duration::from_millis(50)).await;
-    };
+    let code = exit_code_within(&mut world, Duration::from_secs(40));
     for r in robots.iter_mut().chain([&mut router]) {
         let _ = r.kill();
         let _ = r.wait();

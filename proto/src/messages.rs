@@ -416,6 +416,28 @@ pub struct Step {
     pub finished: Option<Finished>,
 }
 
+/// Decodes `bytes` as every kind of message the swarm sends (the payload
+/// of each key); how many kinds accept them. For fuzzing and diagnostics:
+/// whatever the bytes, each decode returns, never panics.
+pub fn decode_as_every_kind(bytes: &[u8]) -> usize {
+    use crate::decode;
+    [
+        decode::<Intention>(bytes).is_ok(),
+        decode::<Summary>(bytes).is_ok(),
+        decode::<ActionRequest>(bytes).is_ok(),
+        decode::<Observation>(bytes).is_ok(),
+        decode::<WorldEvent>(bytes).is_ok(),
+        decode::<Command>(bytes).is_ok(),
+        decode::<CommandReply>(bytes).is_ok(),
+        decode::<Step>(bytes).is_ok(),
+        decode::<RobotState>(bytes).is_ok(),
+        decode::<WorldState>(bytes).is_ok(),
+    ]
+    .into_iter()
+    .filter(|&ok| ok)
+    .count()
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -8,21 +8,6 @@ use iibt_proto::messages::*;
 use iibt_proto::{decode, encode, Envelope, PROTOCOL_VERSION};
 use proptest::prelude::*;
 
-/// Decodes `bytes` as every message the swarm sends; each must return,
-/// never panic.
-fn decode_as_everything(bytes: &[u8]) {
-    let _ = decode::<Intention>(bytes);
-    let _ = decode::<Summary>(bytes);
-    let _ = decode::<ActionRequest>(bytes);
-    let _ = decode::<Observation>(bytes);
-    let _ = decode::<WorldEvent>(bytes);
-    let _ = decode::<Command>(bytes);
-    let _ = decode::<CommandReply>(bytes);
-    let _ = decode::<Step>(bytes);
-    let _ = decode::<RobotState>(bytes);
-    let _ = decode::<WorldState>(bytes);
-}
-
 fn envelope<T: serde::Serialize>(body: T) -> Vec<u8> {
     encode(&Envelope { version: PROTOCOL_VERSION, sender: "r1".into(), seq: 3, timestamp_ms: 9, body }).unwrap()
 }
@@ -67,7 +52,7 @@ proptest! {
 
     #[test]
     fn random_bytes_never_panic(bytes in proptest::collection::vec(any::<u8>(), 0..600)) {
-        decode_as_everything(&bytes);
+        decode_as_every_kind(&bytes);
     }
 
     #[test]
@@ -84,7 +69,7 @@ proptest! {
         }
         bytes.truncate(cut % (bytes.len() + 1));
         bytes.extend(tail);
-        decode_as_everything(&bytes);
+        decode_as_every_kind(&bytes);
     }
 }
 
