@@ -134,12 +134,14 @@ impl Map {
         }
         let mut names: Vec<String> = Vec::with_capacity(n);
         for (i, s) in stations.iter().enumerate() {
-            if s.name.is_empty() || s.name.starts_with("to_") || s.name.parse::<usize>().is_ok() {
+            let digits = s.name.strip_prefix('p').unwrap_or(&s.name);
+            let like_an_index = !digits.is_empty() && digits.bytes().all(|b| b.is_ascii_digit());
+            if s.name.is_empty() || s.name.starts_with("to_") || like_an_index {
                 return Err(MapError {
                     line: 1,
                     message: format!(
-                        "stations[{i}]: the name {:?} is empty, a number or starts with to_, \
-                         expected a name like dock or shelf_a",
+                        "stations[{i}]: the name {:?} is empty, reads as a place's index (12, p12) or starts \
+                         with to_, expected a name like dock or shelf_a",
                         s.name
                     ),
                 });
@@ -636,6 +638,10 @@ mod tests {
         assert!(e.message.contains("edges[0]"), "{e}");
         let e = Map::graph(stations(&["a", "to_b"]), &[]).unwrap_err();
         assert!(e.message.contains("stations[1]"), "{e}");
+        for index_like in ["7", "p7"] {
+            assert!(Map::graph(stations(&["a", index_like]), &[]).is_err(), "{index_like}");
+        }
+        assert!(Map::graph(stations(&["pump", "p"]), &[]).is_ok());
         assert!(Map::graph(vec![], &[]).is_err());
     }
 }
