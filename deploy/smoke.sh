@@ -8,9 +8,12 @@ set -euo pipefail
 cd "$(dirname "$0")/.."
 
 target=x86_64-unknown-linux-gnu
-echo "== static build (target/$target/release/iibt)"
+# IIBT_PROFILE=release for an image to deploy; the check builds the quick
+# profile (the engine optimized, the zenoh stack not), minutes faster cold
+profile=${IIBT_PROFILE:-quick}
+echo "== static build (target/$target/$profile/iibt)"
 # the explicit --target keeps crt-static off the proc-macro crates
-RUSTFLAGS='-C target-feature=+crt-static' cargo build --release --locked --quiet --target "$target" -p iibt-daemon --bin iibt
+RUSTFLAGS='-C target-feature=+crt-static' cargo build --profile "$profile" --locked --quiet --target "$target" -p iibt-daemon --bin iibt
 
 echo "== image iibt:local"
 ctx=$(mktemp -d)
@@ -25,7 +28,7 @@ cleanup() {
     rm -rf "$ctx"
 }
 trap cleanup EXIT
-cp "target/$target/release/iibt" "$ctx/iibt"
+cp "target/$target/$profile/iibt" "$ctx/iibt"
 echo 'iibt:x:1000:1000:iibt:/:/iibt' >"$ctx/passwd"
 echo 'iibt:x:1000:' >"$ctx/group"
 docker build --quiet --tag iibt:local --file deploy/Dockerfile "$ctx" >/dev/null
