@@ -126,6 +126,9 @@ pub fn issue(
         }
         names.push(r.clone());
     }
+    if names.iter().any(|n| n == "ca") {
+        return Err(BadInput("a robot or router is called \"ca\", the name of the CA's files".into()).into());
+    }
     for fixed in [WORLD, CTL, CTL_ADMIN] {
         if names.iter().any(|n| n == fixed) {
             return Err(
@@ -146,6 +149,8 @@ pub fn issue(
     let named = in_config.map(Path::to_path_buf).unwrap_or_else(|| dir.clone());
     let mut sans: Vec<String> = vec!["localhost".into(), "127.0.0.1".into(), "::1".into()];
     sans.extend(hosts.iter().cloned());
+    // a bad --host is said before anything is written
+    CertificateParams::new(sans.clone()).map_err(|e| BadInput(format!("--host: {e}")))?;
 
     let now = time::OffsetDateTime::now_utc();
     let (from, until) = (now - time::Duration::days(1), now + time::Duration::days(i64::from(days)));
@@ -332,6 +337,9 @@ mod tests {
                 .is_err(),
             "a robot called world"
         );
+        let bad_host = issue(&dir.join("y"), &one, "s", &["hôte".into()], None, 30).unwrap_err();
+        assert!(bad_host.to_string().contains("--host"), "{bad_host}");
+        assert!(!dir.join("y/ca.key").exists(), "nothing is written for a bad --host");
         let _ = std::fs::remove_dir_all(&dir);
     }
 }
