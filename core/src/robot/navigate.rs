@@ -222,17 +222,25 @@ pub fn task(env: &RobotEnv) -> TaskModel {
     // out of the way would make the move fail); the joint candidates'
     // clash test only sees the most probable cells
     let here = at[0];
-    // and the move must exist wherever this robot may be: after a wrong
-    // reading of its own place its filter is split, and a move planned from
-    // the wrong place can be one the world has not from the right one (on a
-    // graph a move to a station exists only from its neighbours; on a grid
-    // a direction can lead into a wall)
+    // and the move must exist, and be as safe, wherever this robot may be:
+    // after a wrong reading of its own place its filter is split, and a
+    // move planned from the wrong place can be one the world has not from
+    // the right one (on a graph a move to a station exists only from its
+    // neighbours; on a grid a direction can lead into a wall), or one that
+    // leads from the right place into a peer (a reading of the cell it just
+    // left once sent a robot "up" from the cell below a waiting peer: the
+    // chaos suite, docs/RELIABILITY.md)
     let plausible: Vec<usize> = (0..env.filters[0].len()).filter(|&p| env.filters[0][p] >= PLAUSIBLE).collect();
+    let safe_from = |p: usize, m: Move| match env.map.step(p, m) {
+        Some(q) if q == p => true,
+        Some(q) => env.map.is_free(q) && !env.reserved(q) && !env.occupied(q),
+        None => false,
+    };
     per_robot[0].retain(|cand| {
         let next = cand.cells.get(1).copied().unwrap_or(here);
-        let exists =
-            |m: Move| plausible.iter().all(|&p| env.map.step(p, m).is_some_and(|q| env.map.is_free(q) || q == p));
-        (next == here || !env.reserved(next) && !env.occupied(next)) && cand.moves.first().is_none_or(|&m| exists(m))
+        let everywhere = |m: Move| plausible.iter().all(|&p| safe_from(p, m));
+        (next == here || !env.reserved(next) && !env.occupied(next))
+            && cand.moves.first().is_none_or(|&m| everywhere(m))
     });
     // the waypoints' preferences on each robot's position modality
     let mut c = env.base_c.clone();
@@ -367,4 +375,50 @@ fn pairwise(env: &RobotEnv, per_robot: &[Vec<Candidate>], c: &[Vec<f64>]) -> Vec
         out.extend(single(&choice));
     }
     out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::bt::Forest;
+    use crate::robot::{Robot, DEFAULT_TREE};
+    use crate::scenario::Scenario;
+
+    /// r2's first moves in the policies of its task, with its own filter
+    /// `own` (cell, probability) and r1 parked on p1 of a 3x3 grid.
+    fn first_moves(own: &[(usize, f64)]) -> Vec<String> {
+        let text = "name = \"split\"\ngoals = [1, 3]\n[map]\nrows = [\"...\", \"...\", \"...\"]\n\
+                    [[robots]]\nid = \"r1\"\nstart = 1\n[[robots]]\nid = \"r2\"\nstart = 7\n\
+                    [task]\nkind = \"navigation\"\n";
+        let s = Scenario::parse(text, "split.toml", &mut |_| Err("no map".into())).unwrap();
+        let forest = Forest::parse(DEFAULT_TREE, "t.xml", &mut |_, _| Err("no include".into())).unwrap();
+        let mut r2 = Robot::new(&s, 1, &forest).unwrap();
+        let env = &mut r2.env;
+        env.filters[0] = vec![0.0; 9];
+        for &(p, x) in own {
+            env.filters[0][p] = x;
+        }
+        env.filters[1] = vec![0.0; 9];
+        env.filters[1][1] = 1.0;
+        // r1's tree is done: it stays on p1
+        env.stopped.insert("r1".to_string());
+        let t = task(env);
+        let names = t.model.actions(t.own_factor);
+        let mut moves: Vec<String> = t.policies.iter().map(|p| names[p.steps[0][t.own_factor]].clone()).collect();
+        moves.sort();
+        moves.dedup();
+        moves
+    }
+
+    #[test]
+    fn a_first_move_into_a_peer_from_any_plausible_place_is_no_candidate() {
+        // sure of p7: up to p4 is a way to the free goal p3
+        let sure = first_moves(&[(7, 1.0)]);
+        assert!(sure.contains(&"up".to_string()), "{sure:?}");
+        // most likely p7, but perhaps p4 (a wrong reading after a move up):
+        // from p4, up enters r1 on p1
+        let split = first_moves(&[(7, 0.989), (4, 0.011)]);
+        assert!(!split.contains(&"up".to_string()), "{split:?}");
+        assert!(split.contains(&"left".to_string()), "left is safe from both: {split:?}");
+    }
 }
