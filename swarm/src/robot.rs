@@ -35,6 +35,13 @@ const MAX_TICK_JUMP: u64 = 1000;
 /// ticks without it, unless told otherwise.
 pub const DEFAULT_PEER_TIMEOUT_MS: u64 = 1000;
 
+/// A peer whose token is up but from which nothing at all came while this
+/// robot gave up waiting for it this many steps in a row: the links are
+/// taken to be broken on one side only (a peer frozen past the lease, a
+/// "half disconnection": its token is still seen, its messages are not),
+/// and [`Outputs::relink`] asks the daemon to open its session again.
+pub const RELINK_AFTER: u32 = 3;
+
 /// What to publish after an input, in this order.
 #[derive(Debug, Default, PartialEq)]
 pub struct Outputs {
@@ -44,6 +51,11 @@ pub struct Outputs {
     pub summary: Option<wire::Summary>,
     /// On `robot/<id>/action`.
     pub action: Option<wire::ActionRequest>,
+    /// Open the network session again, after publishing the above: a peer
+    /// it counts alive has said nothing for [`RELINK_AFTER`] steps it
+    /// waited for it (the daemon's part; a team in one process has no
+    /// links to mend).
+    pub relink: bool,
 }
 
 impl Outputs {
@@ -120,6 +132,11 @@ pub struct Driver {
     observed: usize,
     /// Peers not waited for any longer this step (they timed out).
     given_up: BTreeSet<String>,
+    /// Per peer: the steps in a row it was given up on with nothing heard
+    /// from it in between ([`RELINK_AFTER`]).
+    unheard: BTreeMap<String, u32>,
+    /// How often it asked for its session to be opened again.
+    pub relinks: u64,
     /// Bumped whenever what it waits for changes (a new step or phase),
     /// so that a fresh timeout starts.
     wait_epoch: u64,
@@ -177,6 +194,8 @@ impl Driver {
             heard: 0,
             observed: 0,
             given_up: BTreeSet::new(),
+            unheard: BTreeMap::new(),
+            relinks: 0,
             wait_epoch: 0,
             peer_timeout_ms: DEFAULT_PEER_TIMEOUT_MS,
             deadline: None,
@@ -278,6 +297,7 @@ impl Driver {
             return Outputs::default();
         }
         self.heard += 1;
+        self.unheard.remove(&w.robot);
         if let (true, Some(peer)) = (fresh, self.peers.get_mut(&w.robot)) {
             peer.intention = Some((w, false));
         }
@@ -296,6 +316,7 @@ impl Driver {
             self.mismatches += 1;
             return Outputs::default();
         }
+        self.unheard.remove(&w.robot);
         let Some(peer) = self.peers.get_mut(&w.robot) else { return Outputs::default() };
         if peer.summary.as_ref().is_none_or(|s| w.tick >= s.tick) {
             // a stopped peer that runs again (its daemon restarted) moves again
@@ -318,7 +339,7 @@ impl Driver {
         }
         let mut out = if up {
             self.alive.insert(robot.to_string());
-            Outputs { intention: self.last_intention.clone(), summary: self.last_summary.clone(), action: None }
+            Outputs { intention: self.last_intention.clone(), summary: self.last_summary.clone(), ..Outputs::default() }
         } else {
             self.alive.remove(robot);
             Outputs::default()
@@ -386,9 +407,25 @@ impl Driver {
         }
         self.timeouts += 1;
         tracing::warn!("{}: peers {missing:?} are silent; not waiting for them this step", self.id);
+        let mut relink = false;
+        for p in &missing {
+            let n = self.unheard.entry(p.clone()).or_insert(0);
+            *n += 1;
+            relink |= *n >= RELINK_AFTER && self.alive.contains(p);
+        }
         self.given_up.extend(missing);
         self.wait_epoch += 1;
-        self.progress()
+        let mut out = self.progress();
+        if relink {
+            tracing::warn!(
+                "{}: a peer counted alive has said nothing for {RELINK_AFTER} steps: opening the session again",
+                self.id
+            );
+            self.unheard.clear();
+            self.relinks += 1;
+            out.relink = true;
+        }
+        out
     }
 
     /// The peers it waits for now.
@@ -527,7 +564,7 @@ impl Driver {
         self.last_request = Some(request.clone());
         let summary = self.summary(tick, false, Vec::new(), Vec::new());
         self.last_summary = Some(summary.clone());
-        Outputs { intention: None, summary: Some(summary), action: Some(request) }
+        Outputs { summary: Some(summary), action: Some(request), ..Outputs::default() }
     }
 
     fn engaged(&self, peer: &str) -> bool {
@@ -578,6 +615,7 @@ impl Driver {
             summary: Some(self.summary(tick, intention.is_some(), decisions, log)),
             intention,
             action: Some(request),
+            relink: false,
         }
     }
 
@@ -714,6 +752,40 @@ mod tests {
         let s = out.summary.unwrap();
         assert!(s.decisions.iter().any(|d| d.outcome == wire::Outcome::Wait), "{:?}", s.decisions);
         assert_eq!(r2.waits, 1);
+    }
+
+    #[test]
+    fn a_peer_alive_but_unheard_for_three_waits_asks_for_a_new_session_and_one_heard_late_does_not() {
+        let (mut r2, obs) = setup("r2");
+        let (mut r1, obs1) = setup("r1");
+        r2.on_alive("r1", true);
+        r1.on_alive("r2", true);
+        let step = |tick: u64| {
+            let mut o = obs[1].clone();
+            o.tick = tick;
+            o
+        };
+        // r1 says nothing: r2 gives up on it three steps in a row
+        let mut relinks = Vec::new();
+        for tick in 0..3 {
+            assert!(r2.on_observation(step(tick)).is_empty(), "waits for r1 at step {tick}");
+            relinks.push(r2.on_timeout().relink);
+        }
+        assert_eq!(relinks, [false, false, true]);
+        assert_eq!(r2.relinks, 1);
+        // the count starts over; a report heard, however late, resets it
+        assert!(r2.on_observation(step(3)).is_empty());
+        assert!(!r2.on_timeout().relink);
+        let late = r1.on_observation(obs1[0].clone());
+        r2.on_intention(late.intention.unwrap());
+        for tick in 4..6 {
+            assert!(r2.on_observation(step(tick)).is_empty());
+            assert!(!r2.on_timeout().relink, "heard since the last time");
+        }
+        // a peer counted gone is not waited for, so never a reason
+        let out = r2.on_alive("r1", false);
+        assert!(!out.relink);
+        assert_eq!(r2.relinks, 1);
     }
 
     #[test]

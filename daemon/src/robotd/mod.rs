@@ -106,164 +106,185 @@ fn robot_of<'a>(key: &'a str, prefix: &str) -> Option<&'a str> {
 async fn serve(args: &Args, mut driver: Driver) -> Result<()> {
     let swarm = args.zenoh.swarm.as_str();
     let id = driver.id().to_string();
-    let session = args.zenoh.open(Mode::Peer).await?;
-    let z = |e: zenoh::Error| anyhow!("zenoh: {}", net::brief(&e));
-    // subscribers first, so that whoever sees the token can reach them
-    let observations = session.declare_subscriber(keys::world_observation(swarm, &id)).await.map_err(z)?;
-    let intentions = session.declare_subscriber(keys::robot(swarm, "*", RobotTopic::Intention)).await.map_err(z)?;
-    let summaries = session.declare_subscriber(keys::robot(swarm, "*", RobotTopic::Summary)).await.map_err(z)?;
-    let alive = session.liveliness().declare_subscriber(keys::alive_all(swarm)).history(true).await.map_err(z)?;
-    let world = session.liveliness().declare_subscriber(keys::world_alive(swarm)).history(true).await.map_err(z)?;
-    let steps = session.declare_subscriber(keys::world(swarm, "step")).await.map_err(z)?;
-    let state_key = keys::robot(swarm, &id, RobotTopic::State);
-    let queries = session.declare_queryable(&state_key).await.map_err(z)?;
-    // lockstep messages are not to be dropped under congestion: nothing
-    // asks for them again
-    let block = CongestionControl::Block;
-    let pub_intention = session
-        .declare_publisher(keys::robot(swarm, &id, RobotTopic::Intention))
-        .congestion_control(block)
-        .await
-        .map_err(z)?;
-    let pub_summary = session
-        .declare_publisher(keys::robot(swarm, &id, RobotTopic::Summary))
-        .congestion_control(block)
-        .await
-        .map_err(z)?;
-    let pub_action = session
-        .declare_publisher(keys::robot(swarm, &id, RobotTopic::Action))
-        .congestion_control(block)
-        .await
-        .map_err(z)?;
-    let token = session.liveliness().declare_token(keys::alive(swarm, &id)).await.map_err(z)?;
-    tracing::info!(
-        "robot {id} up in swarm {swarm}; waiting for the world (iibt world) on {}",
-        keys::world_alive(swarm)
-    );
-
     let alive_prefix = format!("iibt/{swarm}/alive/");
     driver.set_peer_timeout(args.peer_timeout_ms);
     // the driver's clock: milliseconds since the daemon started
     let t0 = Instant::now();
     let now = || t0.elapsed().as_millis() as u64;
-    let mut deadline: Option<Instant> = None;
     let mut out = Outgoing::new(&id);
     let mut incoming = Incoming::default();
     let shutdown = net::shutdown_signal();
     tokio::pin!(shutdown);
+    // what the driver said while the session was being opened again
+    let mut carried: Vec<Outputs> = Vec::new();
+    let z = |e: zenoh::Error| anyhow!("zenoh: {}", net::brief(&e));
     loop {
-        let outputs: Outputs = tokio::select! {
-            _ = &mut shutdown => break,
-            s = observations.recv_async() => {
-                let Ok(s) = s else { break };
-                let key = s.key_expr().as_str().to_string();
-                match incoming.open::<wire::Observation>(&key, &s.payload().to_bytes()) {
-                    Some(e) if e.sender == "world" => driver.on_observation(e.body),
-                    Some(e) => { incoming.drop_message(&key, &format!("an observation from {:?}, not the world", e.sender)); Outputs::default() }
-                    None => Outputs::default(),
-                }
-            }
-            s = intentions.recv_async() => {
-                let Ok(s) = s else { break };
-                let key = s.key_expr().as_str();
-                match incoming.open_own::<wire::Intention>(key, &s.payload().to_bytes(), |i| &i.robot) {
-                    Some(i) => driver.on_intention(i),
-                    None => Outputs::default(),
-                }
-            }
-            s = summaries.recv_async() => {
-                let Ok(s) = s else { break };
-                let key = s.key_expr().as_str();
-                match incoming.open_own::<wire::Summary>(key, &s.payload().to_bytes(), |x| &x.robot) {
-                    Some(x) => driver.on_summary(x),
-                    None => Outputs::default(),
-                }
-            }
-            s = alive.recv_async() => {
-                let Ok(s) = s else { break };
-                match robot_of(s.key_expr().as_str(), &alive_prefix) {
-                    Some(r) if r != id => {
-                        let up = s.kind() == SampleKind::Put;
-                        tracing::info!("{id}: {r} {}", if up { "is alive" } else { "is gone" });
-                        driver.on_alive(r, up)
+        let session = args.zenoh.open(Mode::Peer).await?;
+        // subscribers first, so that whoever sees the token can reach them
+        let observations = session.declare_subscriber(keys::world_observation(swarm, &id)).await.map_err(z)?;
+        let intentions = session.declare_subscriber(keys::robot(swarm, "*", RobotTopic::Intention)).await.map_err(z)?;
+        let summaries = session.declare_subscriber(keys::robot(swarm, "*", RobotTopic::Summary)).await.map_err(z)?;
+        let alive = session.liveliness().declare_subscriber(keys::alive_all(swarm)).history(true).await.map_err(z)?;
+        let world = session.liveliness().declare_subscriber(keys::world_alive(swarm)).history(true).await.map_err(z)?;
+        let steps = session.declare_subscriber(keys::world(swarm, "step")).await.map_err(z)?;
+        let state_key = keys::robot(swarm, &id, RobotTopic::State);
+        let queries = session.declare_queryable(&state_key).await.map_err(z)?;
+        // lockstep messages are not to be dropped under congestion: nothing
+        // asks for them again
+        let block = CongestionControl::Block;
+        let pub_intention = session
+            .declare_publisher(keys::robot(swarm, &id, RobotTopic::Intention))
+            .congestion_control(block)
+            .await
+            .map_err(z)?;
+        let pub_summary = session
+            .declare_publisher(keys::robot(swarm, &id, RobotTopic::Summary))
+            .congestion_control(block)
+            .await
+            .map_err(z)?;
+        let pub_action = session
+            .declare_publisher(keys::robot(swarm, &id, RobotTopic::Action))
+            .congestion_control(block)
+            .await
+            .map_err(z)?;
+        let token = session.liveliness().declare_token(keys::alive(swarm, &id)).await.map_err(z)?;
+        tracing::info!(
+            "robot {id} up in swarm {swarm}; waiting for the world (iibt world) on {}",
+            keys::world_alive(swarm)
+        );
+        let mut deadline: Option<Instant> = driver.poll_timeout(now()).map(|at| t0 + Duration::from_millis(at));
+        let relink = loop {
+            let outputs: Outputs = if let Some(o) = carried.pop() {
+                o
+            } else {
+                tokio::select! {
+                    _ = &mut shutdown => break false,
+                    s = observations.recv_async() => {
+                        let Ok(s) = s else { break false };
+                        let key = s.key_expr().as_str().to_string();
+                        match incoming.open::<wire::Observation>(&key, &s.payload().to_bytes()) {
+                            Some(e) if e.sender == "world" => driver.on_observation(e.body),
+                            Some(e) => { incoming.drop_message(&key, &format!("an observation from {:?}, not the world", e.sender)); Outputs::default() }
+                            None => Outputs::default(),
+                        }
                     }
-                    _ => Outputs::default(),
-                }
-            }
-            s = world.recv_async() => {
-                let Ok(s) = s else { break };
-                let up = s.kind() == SampleKind::Put;
-                if up {
-                    tracing::info!("{id}: the world is up");
-                } else {
-                    tracing::warn!(
-                        "{id}: the world is gone: holding in place, waiting for a world on {} \
-                         (a world restarted with its --state file carries on the run)",
-                        keys::world_alive(swarm)
-                    );
-                }
-                driver.on_world_alive(up);
-                Outputs::default()
-            }
-            s = steps.recv_async() => {
-                let Ok(s) = s else { break };
-                let key = s.key_expr().as_str().to_string();
-                match incoming.open::<wire::Step>(&key, &s.payload().to_bytes()) {
-                    Some(e) if e.sender != "world" => {
-                        incoming.drop_message(&key, &format!("a step from {:?}, not the world", e.sender));
+                    s = intentions.recv_async() => {
+                        let Ok(s) = s else { break false };
+                        let key = s.key_expr().as_str();
+                        match incoming.open_own::<wire::Intention>(key, &s.payload().to_bytes(), |i| &i.robot) {
+                            Some(i) => driver.on_intention(i),
+                            None => Outputs::default(),
+                        }
                     }
-                    Some(e) => {
-                        if let Some(f) = e.body.finished {
-                            let how = if f.success { "success" } else { "failed" };
-                            let (m, then) = (f.makespan, if args.stay { "staying (--stay)" } else { "exiting" });
-                            tracing::info!("{id}: the world ended the run ({how}, makespan {m}); {then}");
-                            if !args.stay {
-                                break;
+                    s = summaries.recv_async() => {
+                        let Ok(s) = s else { break false };
+                        let key = s.key_expr().as_str();
+                        match incoming.open_own::<wire::Summary>(key, &s.payload().to_bytes(), |x| &x.robot) {
+                            Some(x) => driver.on_summary(x),
+                            None => Outputs::default(),
+                        }
+                    }
+                    s = alive.recv_async() => {
+                        let Ok(s) = s else { break false };
+                        match robot_of(s.key_expr().as_str(), &alive_prefix) {
+                            Some(r) if r != id => {
+                                let up = s.kind() == SampleKind::Put;
+                                tracing::info!("{id}: {r} {}", if up { "is alive" } else { "is gone" });
+                                driver.on_alive(r, up)
                             }
+                            _ => Outputs::default(),
                         }
                     }
-                    None => {}
-                }
-                Outputs::default()
-            }
-            q = queries.recv_async() => {
-                let Ok(q) = q else { break };
-                match out.wrap(driver.state(incoming.errors)) {
-                    Ok(bytes) => {
-                        if let Err(e) = q.reply(&state_key, bytes).await {
-                            tracing::warn!("{id}: cannot answer a state query: {e}");
+                    s = world.recv_async() => {
+                        let Ok(s) = s else { break false };
+                        let up = s.kind() == SampleKind::Put;
+                        if up {
+                            tracing::info!("{id}: the world is up");
+                        } else {
+                            tracing::warn!(
+                                "{id}: the world is gone: holding in place, waiting for a world on {} \
+                                 (a world restarted with its --state file carries on the run)",
+                                keys::world_alive(swarm)
+                            );
                         }
+                        driver.on_world_alive(up);
+                        Outputs::default()
                     }
-                    Err(e) => tracing::warn!("{id}: {e}"),
+                    s = steps.recv_async() => {
+                        let Ok(s) = s else { break false };
+                        let key = s.key_expr().as_str().to_string();
+                        match incoming.open::<wire::Step>(&key, &s.payload().to_bytes()) {
+                            Some(e) if e.sender != "world" => {
+                                incoming.drop_message(&key, &format!("a step from {:?}, not the world", e.sender));
+                            }
+                            Some(e) => {
+                                if let Some(f) = e.body.finished {
+                                    let how = if f.success { "success" } else { "failed" };
+                                    let (m, then) = (f.makespan, if args.stay { "staying (--stay)" } else { "exiting" });
+                                    tracing::info!("{id}: the world ended the run ({how}, makespan {m}); {then}");
+                                    if !args.stay {
+                                        break false;
+                                    }
+                                }
+                            }
+                            None => {}
+                        }
+                        Outputs::default()
+                    }
+                    q = queries.recv_async() => {
+                        let Ok(q) = q else { break false };
+                        match out.wrap(driver.state(incoming.errors)) {
+                            Ok(bytes) => {
+                                if let Err(e) = q.reply(&state_key, bytes).await {
+                                    tracing::warn!("{id}: cannot answer a state query: {e}");
+                                }
+                            }
+                            Err(e) => tracing::warn!("{id}: {e}"),
+                        }
+                        Outputs::default()
+                    }
+                    _ = tokio::time::sleep_until(deadline.unwrap_or_else(Instant::now)), if deadline.is_some() => {
+                        driver.handle_timeout(now())
+                    }
                 }
-                Outputs::default()
+            };
+            if let Some(i) = outputs.intention {
+                match out.wrap(i) {
+                    Ok(bytes) => pub_intention.put(bytes).await.map_err(z)?,
+                    Err(e) => tracing::error!("{id}: intention not sent: {e}"),
+                }
             }
-            _ = tokio::time::sleep_until(deadline.unwrap_or_else(Instant::now)), if deadline.is_some() => {
-                driver.handle_timeout(now())
+            if let Some(s) = outputs.summary {
+                match wrap_summary(&mut out, s) {
+                    Ok(bytes) => pub_summary.put(bytes).await.map_err(z)?,
+                    Err(e) => tracing::error!("{id}: summary not sent: {e}"),
+                }
+            }
+            if let Some(a) = outputs.action {
+                match out.wrap(a) {
+                    Ok(bytes) => pub_action.put(bytes).await.map_err(z)?,
+                    Err(e) => tracing::error!("{id}: action request not sent: {e}"),
+                }
+            }
+            deadline = driver.poll_timeout(now()).map(|at| t0 + Duration::from_millis(at));
+            if outputs.relink {
+                break true;
             }
         };
-        if let Some(i) = outputs.intention {
-            match out.wrap(i) {
-                Ok(bytes) => pub_intention.put(bytes).await.map_err(z)?,
-                Err(e) => tracing::error!("{id}: intention not sent: {e}"),
-            }
+        drop(token);
+        if !relink {
+            tracing::info!("robot {id} shutting down");
+            net::close(session, Duration::from_millis(1500)).await;
+            return Ok(());
         }
-        if let Some(s) = outputs.summary {
-            match wrap_summary(&mut out, s) {
-                Ok(bytes) => pub_summary.put(bytes).await.map_err(z)?,
-                Err(e) => tracing::error!("{id}: summary not sent: {e}"),
-            }
+        // a fresh session: every link and declaration made anew. Until its
+        // tokens arrive, nobody is counted alive (a peer gone meanwhile sends
+        // no goodbye to the new session)
+        net::close(session, Duration::from_millis(300)).await;
+        for peer in driver.state(incoming.errors).alive {
+            carried.push(driver.on_alive(&peer, false));
         }
-        if let Some(a) = outputs.action {
-            match out.wrap(a) {
-                Ok(bytes) => pub_action.put(bytes).await.map_err(z)?,
-                Err(e) => tracing::error!("{id}: action request not sent: {e}"),
-            }
-        }
-        deadline = driver.poll_timeout(now()).map(|at| t0 + Duration::from_millis(at));
+        driver.on_world_alive(false);
+        carried.reverse();
     }
-    tracing::info!("robot {id} shutting down");
-    drop(token);
-    net::close(session, Duration::from_millis(1500)).await;
-    Ok(())
 }
