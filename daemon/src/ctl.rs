@@ -466,8 +466,11 @@ async fn watch(
                 incoming.open::<wire::Intention>(s.key_expr().as_str(), &s.payload().to_bytes()).map(|e| {
                     let i = e.body;
                     let changed = last.insert(i.robot.clone(), i.policy.clone()).is_none_or(|p| p != i.policy);
+                    // what the robot does now: its own first action
+                    let own = i.factors.iter().position(|f| *f == i.robot);
+                    let action = own.and_then(|k| i.steps.first().and_then(|s| s.get(k)));
                     json!({"kind": "intention", "robot": i.robot, "tick": i.tick, "policy": i.policy,
-                           "p": i.top.first().map(|t| t.1), "goal": i.goal, "changed": changed})
+                           "action": action, "p": i.top.first().map(|t| t.1), "goal": i.goal, "changed": changed})
                 })
             }
             s = events.recv_async() => {

@@ -11,6 +11,7 @@ use clap::{Parser, Subcommand};
 
 mod bench;
 mod certs;
+mod chaos;
 mod ctl;
 mod error;
 mod faultbench;
@@ -71,6 +72,10 @@ enum Command {
     /// controller), `latency`, `kill` and `cpu` (the swarm over Zenoh),
     /// `faults` (the protocol under seeded faults, in process).
     Bench(bench::Args),
+    /// The seeded fault suite over real daemons (kills, stops, world
+    /// restarts, partitions, a partial mesh, packet loss) and the
+    /// invariants checked after every run.
+    Chaos(chaos::Args),
 }
 
 /// The `iibt` command: parses the command line and runs it.
@@ -96,6 +101,7 @@ pub fn main_with(ext: Extensions) -> ExitCode {
         Command::World(args) => worldd::run(&args),
         Command::Certs(args) => certs::run(&args),
         Command::Router(args) => router::run(&args),
+        Command::Chaos(args) => chaos::run(&args),
     };
     match result {
         Ok(code) => code,
