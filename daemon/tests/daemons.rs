@@ -266,13 +266,25 @@ async fn garbage_on_the_swarms_keys_is_counted_and_dropped() {
         parts: vec![],
     };
     s.put(keys::robot(name, "r9", RobotTopic::Intention), envelope(stranger)).congestion_control(block).await.unwrap();
-    let counted = wait_for(Duration::from_secs(5), || async {
+    // each state query can take up to 1.5 s on a loaded machine: 15 s is
+    // ten rounds (a 5 s limit once ran out with the counters unread)
+    let last = std::sync::Mutex::new(String::from("no state read"));
+    let counted = wait_for(Duration::from_secs(15), || async {
         let (r1, r2, w) =
-            (robot_state(&s, name, "r1").await?, robot_state(&s, name, "r2").await?, world_state(&s, name).await?);
+            (robot_state(&s, name, "r1").await, robot_state(&s, name, "r2").await, world_state(&s, name).await);
+        let n = |e: Option<u64>| e.map_or("?".to_string(), |e| e.to_string());
+        *last.lock().unwrap() = format!(
+            "decode errors: r1 {}, r2 {}, world {}",
+            n(r1.as_ref().map(|r| r.decode_errors)),
+            n(r2.as_ref().map(|r| r.decode_errors)),
+            n(w.as_ref().map(|w| w.decode_errors))
+        );
+        let (r1, r2, w) = (r1?, r2?, w?);
         (r1.decode_errors >= 16 && r2.decode_errors >= 11 && w.decode_errors >= 10).then_some((r1, r2, w))
     })
     .await;
-    let (r1, r2, w) = counted.unwrap_or_else(|| panic!("the garbage was not counted\n{}", sw.logs()));
+    let (r1, r2, w) =
+        counted.unwrap_or_else(|| panic!("the garbage was not counted ({})\n{}", last.lock().unwrap(), sw.logs()));
     eprintln!("dropped: r1 {}, r2 {}, world {}", r1.decode_errors, r2.decode_errors, w.decode_errors);
     succeeded(&s, &sw, Duration::from_secs(30)).await;
     s.close().await.unwrap();
