@@ -13,7 +13,7 @@
 services:
   world:
     image: iibt:local
-    command: ["world", "--mode", "router", "--listen", "tcp/0.0.0.0:7447", "--exit"]
+    command: ["world", "--mode", "router", "--listen", "tcp/0.0.0.0:7447", "--period-ms", "${IIBT_PERIOD_MS:-100}", "--exit"]
     networks:
       swarm:
         ipv4_address: 172.30.0.10
