@@ -28,10 +28,8 @@ async fn a_robot_that_hears_nothing_from_a_peer_it_sees_alive_opens_its_session_
         text
     };
     // the world waits 3 s for r2's request each step, r1 1 s for r2's plan
-    let relinked = wait_for(Duration::from_secs(40), || async {
-        log().contains("opening the session again").then_some(())
-    })
-    .await;
+    let relinked =
+        wait_for(Duration::from_secs(40), || async { log().contains("opening the session again").then_some(()) }).await;
     assert!(relinked.is_some(), "r1 never opened its session again\n{}", sw.logs());
     let tick = world_state(&s, &sw.name).await.map(|w| w.tick).unwrap_or(0);
     // back: the world counts it alive, it answers, and the steps go on
