@@ -99,6 +99,24 @@ fn wrap_summary(out: &mut Outgoing, mut s: wire::Summary) -> Result<Vec<u8>> {
     out.wrap(s)
 }
 
+/// The session opened again after a relink: its listening port may take a
+/// moment to be free after the old session closed, so a few tries, 200 ms
+/// apart, before giving up.
+async fn reopen(args: &Args) -> Result<zenoh::Session> {
+    let mut tries = 0;
+    loop {
+        match args.zenoh.open(Mode::Peer).await {
+            Ok(s) => return Ok(s),
+            Err(e) if tries < 25 => {
+                tries += 1;
+                tracing::warn!("{}: {e:#}; trying again", args.id);
+                tokio::time::sleep(Duration::from_millis(200)).await;
+            }
+            Err(e) => return Err(e),
+        }
+    }
+}
+
 fn robot_of<'a>(key: &'a str, prefix: &str) -> Option<&'a str> {
     key.strip_prefix(prefix)?.split('/').next()
 }
@@ -118,8 +136,9 @@ async fn serve(args: &Args, mut driver: Driver) -> Result<()> {
     // what the driver said while the session was being opened again
     let mut carried: Vec<Outputs> = Vec::new();
     let z = |e: zenoh::Error| anyhow!("zenoh: {}", net::brief(&e));
+    let mut reopening = false;
     loop {
-        let session = args.zenoh.open(Mode::Peer).await?;
+        let session = if reopening { reopen(args).await? } else { args.zenoh.open(Mode::Peer).await? };
         // subscribers first, so that whoever sees the token can reach them
         let observations = session.declare_subscriber(keys::world_observation(swarm, &id)).await.map_err(z)?;
         let intentions = session.declare_subscriber(keys::robot(swarm, "*", RobotTopic::Intention)).await.map_err(z)?;
@@ -248,6 +267,10 @@ async fn serve(args: &Args, mut driver: Driver) -> Result<()> {
                     }
                 }
             };
+            // a put blocks while a link's queue is full (CongestionControl::
+            // Block): say so when it lasts, so that a robot its peers find
+            // silent tells why
+            let sent = Instant::now();
             if let Some(i) = outputs.intention {
                 match out.wrap(i) {
                     Ok(bytes) => pub_intention.put(bytes).await.map_err(z)?,
@@ -266,6 +289,9 @@ async fn serve(args: &Args, mut driver: Driver) -> Result<()> {
                     Err(e) => tracing::error!("{id}: action request not sent: {e}"),
                 }
             }
+            if sent.elapsed() > Duration::from_millis(500) {
+                tracing::warn!("{id}: publishing took {} ms (a link's queue was full)", sent.elapsed().as_millis());
+            }
             deadline = driver.poll_timeout(now()).map(|at| t0 + Duration::from_millis(at));
             if outputs.relink {
                 break true;
@@ -280,7 +306,8 @@ async fn serve(args: &Args, mut driver: Driver) -> Result<()> {
         // a fresh session: every link and declaration made anew. Until its
         // tokens arrive, nobody is counted alive (a peer gone meanwhile sends
         // no goodbye to the new session)
-        net::close(session, Duration::from_millis(300)).await;
+        net::close(session, Duration::from_millis(1500)).await;
+        reopening = true;
         for peer in driver.state(incoming.errors).alive {
             carried.push(driver.on_alive(&peer, false));
         }
