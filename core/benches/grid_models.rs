@@ -51,6 +51,7 @@ impl Bench {
             obstacles: vec![],
             waypoints: vec![],
             sensors: SENSORS,
+            arrival: iibt::scenario::navigation::Arrival::Any,
         }
     }
 

@@ -149,6 +149,7 @@ pub fn instance(name: &str, grid: &Map, robots: usize, seed: u64, events_kind: E
         gamma: 1.0,
         efe: Efe::Standard,
         task: TaskKind::Navigation,
+        arrival: crate::scenario::navigation::Arrival::Any,
         trees: Trees::default(),
         bus: Bus { delay_steps: 0, drop: 0.0, partitions: Vec::new() },
     })

@@ -2,6 +2,7 @@
 
 use std::path::Path;
 
+use iibt::scenario::navigation::{together_failure, Arrival};
 use iibt::scenario::{Scenario, ScenarioError, TaskKind, Trigger};
 use iibt::world::Event;
 
@@ -36,6 +37,11 @@ fn the_shipped_scenarios_load() {
             if s.name == "conflict-obstacle" {
                 assert_eq!(s.events, [(Trigger::When(vec![(0, 29)]), Event::AddObstacle(30))]);
             }
+            // the paper's navigation scenarios arrive together
+            let together = ["two-robot-goals", "conflict-obstacle", "factory"].contains(&s.name.as_str());
+            let want =
+                if together { Arrival::Together { failure: together_failure(s.robots.len()) } } else { Arrival::Any };
+            assert_eq!(s.arrival, want, "{}", s.name);
             if s.name == "manipulation" {
                 assert_eq!(s.task, TaskKind::Manipulation { rendezvous: 38 });
                 assert_eq!(s.objects.len(), 2);
@@ -78,6 +84,13 @@ fn a_good_scenario_and_its_defaults() {
     assert_eq!(s.robots[1].start, 8);
     assert_eq!((s.sensors.own, s.sensors.peer), (0.9952, 0.904));
     assert_eq!((s.k, s.max_delay, s.gamma, s.max_steps, s.tick_ms), (2, 0, 1.0, 100, 100));
+    assert_eq!(s.arrival, Arrival::Any);
+    let together =
+        parse(&GOOD.replace("kind = \"navigation\"", "kind = \"navigation\"\narrive = \"together\"")).unwrap();
+    assert_eq!(together.arrival, Arrival::Together { failure: -2.0 }, "-2 (robots - 1) for two");
+    let own = GOOD.replace("kind = \"navigation\"", "kind = \"navigation\"\narrive = \"together\"\nfailure = -5.5");
+    assert_eq!(parse(&own).unwrap().arrival, Arrival::Together { failure: -5.5 });
+    assert_eq!(together_failure(3), -4.0);
 }
 
 #[test]
@@ -96,6 +109,10 @@ fn errors_name_line_and_key() {
         "expected \"navigation\" or \"manipulation\"",
     );
     expect(&GOOD.replace("name = \"t\"", "name = t"), 1, "", "");
+    let task = |extra: &str| GOOD.replace("kind = \"navigation\"", &format!("kind = \"navigation\"\n{extra}"));
+    expect(&task("arrive = \"soon\""), 17, "task.arrive", "expected \"together\" or \"any\"");
+    expect(&task("failure = -1.0"), 17, "task.failure", "it needs arrive = \"together\"");
+    expect(&task("arrive = \"together\"\nfailure = 1.0"), 18, "task.failure", "expected a number <= 0");
     let with_event = |body: &str| format!("{GOOD}\n[[events]]\n{body}\n");
     expect(
         &with_event("at_step = 3\nadd_obstacle = 2\nremove_obstacle = 2"),

@@ -278,6 +278,12 @@ pub fn run(args: &Args) -> Result<ExitCode> {
             Events::None => "none".to_string(),
         };
         writeln!(out, "events: {what}")?;
+        // the generated instances' [task] arrive is "any" (docs/SCENARIO_FILE.md)
+        writeln!(
+            out,
+            "arrival: the centralized controller plans all to arrive at one step; IIBT (arrive = \"any\"), \
+             the traditional trees and PIBT may arrive one by one; each succeeds with every robot on a different goal"
+        )?;
         writeln!(out)?;
         writeln!(
             out,

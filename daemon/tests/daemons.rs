@@ -45,10 +45,13 @@ async fn every_shipped_scenario_ends_through_the_daemons_as_the_simulator_says()
             assert_eq!(run[k], sim[k], "{name}: {k} differs between iibt run and iibt sim");
         }
     }
-    // and the same report, decision traces included (no decision of the
-    // factory has more than the 24 candidates a summary carries)
+    // and the same report, decision traces included: manipulation, none of
+    // whose decisions has more than the 24 candidates a summary carries
+    // (wire::Decision::TOP; the navigation scenarios' decisions, with up
+    // to 2 waits before each path, have more, and a report made from the
+    // daemons' summaries shows their best 24)
     let dir = std::env::temp_dir().join(format!("iibt-e2e-report-{}", std::process::id()));
-    let file = scenario("factory.toml");
+    let file = scenario("manipulation.toml");
     let (a, b) = (dir.join("sim"), dir.join("run"));
     assert!(Command::new(bin()).arg("sim").arg(&file).arg("--report").arg(&a).output().unwrap().status.success());
     let run = Command::new(bin())

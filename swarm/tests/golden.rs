@@ -65,6 +65,17 @@ fn golden(name: &str) -> SimResult {
     r
 }
 
+/// The step from which each robot stands on its last cell to the end.
+fn arrivals(r: &SimResult) -> Vec<usize> {
+    r.paths
+        .iter()
+        .map(|p| {
+            let last = p.last().copied();
+            (0..p.len()).rev().take_while(|&t| Some(p[t]) == last).last().unwrap_or(0)
+        })
+        .collect()
+}
+
 /// The robot's own action per decision, consecutive repeats merged.
 fn own_actions(r: &SimResult, robot: &str, own: usize) -> Vec<String> {
     let mut out: Vec<String> = Vec::new();
@@ -84,7 +95,8 @@ fn two_robot_goals() {
     let r = golden("two-robot-goals");
     assert!(r.success);
     assert_eq!(r.makespan, 6, "both arrive at step 6 (the paper's paths are 6 moves long)");
-    assert_eq!(r.goals, [Some(24), Some(26)], "the equal-cost mirror of the paper's pair, chosen by the leader r1");
+    assert_eq!(arrivals(&r), [6, 6], "together, as the paper's A_result asks: {:?}", r.paths);
+    assert_eq!(r.goals, [Some(26), Some(24)], "the paper's pair: R1 to p26, R2 to p24");
 }
 
 #[test]
@@ -93,6 +105,8 @@ fn conflict_obstacle() {
     assert!(r.success);
     assert!(r.paths.iter().all(|p| !p.contains(&30)), "nobody steps on p30");
     assert!(r.paths[0].contains(&29), "r1 reached p29, where the obstacle appears");
+    let a = arrivals(&r);
+    assert_eq!(a[0], a[1], "after the detour both arrive at one step: {:?}", r.paths);
 }
 
 #[test]
@@ -105,8 +119,10 @@ fn factory() {
     assert!(w < charger, "r1 visits its waypoint p4, then its charger p13");
     assert!(at(&r.paths[2], 35).is_some(), "r3 visits its waypoint p35");
     assert!(at(&r.paths[2], 41).is_some(), "r3 goes to its charger p41");
-    // while r1 charges (on p13), r2 and r3 do not move
-    let charging: Vec<usize> = (1..r1.len()).filter(|&t| r1[t] == 13 && r1[t - 1] == 13).collect();
+    // while r1 charges (on p13, its battery rising), r2 and r3 do not move
+    let level = &r.batteries[0];
+    let charging: Vec<usize> =
+        (1..r1.len()).filter(|&t| r1[t] == 13 && r1[t - 1] == 13 && level[t] > level[t - 1]).collect();
     assert!(!charging.is_empty());
     for t in charging {
         assert_eq!(r.paths[1][t], r.paths[1][t - 1], "r2 waits at step {t}");
@@ -115,6 +131,8 @@ fn factory() {
     let mut goals: Vec<usize> = r.goals.iter().map(|g| g.unwrap()).collect();
     goals.sort_unstable();
     assert_eq!(goals, [24, 26, 32]);
+    let a = arrivals(&r);
+    assert!(a.iter().all(|&t| t == a[0]), "after the last charging all three arrive together: {a:?}");
 }
 
 #[test]

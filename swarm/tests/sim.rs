@@ -26,15 +26,22 @@ fn forest() -> Forest {
 fn two_robot_goals_succeeds_for_every_seed() {
     let mut s = scenario("two-robot-goals");
     let mut makespans = Vec::new();
+    let mut together = 0;
     for seed in 0..100 {
         s.seed = seed;
         let r = run(&s, &forest()).unwrap();
         assert!(r.success, "seed {seed}: {:?} violations {} log {:?}", r.paths, r.violations, r.log);
         assert_ne!(r.goals[0], r.goals[1]);
         makespans.push(r.makespan);
+        // the step from which each stands on its goal
+        let arrival = |p: &[usize]| p.iter().rposition(|&c| c != p[p.len() - 1]).map_or(0, |t| t + 1);
+        together += usize::from(arrival(&r.paths[0]) == arrival(&r.paths[1]));
     }
-    println!("makespans {makespans:?}");
-    assert!(makespans.iter().all(|&m| m <= 8), "{makespans:?}");
+    println!("makespans {makespans:?}, {together} of 100 arrive together");
+    // the shortest pair of paths is 6 moves; a wrong reading can cost a few
+    assert!(makespans.iter().all(|&m| m <= 9), "{makespans:?}");
+    // arrive = "together" (the paper's A_result): nearly every seed
+    assert!(together >= 90, "{together} of 100 seeds arrive at one step");
 }
 
 #[test]

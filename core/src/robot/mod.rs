@@ -28,7 +28,9 @@
 //!   robots clash are left out, and above 512 of them the robot reasons
 //!   pairwise; the first move must be safe under the filters;
 //! - C: goals 1, each robot's remaining waypoints their l (the team knows
-//!   them all: the world hands them out), result success 1;
+//!   them all: the world hands them out), result success 1 and, when the
+//!   scenario says `arrive = "together"`, failure below 0 (section 5.1's
+//!   A_result: one robot on a goal while another is not fails too);
 //! - pi_stop (this robot waits) is offered once every robot stands on a
 //!   different goal; a robot in pi_stop announces nothing more.
 //!
@@ -148,6 +150,7 @@ pub fn navigation_template(scenario: &Scenario) -> Result<NavigationModel, Setup
         obstacles: vec![],
         waypoints: vec![],
         sensors: scenario.sensors,
+        arrival: scenario.arrival,
     };
     nav.build().map_err(SetupError::Model)
 }
@@ -278,6 +281,7 @@ impl Robot {
             // added per tick while they remain (RobotEnv::waypoints)
             waypoints: vec![],
             sensors,
+            arrival: scenario.arrival,
         };
         let (model, base_c, manip) = match scenario.task {
             TaskKind::Navigation => {

@@ -17,6 +17,7 @@ use serde::Deserialize;
 use toml::Spanned;
 
 use crate::infer::Efe;
+use crate::scenario::navigation::{together_failure, Arrival};
 use crate::world::{generate, Battery, Event, Map, MapStyle, Object, Place, Sensors, Station};
 
 /// A scenario that could not be read.
@@ -71,7 +72,7 @@ const FORMS: &[(&str, &str)] = &[
     ("ObjectCell", "a table { object, cell }"),
     ("PlannerFile", "a [planner] table { k, max_delay, horizon }"),
     ("InferenceFile", "an [inference] table { gamma, efe }"),
-    ("TaskFile", "a [task] table { kind, rendezvous }"),
+    ("TaskFile", "a [task] table { kind, rendezvous, arrive, failure }"),
     ("BusFile", "a [bus] table { delay_steps, drop, partitions }"),
     ("PartitionFile", "a table { from_step, until_step, groups }"),
     ("Trees", "a [trees] table { iibt, traditional }"),
@@ -307,6 +308,8 @@ struct InferenceFile {
 struct TaskFile {
     kind: String,
     rendezvous: Option<Cell>,
+    arrive: Option<Spanned<String>>,
+    failure: Option<Spanned<f64>>,
 }
 
 #[derive(Deserialize)]
@@ -448,6 +451,10 @@ pub struct Scenario {
     pub efe: Efe,
     /// What the robots do.
     pub task: TaskKind,
+    /// Navigation: whether the robots must reach their goals at the same
+    /// step (`[task] arrive = "together"`, the paper's section 5.1) or
+    /// may arrive one by one (`"any"`, the default).
+    pub arrival: Arrival,
     /// The trees.
     pub trees: Trees,
     /// The message bus.
@@ -590,6 +597,7 @@ impl Scenario {
         let events = events(&cx, &grid, &robots, &objects, &f.events)?;
         let (gamma, efe) = inference(&cx, f.inference)?;
         let task = task(&cx, &grid, &f.task, &f.goals, &goals, &robots, &objects)?;
+        let arrival = arrival(&cx, f.task.get_ref(), &task, robots.len())?;
         let bus = bus(&cx, f.bus, &robots)?;
         Ok(Scenario {
             name: f.name,
@@ -609,6 +617,7 @@ impl Scenario {
             gamma,
             efe,
             task,
+            arrival,
             trees: f.trees,
             bus,
         })
@@ -988,6 +997,32 @@ fn task(
         }
     };
     Ok(task)
+}
+
+/// `[task] arrive` and `failure`: navigation only.
+fn arrival(cx: &Ctx<'_>, t: &TaskFile, task: &TaskKind, team: usize) -> Result<Arrival, ScenarioError> {
+    let arrive = t.arrive.as_ref();
+    if let (Some(a), TaskKind::Manipulation { .. }) = (arrive, task) {
+        return Err(cx.at(a.span(), "task.arrive", "is for navigation; a manipulation task says nothing of arrival"));
+    }
+    let together = match arrive.map(|a| a.get_ref().as_str()) {
+        None | Some("any") => false,
+        Some("together") => true,
+        Some(other) => {
+            let span = arrive.map_or(0..0, |a| a.span());
+            return Err(cx.at(span, "task.arrive", format!("is {other:?}, expected \"together\" or \"any\"")));
+        }
+    };
+    match (&t.failure, together) {
+        (Some(f), false) => {
+            Err(cx.at(f.span(), "task.failure", "is C of a failure to arrive together: it needs arrive = \"together\""))
+        }
+        (Some(f), true) if !f.get_ref().is_finite() || *f.get_ref() > 0.0 => {
+            Err(cx.at(f.span(), "task.failure", format!("is {}, expected a number <= 0", f.get_ref())))
+        }
+        (f, true) => Ok(Arrival::Together { failure: f.as_ref().map_or(together_failure(team), |f| *f.get_ref()) }),
+        (None, false) => Ok(Arrival::Any),
+    }
 }
 
 /// `[bus]`: what `iibt sim`'s bus does to messages.

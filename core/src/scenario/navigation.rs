@@ -8,10 +8,12 @@
 //! what one move can reach, to predict a peer whose move is not known). Modalities: the robot's own position (accuracy `own`, the
 //! paper's 0.9952), each peer's position (accuracy `peer`, 0.904), both with
 //! the error mass on the free 4-neighbours as the world's sensors report
-//! it; and for each peer a result over (own, peer): success when both stand
-//! on different goals, failure on the same goal, null otherwise.
+//! it; and for each peer a result over (own, peer), read by [`Arrival`]:
+//! success when both stand on different goals, failure on the same goal,
+//! and, arriving together (the paper's text), failure too when one stands
+//! on a goal while the other does not; null otherwise.
 //! C: goals 1 on every position modality, obstacles -1, the robot's own
-//! waypoints 2; result success 1.
+//! waypoints 2; result success 1, failure [`Arrival::failure_preference`].
 
 use crate::infer::{Error, FactorSpec, ModalitySpec, Model, Normalize, Policy, Tensor};
 use crate::plan::Candidate;
@@ -19,6 +21,46 @@ use crate::world::{Map, Sensors};
 
 /// Outcomes of a result modality.
 pub const RESULT_OUTCOMES: [&str; 3] = ["success", "failure", "null"];
+
+/// When the result modality counts a success (section 5.1, `A_result`).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Arrival {
+    /// Success when the two stand on different goals, failure on the same
+    /// goal, null otherwise: standing on a goal early costs nothing.
+    Any,
+    /// The paper's text: "success occurs when R1 and R2 achieve different
+    /// goals simultaneously ... if the robots fail to achieve their goals
+    /// simultaneously or select the same goal, it results in a task
+    /// failure". One on a goal while the other is not is a failure too.
+    /// `failure` is C of a failure: the paper prints only C(success) = 1,
+    /// which leaves failure equal to null and so nothing to gain by
+    /// arriving together ([`together_failure`] gives the default).
+    Together {
+        /// C of the failure outcome.
+        failure: f64,
+    },
+}
+
+/// C of a failure when a team of `team` arrives together, unless the
+/// scenario says: -2 (team - 1). In a robot's model (its own position, each
+/// peer's, and a result per pair with itself), m of the team arriving at
+/// one step while the others do not gains m on the positions and m - 1
+/// successes, and costs (team - m) failures; with m = team - 1 (the worst
+/// case) that is a loss only below -(2 team - 3). For two robots it is -2:
+/// one on its goal alone loses 2 and gains 1.
+pub fn together_failure(team: usize) -> f64 {
+    -2.0 * (team.max(2) - 1) as f64
+}
+
+impl Arrival {
+    /// C of the result modality's failure outcome.
+    pub fn failure_preference(self) -> f64 {
+        match self {
+            Arrival::Any => 0.0,
+            Arrival::Together { failure } => failure,
+        }
+    }
+}
 
 /// What a navigation model is built from.
 #[derive(Clone, Debug)]
@@ -35,6 +77,8 @@ pub struct Navigation<'a> {
     pub waypoints: Vec<usize>,
     /// Sensor accuracies.
     pub sensors: Sensors,
+    /// What the result modality counts as success.
+    pub arrival: Arrival,
 }
 
 /// A built navigation model and its baseline preferences.
@@ -101,7 +145,8 @@ fn moves_b(grid: &Map) -> Vec<(String, Tensor)> {
     b
 }
 
-fn result_likelihood(grid: &Map, goals: &[usize]) -> Tensor {
+/// `A_result[o, (s_own, s_peer)]`, one-hot (section 5.1).
+fn result_likelihood(grid: &Map, goals: &[usize], arrival: Arrival) -> Tensor {
     let n = grid.cells();
     let mut a = Tensor::filled(vec![3, n, n], 0.0);
     for s1 in 0..n {
@@ -109,6 +154,7 @@ fn result_likelihood(grid: &Map, goals: &[usize]) -> Tensor {
             let o = match (goals.contains(&s1), goals.contains(&s2)) {
                 (true, true) if s1 == s2 => 1,
                 (true, true) => 0,
+                (true, false) | (false, true) if arrival != Arrival::Any => 1,
                 _ => 2,
             };
             a.set(o, s1 * n + s2, 1.0);
@@ -164,14 +210,14 @@ impl Navigation<'_> {
             });
             c.push(position_c(k == 0));
         }
-        let result = result_likelihood(self.map, &self.goals);
+        let result = result_likelihood(self.map, &self.goals, self.arrival);
         for peer in self.robots.iter().skip(1) {
             modalities.push(ModalitySpec {
                 name: format!("result_{}_{peer}", self.robots[0]),
                 factors: vec![self.robots[0].clone(), peer.clone()],
                 a: result.clone(),
             });
-            c.push(vec![1.0, 0.0, 0.0]);
+            c.push(vec![1.0, self.arrival.failure_preference(), 0.0]);
         }
         (factors, modalities, c)
     }
