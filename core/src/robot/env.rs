@@ -22,6 +22,10 @@ pub fn shifted(i: &Intention, age: usize) -> Option<Intention> {
 /// The probability above which a cell counts as taken by a peer.
 pub const RISK: f64 = 0.05;
 
+/// Mass of the own filter from which a cell counts as a place the robot
+/// may be ([`RobotEnv::safe_everywhere`]).
+pub const PLAUSIBLE: f64 = 0.005;
+
 /// The planner's and the inference's settings (the scenario's).
 #[derive(Clone, Debug)]
 pub struct Settings {
@@ -263,13 +267,38 @@ impl RobotEnv {
         self.filters[1..].iter().any(|b| b[cell] > RISK)
     }
 
-    /// Whether the move's target is free of peers and reservations.
+    /// Whether the move's target is free of peers and reservations, from
+    /// the most probable cell and from every other the own filter finds
+    /// plausible ([`RobotEnv::safe_everywhere`]).
     pub fn free_move(&self, m: Move) -> bool {
         let here = self.here();
-        match self.map.step(here, m) {
+        let from_here = match self.map.step(here, m) {
             Some(next) if next != here => !self.occupied(next) && !self.reserved(next),
             _ => true,
-        }
+        };
+        from_here && self.safe_everywhere(m)
+    }
+
+    /// The cells the own filter gives at least [`PLAUSIBLE`].
+    pub fn plausible_places(&self) -> Vec<usize> {
+        (0..self.filters[0].len()).filter(|&p| self.filters[0][p] >= PLAUSIBLE).collect()
+    }
+
+    /// Whether `m` exists, and leads into no wall, obstacle, peer or
+    /// reserved cell, from every place this robot may be: after a wrong
+    /// reading of its own place its filter is split, and a move planned
+    /// from the wrong place can be one the world has not from the right one
+    /// (on a graph a move to a station exists only from its neighbours; on
+    /// a grid a direction can lead into a wall), or one that leads from the
+    /// right place into a peer (a reading of the cell it just left once
+    /// sent a robot "up" from the cell below a waiting peer: the chaos
+    /// suite, docs/RELIABILITY.md). A wait is always safe.
+    pub fn safe_everywhere(&self, m: Move) -> bool {
+        self.plausible_places().into_iter().all(|p| match self.map.step(p, m) {
+            Some(q) if q == p => true,
+            Some(q) => self.map.is_free(q) && !self.reserved(q) && !self.occupied(q),
+            None => false,
+        })
     }
 
     /// Announces the path to `to` (its own moves only) under `name`, for

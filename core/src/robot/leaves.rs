@@ -228,7 +228,9 @@ fn move_to_goal(ctx: &mut Ctx<'_>) -> Status {
         Err(e) => return fail(ctx, e),
     };
     let env = ctx.env();
-    let m = env.step_towards(g).unwrap_or(Move::Wait);
+    // the tree's conditions checked the next cell from the most probable
+    // place; the move must also be safe from the others the filter allows
+    let m = env.step_towards(g).filter(|&m| env.safe_everywhere(m)).unwrap_or(Move::Wait);
     env.act(Action::Move(m));
     env.announce_path(format!("goal {}", env.map.name(g)), Meaning::Goal { goal: g, rank: 0, waits: 0, via: None }, g);
     Status::Running

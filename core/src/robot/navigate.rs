@@ -16,10 +16,6 @@ use crate::world::{Map, Move};
 /// The task's name in `<IIBT task="navigate"/>`.
 pub const TASK: &str = "navigate";
 
-/// The mass of the own filter from which a place counts as one this robot
-/// may be standing on, for the first move's check.
-const PLAUSIBLE: f64 = 0.005;
-
 /// Above this many joint candidates the robot reasons pairwise, as the
 /// paper does "to reduce computational load" (R1 with R2, then R1 with R3).
 const PAIRWISE_ABOVE: usize = 512;
@@ -222,25 +218,12 @@ pub fn task(env: &RobotEnv) -> TaskModel {
     // out of the way would make the move fail); the joint candidates'
     // clash test only sees the most probable cells
     let here = at[0];
-    // and the move must exist, and be as safe, wherever this robot may be:
-    // after a wrong reading of its own place its filter is split, and a
-    // move planned from the wrong place can be one the world has not from
-    // the right one (on a graph a move to a station exists only from its
-    // neighbours; on a grid a direction can lead into a wall), or one that
-    // leads from the right place into a peer (a reading of the cell it just
-    // left once sent a robot "up" from the cell below a waiting peer: the
-    // chaos suite, docs/RELIABILITY.md)
-    let plausible: Vec<usize> = (0..env.filters[0].len()).filter(|&p| env.filters[0][p] >= PLAUSIBLE).collect();
-    let safe_from = |p: usize, m: Move| match env.map.step(p, m) {
-        Some(q) if q == p => true,
-        Some(q) => env.map.is_free(q) && !env.reserved(q) && !env.occupied(q),
-        None => false,
-    };
+    // and the move must exist, and be as safe, wherever this robot may be
+    // (RobotEnv::safe_everywhere)
     per_robot[0].retain(|cand| {
         let next = cand.cells.get(1).copied().unwrap_or(here);
-        let everywhere = |m: Move| plausible.iter().all(|&p| safe_from(p, m));
         (next == here || !env.reserved(next) && !env.occupied(next))
-            && cand.moves.first().is_none_or(|&m| everywhere(m))
+            && cand.moves.first().is_none_or(|&m| env.safe_everywhere(m))
     });
     // the waypoints' preferences on each robot's position modality
     let mut c = env.base_c.clone();
@@ -408,6 +391,32 @@ mod tests {
         moves.sort();
         moves.dedup();
         moves
+    }
+
+    #[test]
+    fn a_move_is_safe_only_if_it_is_safe_from_every_plausible_place() {
+        // a wall on p1 above the centre p4 of a 3x3 grid, nobody else near
+        let text = "name = \"wall\"\ngoals = [0, 2]\n[map]\nrows = [\".@.\", \"...\", \"...\"]\n\
+                    [[robots]]\nid = \"r1\"\nstart = 0\n[[robots]]\nid = \"r2\"\nstart = 7\n\
+                    [task]\nkind = \"navigation\"\n";
+        let s = Scenario::parse(text, "wall.toml", &mut |_| Err("no map".into())).unwrap();
+        let forest = Forest::parse(DEFAULT_TREE, "t.xml", &mut |_, _| Err("no include".into())).unwrap();
+        let mut r2 = Robot::new(&s, 1, &forest).unwrap();
+        let env = &mut r2.env;
+        env.filters[1] = vec![0.0; 9];
+        env.filters[1][0] = 1.0;
+        env.filters[0] = vec![0.0; 9];
+        env.filters[0][7] = 1.0;
+        assert!(env.safe_everywhere(Move::Up) && env.free_move(Move::Up), "sure of p7: up to p4 is free");
+        // a wrong reading: perhaps on p4, from which up is the wall
+        env.filters[0][7] = 0.989;
+        env.filters[0][4] = 0.011;
+        assert!(!env.safe_everywhere(Move::Up) && !env.free_move(Move::Up));
+        assert!(env.safe_everywhere(Move::Right) && env.safe_everywhere(Move::Wait));
+        // below the threshold a place does not count
+        env.filters[0][7] = 0.997;
+        env.filters[0][4] = 0.003;
+        assert!(env.safe_everywhere(Move::Up));
     }
 
     #[test]
