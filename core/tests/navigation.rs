@@ -6,20 +6,25 @@ use iibt::plan::synchronized;
 use iibt::scenario::navigation::{at, joint_policies, Arrival, Navigation};
 use iibt::world::{Map, Sensors};
 
+/// Section 5.1's model: r1 and r2 on `grid`, goals p24 and p26, the
+/// paper's sensors.
+fn section_5_1(grid: &Map, arrival: Arrival) -> Navigation<'_> {
+    Navigation {
+        map: grid,
+        robots: vec!["r1".into(), "r2".into()],
+        goals: vec![24, 26],
+        obstacles: vec![],
+        waypoints: vec![],
+        sensors: Sensors { own: 0.9952, peer: 0.904 },
+        arrival,
+    }
+}
+
 #[test]
 fn two_robots_take_different_goals_and_arrive_together() {
     let grid = Map::empty(7, 7);
     let goals = vec![24, 26];
-    let nav = Navigation {
-        map: &grid,
-        robots: vec!["r1".into(), "r2".into()],
-        goals: goals.clone(),
-        obstacles: vec![],
-        waypoints: vec![],
-        sensors: Sensors { own: 0.9952, peer: 0.904 },
-        arrival: Arrival::Any,
-    };
-    let built = nav.build().unwrap();
+    let built = section_5_1(&grid, Arrival::Any).build().unwrap();
     let horizon = 6;
     let per_robot =
         vec![synchronized(&grid, 28, &goals, 2, horizon, &[]), synchronized(&grid, 2, &goals, 2, horizon, &[])];
@@ -83,7 +88,6 @@ fn clashing_joint_candidates_are_left_out() {
 #[test]
 fn the_papers_own_candidates_for_the_first_decision() {
     let grid = Map::empty(7, 7);
-    let goals = vec![24, 26];
     let r1: [&[usize]; 4] = [
         &[28, 29, 30, 31, 24],
         &[28, 35, 36, 37, 38, 31, 24],
@@ -110,16 +114,7 @@ fn the_papers_own_candidates_for_the_first_decision() {
         }
     }
     let score = |arrival: Arrival| {
-        let nav = Navigation {
-            map: &grid,
-            robots: vec!["r1".into(), "r2".into()],
-            goals: goals.clone(),
-            obstacles: vec![],
-            waypoints: vec![],
-            sensors: Sensors { own: 0.9952, peer: 0.904 },
-            arrival,
-        };
-        let built = nav.build().unwrap();
+        let built = section_5_1(&grid, arrival).build().unwrap();
         let d = Inputs {
             beliefs: vec![at(&grid, 28), at(&grid, 2)],
             c: built.c.clone(),

@@ -367,15 +367,22 @@ mod tests {
     use crate::robot::{Robot, DEFAULT_TREE};
     use crate::scenario::Scenario;
 
+    /// Robot r2 of a two-robot navigation on a 3x3 grid of `rows`, r1
+    /// starting on `r1_at`, r2 on p7, the goals `goals` (TOML).
+    fn r2_on(rows: &str, goals: &str, r1_at: usize) -> Robot {
+        let text = format!(
+            "name = \"t\"\ngoals = {goals}\n[map]\nrows = {rows}\n[[robots]]\nid = \"r1\"\nstart = {r1_at}\n\
+             [[robots]]\nid = \"r2\"\nstart = 7\n[task]\nkind = \"navigation\"\n"
+        );
+        let s = Scenario::parse(&text, "t.toml", &mut |_| Err("no map".into())).unwrap();
+        let forest = Forest::parse(DEFAULT_TREE, "t.xml", &mut |_, _| Err("no include".into())).unwrap();
+        Robot::new(&s, 1, &forest).unwrap()
+    }
+
     /// r2's first moves in the policies of its task, with its own filter
     /// `own` (cell, probability) and r1 parked on p1 of a 3x3 grid.
     fn first_moves(own: &[(usize, f64)]) -> Vec<String> {
-        let text = "name = \"split\"\ngoals = [1, 3]\n[map]\nrows = [\"...\", \"...\", \"...\"]\n\
-                    [[robots]]\nid = \"r1\"\nstart = 1\n[[robots]]\nid = \"r2\"\nstart = 7\n\
-                    [task]\nkind = \"navigation\"\n";
-        let s = Scenario::parse(text, "split.toml", &mut |_| Err("no map".into())).unwrap();
-        let forest = Forest::parse(DEFAULT_TREE, "t.xml", &mut |_, _| Err("no include".into())).unwrap();
-        let mut r2 = Robot::new(&s, 1, &forest).unwrap();
+        let mut r2 = r2_on(r#"["...", "...", "..."]"#, "[1, 3]", 1);
         let env = &mut r2.env;
         env.filters[0] = vec![0.0; 9];
         for &(p, x) in own {
@@ -396,12 +403,7 @@ mod tests {
     #[test]
     fn a_move_is_safe_only_if_it_is_safe_from_every_plausible_place() {
         // a wall on p1 above the centre p4 of a 3x3 grid, nobody else near
-        let text = "name = \"wall\"\ngoals = [0, 2]\n[map]\nrows = [\".@.\", \"...\", \"...\"]\n\
-                    [[robots]]\nid = \"r1\"\nstart = 0\n[[robots]]\nid = \"r2\"\nstart = 7\n\
-                    [task]\nkind = \"navigation\"\n";
-        let s = Scenario::parse(text, "wall.toml", &mut |_| Err("no map".into())).unwrap();
-        let forest = Forest::parse(DEFAULT_TREE, "t.xml", &mut |_, _| Err("no include".into())).unwrap();
-        let mut r2 = Robot::new(&s, 1, &forest).unwrap();
+        let mut r2 = r2_on(r#"[".@.", "...", "..."]"#, "[0, 2]", 0);
         let env = &mut r2.env;
         env.filters[1] = vec![0.0; 9];
         env.filters[1][0] = 1.0;

@@ -161,41 +161,13 @@ fn line(o: &Outcome, ids: &[String]) -> String {
             Some(_) => format!("{} (skipped)", f.describe(ids)),
         })
         .collect();
-    let verdict = if o.held() { "ok".to_string() } else { format!("BROKEN: {}", broken(o).join("; ")) };
+    let verdict = if o.held() { "ok".to_string() } else { format!("BROKEN: {}", o.broken().join("; ")) };
     let end = match o.finished {
         Some((s, m)) => format!("{} at step {m}", if s { "success" } else { "failure" }),
         None => "not finished".into(),
     };
     let relinks = if o.relinks > 0 { format!(" ({} sessions opened again)", o.relinks) } else { String::new() };
     format!("run {:>3}: {}; {end}{relinks}: {verdict}", o.run, faults.join(", "))
-}
-
-/// What a run broke, in words.
-fn broken(o: &Outcome) -> Vec<String> {
-    let mut w = Vec::new();
-    if let Some(e) = &o.error {
-        w.push(e.clone());
-    }
-    match o.finished {
-        Some((true, _)) => {}
-        Some((false, m)) => w.push(format!("the task failed (makespan {m})")),
-        None => w.push("the run did not end within the bound after the last heal".into()),
-    }
-    if o.rejected != Some(0) {
-        w.push(format!("rejected actions: {:?}", o.rejected));
-    }
-    let b = &o.breaches;
-    w.extend(b.vertex.iter().map(|(t, a, c)| format!("{a} and {c} on one cell at step {t}")));
-    w.extend(b.edge.iter().map(|(t, a, c)| format!("{a} and {c} swapped at step {t}")));
-    w.extend(b.moved_while_waiting.iter().map(|(t, r)| format!("{r} moved at step {t} while its tree waited")));
-    w.extend(o.panics.iter().cloned());
-    if let Some(e) = &o.alive_gap {
-        w.push(format!("alive sets: {e}"));
-    }
-    if o.steps_while_cut == Some(0) {
-        w.push("no step while two robots were cut from each other".into());
-    }
-    w
 }
 
 /// The suite's table (Markdown).

@@ -34,13 +34,6 @@ pub struct Breaches {
     pub moved_while_waiting: Vec<(u64, String)>,
 }
 
-impl Breaches {
-    /// How many in all.
-    pub fn count(&self) -> usize {
-        self.vertex.len() + self.edge.len() + self.moved_while_waiting.len()
-    }
-}
-
 impl Record {
     /// Takes one line of `iibt ctl watch --json` that arrived at `ms`.
     pub fn take(&mut self, line: &str, ms: u64) {
@@ -193,7 +186,7 @@ mod tests {
         assert_eq!(b.edge, vec![(2, "r1".to_string(), "r2".to_string())]);
         assert_eq!(b.moved_while_waiting, vec![(1, "r3".to_string())]);
         assert_eq!(b.vertex, vec![(3, "r1".to_string(), "r3".to_string())]);
-        assert_eq!(b.count(), 3);
+        assert_eq!(b.vertex.len() + b.edge.len() + b.moved_while_waiting.len(), 3);
     }
 
     #[test]

@@ -71,13 +71,35 @@ pub struct Outcome {
 impl Outcome {
     /// Every invariant held.
     pub fn held(&self) -> bool {
-        self.error.is_none()
-            && self.finished.is_some_and(|(s, _)| s)
-            && self.rejected == Some(0)
-            && self.breaches.count() == 0
-            && self.panics.is_empty()
-            && self.alive_gap.is_none()
-            && self.steps_while_cut.is_none_or(|n| n > 0)
+        self.broken().is_empty()
+    }
+
+    /// What the run broke, in words (nothing: every invariant held).
+    pub fn broken(&self) -> Vec<String> {
+        let mut w = Vec::new();
+        if let Some(e) = &self.error {
+            w.push(e.clone());
+        }
+        match self.finished {
+            Some((true, _)) => {}
+            Some((false, m)) => w.push(format!("the task failed (makespan {m})")),
+            None => w.push("the run did not end within the bound after the last heal".into()),
+        }
+        if self.rejected != Some(0) {
+            w.push(format!("rejected actions: {:?}", self.rejected));
+        }
+        let b = &self.breaches;
+        w.extend(b.vertex.iter().map(|(t, a, c)| format!("{a} and {c} on one cell at step {t}")));
+        w.extend(b.edge.iter().map(|(t, a, c)| format!("{a} and {c} swapped at step {t}")));
+        w.extend(b.moved_while_waiting.iter().map(|(t, r)| format!("{r} moved at step {t} while its tree waited")));
+        w.extend(self.panics.iter().cloned());
+        if let Some(e) = &self.alive_gap {
+            w.push(format!("alive sets: {e}"));
+        }
+        if self.steps_while_cut == Some(0) {
+            w.push("no step while two robots were cut from each other".into());
+        }
+        w
     }
 }
 
