@@ -143,3 +143,58 @@ fn lost_and_late_intentions_cost_time_not_safety() {
         .count();
     assert!(ok >= 18, "delay 1: {ok} of 20");
 }
+
+#[test]
+fn a_team_further_apart_than_max_delay_still_arrives_together() {
+    // chaos run 46 (seed 1): after a restart and a low battery the factory
+    // team stood at p13, p30 and p41 with R3's waypoint p35 still ahead of
+    // it, 11 moves from a goal while the others were 3 and 4 away. With up
+    // to 2 waits every joint policy that moved made some robot stand on a
+    // goal while another did not (a failure), so all three waited until the
+    // step limit. The waits are now shifted towards the slowest robot's
+    // arrival (plan::Delays).
+    let text = r#"
+name = "apart"
+seed = 1
+max_steps = 60
+goals = [24, 26, 32]
+
+[map]
+rows = [".......", ".......", ".......", "..@....", "...@...", ".......", "......."]
+
+[[robots]]
+id = "r1"
+start = 13
+
+[[robots]]
+id = "r2"
+start = 30
+
+[[robots]]
+id = "r3"
+start = 41
+waypoints = [{ cell = 35, preference = 2.0 }]
+
+[planner]
+k = 1
+max_delay = 2
+
+[task]
+kind = "navigation"
+arrive = "together"
+"#;
+    let mut s = Scenario::parse(text, "apart.toml", &mut |p| Err(format!("no map {p}"))).unwrap();
+    let arrival = |p: &[usize]| p.iter().rposition(|&c| c != p[p.len() - 1]).map_or(0, |t| t + 1);
+    let mut together = 0;
+    for seed in 0..10 {
+        s.seed = seed;
+        let r = run(&s, &forest()).unwrap();
+        assert!(r.success, "seed {seed}: {:?} violations {} log {:?}", r.paths, r.violations, r.log);
+        assert_eq!(r.violations, 0, "seed {seed}: {:?}", r.paths);
+        assert!(r.paths[2].contains(&35), "seed {seed}: R3 skipped its waypoint: {:?}", r.paths[2]);
+        let at: Vec<usize> = r.paths.iter().map(|p| arrival(p)).collect();
+        println!("seed {seed}: makespan {} arrivals {at:?}", r.makespan);
+        together += usize::from(at.iter().all(|&t| t == at[0]));
+    }
+    assert!(together >= 8, "{together} of 10 seeds arrive at one step");
+}

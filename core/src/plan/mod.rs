@@ -109,6 +109,35 @@ fn delayed(grid: &Map, path: &[usize], delay: usize, horizon: usize, name: Strin
     Candidate { name, meaning, moves: moves_of(grid, &cells), cells }
 }
 
+/// The waits a candidate may hold before its path: up to `max`, and, when
+/// the team is to arrive together, shifted so that a path does not reach
+/// its goal long before `arrive_by` (the step the slowest robot of the team
+/// can arrive at the earliest: the paper's "wait" inserted so that team
+/// members arrive at the same step, section 5.1).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct Delays {
+    /// Waits at most, beyond the shift.
+    pub max: usize,
+    /// The team's earliest common arrival, when it arrives together.
+    pub arrive_by: Option<usize>,
+}
+
+impl Delays {
+    /// Up to `max` waits, not shifted.
+    pub fn up_to(max: usize) -> Delays {
+        Delays { max, arrive_by: None }
+    }
+
+    /// The delays for a path of `moves` moves: `0..=max`, shifted by as
+    /// many waits as the path would otherwise arrive more than `max` steps
+    /// before `arrive_by`. The window keeps its width, so a team whose
+    /// members lie within `max` steps of each other gets what it had.
+    pub fn for_path(&self, moves: usize) -> std::ops::RangeInclusive<usize> {
+        let shift = self.arrive_by.map_or(0, |t| t.saturating_sub(moves + self.max));
+        shift..=shift + self.max
+    }
+}
+
 /// The candidates of one robot at `at`: for each goal, the `k` shortest
 /// paths, each also delayed by 1..=`max_delay` waits at the start, padded
 /// with waits to `horizon` steps (paths longer than the horizon are cut);
@@ -122,9 +151,22 @@ pub fn candidates(
     horizon: usize,
     avoid: &[usize],
 ) -> Vec<Candidate> {
+    timed_candidates(grid, at, goals, k, Delays::up_to(max_delay), horizon, avoid)
+}
+
+/// [`candidates`] with the waits of `delays` before each path.
+pub fn timed_candidates(
+    grid: &Map,
+    at: usize,
+    goals: &[usize],
+    k: usize,
+    delays: Delays,
+    horizon: usize,
+    avoid: &[usize],
+) -> Vec<Candidate> {
     let mut out = Vec::new();
     for (goal, n, path) in goal_paths(grid, at, goals, k, avoid) {
-        for delay in 0..=max_delay {
+        for delay in delays.for_path(path.len().saturating_sub(1)) {
             let name = if delay == 0 {
                 format!("goal {} path {n}", grid.name(goal))
             } else {
@@ -191,6 +233,21 @@ pub fn synchronized(
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn delays_shift_towards_the_teams_arrival_and_keep_their_width() {
+        let d = Delays { max: 2, arrive_by: Some(11) };
+        // 3 moves: arriving at 3..=5 would stand on a goal 6 steps early
+        assert_eq!(d.for_path(3), 6..=8);
+        // within max of the arrival: as without a team
+        assert_eq!(d.for_path(9), 0..=2);
+        assert_eq!(d.for_path(11), 0..=2);
+        assert_eq!(Delays::up_to(2).for_path(3), 0..=2);
+        let g = Map::empty(7, 7);
+        let timed = timed_candidates(&g, 0, &[3], 1, d, 11, &[]);
+        let arrivals: Vec<usize> = timed.iter().filter_map(|c| c.cells.iter().position(|&p| p == 3)).collect();
+        assert_eq!(arrivals, vec![9, 10, 11]);
+    }
 
     #[test]
     fn paths_on_the_papers_grid() {

@@ -33,6 +33,10 @@ pub struct Settings {
     pub k: usize,
     /// Waits inserted at the start of a path, at most.
     pub max_delay: usize,
+    /// Whether the team is to arrive together (`[task] arrive`): then the
+    /// waits are shifted towards the slowest robot's arrival
+    /// ([`crate::plan::Delays`]).
+    pub together: bool,
     /// Steps of a candidate (`None`: the longest path the team needs).
     pub horizon: Option<usize>,
     /// Precision.

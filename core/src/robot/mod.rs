@@ -342,6 +342,7 @@ impl Robot {
             settings: Settings {
                 k: scenario.k,
                 max_delay: scenario.max_delay,
+                together: scenario.arrival != crate::scenario::navigation::Arrival::Any,
                 horizon: scenario.horizon,
                 gamma: scenario.gamma,
                 efe: scenario.efe,

@@ -9,7 +9,7 @@ use super::env::RobotEnv;
 use crate::infer::{Inputs, Policy};
 use crate::meaning::Meaning;
 use crate::node::{Intention, TaskModel};
-use crate::plan::{self, candidates, moves_of, shortest_path, Candidate};
+use crate::plan::{self, moves_of, shortest_path, timed_candidates, Candidate, Delays};
 use crate::scenario::navigation::{any_move, clash, clash_free_joint_policies, joint_policies};
 use crate::world::{Map, Move};
 
@@ -27,7 +27,7 @@ const PAIRWISE_ABOVE: usize = 512;
 pub struct PlanCache {
     blocked: Vec<usize>,
     dist: HashMap<(usize, usize), Option<usize>>,
-    cands: HashMap<(usize, usize), Vec<Candidate>>,
+    cands: HashMap<(usize, usize, Option<usize>), Vec<Candidate>>,
     vias: HashMap<(usize, usize, usize), Vec<Candidate>>,
 }
 
@@ -178,6 +178,21 @@ pub fn task(env: &RobotEnv) -> TaskModel {
     }
     let horizon = env.settings.horizon.unwrap_or(horizon).max(1);
     let s = &env.settings;
+    // arriving together: no robot reaches a goal long before the slowest
+    // one can (its shortest way, through its waypoint if it has one); a
+    // team further apart than `max_delay` would otherwise only find
+    // arrivals that fail, and wait for good
+    let arrive_by = s.together.then(|| {
+        let near = |cache: &mut PlanCache, p: usize| goals.iter().filter_map(|&g| cache.distance(grid, p, g)).min();
+        (0..at.len())
+            .filter_map(|k| match waypoints[k].first() {
+                Some(&(w, _)) => Some(cache.distance(grid, at[k], w)? + near(&mut cache, w)?),
+                None => near(&mut cache, at[k]),
+            })
+            .max()
+            .unwrap_or(0)
+    });
+    let delays = Delays { max: s.max_delay, arrive_by };
     let mut per_robot: Vec<Vec<Candidate>> = Vec::with_capacity(at.len());
     for (k, id) in env.team().iter().enumerate() {
         let wait = || plan::wait(at[k], horizon);
@@ -195,8 +210,8 @@ pub fn task(env: &RobotEnv) -> TaskModel {
         } else {
             let mut list = cache
                 .cands
-                .entry((at[k], horizon))
-                .or_insert_with(|| candidates(grid, at[k], goals, s.k, s.max_delay, horizon, &[]))
+                .entry((at[k], horizon, arrive_by))
+                .or_insert_with(|| timed_candidates(grid, at[k], goals, s.k, delays, horizon, &[]))
                 .clone();
             if in_the_way(grid, &at, k, goals) {
                 // the asides before the wait, which stays last
@@ -299,7 +314,8 @@ pub fn task(env: &RobotEnv) -> TaskModel {
 /// scored by G over the pair's modalities with the other followers waiting
 /// (the result modalities are pairwise, so the pair's terms decide); a
 /// response that clashes with this robot, a leader or an earlier
-/// follower's response is passed over. One joint policy per own candidate.
+/// follower's response is passed over. For each own candidate one joint
+/// policy per follower that is fitted first (the same ones merged).
 fn pairwise(env: &RobotEnv, per_robot: &[Vec<Candidate>], c: &[Vec<f64>]) -> Vec<Policy> {
     let n = per_robot.len();
     let single = |choice: &[usize]| {
@@ -335,29 +351,38 @@ fn pairwise(env: &RobotEnv, per_robot: &[Vec<Candidate>], c: &[Vec<f64>]) -> Vec
         g[j] = env.model.infer_policies(&d).map(|r| r.g).unwrap_or_default();
     }
     let cells = |r: usize, k: usize| &per_robot[r][k].cells[..];
-    let mut out = Vec::new();
+    let mut chosen: Vec<Vec<usize>> = Vec::new();
     for a in 0..per_robot[0].len() {
-        let mut choice = waiting.clone();
-        choice[0] = a;
-        let mut taken: Vec<usize> = (0..n).filter(|r| !free.contains(r)).collect();
-        if taken.iter().any(|&r| r > 0 && clash(cells(0, a), cells(r, 0))) {
+        let fixed: Vec<usize> = (0..n).filter(|r| !free.contains(r)).collect();
+        if fixed.iter().any(|&r| r > 0 && clash(cells(0, a), cells(r, 0))) {
             continue;
         }
-        for &j in &free {
-            let m = per_robot[j].len();
-            let mut order: Vec<usize> = (0..m).collect();
-            order.sort_by(|&x, &y| {
-                let gx = g[j].get(a * m + x).copied().unwrap_or(f64::INFINITY);
-                let gy = g[j].get(a * m + y).copied().unwrap_or(f64::INFINITY);
-                gx.total_cmp(&gy)
-            });
-            let fits = |b: usize| taken.iter().all(|&r| !clash(cells(r, choice[r]), cells(j, b)));
-            choice[j] = order.into_iter().find(|&b| fits(b)).unwrap_or(waiting[j]);
-            taken.push(j);
+        // the followers fitted in turn, once starting from each of them: a
+        // follower whose only way runs behind another's is served when it
+        // comes first (fitted in one order only, the earlier one may take
+        // a response that leaves the later one nothing but the wait)
+        for first in 0..free.len().max(1) {
+            let mut choice = waiting.clone();
+            choice[0] = a;
+            let mut taken = fixed.clone();
+            for &j in free.iter().cycle().skip(first).take(free.len()) {
+                let m = per_robot[j].len();
+                let mut order: Vec<usize> = (0..m).collect();
+                order.sort_by(|&x, &y| {
+                    let gx = g[j].get(a * m + x).copied().unwrap_or(f64::INFINITY);
+                    let gy = g[j].get(a * m + y).copied().unwrap_or(f64::INFINITY);
+                    gx.total_cmp(&gy)
+                });
+                let fits = |b: usize| taken.iter().all(|&r| !clash(cells(r, choice[r]), cells(j, b)));
+                choice[j] = order.into_iter().find(|&b| fits(b)).unwrap_or(waiting[j]);
+                taken.push(j);
+            }
+            if !chosen.contains(&choice) {
+                chosen.push(choice);
+            }
         }
-        out.extend(single(&choice));
     }
-    out
+    chosen.iter().filter_map(|choice| single(choice)).collect()
 }
 
 #[cfg(test)]
