@@ -146,14 +146,98 @@ fn lost_and_late_intentions_cost_time_not_safety() {
 
 #[test]
 fn a_team_further_apart_than_max_delay_still_arrives_together() {
-    // chaos run 46 (seed 1): after a restart and a low battery the factory
-    // team stood at p13, p30 and p41 with R3's waypoint p35 still ahead of
-    // it, 11 moves from a goal while the others were 3 and 4 away. With up
-    // to 2 waits every joint policy that moved made some robot stand on a
-    // goal while another did not (a failure), so all three waited until the
-    // step limit. The waits are now shifted towards the slowest robot's
-    // arrival (plan::Delays).
-    let text = r#"
+    // chaos runs 46 and 90 (seed 1): after a restart and a low battery the
+    // factory team stood at p13, p30 and p41, R3's waypoint p35 still ahead
+    // of it, 11 moves from a goal while the others were 3 and 4 away (run
+    // 46); or at p3, p28 and p41 with R1's waypoint p4 ahead too (run 90).
+    // With up to 2 waits every joint policy that moved made some robot
+    // stand on a goal while another did not (a failure), so all three
+    // waited until the step limit. The waits are now shifted towards the
+    // slowest robot's arrival (plan::Delays), held on the waypoint for a
+    // path through one.
+    let arrival = |p: &[usize]| p.iter().rposition(|&c| c != p[p.len() - 1]).map_or(0, |t| t + 1);
+    for (chaos_run, r1, r2) in [
+        (46, "start = 13", "start = 30"),
+        (90, "start = 3\nwaypoints = [{ cell = 4, preference = 2.0 }]", "start = 28"),
+    ] {
+        let text = APART.replace("start = 13", r1).replace("start = 30", r2);
+        let mut s = Scenario::parse(&text, "apart.toml", &mut |p| Err(format!("no map {p}"))).unwrap();
+        let mut together = 0;
+        for seed in 0..10 {
+            s.seed = seed;
+            let r = run(&s, &forest()).unwrap();
+            assert!(
+                r.success,
+                "run {chaos_run} seed {seed}: {:?} violations {} log {:?}",
+                r.paths, r.violations, r.log
+            );
+            assert_eq!(r.violations, 0, "run {chaos_run} seed {seed}: {:?}", r.paths);
+            for (k, w) in s.robots.iter().enumerate().flat_map(|(k, x)| x.waypoints.iter().map(move |w| (k, w.0))) {
+                assert!(
+                    r.paths[k].contains(&w),
+                    "run {chaos_run} seed {seed}: r{} skipped p{w}: {:?}",
+                    k + 1,
+                    r.paths[k]
+                );
+            }
+            let at: Vec<usize> = r.paths.iter().map(|p| arrival(p)).collect();
+            println!("run {chaos_run} seed {seed}: makespan {} arrivals {at:?}", r.makespan);
+            together += usize::from(at.iter().all(|&t| t == at[0]));
+        }
+        assert!(together >= 8, "run {chaos_run}: {together} of 10 seeds arrive at one step");
+    }
+}
+
+#[test]
+fn arriving_together_from_any_state_never_waits_for_good() {
+    // 40 seeded states of the factory's map after both obstacles: three
+    // robots anywhere but on a goal, each with a waypoint left or not.
+    // With the waits shifted alone, 15 of 60 such states (another seed)
+    // waited until the step limit; with arrive = "any" none did. Now a team
+    // that stands still gives up arriving together (navigate::Stillness).
+    // Every state must end with the team home and no violation, and most
+    // still at one step.
+    let mut x: u64 = 0x9e37_79b9_7f4a_7c15;
+    let mut next = |n: u64| {
+        x ^= x << 13;
+        x ^= x >> 7;
+        x ^= x << 17;
+        (x % n) as usize
+    };
+    let free: Vec<usize> = (0..49).filter(|c| ![23, 31, 24, 26, 32].contains(c)).collect();
+    let mut together = 0;
+    for state in 0..40 {
+        let mut starts: Vec<usize> = Vec::new();
+        while starts.len() < 3 {
+            let c = free[next(free.len() as u64)];
+            if !starts.contains(&c) {
+                starts.push(c);
+            }
+        }
+        let mut text = APART.split("[[robots]]").next().unwrap_or_default().to_string();
+        for (k, &at) in starts.iter().enumerate() {
+            text += &format!("[[robots]]\nid = \"r{}\"\nstart = {at}\n", k + 1);
+            let w = free[next(free.len() as u64)];
+            if next(2) == 0 && w != at {
+                text += &format!("waypoints = [{{ cell = {w}, preference = 2.0 }}]\n");
+            }
+        }
+        text += "[planner]\nk = 1\nmax_delay = 2\n\n[task]\nkind = \"navigation\"\narrive = \"together\"\n";
+        let s = Scenario::parse(&text, "state.toml", &mut |p| Err(format!("no map {p}"))).unwrap();
+        let r = run(&s, &forest()).unwrap();
+        assert!(r.success && r.violations == 0, "state {state} {starts:?}: {:?} violations {}", r.paths, r.violations);
+        let arrival = |p: &[usize]| p.iter().rposition(|&c| c != p[p.len() - 1]).map_or(0, |t| t + 1);
+        let at: Vec<usize> = r.paths.iter().map(|p| arrival(p)).collect();
+        together += usize::from(at.iter().all(|&t| t == at[0]));
+        println!("state {state} {starts:?}: makespan {} arrivals {at:?}", r.makespan);
+    }
+    println!("{together} of 40 arrive at one step");
+    assert!(together >= 30, "{together} of 40 states arrive at one step");
+}
+
+/// The factory's map after both obstacles, its goals, no events; R3 with
+/// its waypoint p35 still to visit.
+const APART: &str = r#"
 name = "apart"
 seed = 1
 max_steps = 60
@@ -183,18 +267,3 @@ max_delay = 2
 kind = "navigation"
 arrive = "together"
 "#;
-    let mut s = Scenario::parse(text, "apart.toml", &mut |p| Err(format!("no map {p}"))).unwrap();
-    let arrival = |p: &[usize]| p.iter().rposition(|&c| c != p[p.len() - 1]).map_or(0, |t| t + 1);
-    let mut together = 0;
-    for seed in 0..10 {
-        s.seed = seed;
-        let r = run(&s, &forest()).unwrap();
-        assert!(r.success, "seed {seed}: {:?} violations {} log {:?}", r.paths, r.violations, r.log);
-        assert_eq!(r.violations, 0, "seed {seed}: {:?}", r.paths);
-        assert!(r.paths[2].contains(&35), "seed {seed}: R3 skipped its waypoint: {:?}", r.paths[2]);
-        let at: Vec<usize> = r.paths.iter().map(|p| arrival(p)).collect();
-        println!("seed {seed}: makespan {} arrivals {at:?}", r.makespan);
-        together += usize::from(at.iter().all(|&t| t == at[0]));
-    }
-    assert!(together >= 8, "{together} of 10 seeds arrive at one step");
-}

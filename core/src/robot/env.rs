@@ -114,6 +114,8 @@ pub struct RobotEnv {
     pub(super) walking: Option<usize>,
     /// Paths planned on the current map, for the navigation task.
     pub(super) plans: std::cell::RefCell<navigate::PlanCache>,
+    /// How long the whole team has stood still, for the navigation task.
+    pub(super) stillness: std::cell::RefCell<navigate::Stillness>,
     /// The goal the traditional tree's SelectGoal chose.
     pub(super) claim: Option<usize>,
     pub(super) out_action: Option<Action>,

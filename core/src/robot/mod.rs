@@ -338,6 +338,7 @@ impl Robot {
             current_task: String::new(),
             walking: None,
             plans: Default::default(),
+            stillness: Default::default(),
             likelihoods,
             settings: Settings {
                 k: scenario.k,

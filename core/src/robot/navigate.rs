@@ -28,7 +28,7 @@ pub struct PlanCache {
     blocked: Vec<usize>,
     dist: HashMap<(usize, usize), Option<usize>>,
     cands: HashMap<(usize, usize, Option<usize>), Vec<Candidate>>,
-    vias: HashMap<(usize, usize, usize), Vec<Candidate>>,
+    vias: HashMap<(usize, usize, usize, Option<usize>), Vec<Candidate>>,
 }
 
 /// Entries kept at most before the cache starts over.
@@ -49,6 +49,52 @@ impl PlanCache {
     }
 }
 
+/// Steps the whole team may stand still, everyone connected and in the
+/// team and not home, before its robots accept arriving one by one.
+pub const STILL_LIMIT: usize = 6;
+
+/// The team's stillness as this robot sees it: its estimates at its last
+/// decision, how many decisions in a row found them unchanged with every
+/// peer connected, and whether the robot gave up arriving together.
+///
+/// Arriving together (the paper's A_result) makes one robot on a goal
+/// while another is not a failure, so a team whose candidates hold no
+/// joint policy in which everyone arrives at one step (one path per goal,
+/// the one way of a robot through another's, a peer's place uncertain at
+/// the arrival) is best off waiting, and waits for good. After
+/// [`STILL_LIMIT`] still decisions the robot drops the failure of arriving
+/// apart (C 0, as `arrive = "any"`) until the team is home: it arrives one
+/// by one rather than never. A peer away charging or gone resets the count
+/// (the team waits for it, section 6.1).
+#[derive(Debug, Default)]
+pub struct Stillness {
+    last: Vec<usize>,
+    at_ms: Option<u64>,
+    still: usize,
+    relaxed: bool,
+}
+
+impl Stillness {
+    /// Counts the decision at `now_ms` (once per tick) and says whether
+    /// the team arrives any way now.
+    fn relaxed(&mut self, now_ms: u64, at: &[usize], engaged: bool, home: bool) -> bool {
+        if self.at_ms != Some(now_ms) {
+            self.at_ms = Some(now_ms);
+            self.still = if engaged && !home && at == self.last { self.still + 1 } else { 0 };
+            self.last = at.to_vec();
+            self.relaxed = !home && (self.relaxed || self.still >= STILL_LIMIT);
+        }
+        self.relaxed
+    }
+}
+
+/// Whether every robot stands on a different goal.
+fn everyone_home(at: &[usize], goals: &[usize]) -> bool {
+    let mut cells = at.to_vec();
+    cells.sort_unstable();
+    at.iter().all(|p| goals.contains(p)) && cells.windows(2).all(|w| w[0] != w[1])
+}
+
 /// A path of cells padded with waits (or cut) to `horizon` moves.
 fn padded(grid: &Map, name: String, meaning: Meaning, mut cells: Vec<usize>, horizon: usize) -> Candidate {
     cells.truncate(horizon + 1);
@@ -59,19 +105,29 @@ fn padded(grid: &Map, name: String, meaning: Meaning, mut cells: Vec<usize>, hor
 
 /// The paths through waypoint `w` to each goal: the paper's waypoints "take
 /// precedence over pi_goal", so while one remains these (and wait) are the
-/// robot's own candidates.
-fn via(grid: &Map, at: usize, w: usize, goals: &[usize], horizon: usize) -> Vec<Candidate> {
+/// robot's own candidates. Arriving together, the waits of `delays` are
+/// held on the waypoint (it is ticked off on arrival, and the goal comes
+/// no sooner than the team can be there).
+fn via(grid: &Map, at: usize, w: usize, goals: &[usize], delays: Delays, horizon: usize) -> Vec<Candidate> {
     let Some(first) = shortest_path(grid, at, w) else { return Vec::new() };
-    goals
-        .iter()
-        .filter_map(|&g| {
-            let rest = shortest_path(grid, w, g)?;
+    let mut out = Vec::new();
+    for &g in goals {
+        let Some(rest) = shortest_path(grid, w, g) else { continue };
+        let moves = first.len() + rest.len() - 2;
+        let window = if delays.arrive_by.is_some() { delays.for_path(moves) } else { 0..=0 };
+        for delay in window {
             let mut cells = first.clone();
+            cells.extend(std::iter::repeat_n(w, delay));
             cells.extend_from_slice(&rest[1..]);
-            let meaning = Meaning::Goal { goal: g, rank: 0, waits: 0, via: Some(w) };
-            Some(padded(grid, format!("via {} goal {}", grid.name(w), grid.name(g)), meaning, cells, horizon))
-        })
-        .collect()
+            let meaning = Meaning::Goal { goal: g, rank: 0, waits: delay, via: Some(w) };
+            let name = match delay {
+                0 => format!("via {} goal {}", grid.name(w), grid.name(g)),
+                d => format!("via {} wait {d} goal {}", grid.name(w), grid.name(g)),
+            };
+            out.push(padded(grid, name, meaning, cells, horizon));
+        }
+    }
+    out
 }
 
 /// For a robot on a goal: step aside to a free neighbour, stay there for
@@ -182,7 +238,10 @@ pub fn task(env: &RobotEnv) -> TaskModel {
     // one can (its shortest way, through its waypoint if it has one); a
     // team further apart than `max_delay` would otherwise only find
     // arrivals that fail, and wait for good
-    let arrive_by = s.together.then(|| {
+    let engaged = env.team().iter().skip(1).all(|id| env.is_alive(id));
+    let together_dropped =
+        s.together && env.stillness.borrow_mut().relaxed(env.now_ms, &at, engaged, everyone_home(&at, goals));
+    let arrive_by = (s.together && !together_dropped).then(|| {
         let near = |cache: &mut PlanCache, p: usize| goals.iter().filter_map(|&g| cache.distance(grid, p, g)).min();
         (0..at.len())
             .filter_map(|k| match waypoints[k].first() {
@@ -203,8 +262,11 @@ pub fn task(env: &RobotEnv) -> TaskModel {
         } else if let Some((i, age)) = leader {
             announced(grid, at[k], i, age, horizon).into_iter().collect()
         } else if let Some(&(w, _)) = waypoints[k].first() {
-            let mut v =
-                cache.vias.entry((at[k], w, horizon)).or_insert_with(|| via(grid, at[k], w, goals, horizon)).clone();
+            let mut v = cache
+                .vias
+                .entry((at[k], w, horizon, arrive_by))
+                .or_insert_with(|| via(grid, at[k], w, goals, delays, horizon))
+                .clone();
             v.push(wait());
             v
         } else {
@@ -242,6 +304,15 @@ pub fn task(env: &RobotEnv) -> TaskModel {
     });
     // the waypoints' preferences on each robot's position modality
     let mut c = env.base_c.clone();
+    if together_dropped {
+        // the result modalities follow the positions': failure is their
+        // outcome 1 (navigation::result_likelihood)
+        for row in c.iter_mut().skip(at.len()) {
+            if let Some(failure) = row.get_mut(1) {
+                *failure = 0.0;
+            }
+        }
+    }
     for (k, list) in waypoints.iter().enumerate() {
         for &(w, pref) in list {
             if let Some(x) = c[k].get_mut(w) {
@@ -280,11 +351,7 @@ pub fn task(env: &RobotEnv) -> TaskModel {
             policies.len() - 1
         }
     };
-    let everyone_home = at.iter().all(|p| goals.contains(p)) && {
-        let mut cells = at.clone();
-        cells.sort_unstable();
-        cells.windows(2).all(|w| w[0] != w[1])
-    };
+    let everyone_home = everyone_home(&at, goals);
     let mut unknown = vec![Some(any_move(&env.map)); at.len()];
     unknown[0] = None;
     TaskModel {
