@@ -42,6 +42,16 @@ pub const DEFAULT_PEER_TIMEOUT_MS: u64 = 1000;
 /// and [`Outputs::relink`] asks the daemon to open its session again.
 pub const RELINK_AFTER: u32 = 3;
 
+/// The other half: a peer whose token this robot has lost while the peer's
+/// reports of this many different steps still arrive. Its token is then
+/// lost on this side only (chaos run 37: a robot restarted and frozen just
+/// after its start came back with its token seen by all but one peer,
+/// which counted it gone, waited for it for good and never gave up on a
+/// peer it did not count), and [`Outputs::relink`] is asked for too. A
+/// peer that rejoins declares its token before it reports, so this many
+/// steps leave it time for the token to arrive.
+pub const RELINK_HEARD_AFTER: usize = 5;
+
 /// What to publish after an input, in this order.
 #[derive(Debug, Default, PartialEq)]
 pub struct Outputs {
@@ -53,8 +63,9 @@ pub struct Outputs {
     pub action: Option<wire::ActionRequest>,
     /// Open the network session again, after publishing the above: a peer
     /// it counts alive has said nothing for [`RELINK_AFTER`] steps it
-    /// waited for it (the daemon's part; a team in one process has no
-    /// links to mend).
+    /// waited for it, or one it counts gone reported [`RELINK_HEARD_AFTER`]
+    /// steps (the daemon's part; a team in one process has no links to
+    /// mend).
     pub relink: bool,
 }
 
@@ -135,6 +146,9 @@ pub struct Driver {
     /// Per peer: the steps in a row it was given up on with nothing heard
     /// from it in between ([`RELINK_AFTER`]).
     unheard: BTreeMap<String, u32>,
+    /// Per peer counted gone: the steps it reported all the same
+    /// ([`RELINK_HEARD_AFTER`]).
+    heard_gone: BTreeMap<String, BTreeSet<u64>>,
     /// How often it asked for its session to be opened again.
     pub relinks: u64,
     /// Bumped whenever what it waits for changes (a new step or phase),
@@ -195,6 +209,7 @@ impl Driver {
             observed: 0,
             given_up: BTreeSet::new(),
             unheard: BTreeMap::new(),
+            heard_gone: BTreeMap::new(),
             relinks: 0,
             wait_epoch: 0,
             peer_timeout_ms: DEFAULT_PEER_TIMEOUT_MS,
@@ -298,10 +313,32 @@ impl Driver {
         }
         self.heard += 1;
         self.unheard.remove(&w.robot);
+        let relink = self.heard_while_gone(&w.robot, w.tick);
         if let (true, Some(peer)) = (fresh, self.peers.get_mut(&w.robot)) {
             peer.intention = Some((w, false));
         }
-        self.progress()
+        Outputs { relink, ..self.progress() }
+    }
+
+    /// Counts a report of step `tick` from `robot`; whether the robot,
+    /// counted gone, has now reported [`RELINK_HEARD_AFTER`] steps (its
+    /// token lost on this side only: open the session again).
+    fn heard_while_gone(&mut self, robot: &str, tick: u64) -> bool {
+        if self.alive.contains(robot) {
+            return false;
+        }
+        let steps = self.heard_gone.entry(robot.to_string()).or_default();
+        steps.insert(tick);
+        if steps.len() < RELINK_HEARD_AFTER {
+            return false;
+        }
+        tracing::warn!(
+            "{}: {robot}, counted gone, reported {RELINK_HEARD_AFTER} steps: opening the session again",
+            self.id
+        );
+        self.heard_gone.clear();
+        self.relinks += 1;
+        true
     }
 
     /// A peer's summary.
@@ -317,6 +354,7 @@ impl Driver {
             return Outputs::default();
         }
         self.unheard.remove(&w.robot);
+        let relink = self.heard_while_gone(&w.robot, w.tick);
         let Some(peer) = self.peers.get_mut(&w.robot) else { return Outputs::default() };
         if peer.summary.as_ref().is_none_or(|s| w.tick >= s.tick) {
             // a stopped peer that runs again (its daemon restarted) moves again
@@ -326,7 +364,7 @@ impl Driver {
             }
             peer.summary = Some(w);
         }
-        self.progress()
+        Outputs { relink, ..self.progress() }
     }
 
     /// A liveliness token appeared (`up`) or vanished; ids outside the
@@ -339,6 +377,7 @@ impl Driver {
         }
         let mut out = if up {
             self.alive.insert(robot.to_string());
+            self.heard_gone.remove(robot);
             Outputs { intention: self.last_intention.clone(), summary: self.last_summary.clone(), ..Outputs::default() }
         } else {
             self.alive.remove(robot);
@@ -785,6 +824,31 @@ mod tests {
         // a peer counted gone is not waited for, so never a reason
         let out = r2.on_alive("r1", false);
         assert!(!out.relink);
+        assert_eq!(r2.relinks, 1);
+    }
+
+    #[test]
+    fn a_peer_counted_gone_that_keeps_reporting_asks_for_the_session_again() {
+        let (mut r1, obs1) = setup("r1");
+        let (mut r2, _) = setup("r2");
+        r1.on_alive("r2", true);
+        // r2 lost r1's token (on its side only): r1's reports still come
+        r2.on_alive("r1", true);
+        r2.on_alive("r1", false);
+        let first = r1.on_observation(obs1[0].clone()).intention.expect("a leader announces at once");
+        let at = |tick: u64| wire::Intention { tick, ..first.clone() };
+        let mut relinks = Vec::new();
+        for tick in 0..RELINK_HEARD_AFTER as u64 {
+            // the same step twice counts once
+            relinks.push(r2.on_intention(at(tick)).relink);
+            relinks.push(r2.on_intention(at(tick)).relink);
+        }
+        let fired = relinks.iter().position(|&r| r);
+        assert_eq!(fired, Some(2 * (RELINK_HEARD_AFTER - 1)), "{relinks:?}");
+        assert_eq!(r2.relinks, 1);
+        // the token seen again: nothing to mend
+        r2.on_alive("r1", true);
+        assert!(!r2.on_intention(at(RELINK_HEARD_AFTER as u64)).relink);
         assert_eq!(r2.relinks, 1);
     }
 

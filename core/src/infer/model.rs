@@ -2,6 +2,8 @@
 //! compiled once; C, beliefs and policies change per decision and travel in
 //! a [`Inputs`].
 
+use std::sync::Arc;
+
 use super::error::{Error, ErrorKind};
 use super::likelihood::Likelihood;
 use super::tensor::Tensor;
@@ -54,7 +56,8 @@ pub(crate) struct Factor {
     pub(crate) states: Vec<String>,
     pub(crate) d: Vec<f64>,
     pub(crate) actions: Vec<String>,
-    pub(crate) b: Vec<Transition>,
+    /// Shared: a model renamed for each robot of a team keeps one copy.
+    pub(crate) b: Arc<Vec<Transition>>,
 }
 
 /// A compiled modality.
@@ -62,7 +65,8 @@ pub(crate) struct Factor {
 pub(crate) struct Modality {
     pub(crate) name: String,
     pub(crate) factors: Vec<usize>,
-    pub(crate) a: Likelihood,
+    /// Shared, as `b`.
+    pub(crate) a: Arc<Likelihood>,
     /// Index into `Model::joint_sets` when the modality spans several factors.
     pub(crate) joint: Option<usize>,
 }
@@ -266,7 +270,7 @@ impl Model {
                 b.push(Transition::from_tensor(&t));
                 actions.push(a);
             }
-            compiled.push(Factor { name: f.name, states: f.states, d, actions, b });
+            compiled.push(Factor { name: f.name, states: f.states, d, actions, b: Arc::new(b) });
         }
         let mut mods = Vec::with_capacity(modalities.len());
         for (i, m) in modalities.into_iter().enumerate() {
@@ -306,7 +310,7 @@ impl Model {
             expected.extend(idx.iter().map(|&f| compiled[f].states.len()));
             check_shape(&a, &expected, &format!("{path}.A"), "[outcomes, states of each listed factor]")?;
             check_columns(&mut a, &format!("{path}.A"), normalize)?;
-            mods.push(Modality { name: m.name, factors: idx, a: Likelihood::from_tensor(&a), joint: None });
+            mods.push(Modality { name: m.name, factors: idx, a: Arc::new(Likelihood::from_tensor(&a)), joint: None });
         }
         let mut joint_sets: Vec<Vec<usize>> = Vec::new();
         for m in mods.iter_mut().filter(|m| m.factors.len() > 1) {
@@ -338,8 +342,8 @@ impl Model {
 
     /// The same model with its factors and modalities named anew (in index
     /// order): compiling a large model once and handing it to robots that
-    /// name the same structure differently costs a copy of the compiled
-    /// (small) form, not a second compilation.
+    /// name the same structure differently costs the names and the priors,
+    /// not a second compilation nor a copy: A and B stay shared.
     pub fn renamed(&self, factors: Vec<String>, modalities: Vec<String>) -> Result<Model, Error> {
         if factors.len() != self.factors.len() || modalities.len() != self.modalities.len() {
             return Err(Error::new(
@@ -488,5 +492,31 @@ impl Model {
             return Err(Error::invalid("gamma", "is not finite, expected a number"));
         }
         Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_renamed_model_shares_a_and_b() {
+        let spec = |name: &str| FactorSpec {
+            name: name.into(),
+            states: vec!["x".into(), "y".into()],
+            d: None,
+            b: vec![("stay".into(), Tensor::identity(2))],
+        };
+        let a = Tensor { shape: vec![2, 2], data: vec![0.9, 0.1, 0.1, 0.9] };
+        let m = Model::new(
+            vec![spec("f0")],
+            vec![ModalitySpec { name: "o".into(), factors: vec!["f0".into()], a }],
+            Normalize::Reject,
+        )
+        .unwrap();
+        let r = m.renamed(vec!["r7".into()], vec!["pos_r7".into()]).unwrap();
+        assert_eq!((r.factor_name(0), m.factor_name(0)), ("r7", "f0"));
+        assert!(Arc::ptr_eq(&r.modalities[0].a, &m.modalities[0].a));
+        assert!(Arc::ptr_eq(&r.factors[0].b, &m.factors[0].b));
     }
 }

@@ -242,7 +242,7 @@ fn table(outcomes: &[Outcome], seconds: u64) -> String {
     let relinks: usize = outcomes.iter().map(|o| o.relinks).sum();
     let relinked = count(&|o| o.relinks > 0);
     s += &format!(
-        "sessions opened again by a robot that found a peer alive but silent: {relinks}, in {relinked} runs\n"
+        "sessions opened again by a robot whose link to a peer was broken on one side: {relinks}, in {relinked} runs\n"
     );
     s += &format!(
         "\nruns that held every invariant: {} of {n}; worst time from the last heal to the end: {}; runs the driver could not carry out: {errors}\n",
