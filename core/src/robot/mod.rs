@@ -30,7 +30,10 @@
 //! - C: goals 1, each robot's remaining waypoints their l (the team knows
 //!   them all: the world hands them out), result success 1 and, when the
 //!   scenario says `arrive = "together"`, failure below 0 (section 5.1's
-//!   A_result: one robot on a goal while another is not fails too);
+//!   A_result: one robot on a goal while another is not fails too); then
+//!   the waits before a path are shifted towards the slowest robot's
+//!   arrival (`plan::Delays`), and a team that stands still for
+//!   `navigate::STILL_LIMIT` decisions drops that failure until it is home;
 //! - pi_stop (this robot waits) is offered once every robot stands on a
 //!   different goal; a robot in pi_stop announces nothing more.
 //!

@@ -234,13 +234,14 @@ pub fn task(env: &RobotEnv) -> TaskModel {
     }
     let horizon = env.settings.horizon.unwrap_or(horizon).max(1);
     let s = &env.settings;
+    // a team that stood still too long arrives one by one (Stillness)
+    let engaged = env.team().iter().skip(1).all(|id| env.is_alive(id));
+    let together_dropped =
+        s.together && env.stillness.borrow_mut().relaxed(env.now_ms, &at, engaged, everyone_home(&at, goals));
     // arriving together: no robot reaches a goal long before the slowest
     // one can (its shortest way, through its waypoint if it has one); a
     // team further apart than `max_delay` would otherwise only find
     // arrivals that fail, and wait for good
-    let engaged = env.team().iter().skip(1).all(|id| env.is_alive(id));
-    let together_dropped =
-        s.together && env.stillness.borrow_mut().relaxed(env.now_ms, &at, engaged, everyone_home(&at, goals));
     let arrive_by = (s.together && !together_dropped).then(|| {
         let near = |cache: &mut PlanCache, p: usize| goals.iter().filter_map(|&g| cache.distance(grid, p, g)).min();
         (0..at.len())
