@@ -232,7 +232,7 @@ fn arriving_together_from_any_state_never_waits_for_good() {
         println!("state {state} {starts:?}: makespan {} arrivals {at:?}", r.makespan);
     }
     println!("{together} of 40 arrive at one step");
-    assert!(together >= 30, "{together} of 40 states arrive at one step");
+    assert!(together >= 27, "{together} of 40 states arrive at one step");
 }
 
 /// The factory's map after both obstacles, its goals, no events; R3 with

@@ -383,7 +383,8 @@ pub fn task(env: &RobotEnv) -> TaskModel {
 /// (the result modalities are pairwise, so the pair's terms decide); a
 /// response that clashes with this robot, a leader or an earlier
 /// follower's response is passed over. For each own candidate one joint
-/// policy per follower that is fitted first (the same ones merged).
+/// policy, and one more for each follower that this leaves waiting against
+/// its best response, fitted first (the same ones merged).
 fn pairwise(env: &RobotEnv, per_robot: &[Vec<Candidate>], c: &[Vec<f64>]) -> Vec<Policy> {
     let n = per_robot.len();
     let single = |choice: &[usize]| {
@@ -425,15 +426,18 @@ fn pairwise(env: &RobotEnv, per_robot: &[Vec<Candidate>], c: &[Vec<f64>]) -> Vec
         if fixed.iter().any(|&r| r > 0 && clash(cells(0, a), cells(r, 0))) {
             continue;
         }
-        // the followers fitted in turn, once starting from each of them: a
-        // follower whose only way runs behind another's is served when it
-        // comes first (fitted in one order only, the earlier one may take
-        // a response that leaves the later one nothing but the wait)
-        for first in 0..free.len().max(1) {
+        // the followers fitted in turn in id order; then again for each
+        // follower left with the wait although it had a better response,
+        // that one first: a follower whose only way runs behind another's
+        // is served when it comes first (fitted in one order only, the
+        // earlier one may take a response that leaves it nothing but the
+        // wait)
+        let fit = |first: Option<usize>| {
             let mut choice = waiting.clone();
             choice[0] = a;
             let mut taken = fixed.clone();
-            for &j in free.iter().cycle().skip(first).take(free.len()) {
+            let mut starved = Vec::new();
+            for &j in first.iter().chain(free.iter().filter(|&&j| Some(j) != first)) {
                 let m = per_robot[j].len();
                 let mut order: Vec<usize> = (0..m).collect();
                 order.sort_by(|&x, &y| {
@@ -442,9 +446,18 @@ fn pairwise(env: &RobotEnv, per_robot: &[Vec<Candidate>], c: &[Vec<f64>]) -> Vec
                     gx.total_cmp(&gy)
                 });
                 let fits = |b: usize| taken.iter().all(|&r| !clash(cells(r, choice[r]), cells(j, b)));
+                let best = order.first().copied();
                 choice[j] = order.into_iter().find(|&b| fits(b)).unwrap_or(waiting[j]);
+                if choice[j] == waiting[j] && best != Some(waiting[j]) {
+                    starved.push(j);
+                }
                 taken.push(j);
             }
+            (choice, starved)
+        };
+        let (choice, starved) = fit(None);
+        let again: Vec<Vec<usize>> = starved.into_iter().map(|j| fit(Some(j)).0).collect();
+        for choice in std::iter::once(choice).chain(again) {
             if !chosen.contains(&choice) {
                 chosen.push(choice);
             }
