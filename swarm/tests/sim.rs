@@ -18,6 +18,11 @@ fn scenario(name: &str) -> Scenario {
     Scenario::parse(&text, &path.display().to_string(), &mut |p| Err(format!("no map {p}"))).unwrap()
 }
 
+/// The step from which a robot stands on its last cell.
+fn arrival(p: &[usize]) -> usize {
+    p.iter().rposition(|&c| c != p[p.len() - 1]).map_or(0, |t| t + 1)
+}
+
 fn forest() -> Forest {
     Forest::parse(DEFAULT_TREE, "default.xml", &mut |p, _| Err(format!("no {p}"))).unwrap()
 }
@@ -34,7 +39,6 @@ fn two_robot_goals_succeeds_for_every_seed() {
         assert_ne!(r.goals[0], r.goals[1]);
         makespans.push(r.makespan);
         // the step from which each stands on its goal
-        let arrival = |p: &[usize]| p.iter().rposition(|&c| c != p[p.len() - 1]).map_or(0, |t| t + 1);
         together += usize::from(arrival(&r.paths[0]) == arrival(&r.paths[1]));
     }
     println!("makespans {makespans:?}, {together} of 100 arrive together");
@@ -155,7 +159,6 @@ fn a_team_further_apart_than_max_delay_still_arrives_together() {
     // waited until the step limit. The waits are now shifted towards the
     // slowest robot's arrival (plan::Delays), held on the waypoint for a
     // path through one.
-    let arrival = |p: &[usize]| p.iter().rposition(|&c| c != p[p.len() - 1]).map_or(0, |t| t + 1);
     for (chaos_run, r1, r2) in [
         (46, "start = 13", "start = 30"),
         (90, "start = 3\nwaypoints = [{ cell = 4, preference = 2.0 }]", "start = 28"),
@@ -226,7 +229,6 @@ fn arriving_together_from_any_state_never_waits_for_good() {
         let s = Scenario::parse(&text, "state.toml", &mut |p| Err(format!("no map {p}"))).unwrap();
         let r = run(&s, &forest()).unwrap();
         assert!(r.success && r.violations == 0, "state {state} {starts:?}: {:?} violations {}", r.paths, r.violations);
-        let arrival = |p: &[usize]| p.iter().rposition(|&c| c != p[p.len() - 1]).map_or(0, |t| t + 1);
         let at: Vec<usize> = r.paths.iter().map(|p| arrival(p)).collect();
         together += usize::from(at.iter().all(|&t| t == at[0]));
         println!("state {state} {starts:?}: makespan {} arrivals {at:?}", r.makespan);

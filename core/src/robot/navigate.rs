@@ -88,13 +88,6 @@ impl Stillness {
     }
 }
 
-/// Whether every robot stands on a different goal.
-fn everyone_home(at: &[usize], goals: &[usize]) -> bool {
-    let mut cells = at.to_vec();
-    cells.sort_unstable();
-    at.iter().all(|p| goals.contains(p)) && cells.windows(2).all(|w| w[0] != w[1])
-}
-
 /// A path of cells padded with waits (or cut) to `horizon` moves.
 fn padded(grid: &Map, name: String, meaning: Meaning, mut cells: Vec<usize>, horizon: usize) -> Candidate {
     cells.truncate(horizon + 1);
@@ -237,7 +230,7 @@ pub fn task(env: &RobotEnv) -> TaskModel {
     // a team that stood still too long arrives one by one (Stillness)
     let engaged = env.team().iter().skip(1).all(|id| env.is_alive(id));
     let together_dropped =
-        s.together && env.stillness.borrow_mut().relaxed(env.now_ms, &at, engaged, everyone_home(&at, goals));
+        s.together && env.stillness.borrow_mut().relaxed(env.now_ms, &at, engaged, env.team_at_goals());
     // arriving together: no robot reaches a goal long before the slowest
     // one can (its shortest way, through its waypoint if it has one); a
     // team further apart than `max_delay` would otherwise only find
@@ -352,7 +345,7 @@ pub fn task(env: &RobotEnv) -> TaskModel {
             policies.len() - 1
         }
     };
-    let everyone_home = everyone_home(&at, goals);
+    let everyone_home = env.team_at_goals();
     let mut unknown = vec![Some(any_move(&env.map)); at.len()];
     unknown[0] = None;
     TaskModel {
@@ -420,9 +413,9 @@ fn pairwise(env: &RobotEnv, per_robot: &[Vec<Candidate>], c: &[Vec<f64>]) -> Vec
         g[j] = env.model.infer_policies(&d).map(|r| r.g).unwrap_or_default();
     }
     let cells = |r: usize, k: usize| &per_robot[r][k].cells[..];
+    let fixed: Vec<usize> = (0..n).filter(|r| !free.contains(r)).collect();
     let mut chosen: Vec<Vec<usize>> = Vec::new();
     for a in 0..per_robot[0].len() {
-        let fixed: Vec<usize> = (0..n).filter(|r| !free.contains(r)).collect();
         if fixed.iter().any(|&r| r > 0 && clash(cells(0, a), cells(r, 0))) {
             continue;
         }
