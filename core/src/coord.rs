@@ -146,6 +146,7 @@ pub fn instance(name: &str, grid: &Map, robots: usize, seed: u64, events_kind: E
         k: 1,
         max_delay: 0,
         horizon: None,
+        interact: crate::scenario::DEFAULT_INTERACT,
         gamma: 1.0,
         efe: Efe::Standard,
         task: TaskKind::Navigation,

@@ -52,6 +52,9 @@ pub const RELINK_AFTER: u32 = 3;
 /// steps leave it time for the token to arrive.
 pub const RELINK_HEARD_AFTER: usize = 5;
 
+/// A peer's intentions of this many steps are kept (its latest ones).
+const KEPT_INTENTIONS: usize = 3;
+
 /// What to publish after an input, in this order.
 #[derive(Debug, Default, PartialEq)]
 pub struct Outputs {
@@ -94,8 +97,10 @@ struct Pending {
 #[derive(Default)]
 struct Peer {
     summary: Option<wire::Summary>,
-    /// The latest intention and whether the Robot has it.
-    intention: Option<(wire::Intention, bool)>,
+    /// Its latest intentions by step ([`KEPT_INTENTIONS`] at most), and
+    /// whether the Robot has each: a leader this robot does not wait for
+    /// may announce its next step's before this robot took its last one.
+    intentions: BTreeMap<u64, (wire::Intention, bool)>,
     /// Told to the Robot that it stopped.
     stopped: bool,
 }
@@ -127,6 +132,10 @@ pub struct Driver {
     last_request: Option<wire::ActionRequest>,
     /// The peers counted at the last tick: those are waited for.
     counted: BTreeSet<String>,
+    /// The leaders whose plan of the step it works on (or ticked last) it
+    /// waits for (`Robot::awaits`); the plans of the last step of every
+    /// other peer it waits for before it takes the observation.
+    awaited: BTreeSet<String>,
     status: Status,
     last_trace: Option<DecisionTrace>,
     policy: Option<String>,
@@ -197,6 +206,7 @@ impl Driver {
             last_tick: None,
             last_request: None,
             counted: BTreeSet::new(),
+            awaited: BTreeSet::new(),
             status: Status::Idle,
             last_trace: None,
             policy: None,
@@ -306,7 +316,7 @@ impl Driver {
             }
             return Outputs::default();
         };
-        let fresh = peer.intention.as_ref().is_none_or(|(i, _)| w.tick >= i.tick);
+        let fresh = !peer.intentions.contains_key(&w.tick);
         if !self.plausible(w.tick) {
             self.mismatches += 1;
             return Outputs::default();
@@ -315,7 +325,10 @@ impl Driver {
         self.unheard.remove(&w.robot);
         let relink = self.heard_while_gone(&w.robot, w.tick);
         if let (true, Some(peer)) = (fresh, self.peers.get_mut(&w.robot)) {
-            peer.intention = Some((w, false));
+            peer.intentions.insert(w.tick, (w, false));
+            while peer.intentions.len() > KEPT_INTENTIONS {
+                peer.intentions.pop_first();
+            }
         }
         Outputs { relink, ..self.progress() }
     }
@@ -479,7 +492,7 @@ impl Driver {
         let Some(peer) = self.peers.get(robot) else { return true };
         match &peer.summary {
             Some(s) if s.tick >= tick => {
-                s.tick > tick || !s.announced || peer.intention.as_ref().is_some_and(|(i, _)| i.tick >= tick)
+                s.tick > tick || !s.announced || peer.intentions.last_key_value().is_some_and(|(&t, _)| t >= tick)
             }
             _ => false,
         }
@@ -492,7 +505,7 @@ impl Driver {
             Phase::Before => self
                 .alive
                 .iter()
-                .filter(|p| self.counted.contains(*p) && **p > self.id && !stopped(p))
+                .filter(|p| self.counted.contains(*p) && !self.awaited.contains(*p) && !stopped(p))
                 .filter(|p| !self.has_reported(p, tick - 1))
                 .cloned()
                 .collect(),
@@ -501,14 +514,14 @@ impl Driver {
             Phase::After if tick == 0 => self
                 .peers
                 .keys()
-                .filter(|p| !self.alive.contains(*p) || (**p < self.id && !self.has_reported(p, 0)))
+                .filter(|p| !self.alive.contains(*p) || (self.awaited.contains(*p) && !self.has_reported(p, 0)))
                 .filter(|p| !self.given_up.contains(*p))
                 .cloned()
                 .collect(),
             Phase::After => self
                 .alive
                 .iter()
-                .filter(|p| **p < self.id && !stopped(p))
+                .filter(|p| self.awaited.contains(*p) && !stopped(p))
                 .filter(|p| !self.has_reported(p, tick))
                 .cloned()
                 .collect(),
@@ -519,7 +532,7 @@ impl Driver {
     /// step `upto` (of the peers `which` selects), and who stopped.
     fn deliver(&mut self, upto: u64, which: impl Fn(&str) -> bool) {
         for (id, peer) in self.peers.iter_mut().filter(|(id, _)| which(id)) {
-            if let Some((w, seen)) = &mut peer.intention {
+            for (w, seen) in peer.intentions.values_mut() {
                 if !*seen && w.tick < upto {
                     // too late: its first step is not the move made now
                     *seen = true;
@@ -554,9 +567,11 @@ impl Driver {
             }
             match phase {
                 Phase::Before => {
-                    let me = self.id.clone();
-                    // the followers' plans of the last step explain this observation
-                    self.deliver(tick.saturating_sub(1), |p| *p > *me.as_str());
+                    // the plans of the last step it did not wait for (its
+                    // followers', and those of the leaders too far to
+                    // matter) explain this observation
+                    let awaited = std::mem::take(&mut self.awaited);
+                    self.deliver(tick.saturating_sub(1), |p| !awaited.contains(p));
                     let Some(p) = self.pending.as_mut() else { return Outputs::default() };
                     p.phase = Phase::After;
                     self.wait_epoch += 1;
@@ -567,19 +582,21 @@ impl Driver {
                     }
                     self.observed = p.obs.own;
                     self.robot.handle_observation(p.obs.clone());
+                    // the leaders near enough to matter this step
+                    self.awaited = self.peers.keys().filter(|p| self.robot.awaits(p)).cloned().collect();
                 }
                 Phase::After => {
-                    let me = self.id.clone();
-                    self.deliver(tick, |p| *p < *me.as_str());
+                    let awaited = std::mem::take(&mut self.awaited);
+                    self.deliver(tick, |p| awaited.contains(p));
                     // a leader given up on whose plan of this step is not
                     // here: its older plan does not say where it goes now
-                    for id in self.given_up.iter().filter(|p| **p < me) {
-                        let heard =
-                            self.peers.get(id).and_then(|p| p.intention.as_ref()).is_some_and(|(i, _)| i.tick == tick);
+                    for id in self.given_up.iter().filter(|p| awaited.contains(*p)) {
+                        let heard = self.peers.get(id).is_some_and(|p| p.intentions.contains_key(&tick));
                         if !heard {
                             self.robot.handle_plan_missing(id);
                         }
                     }
+                    self.awaited = awaited;
                     self.pending = None;
                     self.wait_epoch += 1;
                     let out = self.tick(tick);

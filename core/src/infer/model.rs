@@ -53,9 +53,11 @@ pub struct ModalitySpec {
 #[derive(Clone, Debug)]
 pub(crate) struct Factor {
     pub(crate) name: String,
-    pub(crate) states: Vec<String>,
+    /// Shared, as `b`.
+    pub(crate) states: Arc<Vec<String>>,
     pub(crate) d: Vec<f64>,
-    pub(crate) actions: Vec<String>,
+    /// Shared, as `b`.
+    pub(crate) actions: Arc<Vec<String>>,
     /// Shared: a model renamed for each robot of a team keeps one copy.
     pub(crate) b: Arc<Vec<Transition>>,
 }
@@ -270,7 +272,13 @@ impl Model {
                 b.push(Transition::from_tensor(&t));
                 actions.push(a);
             }
-            compiled.push(Factor { name: f.name, states: f.states, d, actions, b: Arc::new(b) });
+            compiled.push(Factor {
+                name: f.name,
+                states: Arc::new(f.states),
+                d,
+                actions: Arc::new(actions),
+                b: Arc::new(b),
+            });
         }
         let mut mods = Vec::with_capacity(modalities.len());
         for (i, m) in modalities.into_iter().enumerate() {
@@ -393,6 +401,30 @@ impl Model {
     /// The prior D of factor `f`.
     pub fn prior(&self, f: usize) -> &[f64] {
         &self.factors[f].d
+    }
+
+    /// The same model with D of factor `f` set to `d` (a robot's local
+    /// model: the prior of a peer that enters it is what the robot knows of
+    /// the peer's place). `d` must have one entry per state, none negative,
+    /// summing to 1.
+    pub fn with_prior(mut self, f: usize, d: Vec<f64>) -> Result<Model, Error> {
+        let Some(fac) = self.factors.get_mut(f) else {
+            return Err(Error::new(ErrorKind::Invalid, "with_prior", format!("there is no factor {f}")));
+        };
+        let sum: f64 = d.iter().sum();
+        if d.len() != fac.states.len() || d.iter().any(|&x| x < 0.0) || (sum - 1.0).abs() > SUM_TOLERANCE {
+            return Err(Error::new(
+                ErrorKind::Invalid,
+                format!("{}.D", fac.name),
+                format!(
+                    "has {} entries summing to {sum}, expected {} non-negative ones summing to 1",
+                    d.len(),
+                    fac.states.len()
+                ),
+            ));
+        }
+        fac.d = d;
+        Ok(self)
     }
 
     /// Name of modality `m`.

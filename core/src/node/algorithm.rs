@@ -62,6 +62,8 @@ pub struct DecisionTrace {
 #[derive(Debug, Default)]
 pub struct IibtNode {
     belief: Option<Vec<Vec<f64>>>,
+    /// The factors the belief is over, by name.
+    factors: Vec<String>,
     /// O^i_tau of this tick, for F (Algorithm 2 line 8).
     observation: Vec<Option<usize>>,
     last_step: Option<Vec<usize>>,
@@ -132,6 +134,39 @@ fn obeys(p: &Policy, leaders: &[(usize, Vec<usize>)]) -> bool {
 }
 
 impl IibtNode {
+    /// Keeps the belief (and the last step) of each factor across a change
+    /// of the model's factors, matched by name: a robot's local model
+    /// (`robot::local`) holds the peers nearest now, so a peer can enter
+    /// or leave it between two ticks. A factor new to the belief starts
+    /// from the model's D (for a peer, what the robot knows of its place);
+    /// its last step is the task's `unknown_action` (else none is kept).
+    fn follow_factors(&mut self, task: &TaskModel) {
+        let m = &task.model;
+        let names: Vec<String> = (0..m.factor_count()).map(|f| m.factor_name(f).to_string()).collect();
+        if names == self.factors {
+            return;
+        }
+        let old = std::mem::replace(&mut self.factors, names);
+        let Some(belief) = self.belief.take() else { return };
+        let from = |f: usize| old.iter().position(|n| n == m.factor_name(f));
+        self.belief = Some(
+            (0..m.factor_count())
+                .map(|f| match from(f) {
+                    Some(k) if belief[k].len() == m.states(f).len() => belief[k].clone(),
+                    _ => m.prior(f).to_vec(),
+                })
+                .collect(),
+        );
+        self.last_step = self.last_step.take().and_then(|step| {
+            (0..m.factor_count())
+                .map(|f| match from(f) {
+                    Some(k) => step.get(k).copied().filter(|&a| a < m.actions(f).len()),
+                    None => task.unknown_action.get(f).copied().flatten(),
+                })
+                .collect()
+        });
+    }
+
     /// Line 6: update the belief from the observation (prior: B of the
     /// last executed step applied to the belief, or D) and evaluate L^i.
     fn update_belief<E: IibtEnv>(
@@ -319,6 +354,7 @@ impl IibtNode {
             self.belief = None;
             self.last_step = None;
         }
+        self.follow_factors(&task);
         let robot = env.robot();
         let now = env.now_ms();
         // lines 13-15 for a promotion made on the previous tick (line 38).

@@ -19,6 +19,10 @@ pub fn shifted(i: &Intention, age: usize) -> Option<Intention> {
     (age < i.steps.len()).then(|| Intention { steps: i.steps[age..].to_vec(), ..i.clone() })
 }
 
+/// Leaders' filters moved by their announced moves, with their factor
+/// indexes.
+type Moved = Vec<(usize, Vec<f64>)>;
+
 /// The probability above which a cell counts as taken by a peer.
 pub const RISK: f64 = 0.05;
 
@@ -39,6 +43,9 @@ pub struct Settings {
     pub together: bool,
     /// Steps of a candidate (`None`: the longest path the team needs).
     pub horizon: Option<usize>,
+    /// The robots in its joint policy space, at most (`[planner]
+    /// interact`, no more than the team).
+    pub interact: usize,
     /// Precision.
     pub gamma: f64,
     /// Which G.
@@ -75,7 +82,14 @@ pub struct RobotEnv {
     pub(super) model: Arc<Model>,
     /// C without this robot's waypoints (added while they remain).
     pub(super) base_c: Vec<Vec<f64>>,
-    pub(super) likelihoods: Vec<Tensor>,
+    /// The sensor's likelihoods of its own cell and of a peer's, shared.
+    pub(super) likelihoods: Arc<[Tensor; 2]>,
+    /// The team indexes of the robots in its joint policy space now
+    /// (`local::nearest`, after each observation), itself first.
+    pub(super) local: Vec<usize>,
+    /// Whether its model is over `local`'s slots (a team larger than
+    /// `[planner] interact`) rather than over the whole team.
+    pub(super) local_model: bool,
     pub(super) settings: Settings,
     pub(super) filters: Vec<Vec<f64>>,
     /// What is known of each robot's move (factor order) since the last
@@ -112,6 +126,10 @@ pub struct RobotEnv {
     pub(super) current_task: String,
     /// Where the manipulation task's moveTo executed last tick is going.
     pub(super) walking: Option<usize>,
+    /// Set while the tree ticks: what it knows does not change then, so
+    /// the leaders' moved filters are found once (`moved`).
+    pub(super) ticking: std::cell::Cell<bool>,
+    pub(super) moved: std::cell::RefCell<Option<Moved>>,
     /// Paths planned on the current map, for the navigation task.
     pub(super) plans: std::cell::RefCell<navigate::PlanCache>,
     /// How long the whole team has stood still, for the navigation task.
@@ -130,6 +148,12 @@ pub struct RobotEnv {
 }
 
 impl RobotEnv {
+    /// The sensor's likelihood of robot `k`'s cell (factor order): its own
+    /// for 0, a peer's else.
+    pub(super) fn sensor(&self, k: usize) -> &Tensor {
+        &self.likelihoods[usize::from(k > 0)]
+    }
+
     /// The most probable cell of each robot, factor order.
     pub fn estimates(&self) -> Vec<usize> {
         self.filters.iter().map(|b| argmax(b)).collect()
@@ -248,23 +272,38 @@ impl RobotEnv {
     /// announced was lost) may go anywhere next to it.
     pub fn reserved(&self, next: usize) -> bool {
         let here = self.here();
-        self.order.iter().enumerate().skip(1).filter(|(_, id)| *id < &self.order[0]).any(|(k, id)| {
-            let known = match self.intention_of(id) {
-                _ if self.missing_plans.contains(id) => Known::Unknown,
-                Some((i, age)) => Known::Move(
-                    i.factors
-                        .iter()
-                        .position(|f| f == id)
-                        .and_then(|f| i.steps.get(age)?.get(f))
-                        .and_then(|a| Move::from_name(a))
-                        .unwrap_or(Move::Wait),
-                ),
-                None if self.alive.contains(id) && !self.stopped.contains(id) => Known::Unknown,
-                None => return false,
-            };
-            let after = track(&self.base_map, &self.likelihoods[k], &self.filters[k], known, None);
-            after[next] > RISK || (after[here] > RISK && self.filters[k][next] > RISK)
-        })
+        let check = |moved: &[(usize, Vec<f64>)]| {
+            moved.iter().any(|(k, after)| after[next] > RISK || (after[here] > RISK && self.filters[*k][next] > RISK))
+        };
+        if !self.ticking.get() {
+            return check(&self.leaders_moved());
+        }
+        let mut cache = self.moved.borrow_mut();
+        check(cache.get_or_insert_with(|| self.leaders_moved()))
+    }
+
+    /// Each leader's filter moved by the move it announced for this step
+    /// (any move when its plan is missing), with its factor index.
+    fn leaders_moved(&self) -> Moved {
+        let leaders = self.order.iter().enumerate().skip(1).filter(|(_, id)| *id < &self.order[0]);
+        leaders
+            .filter_map(|(k, id)| {
+                let known = match self.intention_of(id) {
+                    _ if self.missing_plans.contains(id) => Known::Unknown,
+                    Some((i, age)) => Known::Move(
+                        i.factors
+                            .iter()
+                            .position(|f| f == id)
+                            .and_then(|f| i.steps.get(age)?.get(f))
+                            .and_then(|a| Move::from_name(a))
+                            .unwrap_or(Move::Wait),
+                    ),
+                    None if self.alive.contains(id) && !self.stopped.contains(id) => Known::Unknown,
+                    None => return None,
+                };
+                Some((k, track(&self.base_map, self.sensor(k), &self.filters[k], known, None)))
+            })
+            .collect()
     }
 
     /// Whether a peer may stand on `cell` now (its filter puts more than
@@ -429,12 +468,14 @@ impl IibtEnv for RobotEnv {
                 .map(|k| self.cell_of_world(m.world[k]).map(|c| m.state(task, k, c, self.objects())))
                 .collect();
         }
-        // the position modalities come first, one per robot in factor
-        // order; the result modalities are not observed
+        // the position modalities come first, one per robot of the joint
+        // policy space in factor order; the result modalities are not
+        // observed
         let mut out = vec![None; self.model.modality_count()];
         if let Some(o) = &self.obs {
-            for (k, c) in super::cells_seen(o, &self.world_index).into_iter().enumerate() {
-                out[k] = c;
+            let seen = super::cells_seen(o, &self.world_index);
+            for (slot, &k) in self.local.iter().enumerate() {
+                out[slot] = seen[k];
             }
         }
         out

@@ -76,6 +76,7 @@ mod env;
 mod extend;
 mod filter;
 mod leaves;
+pub mod local;
 mod manipulate;
 mod navigate;
 
@@ -144,13 +145,20 @@ fn manipulation(scenario: &Scenario, index: usize, rendezvous: usize) -> Result<
 }
 
 /// The navigation model of a scenario's team, compiled once (factors named
-/// `f0`, `f1`, ...) for [`Robot::with_template`].
+/// `f0`, `f1`, ...) for [`Robot::with_template`]: over the whole team, or
+/// over `[planner] interact` robots in a larger team (local.rs).
 pub fn navigation_template(scenario: &Scenario) -> Result<NavigationModel, SetupError> {
+    navigation_model(scenario, scenario.robots.len().min(scenario.interact.max(1)))
+}
+
+/// The navigation model over `slots` robots named `f0`, `f1`, ...
+fn navigation_model(scenario: &Scenario, slots: usize) -> Result<NavigationModel, SetupError> {
     let nav = Navigation {
         map: &scenario.map,
-        robots: (0..scenario.robots.len()).map(|k| format!("f{k}")).collect(),
+        robots: (0..slots).map(|k| format!("f{k}")).collect(),
         goals: scenario.goals.clone(),
         obstacles: vec![],
+        // added per tick while they remain (RobotEnv::waypoints)
         waypoints: vec![],
         sensors: scenario.sensors,
         arrival: scenario.arrival,
@@ -276,37 +284,34 @@ impl Robot {
         world_index.insert(0, index);
         let order: Vec<String> = world_index.iter().map(|&j| scenario.robots[j].id.clone()).collect();
         let sensors = scenario.sensors;
-        let nav = Navigation {
-            map: &scenario.map,
-            robots: order.clone(),
-            goals: scenario.goals.clone(),
-            obstacles: vec![],
-            // added per tick while they remain (RobotEnv::waypoints)
-            waypoints: vec![],
-            sensors,
-            arrival: scenario.arrival,
-        };
-        let (model, base_c, manip) = match scenario.task {
+        // a team larger than `interact` reasons locally (local.rs): the
+        // model's factors are slots f0, f1, ... renamed at each tick
+        let slots = order.len().min(scenario.interact.max(1));
+        let local_model = slots < order.len();
+        let (model, base_c, manip, likelihoods) = match scenario.task {
             TaskKind::Navigation => {
-                let built = match template {
-                    Some(t) => {
-                        let mut names: Vec<String> = order.iter().map(|r| format!("pos_{r}")).collect();
-                        names.extend(order[1..].iter().map(|p| format!("result_{}_{p}", order[0])));
-                        let model = t.model.renamed(order.clone(), names).map_err(SetupError::Model)?;
-                        NavigationModel { model, c: t.c.clone() }
-                    }
-                    None => nav.build().map_err(SetupError::Model)?,
+                let built = match template.filter(|t| t.model.factor_count() == slots) {
+                    Some(t) => t.clone(),
+                    None => navigation_model(scenario, slots)?,
                 };
-                (Arc::new(built.model), built.c, None)
+                let model = if local_model {
+                    built.model
+                } else {
+                    let mut names: Vec<String> = order.iter().map(|r| format!("pos_{r}")).collect();
+                    names.extend(order[1..].iter().map(|p| format!("result_{}_{p}", order[0])));
+                    built.model.renamed(order.clone(), names).map_err(SetupError::Model)?
+                };
+                (Arc::new(model), built.c, None, built.sensors)
             }
             TaskKind::Manipulation { rendezvous } => {
                 let m = manipulation(scenario, index, rendezvous)?;
-                (m.model.clone(), Vec::new(), Some(m))
+                let sensors = Arc::new([
+                    position_likelihood(&scenario.map, sensors.own),
+                    position_likelihood(&scenario.map, sensors.peer),
+                ]);
+                (m.model.clone(), Vec::new(), Some(m), sensors)
             }
         };
-        let likelihoods = (0..order.len())
-            .map(|k| position_likelihood(&scenario.map, if k == 0 { sensors.own } else { sensors.peer }))
-            .collect();
         let filters = world_index
             .iter()
             .map(|&j| {
@@ -326,6 +331,8 @@ impl Robot {
         tasks.extend(ext.task_names());
         check_tree(&tree, scenario, index, &tasks)?;
         let waypoint_prefs = world_index.iter().map(|&j| scenario.robots[j].waypoints.clone()).collect();
+        let starts: Vec<usize> = world_index.iter().map(|&j| scenario.robots[j].start).collect();
+        let local = local::nearest(&scenario.map, &starts, slots);
         let env = RobotEnv {
             id: me.id.clone(),
             pending: vec![Known::Move(Move::Wait); order.len()],
@@ -340,14 +347,19 @@ impl Robot {
             manip,
             current_task: String::new(),
             walking: None,
+            ticking: Default::default(),
+            moved: Default::default(),
             plans: Default::default(),
             stillness: Default::default(),
             likelihoods,
+            local,
+            local_model,
             settings: Settings {
                 k: scenario.k,
                 max_delay: scenario.max_delay,
                 together: scenario.arrival != crate::scenario::navigation::Arrival::Any,
                 horizon: scenario.horizon,
+                interact: slots,
                 gamma: scenario.gamma,
                 efe: scenario.efe,
             },
@@ -404,7 +416,7 @@ impl Robot {
         // the filters move on the map without the event obstacles: an
         // obstacle can appear under a robot, which then still stands there
         for (k, seen) in cells_seen(&obs, &env.world_index).into_iter().enumerate() {
-            env.filters[k] = track(&env.base_map, &env.likelihoods[k], &env.filters[k], env.pending[k], seen);
+            env.filters[k] = track(&env.base_map, env.sensor(k), &env.filters[k], env.pending[k], seen);
             // until told otherwise: this robot stays, a stopped peer stays,
             // any other peer's move is unknown
             env.pending[k] =
@@ -412,6 +424,7 @@ impl Robot {
         }
         env.power.level = obs.battery;
         env.obs = Some(obs);
+        env.local = local::nearest(&env.map, &env.estimates(), env.settings.interact);
         // a step has passed: every plan is a step older; what was in force
         // during that step explains this observation
         env.explained = env.intentions.values().filter_map(|(i, age)| env::shifted(i, *age)).collect();
@@ -429,7 +442,7 @@ impl Robot {
         let env = &mut self.env;
         for (k, seen) in cells_seen(obs, &env.world_index).into_iter().enumerate() {
             let Some(o) = seen.filter(|&o| o < env.base_map.cells()) else { continue };
-            let a = &env.likelihoods[k];
+            let a = env.sensor(k);
             let mut b: Vec<f64> = (0..env.base_map.cells()).map(|s| a.at(o, s)).collect();
             let z: f64 = b.iter().sum();
             if z > 0.0 {
@@ -491,6 +504,26 @@ impl Robot {
         }
     }
 
+    /// Whether it must hear `peer`'s plan of this step before it ticks
+    /// (the driver waits for it): a peer whose id sorts before its own
+    /// (a leader, Algorithm 1 line 32 on both sides) that is in its joint
+    /// policy space now (local.rs; the whole team in a team of at most
+    /// `[planner] interact`) or may be within [`local::MEET`] moves of it.
+    /// The others' plans of the last step do (aged by a step), so that
+    /// robots far apart tick at the same time. Ask after
+    /// [`Robot::handle_observation`].
+    pub fn awaits(&self, peer: &str) -> bool {
+        let env = &self.env;
+        let Some(k) = env.order.iter().position(|id| id == peer).filter(|&k| k > 0 && *peer < *env.order[0]) else {
+            return false;
+        };
+        if env.local.contains(&k) {
+            return true;
+        }
+        let places = |b: &[f64]| (0..b.len()).filter(|&p| b[p] >= env::PLAUSIBLE).collect::<Vec<usize>>();
+        local::may_meet(&env.base_map, &places(&env.filters[0]), &places(&env.filters[k]))
+    }
+
     /// A peer has stopped (its tree is done): it announces nothing more and
     /// stays where it is.
     pub fn handle_peer_stopped(&mut self, robot: &str) {
@@ -543,7 +576,11 @@ impl Robot {
             return Status::Success;
         }
         self.env.now_ms = now_ms;
+        self.env.ticking.set(true);
+        self.env.moved.replace(None);
         let s = self.tree.tick_exactly_once(now_ms, &mut self.env);
+        self.env.ticking.set(false);
+        self.env.moved.replace(None);
         self.env.missing_plans.clear();
         self.done = s == Status::Success;
         if self.done {

@@ -4,9 +4,11 @@
 //! robot's remaining waypoints, and pi_stop once the team is home.
 
 use std::collections::HashMap;
+use std::sync::Arc;
 
 use super::env::RobotEnv;
-use crate::infer::{Inputs, Policy};
+use super::local;
+use crate::infer::{Inputs, Model, Policy};
 use crate::meaning::Meaning;
 use crate::node::{Intention, TaskModel};
 use crate::plan::{self, moves_of, shortest_path, timed_candidates, Candidate, Delays};
@@ -26,10 +28,15 @@ const PAIRWISE_ABOVE: usize = 512;
 #[derive(Debug, Default)]
 pub struct PlanCache {
     blocked: Vec<usize>,
-    dist: HashMap<(usize, usize), Option<usize>>,
+    /// Path lengths to a cell from every cell (one breadth-first search
+    /// per target: goals and waypoints).
+    dist: HashMap<usize, Vec<u32>>,
     cands: HashMap<(usize, usize, Option<usize>), Vec<Candidate>>,
-    vias: HashMap<(usize, usize, usize, Option<usize>), Vec<Candidate>>,
+    vias: HashMap<ViaKey, Vec<Candidate>>,
 }
+
+/// From, waypoint, horizon, the team's arrival and the goals.
+type ViaKey = (usize, usize, usize, Option<usize>, Vec<usize>);
 
 /// Entries kept at most before the cache starts over.
 const CACHE_LIMIT: usize = 4096;
@@ -45,7 +52,14 @@ impl PlanCache {
 
     /// Length in moves of the shortest path, if any.
     fn distance(&mut self, grid: &Map, from: usize, to: usize) -> Option<usize> {
-        *self.dist.entry((from, to)).or_insert_with(|| shortest_path(grid, from, to).map(|p| p.len() - 1))
+        let d = self.dist.entry(to).or_insert_with(|| plan::distances(grid, &[to]));
+        let at = |p: usize| d.get(p).copied().filter(|&x| x != u32::MAX).map(|x| x as usize);
+        if from == to || grid.is_free(from) {
+            return at(from);
+        }
+        // a blocked start (an obstacle appeared under the robot): it can
+        // still leave, as plan::shortest_path allows
+        grid.neighbours(from).filter_map(at).min().map(|x| x + 1)
     }
 }
 
@@ -195,10 +209,40 @@ fn wait_index(list: &[Candidate]) -> usize {
     list.iter().position(|c| c.meaning.is_wait()).unwrap_or(list.len().saturating_sub(1))
 }
 
-/// Builds the task from the robot's view now.
+/// Peers' announced plans outside the joint policy space are
+/// reservations for this robot's candidates over this many steps (the
+/// robots beyond are replanned before they matter).
+const RESERVE_STEPS: usize = 3;
+
+/// The local model for this tick (local.rs): the template's slots renamed
+/// to the robots of `slots`, each peer's D its filter. `None` (with the
+/// reason logged) if the names clash.
+fn slot_model(env: &RobotEnv, slots: &[usize]) -> Option<Arc<Model>> {
+    let team = env.team();
+    let ids: Vec<String> = slots.iter().map(|&k| team[k].clone()).collect();
+    let mut names: Vec<String> = ids.iter().map(|r| format!("pos_{r}")).collect();
+    names.extend(ids[1..].iter().map(|p| format!("result_{}_{p}", ids[0])));
+    let built = env.model.renamed(ids, names).and_then(|m| {
+        slots.iter().enumerate().skip(1).try_fold(m, |m, (f, &k)| m.with_prior(f, env.filters[k].clone()))
+    });
+    match built {
+        Ok(m) => Some(Arc::new(m)),
+        Err(e) => {
+            env.build_errors.borrow_mut().push(format!("the local model: {e}"));
+            None
+        }
+    }
+}
+
+/// Builds the task from the robot's view now, over the robots of its joint
+/// policy space (`RobotEnv::local`: the whole team, or its nearest peers
+/// in a team larger than `[planner] interact`).
 pub fn task(env: &RobotEnv) -> TaskModel {
     let goals = env.goals();
-    let at = env.estimates();
+    let team_at = env.estimates();
+    let slots: &[usize] = &env.local;
+    let at: Vec<usize> = slots.iter().map(|&k| team_at[k]).collect();
+    let ids: Vec<&String> = slots.iter().map(|&k| &env.team()[k]).collect();
     // plan around the robots that stay where they are: trees done, or
     // leaders that announced to wait (parked on their goals, say)
     let mut around = env.map().clone();
@@ -209,20 +253,48 @@ pub fn task(env: &RobotEnv) -> TaskModel {
                 let f = i.factors.iter().position(|f| f == id);
                 f.is_some_and(|f| i.steps[age..].iter().all(|s| s.get(f).is_some_and(|a| a == "wait")))
             });
-        if (env.has_stopped(id) || parked) && at[k] != at[0] {
-            around.set_blocked(at[k], true);
+        if (env.has_stopped(id) || parked) && team_at[k] != team_at[0] {
+            around.set_blocked(team_at[k], true);
         }
     }
     let grid = &around;
-    let waypoints: Vec<Vec<(usize, f64)>> = (0..at.len()).map(|k| env.waypoints_of(k)).collect();
+    let waypoints: Vec<Vec<(usize, f64)>> = slots.iter().map(|&k| env.waypoints_of(k)).collect();
     let mut cache = env.plans.borrow_mut();
     cache.sync(grid);
-    let far = |cache: &mut PlanCache, p: usize| goals.iter().filter_map(|&g| cache.distance(grid, p, g)).max();
-    let mut horizon = at.iter().filter_map(|&p| far(&mut cache, p)).max().unwrap_or(1);
-    for (k, w) in waypoints.iter().enumerate() {
+    // the goals each robot of the space may choose: every goal, or in a
+    // local model the nearest ones no nearer peer claims (local::options)
+    let options: Vec<Vec<usize>> = if env.local_model {
+        let claims = claims(env, &mut cache, grid, &team_at);
+        let moves =
+            |cache: &mut PlanCache, p: usize, g: usize| cache.distance(grid, p, g).map_or(u32::MAX, |d| d as u32);
+        let dist: Vec<Vec<u32>> =
+            at.iter().map(|&p| goals.iter().map(|&g| moves(&mut cache, p, g)).collect()).collect();
+        let lookup = |p: usize, g: usize| {
+            let r = at.iter().position(|&x| x == p).unwrap_or(0);
+            goals.iter().position(|&x| x == g).map_or(u32::MAX, |i| dist[r][i])
+        };
+        let names: Vec<&str> = ids.iter().map(|s| s.as_str()).collect();
+        local::options(goals, lookup, &at, &names, &claims, env.settings.interact)
+    } else {
+        vec![goals.to_vec(); at.len()]
+    };
+    let far =
+        |cache: &mut PlanCache, p: usize, gs: &[usize]| gs.iter().filter_map(|&g| cache.distance(grid, p, g)).max();
+    let mut horizon = (0..at.len()).filter_map(|r| far(&mut cache, at[r], &options[r])).max().unwrap_or(1);
+    // the robots standing on goals, routed around in a large team (the
+    // horizon long enough for the way around)
+    let sitters: Vec<usize> = team_at.iter().copied().filter(|p| goals.contains(p)).collect();
+    if env.local_model {
+        for r in 0..at.len() {
+            let d = plan::distances(&without(grid, &sitters, at[r]), &[at[r]]);
+            let way = options[r].iter().filter_map(|&g| d.get(g).copied().filter(|&x| x != u32::MAX)).max();
+            horizon = horizon.max(way.unwrap_or(0) as usize);
+        }
+    }
+    for (r, w) in waypoints.iter().enumerate() {
         if let Some(&(w, _)) = w.first() {
-            let to_w = cache.distance(grid, at[k], w).unwrap_or(0);
-            horizon = horizon.max(to_w + far(&mut cache, w).unwrap_or(0));
+            let to_w = cache.distance(grid, at[r], w).unwrap_or(0);
+            horizon = horizon.max(to_w + far(&mut cache, w, &options[r]).unwrap_or(0));
         }
     }
     let horizon = env.settings.horizon.unwrap_or(horizon).max(1);
@@ -230,52 +302,67 @@ pub fn task(env: &RobotEnv) -> TaskModel {
     // a team that stood still too long arrives one by one (Stillness)
     let engaged = env.team().iter().skip(1).all(|id| env.is_alive(id));
     let together_dropped =
-        s.together && env.stillness.borrow_mut().relaxed(env.now_ms, &at, engaged, env.team_at_goals());
+        s.together && env.stillness.borrow_mut().relaxed(env.now_ms, &team_at, engaged, env.team_at_goals());
     // arriving together: no robot reaches a goal long before the slowest
     // one can (its shortest way, through its waypoint if it has one); a
     // team further apart than `max_delay` would otherwise only find
     // arrivals that fail, and wait for good
     let arrive_by = (s.together && !together_dropped).then(|| {
-        let near = |cache: &mut PlanCache, p: usize| goals.iter().filter_map(|&g| cache.distance(grid, p, g)).min();
+        let near =
+            |cache: &mut PlanCache, p: usize, gs: &[usize]| gs.iter().filter_map(|&g| cache.distance(grid, p, g)).min();
         (0..at.len())
-            .filter_map(|k| match waypoints[k].first() {
-                Some(&(w, _)) => Some(cache.distance(grid, at[k], w)? + near(&mut cache, w)?),
-                None => near(&mut cache, at[k]),
+            .filter_map(|r| match waypoints[r].first() {
+                Some(&(w, _)) => Some(cache.distance(grid, at[r], w)? + near(&mut cache, w, &options[r])?),
+                None => near(&mut cache, at[r], &options[r]),
             })
             .max()
             .unwrap_or(0)
     });
     let delays = Delays { max: s.max_delay, arrive_by };
+    // the goals someone of the space may choose, for the asides
+    let mut wanted: Vec<usize> = Vec::new();
+    for g in options.iter().flatten() {
+        if !wanted.contains(g) {
+            wanted.push(*g);
+        }
+    }
+    if !env.local_model {
+        wanted = goals.to_vec();
+    }
     let mut per_robot: Vec<Vec<Candidate>> = Vec::with_capacity(at.len());
-    for (k, id) in env.team().iter().enumerate() {
-        let wait = || plan::wait(at[k], horizon);
+    for (r, id) in ids.iter().enumerate() {
+        let wait = || plan::wait(at[r], horizon);
         // a leader (id before this robot's) that announced: its plan
-        let leader = env.intention_of(id).filter(|_| k > 0 && id < me);
-        let list = if k > 0 && env.has_stopped(id) {
+        let leader = env.intention_of(id).filter(|_| r > 0 && *id < me);
+        let list = if r > 0 && env.has_stopped(id) {
             vec![wait()]
         } else if let Some((i, age)) = leader {
-            announced(grid, at[k], i, age, horizon).into_iter().collect()
-        } else if let Some(&(w, _)) = waypoints[k].first() {
+            announced(grid, at[r], i, age, horizon).into_iter().collect()
+        } else if let Some(&(w, _)) = waypoints[r].first() {
             let mut v = cache
                 .vias
-                .entry((at[k], w, horizon, arrive_by))
-                .or_insert_with(|| via(grid, at[k], w, goals, delays, horizon))
+                .entry((at[r], w, horizon, arrive_by, options[r].clone()))
+                .or_insert_with(|| via(grid, at[r], w, &options[r], delays, horizon))
                 .clone();
             v.push(wait());
             v
         } else {
-            let mut list = cache
-                .cands
-                .entry((at[k], horizon, arrive_by))
-                .or_insert_with(|| timed_candidates(grid, at[k], goals, s.k, delays, horizon, &[]))
-                .clone();
-            if in_the_way(grid, &at, k, goals) {
+            let mut list = if env.local_model {
+                around_sitters(grid, &sitters, at[r], &options[r], s.k, delays, horizon)
+            } else {
+                cache
+                    .cands
+                    .entry((at[r], horizon, arrive_by))
+                    .or_insert_with(|| timed_candidates(grid, at[r], &options[r], s.k, delays, horizon, &[]))
+                    .clone()
+            };
+            if in_the_way(grid, &at, r, &wanted) {
                 // the asides before the wait, which stays last
                 let wait = list.iter().position(|c| c.meaning.is_wait()).map(|w| list.remove(w));
-                list.extend(asides(grid, at[k], horizon));
+                list.extend(asides(grid, at[r], horizon));
                 list.extend(wait);
             }
-            if k == 0 {
+            if r == 0 {
                 list
             } else {
                 best_first(list)
@@ -296,6 +383,13 @@ pub fn task(env: &RobotEnv) -> TaskModel {
         (next == here || !env.reserved(next) && !env.occupied(next))
             && cand.moves.first().is_none_or(|&m| env.safe_everywhere(m))
     });
+    if env.local_model {
+        // the plans of the peers outside the space are reservations
+        let reserved = reservations(env, grid, slots, &team_at, horizon);
+        let cut = RESERVE_STEPS.min(horizon);
+        per_robot[0]
+            .retain(|cand| cand.meaning.is_wait() || reserved.iter().all(|p| !clash(&cand.cells[..=cut], &p[..=cut])));
+    }
     // the waypoints' preferences on each robot's position modality
     let mut c = env.base_c.clone();
     if together_dropped {
@@ -307,16 +401,19 @@ pub fn task(env: &RobotEnv) -> TaskModel {
             }
         }
     }
-    for (k, list) in waypoints.iter().enumerate() {
+    for (r, list) in waypoints.iter().enumerate() {
         for &(w, pref) in list {
-            if let Some(x) = c[k].get_mut(w) {
+            if let Some(x) = c[r].get_mut(w) {
                 *x += pref;
             }
         }
     }
+    let model =
+        if env.local_model { slot_model(env, slots).unwrap_or_else(|| env.model.clone()) } else { env.model.clone() };
+    let beliefs: Vec<Vec<f64>> = slots.iter().map(|&k| env.filters[k].clone()).collect();
     let product = per_robot.iter().map(Vec::len).try_fold(1usize, |p, n| p.checked_mul(n)).unwrap_or(usize::MAX);
     let mut policies = if product > PAIRWISE_ABOVE {
-        pairwise(env, &per_robot, &c)
+        pairwise(env, &model, &beliefs, &per_robot, &c)
     } else {
         clash_free_joint_policies(&env.map, &per_robot)
     };
@@ -349,7 +446,7 @@ pub fn task(env: &RobotEnv) -> TaskModel {
     let mut unknown = vec![Some(any_move(&env.map)); at.len()];
     unknown[0] = None;
     TaskModel {
-        model: env.model.clone(),
+        model,
         own_factor: 0,
         c,
         policies,
@@ -370,6 +467,82 @@ pub fn task(env: &RobotEnv) -> TaskModel {
     }
 }
 
+/// `grid` with the cells of `sitters` blocked, but for `at`.
+fn without(grid: &Map, sitters: &[usize], at: usize) -> Map {
+    let mut free = grid.clone();
+    for &p in sitters.iter().filter(|&&p| p != at) {
+        free.set_blocked(p, true);
+    }
+    free
+}
+
+/// In a large team, the paths from `at` to `goals` around the robots that
+/// stand on goals (`sitters`: a path through one clashes with every way it
+/// has of staying home), and through them only to a goal it cannot reach
+/// otherwise; then the wait.
+fn around_sitters(
+    grid: &Map,
+    sitters: &[usize],
+    at: usize,
+    goals: &[usize],
+    paths: usize,
+    delays: Delays,
+    horizon: usize,
+) -> Vec<Candidate> {
+    let mut list = timed_candidates(&without(grid, sitters, at), at, goals, paths, delays, horizon, &[]);
+    // its wait (last) comes again with the paths through the sitters, or
+    // at the end
+    let wait = list.pop();
+    let reached: Vec<usize> = list.iter().filter_map(|c| c.meaning.goal()).collect();
+    let rest: Vec<usize> = goals.iter().copied().filter(|g| !reached.contains(g)).collect();
+    if rest.is_empty() {
+        list.extend(wait);
+    } else {
+        list.extend(timed_candidates(grid, at, &rest, paths, delays, horizon, &[]));
+    }
+    list
+}
+
+/// The goals the peers hold or head for (local::Claim): a stopped peer's
+/// cell if it is a goal, else the goal its announced plan is for.
+fn claims<'a>(env: &'a RobotEnv, cache: &mut PlanCache, grid: &Map, team_at: &[usize]) -> Vec<local::Claim<'a>> {
+    let mut out = Vec::new();
+    for (k, id) in env.team().iter().enumerate().skip(1) {
+        let goal = if env.has_stopped(id) {
+            Some(team_at[k]).filter(|p| env.goals().contains(p))
+        } else {
+            env.intention_of(id).and_then(|(i, _)| {
+                let f = i.factors.iter().position(|f| f == id)?;
+                i.parts.get(f)?.goal()
+            })
+        };
+        if let Some(g) = goal {
+            let moves = if env.has_stopped(id) {
+                0
+            } else {
+                cache.distance(grid, team_at[k], g).map_or(u32::MAX, |d| d as u32)
+            };
+            out.push(local::Claim { goal: g, moves, robot: id });
+        }
+    }
+    out
+}
+
+/// The cells the announced plans of the peers outside the joint policy
+/// space hold over the horizon, from their estimated cells.
+fn reservations(env: &RobotEnv, grid: &Map, slots: &[usize], team_at: &[usize], horizon: usize) -> Vec<Vec<usize>> {
+    env.team()
+        .iter()
+        .enumerate()
+        .skip(1)
+        .filter(|(k, _)| !slots.contains(k))
+        .filter_map(|(k, id)| {
+            let (i, age) = env.intention_of(id)?;
+            announced(grid, team_at[k], i, age, horizon).map(|c| c.cells)
+        })
+        .collect()
+}
+
 /// The pairwise joint candidates: for each of this robot's candidates, each
 /// follower (a peer that has not announced) takes its best response to it,
 /// scored by G over the pair's modalities with the other followers waiting
@@ -378,7 +551,13 @@ pub fn task(env: &RobotEnv) -> TaskModel {
 /// follower's response is passed over. For each own candidate one joint
 /// policy, and one more for each follower that this leaves waiting against
 /// its best response, fitted first (the same ones merged).
-fn pairwise(env: &RobotEnv, per_robot: &[Vec<Candidate>], c: &[Vec<f64>]) -> Vec<Policy> {
+fn pairwise(
+    env: &RobotEnv,
+    model: &Model,
+    beliefs: &[Vec<f64>],
+    per_robot: &[Vec<Candidate>],
+    c: &[Vec<f64>],
+) -> Vec<Policy> {
     let n = per_robot.len();
     let single = |choice: &[usize]| {
         joint_policies(
@@ -401,16 +580,16 @@ fn pairwise(env: &RobotEnv, per_robot: &[Vec<Candidate>], c: &[Vec<f64>]) -> Vec
             }
         }
         let d = Inputs {
-            beliefs: env.filters.clone(),
+            beliefs: beliefs.to_vec(),
             c: c.to_vec(),
-            observations: vec![None; env.model.modality_count()],
+            observations: vec![None; model.modality_count()],
             policies: pols,
             e: Vec::new(),
             gamma: env.settings.gamma,
             efe: env.settings.efe,
         };
         // a model that cannot score the pair leaves the follower waiting
-        g[j] = env.model.infer_policies(&d).map(|r| r.g).unwrap_or_default();
+        g[j] = model.infer_policies(&d).map(|r| r.g).unwrap_or_default();
     }
     let cells = |r: usize, k: usize| &per_robot[r][k].cells[..];
     let fixed: Vec<usize> = (0..n).filter(|r| !free.contains(r)).collect();

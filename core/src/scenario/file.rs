@@ -70,7 +70,7 @@ const FORMS: &[(&str, &str)] = &[
     ("RobotLevel", "a table { robot, level }"),
     ("RobotCell", "a table { robot, cell }"),
     ("ObjectCell", "a table { object, cell }"),
-    ("PlannerFile", "a [planner] table { k, max_delay, horizon }"),
+    ("PlannerFile", "a [planner] table { k, max_delay, horizon, interact }"),
     ("InferenceFile", "an [inference] table { gamma, efe }"),
     ("TaskFile", "a [task] table { kind, rendezvous, arrive, failure }"),
     ("BusFile", "a [bus] table { delay_steps, drop, partitions }"),
@@ -294,6 +294,7 @@ struct PlannerFile {
     k: Option<usize>,
     max_delay: Option<usize>,
     horizon: Option<usize>,
+    interact: Option<Spanned<u64>>,
 }
 
 #[derive(Deserialize, Default)]
@@ -412,6 +413,10 @@ pub enum TaskKind {
     },
 }
 
+/// The robots in one robot's joint policy space unless `[planner]
+/// interact` says: itself and its three nearest peers.
+pub const DEFAULT_INTERACT: usize = 4;
+
 /// A validated scenario.
 #[derive(Clone, Debug)]
 pub struct Scenario {
@@ -445,6 +450,9 @@ pub struct Scenario {
     /// Steps of each policy (default: the longest shortest path from a
     /// robot to a goal, recomputed every tick).
     pub horizon: Option<usize>,
+    /// The robots in one robot's joint policy space, itself included, at
+    /// most: its nearest peers (`robot::local`); the others are reservations.
+    pub interact: usize,
     /// gamma.
     pub gamma: f64,
     /// Which G.
@@ -589,6 +597,12 @@ impl Scenario {
         };
         let max_steps = at_least_one(&f.max_steps, "max_steps", DEFAULT_MAX_STEPS, "the steps a run may take")?;
         let tick_ms = at_least_one(&f.tick_ms, "tick_ms", DEFAULT_TICK_MS, "the milliseconds of a step")?;
+        let interact = at_least_one(
+            &f.planner.interact,
+            "planner.interact",
+            DEFAULT_INTERACT as u64,
+            "the robots in one robot's joint policy space",
+        )? as usize;
         let grid = map(&cx, &f.map, read_map)?;
         let sensors = sensors(&cx, &f.sensors)?;
         let goals = goals(&cx, &grid, &f.goals)?;
@@ -614,6 +628,7 @@ impl Scenario {
             k: f.planner.k.unwrap_or(2),
             max_delay: f.planner.max_delay.unwrap_or(0),
             horizon: f.planner.horizon,
+            interact,
             gamma,
             efe,
             task,

@@ -7,5 +7,5 @@ mod file;
 pub mod navigation;
 mod timeline;
 
-pub use file::{Bus, RobotSpec, Scenario, ScenarioError, TaskKind, Trees, Trigger};
+pub use file::{Bus, RobotSpec, Scenario, ScenarioError, TaskKind, Trees, Trigger, DEFAULT_INTERACT};
 pub use timeline::{refresh, verdict, Timeline, Verdict};

@@ -15,6 +15,8 @@
 //! C: goals 1 on every position modality, obstacles -1, the robot's own
 //! waypoints 2; result success 1, failure [`Arrival::failure_preference`].
 
+use std::sync::Arc;
+
 use crate::infer::{Error, FactorSpec, ModalitySpec, Model, Normalize, Policy, Tensor};
 use crate::plan::Candidate;
 use crate::world::{Map, Sensors};
@@ -88,6 +90,10 @@ pub struct NavigationModel {
     pub model: Model,
     /// Baseline C per modality.
     pub c: Vec<Vec<f64>>,
+    /// The sensors' likelihoods of a robot's own cell and a peer's
+    /// ([`position_likelihood`]), shared by every robot built from this
+    /// model (their position filters read them).
+    pub sensors: Arc<[Tensor; 2]>,
 }
 
 /// The position likelihood `A[o, s]`: `accuracy` on the diagonal, the rest
@@ -168,7 +174,11 @@ impl Navigation<'_> {
     /// own position, each peer's position, each (own, peer) result.
     pub fn build(&self) -> Result<NavigationModel, Error> {
         let (factors, modalities, c) = self.specs();
-        Ok(NavigationModel { model: Model::new(factors, modalities, Normalize::Reject)?, c })
+        let sensors = Arc::new([
+            position_likelihood(self.map, self.sensors.own),
+            position_likelihood(self.map, self.sensors.peer),
+        ]);
+        Ok(NavigationModel { model: Model::new(factors, modalities, Normalize::Reject)?, c, sensors })
     }
 
     /// The model's parts before compilation, and C (to write as a model

@@ -1,0 +1,53 @@
+//! Large teams (issue: swarm scale): each robot reasons over itself and
+//! its nearest peers (`iibt::robot::local`), and the team finishes on the
+//! benchmark maps with no rejected move.
+
+use std::path::Path;
+
+use iibt::bt::Forest;
+use iibt::coord::{instance, Events};
+use iibt::world::{generate, Map, MapStyle};
+use iibt_swarm::sim::run;
+
+/// A MovingAI map of ../shared/data/maps, or the generator's map of the
+/// same style where the folder is not there.
+fn map(name: &str, style: MapStyle, side: usize) -> Map {
+    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join(format!("../../shared/data/maps/{name}.map"));
+    match std::fs::read_to_string(&path) {
+        Ok(text) => Map::parse_movingai(&text).unwrap_or_else(|e| panic!("{}: {e}", path.display())),
+        Err(_) => generate(side, side, style, 1),
+    }
+}
+
+/// The tree `iibt bench coord` runs: section 6.1's battery branch, then
+/// the IIBT node.
+fn forest() -> Forest {
+    let text = include_str!("../../scenarios/trees/factory-iibt.xml");
+    Forest::parse(text, "factory-iibt.xml", &mut |_, _| Err("no includes".into())).unwrap()
+}
+
+/// Runs `bench coord`'s instance and says how it ended.
+fn ends(name: &str, grid: &Map, robots: usize, seed: u64, events: Events) -> (bool, u64, u64) {
+    let s = instance(name, grid, robots, seed, events).expect("the map holds the team");
+    let r = run(&s, &forest()).unwrap();
+    (r.success, r.makespan, r.violations)
+}
+
+#[test]
+fn sixteen_robots_on_empty_8_8_finish_with_no_rejected_move() {
+    let grid = map("empty-8-8", MapStyle::Empty, 8);
+    for seed in 0..5 {
+        let (success, makespan, violations) = ends("empty-8-8", &grid, 16, seed, Events::None);
+        assert!(success && violations == 0, "seed {seed}: {makespan} steps, {violations} violations");
+    }
+    // with the obstacle and a robot that leaves to charge (the team waits)
+    let (success, makespan, violations) = ends("empty-8-8", &grid, 16, 0, Events::All);
+    assert!(success && violations == 0, "events: {makespan} steps, {violations} violations");
+}
+
+#[test]
+fn fifty_robots_on_random_32_32_10_finish_with_no_rejected_move() {
+    let grid = map("random-32-32-10", MapStyle::Random(0.1), 32);
+    let (success, makespan, violations) = ends("random-32-32-10", &grid, 50, 1, Events::None);
+    assert!(success && violations == 0, "{makespan} steps, {violations} violations");
+}
