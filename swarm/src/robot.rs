@@ -4,11 +4,14 @@
 //! process (`crate::sim`), the robot daemon over Zenoh (its async loop
 //! only moves bytes): the step order below exists here only, so a
 //! scenario ends the same way under both drivers. Each world step:
-//! 1. the intentions its followers (peers whose id sorts after its own)
-//!    announced last step, then the observation;
-//! 2. the intentions its leaders announced this step (a follower sees its
-//!    leader's plan of this step, Algorithm 1 line 32 on both sides), the
-//!    alive set (countConnectedRobot), the tick.
+//! 1. the intentions announced last step by the peers whose plan of that
+//!    step it did not wait for (its followers, peers whose id sorts after
+//!    its own, and the leaders it did not await), then the observation;
+//! 2. the intentions the leaders it awaits (`Robot::awaits`: those in its
+//!    joint policy space or within 3 moves) announced this step (a
+//!    follower sees such a leader's plan of this step, Algorithm 1 line 32
+//!    on both sides), the alive set (countConnectedRobot), the tick. Robots
+//!    far apart do not wait for each other, and tick at the same time.
 //!
 //! Each wait is for the peers that are alive: a peer's summary of the step
 //! says that it ticked and whether it announced. A peer that stays silent

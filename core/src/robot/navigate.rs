@@ -267,14 +267,14 @@ pub fn task(env: &RobotEnv) -> TaskModel {
         let claims = claims(env, &mut cache, grid, &team_at);
         let moves =
             |cache: &mut PlanCache, p: usize, g: usize| cache.distance(grid, p, g).map_or(u32::MAX, |d| d as u32);
-        let dist: Vec<Vec<u32>> =
-            at.iter().map(|&p| goals.iter().map(|&g| moves(&mut cache, p, g)).collect()).collect();
-        let lookup = |p: usize, g: usize| {
-            let r = at.iter().position(|&x| x == p).unwrap_or(0);
-            goals.iter().position(|&x| x == g).map_or(u32::MAX, |i| dist[r][i])
-        };
-        let names: Vec<&str> = ids.iter().map(|s| s.as_str()).collect();
-        local::options(goals, lookup, &at, &names, &claims, env.settings.interact)
+        (0..at.len())
+            .map(|r| {
+                let row: Vec<u32> = goals.iter().map(|&g| moves(&mut cache, at[r], g)).collect();
+                let lookup = |_: usize, g: usize| goals.iter().position(|&x| x == g).map_or(u32::MAX, |i| row[i]);
+                let k = env.settings.interact;
+                local::options(goals, lookup, &at[r..=r], &[ids[r].as_str()], &claims, k).pop().unwrap_or_default()
+            })
+            .collect()
     } else {
         vec![goals.to_vec(); at.len()]
     };
