@@ -23,9 +23,17 @@ fn json(out: &std::process::Output) -> Value {
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn every_shipped_scenario_ends_through_the_daemons_as_the_simulator_says() {
     let _one = ONE_AT_A_TIME.lock().await;
-    // the paper's four, and a map that is not a grid
-    for name in ["two-robot-goals.toml", "conflict-obstacle.toml", "factory.toml", "manipulation.toml", "stations.toml"]
-    {
+    // the paper's four, a map that is not a grid, and 16 daemons whose
+    // robots reason locally (each over its 3 nearest peers, waiting for
+    // the plans of the leaders near it only)
+    for name in [
+        "two-robot-goals.toml",
+        "conflict-obstacle.toml",
+        "factory.toml",
+        "manipulation.toml",
+        "stations.toml",
+        "crowd-16.toml",
+    ] {
         let file = scenario(name);
         let sim = Command::new(bin()).arg("sim").arg(&file).arg("--json").output().unwrap();
         let run = Command::new(bin())

@@ -574,7 +574,11 @@ impl Driver {
                     // followers', and those of the leaders too far to
                     // matter) explain this observation
                     let awaited = std::mem::take(&mut self.awaited);
-                    self.deliver(tick.saturating_sub(1), |p| !awaited.contains(p));
+                    if let Some(last) = tick.checked_sub(1) {
+                        // (at step 0 there is none: a plan of step 0 that
+                        // came early is for the move made now, not the last)
+                        self.deliver(last, |p| !awaited.contains(p));
+                    }
                     let Some(p) = self.pending.as_mut() else { return Outputs::default() };
                     p.phase = Phase::After;
                     self.wait_epoch += 1;
@@ -776,6 +780,33 @@ mod tests {
         assert_eq!(out2.action.map(|a| a.tick), Some(0));
         assert!(!r2.is_waiting());
         assert_eq!(r2.state(0).alive, vec!["r1".to_string()]);
+    }
+
+    #[test]
+    fn a_leaders_plan_of_step_0_counts_for_step_0_whether_it_comes_before_or_after_the_observation() {
+        let (mut r1, obs) = setup("r1");
+        r1.on_alive("r2", true);
+        let out1 = r1.on_observation(obs[0].clone());
+        let (Some(i), Some(s)) = (out1.intention, out1.summary) else { panic!("the leader ticks at once") };
+        let decide = |early: bool| {
+            let (mut r2, o) = setup("r2");
+            r2.on_alive("r1", true);
+            let out = if early {
+                r2.on_intention(i.clone());
+                r2.on_summary(s.clone());
+                r2.on_observation(o[1].clone())
+            } else {
+                assert!(r2.on_observation(o[1].clone()).is_empty(), "it waits for its leader");
+                r2.on_summary(s.clone());
+                r2.on_intention(i.clone())
+            };
+            (out.action, out.intention.map(|x| (x.policy, x.steps)))
+        };
+        let (late, early) = (decide(false), decide(true));
+        assert!(late.0.is_some(), "it ticks");
+        // handed over before the observation, the plan was taken for the
+        // last step's (its first move explaining the observation, aged)
+        assert_eq!(early, late);
     }
 
     #[test]
