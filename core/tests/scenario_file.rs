@@ -49,7 +49,10 @@ fn the_shipped_scenarios_load() {
         }
     }
     names.sort();
-    assert_eq!(names, ["conflict-obstacle", "corridor", "factory", "manipulation", "stations", "two-robot-goals"]);
+    assert_eq!(
+        names,
+        ["conflict-obstacle", "corridor", "crowd-16", "factory", "manipulation", "stations", "two-robot-goals"]
+    );
 }
 
 const GOOD: &str = r#"name = "t"
@@ -80,6 +83,7 @@ fn expect(text: &str, line: usize, key: &str, part: &str) {
 #[test]
 fn a_good_scenario_and_its_defaults() {
     let s = parse(GOOD).unwrap();
+    assert_eq!(s.interact, 4, "a robot and its 3 nearest peers");
     assert_eq!(s.goals, [4, 6]);
     assert_eq!(s.robots[1].start, 8);
     assert_eq!((s.sensors.own, s.sensors.peer), (0.9952, 0.904));
@@ -179,6 +183,9 @@ fn what_could_not_run_is_refused_at_load() {
     expect(&GOOD.replace("goals = [4, \"p6\"]", "goals = [4, [1, 1]]"), 2, "goals[1]", "cell 4 is goals[0] already");
     expect(&GOOD.replace("name = \"t\"\n", "name = \"t\"\nmax_steps = 0\n"), 2, "max_steps", "is 0");
     expect(&GOOD.replace("name = \"t\"\n", "name = \"t\"\ntick_ms = 0\n"), 2, "tick_ms", "is 0");
+    let planner = format!("{GOOD}[planner]\ninteract = 0\n");
+    let line = planner.lines().count();
+    expect(&planner, line, "planner.interact", "is 0, expected the robots in one robot's joint policy space");
     let with_event = |body: &str| format!("{GOOD}\n[[events]]\n{body}\n");
     expect(&with_event("at_step = 3\nadd_obstacle = 8"), 20, "events[0].add_obstacle", "cell 8 is b's start");
     expect(&with_event("when = { a = 1 }\nadd_obstacle = \"p0\""), 20, "events[0].add_obstacle", "a's start");
