@@ -7,7 +7,7 @@
 //! 1. the intentions announced last step by the peers whose plan of that
 //!    step it did not wait for (its followers, peers whose id sorts after
 //!    its own, and the leaders it did not await), then the observation;
-//! 2. the intentions the leaders it awaits (`Robot::awaits`: those in its
+//! 2. the intentions the leaders it awaits (`Robot::awaited`: those in its
 //!    joint policy space or within 3 moves) announced this step (a
 //!    follower sees such a leader's plan of this step, Algorithm 1 line 32
 //!    on both sides), the alive set (countConnectedRobot), the tick. Robots
@@ -136,7 +136,7 @@ pub struct Driver {
     /// The peers counted at the last tick: those are waited for.
     counted: BTreeSet<String>,
     /// The leaders whose plan of the step it works on (or ticked last) it
-    /// waits for (`Robot::awaits`); the plans of the last step of every
+    /// waits for (`Robot::awaited`); the plans of the last step of every
     /// other peer it waits for before it takes the observation.
     awaited: BTreeSet<String>,
     status: Status,
@@ -590,7 +590,7 @@ impl Driver {
                     self.observed = p.obs.own;
                     self.robot.handle_observation(p.obs.clone());
                     // the leaders near enough to matter this step
-                    self.awaited = self.peers.keys().filter(|p| self.robot.awaits(p)).cloned().collect();
+                    self.awaited = self.robot.awaited().into_iter().filter(|p| self.peers.contains_key(p)).collect();
                 }
                 Phase::After => {
                     let awaited = std::mem::take(&mut self.awaited);

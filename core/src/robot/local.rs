@@ -40,11 +40,14 @@ pub fn nearest(map: &Map, at: &[usize], k: usize) -> Vec<usize> {
 /// Whether a robot that may be on any of `mine` and a peer that may be on
 /// any of `theirs` are within [`MEET`] moves of each other on `map`.
 pub fn may_meet(map: &Map, mine: &[usize], theirs: &[usize]) -> bool {
-    if mine.is_empty() || theirs.is_empty() {
-        return true;
-    }
-    let d = distances(map, mine);
-    theirs.iter().any(|&p| d.get(p).is_some_and(|&x| x <= MEET))
+    mine.is_empty() || within_meet(&distances(map, mine), theirs)
+}
+
+/// Like [`may_meet`], with the distances from the robot's places found
+/// once (`near`, from `plan::distances`): a peer with no place it may be
+/// on counts as near.
+pub fn within_meet(near: &[u32], theirs: &[usize]) -> bool {
+    theirs.is_empty() || theirs.iter().any(|&p| near.get(p).is_some_and(|&x| x <= MEET))
 }
 
 /// A goal a peer holds or heads for: the goal its announced plan is for

@@ -504,24 +504,28 @@ impl Robot {
         }
     }
 
-    /// Whether it must hear `peer`'s plan of this step before it ticks
-    /// (the driver waits for it): a peer whose id sorts before its own
-    /// (a leader, Algorithm 1 line 32 on both sides) that is in its joint
-    /// policy space now (local.rs; the whole team in a team of at most
-    /// `[planner] interact`) or may be within [`local::MEET`] moves of it.
-    /// The others' plans of the last step do (aged by a step), so that
+    /// The peers whose plans of this step it must hear before it ticks
+    /// (the driver waits for them): the peers whose ids sort before its
+    /// own (leaders, Algorithm 1 line 32 on both sides) that are in its
+    /// joint policy space now (local.rs; the whole team in a team of at
+    /// most `[planner] interact`) or may be within [`local::MEET`] moves of
+    /// it. The others' plans of the last step do (aged by a step), so that
     /// robots far apart tick at the same time. Ask after
     /// [`Robot::handle_observation`].
-    pub fn awaits(&self, peer: &str) -> bool {
+    pub fn awaited(&self) -> Vec<String> {
         let env = &self.env;
-        let Some(k) = env.order.iter().position(|id| id == peer).filter(|&k| k > 0 && *peer < *env.order[0]) else {
-            return false;
-        };
-        if env.local.contains(&k) {
-            return true;
-        }
         let places = |b: &[f64]| (0..b.len()).filter(|&p| b[p] >= env::PLAUSIBLE).collect::<Vec<usize>>();
-        local::may_meet(&env.base_map, &places(&env.filters[0]), &places(&env.filters[k]))
+        // unsure of its own place (no cell it may be on): every leader is near
+        let mine = places(&env.filters[0]);
+        let near = (!mine.is_empty()).then(|| crate::plan::distances(&env.base_map, &mine));
+        let me = &env.order[0];
+        (1..env.order.len())
+            .filter(|&k| env.order[k] < *me)
+            .filter(|&k| {
+                env.local.contains(&k) || near.as_ref().is_none_or(|d| local::within_meet(d, &places(&env.filters[k])))
+            })
+            .map(|k| env.order[k].clone())
+            .collect()
     }
 
     /// A peer has stopped (its tree is done): it announces nothing more and
