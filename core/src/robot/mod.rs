@@ -35,7 +35,11 @@
 //!   arrival (`plan::Delays`), and a team that stands still for
 //!   `navigate::STILL_LIMIT` decisions drops that failure until it is home;
 //! - pi_stop (this robot waits) is offered once every robot stands on a
-//!   different goal; a robot in pi_stop announces nothing more.
+//!   different goal; a robot in pi_stop announces nothing more;
+//! - in a team larger than `[planner] interact` all of the above is over
+//!   the robot and its nearest peers only (`local`): the others' plans are
+//!   reservations, their goals claims, and the driver waits for the plans
+//!   of the leaders near it only (`Robot::awaited`).
 //!
 //! Two position beliefs, side by side, both fed by the same sensor
 //! readings:

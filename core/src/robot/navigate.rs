@@ -1,7 +1,9 @@
 //! The navigation task of section 5.1 as a robot builds it each tick:
-//! candidates from its estimates of every robot's cell, the leaders'
-//! announced plans held fixed, clash-free joint policies, C with the
-//! robot's remaining waypoints, and pi_stop once the team is home.
+//! candidates from its estimates of every robot's cell (of its joint
+//! policy space: the whole team, or itself and its nearest peers in a
+//! large team, `local`), the leaders' announced plans held fixed,
+//! clash-free joint policies, C with the robot's remaining waypoints, and
+//! pi_stop once the team is home.
 
 use std::collections::HashMap;
 use std::sync::Arc;
