@@ -37,15 +37,9 @@ pub fn nearest(map: &Map, at: &[usize], k: usize) -> Vec<usize> {
     std::iter::once(0).chain(peers).collect()
 }
 
-/// Whether a robot that may be on any of `mine` and a peer that may be on
-/// any of `theirs` are within [`MEET`] moves of each other on `map`.
-pub fn may_meet(map: &Map, mine: &[usize], theirs: &[usize]) -> bool {
-    mine.is_empty() || within_meet(&distances(map, mine), theirs)
-}
-
-/// Like [`may_meet`], with the distances from the robot's places found
-/// once (`near`, from `plan::distances`): a peer with no place it may be
-/// on counts as near.
+/// Whether a peer that may be on any of `theirs` is within [`MEET`] moves
+/// of a robot whose distances from its places are `near` (from
+/// `plan::distances`): a peer with no place it may be on counts as near.
 pub fn within_meet(near: &[u32], theirs: &[usize]) -> bool {
     theirs.is_empty() || theirs.iter().any(|&p| near.get(p).is_some_and(|&x| x <= MEET))
 }
@@ -62,39 +56,25 @@ pub struct Claim<'a> {
     pub robot: &'a str,
 }
 
-/// The goals each robot of the joint policy space (cells `at`, ids `ids`)
-/// may choose: those no other robot's claim holds better, the claimant
-/// nearer (ties to the lower id), nearest first, at most `count`; all
-/// goals nearest first when every one is held better. `moves(p, g)` is
-/// the path length from cell p to goal g (`u32::MAX` if none). The claims
-/// settle goals as a greedy matching settles a bid: the nearer robot
-/// keeps the goal, the other one turns to its next nearest free one (a
-/// robot whose nearest goals are all held finds the one left, however
-/// far). Between robots of one space that want the same free goal, their
-/// result modalities decide (section 5.1).
-pub fn options(
-    goals: &[usize],
-    moves: impl Fn(usize, usize) -> u32,
-    at: &[usize],
-    ids: &[&str],
-    claims: &[Claim<'_>],
-    count: usize,
-) -> Vec<Vec<usize>> {
-    at.iter()
-        .zip(ids)
-        .map(|(&p, &id)| {
-            let mut by_distance: Vec<(u32, usize)> = goals.iter().map(|&g| (moves(p, g), g)).collect();
-            by_distance.sort_unstable();
-            let held =
-                |d: u32, g: usize| claims.iter().any(|c| c.goal == g && c.robot != id && (c.moves, c.robot) < (d, id));
-            let mut free: Vec<usize> = by_distance.iter().filter(|&&(d, g)| !held(d, g)).map(|&(_, g)| g).collect();
-            if free.is_empty() {
-                free = by_distance.iter().map(|&(_, g)| g).collect();
-            }
-            free.truncate(count.max(1));
-            free
-        })
-        .collect()
+/// The goals robot `id` may choose, `moves[i]` being its path length to
+/// `goals[i]` (`u32::MAX` if none): those no other robot's claim holds
+/// better, the claimant nearer (ties to the lower id), nearest first, at
+/// most `count`; all goals nearest first when every one is held better.
+/// The claims settle goals as a greedy matching settles a bid: the nearer
+/// robot keeps the goal, the other one turns to its next nearest free one
+/// (a robot whose nearest goals are all held finds the one left, however
+/// far). Between robots of one joint policy space that want the same free
+/// goal, their result modalities decide (section 5.1).
+pub fn options(goals: &[usize], moves: &[u32], id: &str, claims: &[Claim<'_>], count: usize) -> Vec<usize> {
+    let mut by_distance: Vec<(u32, usize)> = moves.iter().copied().zip(goals.iter().copied()).collect();
+    by_distance.sort_unstable();
+    let held = |d: u32, g: usize| claims.iter().any(|c| c.goal == g && c.robot != id && (c.moves, c.robot) < (d, id));
+    let mut free: Vec<usize> = by_distance.iter().filter(|&&(d, g)| !held(d, g)).map(|&(_, g)| g).collect();
+    if free.is_empty() {
+        free = by_distance.iter().map(|&(_, g)| g).collect();
+    }
+    free.truncate(count.max(1));
+    free
 }
 
 #[cfg(test)]
@@ -110,25 +90,26 @@ mod tests {
         assert_eq!(nearest(&map, &at, 3), vec![0, 2, 3]);
         assert_eq!(nearest(&map, &at, 5), vec![0, 1, 2, 3, 4]);
         assert_eq!(nearest(&map, &at, 1), vec![0]);
-        assert!(may_meet(&map, &[0], &[8]), "2 moves");
-        assert!(!may_meet(&map, &[0], &[2]), "6 moves around the wall");
-        assert!(may_meet(&map, &[0, 10], &[2]), "from one of its places");
+        let near = |mine: &[usize]| distances(&map, mine);
+        assert!(within_meet(&near(&[0]), &[8]), "2 moves");
+        assert!(!within_meet(&near(&[0]), &[2]), "6 moves around the wall");
+        assert!(within_meet(&near(&[0, 10]), &[2]), "from one of its places");
     }
 
     #[test]
     fn a_goal_claimed_by_a_nearer_robot_outside_is_left_to_it() {
         // a corridor p0..p9; goals p3 and p8; r2 on p0, r5 on p5
-        let moves = |p: usize, g: usize| p.abs_diff(g) as u32;
-        let none = options(&[3, 8], moves, &[0, 5], &["r2", "r5"], &[], 4);
-        assert_eq!(none, vec![vec![3, 8], vec![3, 8]]);
+        let goals = [3, 8];
+        let (r2, r5) = ([3, 8], [2, 3]);
+        assert_eq!((options(&goals, &r2, "r2", &[], 4), options(&goals, &r5, "r5", &[], 4)), (vec![3, 8], vec![3, 8]));
         // r1, outside, heads for p3 from 2 moves away: nearer than r2 (3),
         // not than r5 (2, but r1's id sorts first)
         let c = [Claim { goal: 3, moves: 2, robot: "r1" }];
-        assert_eq!(options(&[3, 8], moves, &[0, 5], &["r2", "r5"], &c, 4), vec![vec![8], vec![8]]);
+        assert_eq!((options(&goals, &r2, "r2", &c, 4), options(&goals, &r5, "r5", &c, 4)), (vec![8], vec![8]));
         let c = [Claim { goal: 3, moves: 2, robot: "r9" }];
-        assert_eq!(options(&[3, 8], moves, &[0, 5], &["r2", "r5"], &c, 1), vec![vec![8], vec![3]]);
+        assert_eq!((options(&goals, &r2, "r2", &c, 1), options(&goals, &r5, "r5", &c, 1)), (vec![8], vec![3]));
         // both goals held better: every goal stays a way out
         let c = [Claim { goal: 3, moves: 0, robot: "r1" }, Claim { goal: 8, moves: 0, robot: "r0" }];
-        assert_eq!(options(&[3, 8], moves, &[0], &["r2"], &c, 4), vec![vec![3, 8]]);
+        assert_eq!(options(&goals, &r2, "r2", &c, 4), vec![3, 8]);
     }
 }

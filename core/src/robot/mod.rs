@@ -520,7 +520,7 @@ impl Robot {
         let env = &self.env;
         let places = |b: &[f64]| (0..b.len()).filter(|&p| b[p] >= env::PLAUSIBLE).collect::<Vec<usize>>();
         // unsure of its own place (no cell it may be on): every leader is near
-        let mine = places(&env.filters[0]);
+        let mine = env.plausible_places();
         let near = (!mine.is_empty()).then(|| crate::plan::distances(&env.base_map, &mine));
         let me = &env.order[0];
         (1..env.order.len())

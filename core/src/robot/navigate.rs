@@ -267,14 +267,11 @@ pub fn task(env: &RobotEnv) -> TaskModel {
     // local model the nearest ones no nearer peer claims (local::options)
     let options: Vec<Vec<usize>> = if env.local_model {
         let claims = claims(env, &mut cache, grid, &team_at);
-        let moves =
-            |cache: &mut PlanCache, p: usize, g: usize| cache.distance(grid, p, g).map_or(u32::MAX, |d| d as u32);
         (0..at.len())
             .map(|r| {
-                let row: Vec<u32> = goals.iter().map(|&g| moves(&mut cache, at[r], g)).collect();
-                let lookup = |_: usize, g: usize| goals.iter().position(|&x| x == g).map_or(u32::MAX, |i| row[i]);
-                let k = env.settings.interact;
-                local::options(goals, lookup, &at[r..=r], &[ids[r].as_str()], &claims, k).pop().unwrap_or_default()
+                let moves: Vec<u32> =
+                    goals.iter().map(|&g| cache.distance(grid, at[r], g).map_or(u32::MAX, |d| d as u32)).collect();
+                local::options(goals, &moves, ids[r], &claims, env.settings.interact)
             })
             .collect()
     } else {
@@ -283,15 +280,19 @@ pub fn task(env: &RobotEnv) -> TaskModel {
     let far =
         |cache: &mut PlanCache, p: usize, gs: &[usize]| gs.iter().filter_map(|&g| cache.distance(grid, p, g)).max();
     let mut horizon = (0..at.len()).filter_map(|r| far(&mut cache, at[r], &options[r])).max().unwrap_or(1);
-    // the robots standing on goals, routed around in a large team (the
-    // horizon long enough for the way around)
-    let sitters: Vec<usize> = team_at.iter().copied().filter(|p| goals.contains(p)).collect();
-    if env.local_model {
-        for r in 0..at.len() {
-            let d = plan::distances(&without(grid, &sitters, at[r]), &[at[r]]);
-            let way = options[r].iter().filter_map(|&g| d.get(g).copied().filter(|&x| x != u32::MAX)).max();
-            horizon = horizon.max(way.unwrap_or(0) as usize);
-        }
+    // in a large team, each robot of the space plans around the robots
+    // standing on goals (around_sitters), the horizon long enough for the
+    // way around
+    let clear: Vec<Map> = if env.local_model {
+        let sitters: Vec<usize> = team_at.iter().copied().filter(|p| goals.contains(p)).collect();
+        at.iter().map(|&p| without(grid, &sitters, p)).collect()
+    } else {
+        Vec::new()
+    };
+    for (r, free) in clear.iter().enumerate() {
+        let d = plan::distances(free, &[at[r]]);
+        let way = options[r].iter().filter_map(|&g| d.get(g).copied().filter(|&x| x != u32::MAX)).max();
+        horizon = horizon.max(way.unwrap_or(0) as usize);
     }
     for (r, w) in waypoints.iter().enumerate() {
         if let Some(&(w, _)) = w.first() {
@@ -328,9 +329,6 @@ pub fn task(env: &RobotEnv) -> TaskModel {
             wanted.push(*g);
         }
     }
-    if !env.local_model {
-        wanted = goals.to_vec();
-    }
     let mut per_robot: Vec<Vec<Candidate>> = Vec::with_capacity(at.len());
     for (r, id) in ids.iter().enumerate() {
         let wait = || plan::wait(at[r], horizon);
@@ -349,8 +347,8 @@ pub fn task(env: &RobotEnv) -> TaskModel {
             v.push(wait());
             v
         } else {
-            let mut list = if env.local_model {
-                around_sitters(grid, &sitters, at[r], &options[r], s.k, delays, horizon)
+            let mut list = if let Some(free) = clear.get(r) {
+                around_sitters(grid, free, at[r], &options[r], s.k, delays, horizon)
             } else {
                 cache
                     .cands
@@ -478,20 +476,20 @@ fn without(grid: &Map, sitters: &[usize], at: usize) -> Map {
     free
 }
 
-/// In a large team, the paths from `at` to `goals` around the robots that
-/// stand on goals (`sitters`: a path through one clashes with every way it
-/// has of staying home), and through them only to a goal it cannot reach
-/// otherwise; then the wait.
+/// In a large team, the paths from `at` to `goals` on `free`, the grid
+/// with the robots that stand on goals blocked (a path through one clashes
+/// with every way it has of staying home), and on `grid`, through them,
+/// only to a goal it cannot reach otherwise; then the wait.
 fn around_sitters(
     grid: &Map,
-    sitters: &[usize],
+    free: &Map,
     at: usize,
     goals: &[usize],
     paths: usize,
     delays: Delays,
     horizon: usize,
 ) -> Vec<Candidate> {
-    let mut list = timed_candidates(&without(grid, sitters, at), at, goals, paths, delays, horizon, &[]);
+    let mut list = timed_candidates(free, at, goals, paths, delays, horizon, &[]);
     // its wait (last) comes again with the paths through the sitters, or
     // at the end
     let wait = list.pop();
@@ -513,10 +511,7 @@ fn claims<'a>(env: &'a RobotEnv, cache: &mut PlanCache, grid: &Map, team_at: &[u
         let goal = if env.has_stopped(id) {
             Some(team_at[k]).filter(|p| env.goals().contains(p))
         } else {
-            env.intention_of(id).and_then(|(i, _)| {
-                let f = i.factors.iter().position(|f| f == id)?;
-                i.parts.get(f)?.goal()
-            })
+            env.intention_of(id).and_then(|(i, _)| i.own_part()?.goal())
         };
         if let Some(g) = goal {
             let moves = if env.has_stopped(id) {
