@@ -2,6 +2,8 @@
 //! carry mass (a robot that knows roughly where it is on a 1024-cell grid)
 //! and dense otherwise, so that a rollout costs what the belief holds.
 
+use std::hash::Hasher;
+
 /// A belief is kept sparse while at most one state in this many is non-zero.
 const SPARSE_RATIO: usize = 4;
 
@@ -71,6 +73,37 @@ impl Belief {
                     f(i as usize, x);
                 }
             }
+        }
+    }
+
+    /// A hash of the belief's exact bits (`bit_equal` beliefs share it).
+    pub(crate) fn fingerprint(&self) -> u64 {
+        let mut h = rustc_hash::FxHasher::default();
+        match self {
+            Belief::Dense(p) => {
+                h.write_u8(0);
+                p.iter().for_each(|x| h.write_u64(x.to_bits()));
+            }
+            Belief::Sparse { idx, val, .. } => {
+                h.write_u8(1);
+                idx.iter().for_each(|&i| h.write_u32(i));
+                val.iter().for_each(|x| h.write_u64(x.to_bits()));
+            }
+        }
+        h.finish()
+    }
+
+    /// Whether two beliefs are the same, bit for bit (so that every cost
+    /// computed from one is the cost of the other).
+    pub(crate) fn bit_equal(&self, other: &Belief) -> bool {
+        let same =
+            |a: &[f64], b: &[f64]| a.len() == b.len() && a.iter().zip(b).all(|(x, y)| x.to_bits() == y.to_bits());
+        match (self, other) {
+            (Belief::Dense(a), Belief::Dense(b)) => same(a, b),
+            (Belief::Sparse { n, idx, val }, Belief::Sparse { n: m, idx: jdx, val: wal }) => {
+                n == m && idx == jdx && same(val, wal)
+            }
+            _ => false,
         }
     }
 

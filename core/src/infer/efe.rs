@@ -3,18 +3,23 @@
 //! the posterior `Q(pi) = softmax(ln E - F - gamma G)`.
 //!
 //! Policies usually share structure: a joint policy is a product of per-robot
-//! paths, and paths with inserted waits share prefixes. A factor's rolled-out
-//! belief depends only on that factor's own actions so far, so rollouts are
-//! kept in one prefix trie per factor (each distinct prefix rolled out once),
-//! and the cost of a modality at a step is memoised on the trie node of its
-//! factor (or on a joint trie over its factors' actions when it spans
-//! several). The result is the same sum as the plain per-policy loop.
+//! paths, paths with inserted waits share prefixes, and paths that end on
+//! one goal hold the same belief there however they came. A factor's
+//! rolled-out belief depends only on that factor's own actions so far, and
+//! a modality's cost at a step only on the beliefs of its factors (C is the
+//! same at every step), so each factor's distinct beliefs are interned
+//! (`Rollouts`: bit-equal beliefs are one, each rolled out once per action)
+//! and a modality's cost is memoised on the interned beliefs of its factors.
+//! The result is the same sum, bit for bit, as the plain per-policy loop.
+
+use rustc_hash::FxHashMap;
 
 use super::belief::{Accumulator, Belief};
 use super::error::Error;
 use super::likelihood::Prediction;
 use super::maths::{argmax, ln_clip, log_sum_exp};
 use super::model::{Efe, Inputs, Model};
+use super::transition::Transition;
 
 /// The outcome of one decision (Algorithm 2's output).
 #[derive(Clone, Debug, PartialEq)]
@@ -29,19 +34,55 @@ pub struct PolicyPosterior {
     pub map: usize,
 }
 
-/// A rolled-out prefix of one factor's action sequence.
-#[derive(Debug)]
-struct FactorNode {
-    children: Vec<(usize, u32)>,
-    belief: Belief,
+/// The distinct beliefs one factor's rollouts reach in a decision (the
+/// current belief first), each stored once, and the moves between them.
+#[derive(Debug, Default)]
+struct Rollouts {
+    beliefs: Vec<Belief>,
+    /// Interned beliefs by fingerprint.
+    by_print: FxHashMap<u64, Vec<u32>>,
+    /// `next[id * actions + a]`: the belief after action `a` from belief
+    /// `id`, `UNSEEN` until rolled out.
+    next: Vec<u32>,
+    actions: usize,
 }
 
-/// A prefix of the joint action sequence restricted to a set of factors.
-#[derive(Debug)]
-struct JointNode {
-    children: Vec<(u64, u32)>,
-    /// The factor-trie node of each factor in the set.
-    members: Vec<u32>,
+const UNSEEN: u32 = u32::MAX;
+
+impl Rollouts {
+    /// Starts over from the current belief `root` (id 0).
+    fn reset(&mut self, root: Belief, actions: usize) {
+        self.beliefs.clear();
+        self.by_print.clear();
+        self.next.clear();
+        self.actions = actions;
+        self.intern(root);
+    }
+
+    /// The id of belief `b`: that of a bit-equal one seen before, or a new
+    /// one.
+    fn intern(&mut self, b: Belief) -> u32 {
+        let same = self.by_print.entry(b.fingerprint()).or_default();
+        if let Some(&id) = same.iter().find(|&&id| self.beliefs[id as usize].bit_equal(&b)) {
+            return id;
+        }
+        let id = self.beliefs.len() as u32;
+        same.push(id);
+        self.beliefs.push(b);
+        self.next.resize(self.next.len() + self.actions, UNSEEN);
+        id
+    }
+
+    /// The belief after `action` from belief `from`: `b' = B_a b`
+    /// (Algorithm 2 line 3), rolled out the first time only.
+    fn step(&mut self, from: u32, action: usize, b: &[Transition], acc: &mut Accumulator) -> u32 {
+        let k = from as usize * self.actions + action;
+        if self.next[k] == UNSEEN {
+            let next = b[action].apply(&self.beliefs[from as usize], acc);
+            self.next[k] = self.intern(next);
+        }
+        self.next[k]
+    }
 }
 
 /// Scratch memory for decisions, reused across calls to avoid reallocation.
@@ -50,39 +91,13 @@ pub struct Workspace {
     acc: Accumulator,
     prediction: Prediction,
     ln_p: Vec<Vec<f64>>,
-    factor_tries: Vec<Vec<FactorNode>>,
-    joint_tries: Vec<Vec<JointNode>>,
+    rollouts: Vec<Rollouts>,
+    /// A one-factor modality's cost by its factor's belief id (NaN: not yet).
     memo: Vec<Vec<f64>>,
-    cursor_f: Vec<u32>,
-    cursor_j: Vec<u32>,
-}
-
-fn child_factor(
-    nodes: &mut Vec<FactorNode>,
-    parent: u32,
-    action: usize,
-    model: &Model,
-    f: usize,
-    acc: &mut Accumulator,
-) -> u32 {
-    if let Some(&(_, id)) = nodes[parent as usize].children.iter().find(|(a, _)| *a == action) {
-        return id;
-    }
-    let belief = model.factors[f].b[action].apply(&nodes[parent as usize].belief, acc);
-    let id = nodes.len() as u32;
-    nodes.push(FactorNode { children: Vec::new(), belief });
-    nodes[parent as usize].children.push((action, id));
-    id
-}
-
-fn child_joint(nodes: &mut Vec<JointNode>, parent: u32, key: u64, members: impl Fn() -> Vec<u32>) -> u32 {
-    if let Some(&(_, id)) = nodes[parent as usize].children.iter().find(|(k, _)| *k == key) {
-        return id;
-    }
-    let id = nodes.len() as u32;
-    nodes.push(JointNode { children: Vec::new(), members: members() });
-    nodes[parent as usize].children.push((key, id));
-    id
+    /// A modality over several factors: its cost by their belief ids.
+    memo_joint: Vec<FxHashMap<Box<[u32]>, f64>>,
+    cursor: Vec<u32>,
+    key: Vec<u32>,
 }
 
 impl Model {
@@ -101,8 +116,8 @@ impl Model {
     pub fn infer_policies_with(&self, d: &Inputs, ws: &mut Workspace) -> Result<PolicyPosterior, Error> {
         self.check_inputs(d)?;
         let g = self.expected_free_energy(d, ws);
-        // the roots of the factor tries hold the current beliefs
-        let f = self.free_energy_with(|k| &ws.factor_tries[k][0].belief, &d.observations);
+        // belief 0 of each factor's rollouts is the current one
+        let f = self.free_energy_with(|k| &ws.rollouts[k].beliefs[0], &d.observations);
         let n = d.policies.len();
         let e_sum: f64 = d.e.iter().sum();
         let mut q: Vec<f64> = (0..n)
@@ -156,72 +171,57 @@ impl Model {
             lp.extend(c.iter().map(|&x| x - lse));
         }
         let with_ambiguity = d.efe == Efe::Standard;
-        let sets = &self.joint_sets;
-
-        ws.factor_tries.resize_with(nf, Vec::new);
-        for (f, nodes) in ws.factor_tries.iter_mut().enumerate() {
-            nodes.clear();
-            nodes.push(FactorNode { children: Vec::new(), belief: Belief::from_dense(&d.beliefs[f]) });
-        }
-        ws.joint_tries.resize_with(sets.len(), Vec::new);
-        for (s, nodes) in ws.joint_tries.iter_mut().enumerate() {
-            nodes.clear();
-            nodes.push(JointNode { children: Vec::new(), members: vec![0; sets[s].len()] });
+        ws.rollouts.resize_with(nf, Rollouts::default);
+        for (f, r) in ws.rollouts.iter_mut().enumerate() {
+            r.reset(Belief::from_dense(&d.beliefs[f]), self.factors[f].b.len());
         }
         ws.memo.resize_with(self.modalities.len(), Vec::new);
-        for memo in &mut ws.memo {
+        ws.memo_joint.resize_with(self.modalities.len(), FxHashMap::default);
+        for (memo, joint) in ws.memo.iter_mut().zip(&mut ws.memo_joint) {
             memo.clear();
+            joint.clear();
         }
 
         let mut g = vec![0.0; d.policies.len()];
         for (p, policy) in d.policies.iter().enumerate() {
-            ws.cursor_f.clear();
-            ws.cursor_f.resize(nf, 0);
-            ws.cursor_j.clear();
-            ws.cursor_j.resize(sets.len(), 0);
+            ws.cursor.clear();
+            ws.cursor.resize(nf, 0);
             for step in &policy.steps {
                 for (f, &action) in step.iter().enumerate() {
-                    ws.cursor_f[f] =
-                        child_factor(&mut ws.factor_tries[f], ws.cursor_f[f], action, self, f, &mut ws.acc);
-                }
-                for (s, set) in sets.iter().enumerate() {
-                    let key = set.iter().fold(0u64, |k, &f| {
-                        k.wrapping_mul(self.factors[f].actions.len() as u64).wrapping_add(step[f] as u64)
-                    });
-                    let cursor = &ws.cursor_f;
-                    ws.cursor_j[s] = child_joint(&mut ws.joint_tries[s], ws.cursor_j[s], key, || {
-                        set.iter().map(|&f| cursor[f]).collect()
-                    });
+                    ws.cursor[f] = ws.rollouts[f].step(ws.cursor[f], action, &self.factors[f].b, &mut ws.acc);
                 }
                 for (m, modality) in self.modalities.iter().enumerate() {
-                    let node = match modality.joint {
-                        None => ws.cursor_f[modality.factors[0]],
-                        Some(s) => ws.cursor_j[s],
-                    } as usize;
-                    let memo = &mut ws.memo[m];
-                    if memo.len() <= node {
-                        memo.resize(node + 1, f64::NAN);
-                    }
-                    if memo[node].is_nan() {
-                        let (lp, scratch) = (&ws.ln_p[m], &mut ws.prediction);
-                        memo[node] = match modality.joint {
+                    let (lp, scratch) = (&ws.ln_p[m], &mut ws.prediction);
+                    let cost = if let [f] = modality.factors[..] {
+                        let id = ws.cursor[f] as usize;
+                        let memo = &mut ws.memo[m];
+                        if memo.len() <= id {
+                            memo.resize(id + 1, f64::NAN);
+                        }
+                        if memo[id].is_nan() {
+                            let b = &ws.rollouts[f].beliefs[id];
+                            memo[id] = modality.a.step_cost(std::slice::from_ref(&b), lp, with_ambiguity, scratch);
+                        }
+                        memo[id]
+                    } else {
+                        ws.key.clear();
+                        ws.key.extend(modality.factors.iter().map(|&f| ws.cursor[f]));
+                        match ws.memo_joint[m].get(&ws.key[..]) {
+                            Some(&x) => x,
                             None => {
-                                let b = &ws.factor_tries[modality.factors[0]][node].belief;
-                                modality.a.step_cost(std::slice::from_ref(&b), lp, with_ambiguity, scratch)
-                            }
-                            Some(s) => {
-                                let members = &ws.joint_tries[s][node].members;
                                 let beliefs: Vec<&Belief> = modality
                                     .factors
                                     .iter()
-                                    .zip(members)
-                                    .map(|(&f, &id)| &ws.factor_tries[f][id as usize].belief)
+                                    .zip(&ws.key)
+                                    .map(|(&f, &id)| &ws.rollouts[f].beliefs[id as usize])
                                     .collect();
-                                modality.a.step_cost(&beliefs, lp, with_ambiguity, scratch)
+                                let x = modality.a.step_cost(&beliefs, lp, with_ambiguity, scratch);
+                                ws.memo_joint[m].insert(ws.key.clone().into_boxed_slice(), x);
+                                x
                             }
-                        };
-                    }
-                    g[p] += memo[node];
+                        }
+                    };
+                    g[p] += cost;
                 }
             }
         }

@@ -69,8 +69,6 @@ pub(crate) struct Modality {
     pub(crate) factors: Vec<usize>,
     /// Shared, as `b`.
     pub(crate) a: Arc<Likelihood>,
-    /// Index into `Model::joint_sets` when the modality spans several factors.
-    pub(crate) joint: Option<usize>,
 }
 
 /// The generative model: factors with B and D, modalities with A.
@@ -78,8 +76,6 @@ pub(crate) struct Modality {
 pub struct Model {
     pub(crate) factors: Vec<Factor>,
     pub(crate) modalities: Vec<Modality>,
-    /// The distinct factor lists of multi-factor modalities.
-    pub(crate) joint_sets: Vec<Vec<usize>>,
 }
 
 /// Which expected free energy to score policies with.
@@ -318,19 +314,9 @@ impl Model {
             expected.extend(idx.iter().map(|&f| compiled[f].states.len()));
             check_shape(&a, &expected, &format!("{path}.A"), "[outcomes, states of each listed factor]")?;
             check_columns(&mut a, &format!("{path}.A"), normalize)?;
-            mods.push(Modality { name: m.name, factors: idx, a: Arc::new(Likelihood::from_tensor(&a)), joint: None });
+            mods.push(Modality { name: m.name, factors: idx, a: Arc::new(Likelihood::from_tensor(&a)) });
         }
-        let mut joint_sets: Vec<Vec<usize>> = Vec::new();
-        for m in mods.iter_mut().filter(|m| m.factors.len() > 1) {
-            m.joint = Some(match joint_sets.iter().position(|s| *s == m.factors) {
-                Some(i) => i,
-                None => {
-                    joint_sets.push(m.factors.clone());
-                    joint_sets.len() - 1
-                }
-            });
-        }
-        Ok(Model { factors: compiled, modalities: mods, joint_sets })
+        Ok(Model { factors: compiled, modalities: mods })
     }
 
     /// Number of hidden-state factors.
