@@ -14,9 +14,16 @@ use crate::node::{DecisionTrace, IibtEnv, Intention, Meaning, TaskModel};
 use crate::plan::shortest_path;
 use crate::world::{Action, Map, Move, Observation};
 
-/// `i` without its first `age` steps, if any remain.
-pub fn shifted(i: &Intention, age: usize) -> Option<Intention> {
-    (age < i.steps.len()).then(|| Intention { steps: i.steps[age..].to_vec(), ..i.clone() })
+/// `i` without its first `age` steps, if any remain; at most `keep` of
+/// the steps left.
+pub fn shifted(i: &Intention, age: usize, keep: usize) -> Option<Intention> {
+    (age < i.steps.len()).then(|| Intention {
+        robot: i.robot.clone(),
+        policy: i.policy.clone(),
+        factors: i.factors.clone(),
+        steps: i.steps[age..].iter().take(keep).cloned().collect(),
+        parts: i.parts.clone(),
+    })
 }
 
 /// Leaders' filters moved by their announced moves, with their factor
@@ -214,9 +221,19 @@ impl RobotEnv {
         (*age < i.steps.len()).then_some((i, *age))
     }
 
-    /// The plans in force now, every peer's.
-    pub fn current_plans(&self) -> Vec<Intention> {
-        self.intentions.values().filter_map(|(i, age)| shifted(i, *age)).collect()
+    /// The current plans that can count in this tick's task, whose factors
+    /// are the robots of the joint policy space (`local`): a leader's of
+    /// the space (its moves are followed, Algorithm 1 line 32) and any that
+    /// names every robot of the space (it may be a candidate, lines 8-11).
+    /// In a team of at most `[planner] interact` robots, every plan.
+    fn plans_for_the_space(&self) -> Vec<Intention> {
+        let team = self.team();
+        let space: Vec<&String> = self.local.iter().filter_map(|&k| team.get(k)).collect();
+        self.intentions
+            .values()
+            .filter(|(i, _)| space.contains(&&i.robot) || space.iter().all(|r| i.factors.contains(r)))
+            .filter_map(|(i, age)| shifted(i, *age, usize::MAX))
+            .collect()
     }
 
     /// Whether a peer is connected and in the team.
@@ -491,7 +508,7 @@ impl IibtEnv for RobotEnv {
     }
 
     fn peer_intentions(&mut self) -> Vec<Intention> {
-        self.current_plans()
+        self.plans_for_the_space()
     }
 
     fn peer_moves(&mut self) -> Vec<Intention> {

@@ -431,7 +431,8 @@ impl Robot {
         env.local = local::nearest(&env.map, &env.estimates(), env.settings.interact);
         // a step has passed: every plan is a step older; what was in force
         // during that step explains this observation
-        env.explained = env.intentions.values().filter_map(|(i, age)| env::shifted(i, *age)).collect();
+        // (the first step of each is the move the belief update needs)
+        env.explained = env.intentions.values().filter_map(|(i, age)| env::shifted(i, *age, 1)).collect();
         for (_, age) in env.intentions.values_mut() {
             *age += 1;
         }
