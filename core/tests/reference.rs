@@ -212,19 +212,31 @@ proptest! {
         let obs: Vec<Option<usize>> = modalities.iter().enumerate().map(|(i, m)| Some(i % m.a.shape[0])).collect();
         let post = model.infer_states(&c.inputs.beliefs, &obs).unwrap();
         prop_assert_eq!(post.iterations, 1);
-        for (f, prior) in c.inputs.beliefs.iter().enumerate() {
-            let mut p: Vec<f64> = prior.iter().map(|&x| x.max(1e-16)).collect();
-            for (m, spec) in modalities.iter().enumerate() {
-                if factor_index(&c, &spec.factors[0]) == f {
-                    let o = obs[m].unwrap();
-                    for (s, x) in p.iter_mut().enumerate() {
-                        *x *= spec.a.at(o, s).max(1e-16);
+        // the plain product, or through the logs' floor (1e-16) where an
+        // observation rules out every state the prior allows
+        let product = |floor: f64| -> Vec<Vec<f64>> {
+            c.inputs.beliefs.iter().enumerate().map(|(f, prior)| {
+                let mut p: Vec<f64> = prior.iter().map(|&x| x.max(floor)).collect();
+                for (m, spec) in modalities.iter().enumerate() {
+                    if factor_index(&c, &spec.factors[0]) == f {
+                        let o = obs[m].unwrap();
+                        for (s, x) in p.iter_mut().enumerate() {
+                            *x *= spec.a.at(o, s).max(floor);
+                        }
                     }
                 }
-            }
+                p
+            }).collect()
+        };
+        let plain = product(0.0);
+        let exact = plain.iter().all(|p| p.iter().sum::<f64>() > 0.0);
+        let want = if exact { plain } else { product(1e-16) };
+        for (f, p) in want.iter().enumerate() {
             let sum: f64 = p.iter().sum();
             for (s, x) in p.iter().enumerate() {
                 prop_assert!((post.beliefs[f][s] - x / sum).abs() < 1e-9, "factor {} state {}", f, s);
+                // a state the prior or an observation rules out stays out
+                prop_assert!(!exact || *x != 0.0 || post.beliefs[f][s] == 0.0, "factor {} state {}", f, s);
             }
         }
     }

@@ -236,6 +236,16 @@ impl Likelihood {
         }
     }
 
+    /// `A(o, s)` over the states of a one-factor modality's factor: the
+    /// likelihood of outcome `o` (exact Bayes, `infer_states`).
+    pub(crate) fn row(&self, o: usize) -> Vec<f64> {
+        let mut out = vec![self.base[o]; self.dims.iter().product()];
+        for (e, &c) in self.exc_col.iter().enumerate() {
+            out[c as usize] = self.exceptional_entry(e, o);
+        }
+        out
+    }
+
     /// `E_b[ln A(o, s)] = sum_s b(s) ln A(o, s)`: the accuracy of observation
     /// `o` under the outer product of the beliefs (the sum inside F,
     /// Algorithm 2 line 8).

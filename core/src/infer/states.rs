@@ -83,6 +83,16 @@ impl Model {
             observations.iter().enumerate().filter_map(|(m, o)| o.map(|o| (m, o))).collect();
         let exact = observed.iter().all(|&(m, _)| self.modalities[m].factors.len() == 1);
 
+        if exact {
+            if let Some(q) = self.bayes(prior, &observed) {
+                let f = self.complexity(&q, &ln_prior) + self.free_energy_of(&q, observations);
+                return Ok(StatePosterior {
+                    beliefs: q.iter().map(Belief::to_dense).collect(),
+                    iterations: 1,
+                    free_energy: f,
+                });
+            }
+        }
         let nf = self.factors.len();
         let mut q: Vec<Belief> = if exact {
             prior.iter().map(|p| Belief::Dense(p.clone())).collect()
@@ -115,6 +125,33 @@ impl Model {
             }
         }
         Ok(StatePosterior { beliefs: q.iter().map(Belief::to_dense).collect(), iterations, free_energy: prev_f })
+    }
+
+    /// Exact Bayes when each observed modality depends on one factor:
+    /// `q_f(s) = prior_f(s) prod_m A_m(o_m, s) / Z`. A state the prior or
+    /// an observation rules out keeps probability 0 (through the logs,
+    /// `softmax(ln prior + ln A)`, it would keep the floor's e^-37 or
+    /// e^-74 of every state, and every rollout of Algorithm 2 would walk
+    /// the whole map). `None` when an observation rules out every state the
+    /// prior allows (the caller then goes through the logs, whose floor
+    /// lets the observation win).
+    fn bayes(&self, prior: &[Vec<f64>], observed: &[(usize, usize)]) -> Option<Vec<Belief>> {
+        prior
+            .iter()
+            .enumerate()
+            .map(|(f, p)| {
+                let mut x = p.clone();
+                for &(m, o) in observed.iter().filter(|&&(m, _)| self.modalities[m].factors[0] == f) {
+                    x.iter_mut().zip(self.modalities[m].a.row(o)).for_each(|(xi, a)| *xi *= a);
+                }
+                let z: f64 = x.iter().sum();
+                if !(z > 0.0 && z.is_finite()) {
+                    return None;
+                }
+                x.iter_mut().for_each(|xi| *xi /= z);
+                Some(Belief::from_dense(&x))
+            })
+            .collect()
     }
 
     /// `sum_f q_f (ln q_f - ln prior_f)`, the complexity part of F.
