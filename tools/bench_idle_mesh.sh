@@ -1,12 +1,14 @@
 #!/usr/bin/env bash
 # The CPU floor of N robot daemons in a full mesh with no world: nothing
 # ticks, only Zenoh's links keep alive (lease 1 s, 4 keep-alives a lease).
-# Usage: tools/bench_idle_mesh.sh [N] (default 20); needs a release build.
+# Usage: tools/bench_idle_mesh.sh [N] [SCENARIO] (default 20 and
+# scenarios/bench/swarm-20.toml; N at most the scenario's robots); needs a
+# release build.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 n=${1:-20}
 bin=target/release/iibt
-scenario=scenarios/bench/swarm-20.toml
+scenario=${2:-scenarios/bench/swarm-20.toml}
 base=$((20000 + RANDOM % 20000))
 pids=()
 trap 'kill "${pids[@]}" 2>/dev/null || true' EXIT
