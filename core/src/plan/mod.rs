@@ -5,6 +5,7 @@
 //! that team members can arrive at the same step, and the pure wait policy.
 //! Paths that cross a known obstacle are dropped.
 
+mod assign;
 mod bound;
 mod central;
 mod pibt;
@@ -14,6 +15,7 @@ use pathfinding::prelude::{astar, yen};
 use crate::meaning::Meaning;
 use crate::world::{Map, Move};
 
+pub use assign::assign_bottleneck;
 pub use bound::makespan_lower_bound;
 pub use central::{assign_min_sum, centralized, centralized_with, CentralPlan, Detour};
 pub use pibt::Pibt;

@@ -97,6 +97,10 @@ pub struct RobotEnv {
     /// Whether its model is over `local`'s slots (a team larger than
     /// `[planner] interact`) rather than over the whole team.
     pub(super) local_model: bool,
+    /// The goal each robot (factor order) is assigned from the scenario's
+    /// starts when the model is local (`local::assignment`): its claim
+    /// before it announces one, and the one it holds against any other.
+    pub(super) assigned: Vec<Option<usize>>,
     pub(super) settings: Settings,
     pub(super) filters: Vec<Vec<f64>>,
     /// What is known of each robot's move (factor order) since the last
@@ -145,6 +149,9 @@ pub struct RobotEnv {
     pub(super) claim: Option<usize>,
     pub(super) out_action: Option<Action>,
     pub(super) out_intention: Option<Intention>,
+    /// Its own latest announced plan and its age (as a peer's in
+    /// `intentions`): an aside it started is a candidate until it is done.
+    pub(super) own_plan: Option<(Intention, usize)>,
     pub(super) traces: Vec<DecisionTrace>,
     /// The user's leaves, predicates and task models.
     pub(super) ext: Extensions,
@@ -437,6 +444,7 @@ impl RobotEnv {
 
     /// Announces a plan to the peers.
     pub fn announce(&mut self, intention: Intention) {
+        self.own_plan = Some((intention.clone(), 0));
         self.out_intention = Some(intention);
     }
 }

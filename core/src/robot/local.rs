@@ -10,7 +10,7 @@
 //! by what it announced: its plan is a reservation, its goal a claim
 //! (`navigate`).
 
-use crate::plan::distances;
+use crate::plan::{assign_bottleneck, distances};
 use crate::world::Map;
 
 /// Moves within which two robots are near enough that the one whose id
@@ -44,8 +44,29 @@ pub fn within_meet(near: &[u32], theirs: &[usize]) -> bool {
     theirs.is_empty() || theirs.iter().any(|&p| near.get(p).is_some_and(|&x| x <= MEET))
 }
 
+/// The goal of each robot from `starts` (`None` for all when some robot
+/// reaches none, or there are fewer goals than robots): the bottleneck
+/// assignment on the map's path lengths (`plan::assign_bottleneck`). Every
+/// robot of a team finds the same from the scenario, so that the goals are
+/// settled before anyone moves, with no message: the longest way is as
+/// short as the map allows, where the nearest-first bids of [`options`]
+/// alone leave the last robot the goal nobody took, however far.
+pub fn assignment(map: &Map, starts: &[usize], goals: &[usize]) -> Vec<Option<usize>> {
+    let unreachable = i64::from(u32::MAX);
+    let from_goal: Vec<Vec<u32>> = goals.iter().map(|&g| distances(map, &[g])).collect();
+    let lengths: Vec<Vec<i64>> = starts
+        .iter()
+        .map(|&s| from_goal.iter().map(|d| d.get(s).map_or(unreachable, |&x| i64::from(x))).collect())
+        .collect();
+    match assign_bottleneck(&lengths, unreachable) {
+        Some(a) => a.iter().map(|&g| Some(goals[g])).collect(),
+        None => vec![None; starts.len()],
+    }
+}
+
 /// A goal a peer holds or heads for: the goal its announced plan is for
-/// (or the one it stopped on), how far it is from it, its id.
+/// (or the one it stopped on, or the one it is assigned before it
+/// announced any), how far it is from it, its id.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Claim<'a> {
     /// The goal cell.
@@ -54,24 +75,52 @@ pub struct Claim<'a> {
     pub moves: u32,
     /// Its id.
     pub robot: &'a str,
+    /// Whether it is the claimant's assigned goal ([`assignment`]) and it
+    /// can reach it.
+    pub assigned: bool,
+}
+
+impl Claim<'_> {
+    /// The claim's precedence, least first: an assigned claimant, then the
+    /// nearer, then the lower id.
+    fn rank(&self) -> (bool, u32, &str) {
+        (!self.assigned, self.moves, self.robot)
+    }
 }
 
 /// The goals robot `id` may choose, `moves[i]` being its path length to
-/// `goals[i]` (`u32::MAX` if none): those no other robot's claim holds
-/// better, the claimant nearer (ties to the lower id), nearest first, at
-/// most `count`; all goals nearest first when every one is held better.
-/// The claims settle goals as a greedy matching settles a bid: the nearer
-/// robot keeps the goal, the other one turns to its next nearest free one
-/// (a robot whose nearest goals are all held finds the one left, however
-/// far). Between robots of one joint policy space that want the same free
-/// goal, their result modalities decide (section 5.1).
-pub fn options(goals: &[usize], moves: &[u32], id: &str, claims: &[Claim<'_>], count: usize) -> Vec<usize> {
-    let mut by_distance: Vec<(u32, usize)> = moves.iter().copied().zip(goals.iter().copied()).collect();
-    by_distance.sort_unstable();
-    let held = |d: u32, g: usize| claims.iter().any(|c| c.goal == g && c.robot != id && (c.moves, c.robot) < (d, id));
-    let mut free: Vec<usize> = by_distance.iter().filter(|&&(d, g)| !held(d, g)).map(|&(_, g)| g).collect();
+/// `goals[i]` (`u32::MAX` if none) and `mine` its assigned goal
+/// ([`assignment`]): those no other robot's claim holds better (see
+/// [`Claim`]: an assigned claimant first, then the nearer, then the lower
+/// id), its assigned one first, then nearest first, at most `count`; all
+/// goals so ordered when every one is held better. A robot's assigned goal
+/// is its own: the others turn to the goals no one is assigned or that
+/// their robots gave up (they cannot reach them), and among those the
+/// claims settle goals as a greedy matching settles a bid: the nearer
+/// robot keeps the goal, the other one turns to its next nearest free one.
+/// Between robots of one joint policy space that want the same free goal,
+/// their result modalities decide (section 5.1).
+pub fn options(
+    goals: &[usize],
+    moves: &[u32],
+    id: &str,
+    mine: Option<usize>,
+    claims: &[Claim<'_>],
+    count: usize,
+) -> Vec<usize> {
+    let mut ranked: Vec<(bool, u32, usize)> = moves
+        .iter()
+        .copied()
+        .zip(goals.iter().copied())
+        .map(|(d, g)| (!(mine == Some(g) && d != u32::MAX), d, g))
+        .collect();
+    ranked.sort_unstable();
+    let held = |&(other, d, g): &(bool, u32, usize)| {
+        claims.iter().any(|c| c.goal == g && c.robot != id && c.rank() < (other, d, id))
+    };
+    let mut free: Vec<usize> = ranked.iter().filter(|r| !held(r)).map(|&(_, _, g)| g).collect();
     if free.is_empty() {
-        free = by_distance.iter().map(|&(_, g)| g).collect();
+        free = ranked.iter().map(|&(_, _, g)| g).collect();
     }
     free.truncate(count.max(1));
     free
@@ -101,15 +150,43 @@ mod tests {
         // a corridor p0..p9; goals p3 and p8; r2 on p0, r5 on p5
         let goals = [3, 8];
         let (r2, r5) = ([3, 8], [2, 3]);
-        assert_eq!((options(&goals, &r2, "r2", &[], 4), options(&goals, &r5, "r5", &[], 4)), (vec![3, 8], vec![3, 8]));
+        let opt = |m: &[u32], id: &str, c: &[Claim<'_>], n: usize| options(&goals, m, id, None, c, n);
+        assert_eq!((opt(&r2, "r2", &[], 4), opt(&r5, "r5", &[], 4)), (vec![3, 8], vec![3, 8]));
         // r1, outside, heads for p3 from 2 moves away: nearer than r2 (3),
         // not than r5 (2, but r1's id sorts first)
-        let c = [Claim { goal: 3, moves: 2, robot: "r1" }];
-        assert_eq!((options(&goals, &r2, "r2", &c, 4), options(&goals, &r5, "r5", &c, 4)), (vec![8], vec![8]));
-        let c = [Claim { goal: 3, moves: 2, robot: "r9" }];
-        assert_eq!((options(&goals, &r2, "r2", &c, 1), options(&goals, &r5, "r5", &c, 1)), (vec![8], vec![3]));
+        let claim = |goal, moves, robot| Claim { goal, moves, robot, assigned: false };
+        let c = [claim(3, 2, "r1")];
+        assert_eq!((opt(&r2, "r2", &c, 4), opt(&r5, "r5", &c, 4)), (vec![8], vec![8]));
+        let c = [claim(3, 2, "r9")];
+        assert_eq!((opt(&r2, "r2", &c, 1), opt(&r5, "r5", &c, 1)), (vec![8], vec![3]));
         // both goals held better: every goal stays a way out
-        let c = [Claim { goal: 3, moves: 0, robot: "r1" }, Claim { goal: 8, moves: 0, robot: "r0" }];
-        assert_eq!(options(&goals, &r2, "r2", &c, 4), vec![3, 8]);
+        let c = [claim(3, 0, "r1"), claim(8, 0, "r0")];
+        assert_eq!(opt(&r2, "r2", &c, 4), vec![3, 8]);
+        // r9 is assigned p3: it holds it against r1 standing there, and
+        // r5, assigned p8, puts p8 first though p3 is nearer
+        let c = [claim(3, 0, "r1"), Claim { goal: 3, moves: 6, robot: "r9", assigned: true }];
+        assert_eq!(options(&goals, &r5, "r5", Some(8), &c, 4), vec![8]);
+        assert_eq!(options(&goals, &r5, "r5", Some(8), &[], 4), vec![8, 3]);
+        // an assigned goal it cannot reach is no better than any other
+        assert_eq!(options(&goals, &[2, u32::MAX], "r5", Some(8), &[], 4), vec![3, 8]);
+    }
+
+    #[test]
+    fn the_assignment_keeps_the_longest_way_short() {
+        // a corridor p0..p7, robots ra on p2 and rb on p5, goals p0 and
+        // p3: bids nearest first give p3 to ra (1 move) and leave rb p0 (5
+        // moves); the bottleneck sends ra to p0 and rb to p3 (2 each)
+        let map = Map::from_rows(&["........"]).unwrap();
+        let goals = [0, 3];
+        let bid = [Claim { goal: 3, moves: 1, robot: "ra", assigned: false }];
+        assert_eq!(options(&goals, &[2, 1], "ra", None, &[], 4), vec![3, 0]);
+        assert_eq!(options(&goals, &[5, 2], "rb", None, &bid, 4), vec![0]);
+        assert_eq!(assignment(&map, &[2, 5], &goals), vec![Some(0), Some(3)]);
+        assert_eq!(assignment(&map, &[5, 2], &goals), vec![Some(3), Some(0)]);
+        // among assignments of the same longest way, the least total
+        assert_eq!(assignment(&map, &[2, 3], &[1, 7]), vec![Some(1), Some(7)]);
+        // a wall cuts p7 off: nobody can have it, so no assignment
+        let map = Map::from_rows(&["......@."]).unwrap();
+        assert_eq!(assignment(&map, &[1, 2], &[0, 7]), vec![None, None]);
     }
 }

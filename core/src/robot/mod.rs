@@ -167,7 +167,12 @@ fn navigation_model(scenario: &Scenario, slots: usize) -> Result<NavigationModel
         sensors: scenario.sensors,
         arrival: scenario.arrival,
     };
-    nav.build().map_err(SetupError::Model)
+    let mut built = nav.build().map_err(SetupError::Model)?;
+    if slots < scenario.robots.len() {
+        let starts: Vec<usize> = scenario.robots.iter().map(|r| r.start).collect();
+        built.assigned = local::assignment(&scenario.map, &starts, &scenario.goals).into();
+    }
+    Ok(built)
 }
 
 /// The registry a robot's trees are built with: BT.CPP's nodes, the IIBT
@@ -292,7 +297,7 @@ impl Robot {
         // model's factors are slots f0, f1, ... renamed at each tick
         let slots = order.len().min(scenario.interact.max(1));
         let local_model = slots < order.len();
-        let (model, base_c, manip, likelihoods) = match scenario.task {
+        let (model, base_c, manip, likelihoods, assigned) = match scenario.task {
             TaskKind::Navigation => {
                 let built = match template.filter(|t| t.model.factor_count() == slots) {
                     Some(t) => t.clone(),
@@ -305,7 +310,8 @@ impl Robot {
                     names.extend(order[1..].iter().map(|p| format!("result_{}_{p}", order[0])));
                     built.model.renamed(order.clone(), names).map_err(SetupError::Model)?
                 };
-                (Arc::new(model), built.c, None, built.sensors)
+                let assigned = world_index.iter().map(|&j| built.assigned.get(j).copied().flatten()).collect();
+                (Arc::new(model), built.c, None, built.sensors, assigned)
             }
             TaskKind::Manipulation { rendezvous } => {
                 let m = manipulation(scenario, index, rendezvous)?;
@@ -313,7 +319,7 @@ impl Robot {
                     position_likelihood(&scenario.map, sensors.own),
                     position_likelihood(&scenario.map, sensors.peer),
                 ]);
-                (m.model.clone(), Vec::new(), Some(m), sensors)
+                (m.model.clone(), Vec::new(), Some(m), sensors, Vec::new())
             }
         };
         let filters = world_index
@@ -358,6 +364,7 @@ impl Robot {
             likelihoods,
             local,
             local_model,
+            assigned,
             settings: Settings {
                 k: scenario.k,
                 max_delay: scenario.max_delay,
@@ -385,6 +392,7 @@ impl Robot {
             claim: None,
             out_action: None,
             out_intention: None,
+            own_plan: None,
             traces: Vec::new(),
             ext: ext.clone(),
             build_errors: Default::default(),
@@ -433,7 +441,7 @@ impl Robot {
         // during that step explains this observation
         // (the first step of each is the move the belief update needs)
         env.explained = env.intentions.values().filter_map(|(i, age)| env::shifted(i, *age, 1)).collect();
-        for (_, age) in env.intentions.values_mut() {
+        for (_, age) in env.intentions.values_mut().chain(env.own_plan.as_mut()) {
             *age += 1;
         }
     }

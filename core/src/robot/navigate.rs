@@ -14,7 +14,7 @@ use crate::infer::{Inputs, Model, Policy};
 use crate::meaning::Meaning;
 use crate::node::{Intention, TaskModel};
 use crate::plan::{self, moves_of, shortest_path, timed_candidates, Candidate, Delays};
-use crate::scenario::navigation::{any_move, clash, clash_free_joint_policies, joint_policies};
+use crate::scenario::navigation::{any_move, clash, clash_free_within, joint_policies};
 use crate::world::{Map, Move};
 
 /// The task's name in `<IIBT task="navigate"/>`.
@@ -62,6 +62,38 @@ impl PlanCache {
         // a blocked start (an obstacle appeared under the robot): it can
         // still leave, as plan::shortest_path allows
         grid.neighbours(from).filter_map(at).min().map(|x| x + 1)
+    }
+}
+
+/// The preference of a robot's position modality for a goal cell (the
+/// navigation model's C, `scenario::navigation`).
+const GOAL_PREFERENCE: f64 = 1.0;
+
+/// How much less a robot of a large team prefers a cell for each move it
+/// lies from the nearest goal it may choose ([`pull`]).
+const PULL: f64 = 0.5;
+
+/// Lowers `row` (a robot's position preferences) by [`PULL`] per move
+/// from the nearest of `options` on `grid`. With preferences for the goal
+/// cells alone, a step towards a goal that is not reached within the
+/// horizon is worth nothing, and a robot whose way leads through a door a
+/// parked robot stands in weighs its own arrival, one step at the end of
+/// the horizon, against the parked robot's steps away from its goal, and
+/// both wait for good; a robot pulled towards its goal at every step is
+/// worth letting by (as PIBT moves each robot towards its goal at each
+/// step, the one further from it first).
+fn pull(cache: &mut PlanCache, grid: &Map, row: &mut [f64], options: &[usize]) {
+    let mut near = vec![u32::MAX; row.len()];
+    for &g in options {
+        let d = cache.dist.entry(g).or_insert_with(|| plan::distances(grid, &[g]));
+        for (n, &x) in near.iter_mut().zip(d.iter()) {
+            *n = (*n).min(x);
+        }
+    }
+    for (x, &d) in row.iter_mut().zip(&near) {
+        if d != u32::MAX {
+            *x -= PULL * f64::from(d);
+        }
     }
 }
 
@@ -139,16 +171,23 @@ fn via(grid: &Map, at: usize, w: usize, goals: &[usize], delays: Delays, horizon
     out
 }
 
-/// For a robot on a goal: step aside to a free neighbour, stay there for
-/// `hold` steps and come back (a robot parked in a corridor otherwise
-/// blocks the others' only way for good).
-fn asides(grid: &Map, at: usize, horizon: usize) -> Vec<Candidate> {
+/// For a robot on a goal: step aside to a free cell at most `reach` moves
+/// away (its neighbours for 1), stay there for `hold` steps and come back
+/// (a robot parked in a corridor otherwise blocks the others' only way
+/// for good; in a door one cell wide, a neighbour is still on the way).
+fn asides(grid: &Map, at: usize, horizon: usize, reach: u32) -> Vec<Candidate> {
     let mut out = Vec::new();
-    for n in grid.neighbours(at) {
+    let mut cells: Vec<usize> = grid.neighbours(at).collect();
+    if reach > 1 {
+        let near = plan::distances(grid, &[at]);
+        cells.extend((0..grid.cells()).filter(|&p| near[p] > 1 && near[p] <= reach && grid.is_free(p)));
+    }
+    for n in cells {
+        let Some(way) = shortest_path(grid, at, n) else { continue };
         for hold in [2, 5] {
-            let mut cells = vec![at];
-            cells.extend(std::iter::repeat_n(n, hold));
-            cells.push(at);
+            let mut cells = way.clone();
+            cells.extend(std::iter::repeat_n(n, hold - 1));
+            cells.extend(way.iter().rev().skip(1).copied());
             out.push(padded(
                 grid,
                 format!("aside {} {hold}", grid.name(n)),
@@ -161,19 +200,68 @@ fn asides(grid: &Map, at: usize, horizon: usize) -> Vec<Candidate> {
     out
 }
 
+/// For each of `list`'s paths whose first move enters a cell a robot of
+/// `team_at` stands on now: the same path one step later, added before the
+/// wait (which stays last). No first move into a robot's cell is safe
+/// (`RobotEnv::occupied`), so in a crowd a robot whose way out leads
+/// through a peer otherwise has no candidate in which that peer steps away
+/// and it follows, and both wait for good (a chain of robots moves one
+/// step apart, as PIBT's pushes do).
+fn behind(grid: &Map, list: &mut Vec<Candidate>, team_at: &[usize], horizon: usize) {
+    let wait = list.iter().position(|c| c.meaning.is_wait()).map(|w| list.remove(w));
+    let mut later = Vec::new();
+    for c in list.iter() {
+        let (Some(&from), Some(&next)) = (c.cells.first(), c.cells.get(1)) else { continue };
+        if next == from || !team_at.contains(&next) {
+            continue;
+        }
+        let meaning = match c.meaning {
+            Meaning::Goal { goal, rank, waits, via } => Meaning::Goal { goal, rank, waits: waits + 1, via },
+            ref m => m.clone(),
+        };
+        let cells: Vec<usize> = std::iter::once(from).chain(c.cells.iter().copied()).collect();
+        let later_one = padded(grid, format!("{} behind", c.name), meaning, cells, horizon);
+        if !list.iter().chain(&later).any(|o| o.moves == later_one.moves) {
+            later.push(later_one);
+        }
+    }
+    list.extend(later);
+    list.extend(wait);
+}
+
 /// Whether robot `k` stands on a goal that lies on another robot's
-/// shortest way to a goal nobody holds (it may have to step aside).
-fn in_the_way(grid: &Map, at: &[usize], k: usize, goals: &[usize]) -> bool {
+/// shortest way to a goal nobody holds (it may have to step aside): to
+/// any of `goals`, or in a large team (`options`, per robot of the space)
+/// to the goals that robot may choose.
+fn in_the_way(grid: &Map, at: &[usize], k: usize, goals: &[usize], options: Option<&[Vec<usize>]>) -> bool {
     if !goals.contains(&at[k]) {
         return false;
     }
-    let free: Vec<usize> = goals.iter().copied().filter(|g| !at.contains(g)).collect();
+    let free = |j: usize| -> Vec<usize> {
+        let mine = options.and_then(|o| o.get(j)).map_or(goals, |o| &o[..]);
+        mine.iter().copied().filter(|g| !at.contains(g)).collect()
+    };
     (0..at.len()).filter(|&j| j != k && !goals.contains(&at[j])).any(|j| {
-        free.iter()
+        free(j)
+            .iter()
             .filter_map(|&g| shortest_path(grid, at[j], g))
             .min_by_key(Vec::len)
             .is_some_and(|p| p.contains(&at[k]))
     })
+}
+
+/// The rest of the aside this robot started (its own latest plan, if an
+/// aside it has not finished), as a candidate from `at`: deciding afresh
+/// at every step, a robot half way out of a door has no aside left (it is
+/// on no goal) and steps back in, and the door never clears.
+fn under_way(env: &RobotEnv, grid: &Map, at: usize, horizon: usize) -> Option<Candidate> {
+    let (i, age) = env.own_plan.as_ref()?;
+    if !matches!(i.own_part()?, Meaning::Aside { .. }) || *age >= i.steps.len() {
+        return None;
+    }
+    let mut c = announced(grid, at, i, *age, horizon)?;
+    c.name = c.name.replace(" (announced)", " (under way)");
+    Some(c)
 }
 
 /// A leader's announced moves for itself from step `age` of its plan on
@@ -271,7 +359,14 @@ pub fn task(env: &RobotEnv) -> TaskModel {
             .map(|r| {
                 let moves: Vec<u32> =
                     goals.iter().map(|&g| cache.distance(grid, at[r], g).map_or(u32::MAX, |d| d as u32)).collect();
-                local::options(goals, &moves, ids[r], &claims, env.settings.interact)
+                local::options(
+                    goals,
+                    &moves,
+                    ids[r],
+                    env.assigned.get(slots[r]).copied().flatten(),
+                    &claims,
+                    env.settings.interact,
+                )
             })
             .collect()
     } else {
@@ -356,11 +451,25 @@ pub fn task(env: &RobotEnv) -> TaskModel {
                     .or_insert_with(|| timed_candidates(grid, at[r], &options[r], s.k, delays, horizon, &[]))
                     .clone()
             };
-            if in_the_way(grid, &at, r, &wanted) {
+            if env.local_model {
+                behind(grid, &mut list, &team_at, horizon);
+            }
+            if in_the_way(grid, &at, r, &wanted, env.local_model.then_some(&options[..])) {
                 // the asides before the wait, which stays last
                 let wait = list.iter().position(|c| c.meaning.is_wait()).map(|w| list.remove(w));
-                list.extend(asides(grid, at[r], horizon));
+                // two moves in a large team: out of a door and its cells
+                let reach = if env.local_model { 2 } else { 1 };
+                list.extend(asides(grid, at[r], horizon, reach));
                 list.extend(wait);
+            }
+            if r == 0 && env.local_model {
+                if let Some(going) = under_way(env, grid, at[0], horizon) {
+                    let wait = list.iter().position(|c| c.meaning.is_wait()).map(|w| list.remove(w));
+                    if !list.iter().any(|c| c.moves == going.moves) {
+                        list.push(going);
+                    }
+                    list.extend(wait);
+                }
             }
             if r == 0 {
                 list
@@ -392,6 +501,27 @@ pub fn task(env: &RobotEnv) -> TaskModel {
     }
     // the waypoints' preferences on each robot's position modality
     let mut c = env.base_c.clone();
+    if env.local_model {
+        // in a large team a robot prefers the goals it may choose, not
+        // every goal: one that sits on another's goal would otherwise stay
+        // (a move off it costs its preference for the steps of the way)
+        for (r, row) in c.iter_mut().enumerate().take(at.len()) {
+            for &g in goals.iter().filter(|g| !options[r].contains(g)) {
+                if let Some(x) = row.get_mut(g) {
+                    *x -= GOAL_PREFERENCE;
+                }
+            }
+            pull(&mut cache, grid, row, &options[r]);
+        }
+        // and the result modalities keep their failure (two on one goal,
+        // arriving apart) but not the success of two robots on any two
+        // goals, which held a robot on a goal not its own just as much
+        for row in c.iter_mut().skip(at.len()) {
+            if let Some(success) = row.get_mut(0) {
+                *success = 0.0;
+            }
+        }
+    }
     if together_dropped {
         // the result modalities follow the positions': failure is their
         // outcome 1 (navigation::result_likelihood)
@@ -412,10 +542,17 @@ pub fn task(env: &RobotEnv) -> TaskModel {
         if env.local_model { slot_model(env, slots).unwrap_or_else(|| env.model.clone()) } else { env.model.clone() };
     let beliefs: Vec<Vec<f64>> = slots.iter().map(|&k| env.filters[k].clone()).collect();
     let product = per_robot.iter().map(Vec::len).try_fold(1usize, |p, n| p.checked_mul(n)).unwrap_or(usize::MAX);
+    // in a large team the robots of the space plan again at every step,
+    // as do the others whose plans are reservations (RESERVE_STEPS): a
+    // clash further ahead is for a later decision, in which the parked
+    // robot in the way steps aside (in a team that waits for a clash-free
+    // way over the whole horizon, a robot whose only way runs through a
+    // goal another robot is bound for waits for good)
+    let within = if env.local_model { RESERVE_STEPS } else { usize::MAX };
     let mut policies = if product > PAIRWISE_ABOVE {
-        pairwise(env, &model, &beliefs, &per_robot, &c)
+        pairwise(env, &model, &beliefs, &per_robot, &c, within)
     } else {
-        clash_free_joint_policies(&env.map, &per_robot)
+        clash_free_within(&env.map, &per_robot, within)
     };
     if policies.is_empty() {
         // every combination clashes (the estimates disagree with the
@@ -503,23 +640,30 @@ fn around_sitters(
     list
 }
 
-/// The goals the peers hold or head for (local::Claim): a stopped peer's
-/// cell if it is a goal, else the goal its announced plan is for.
+/// The goals the robots hold or head for (local::Claim): its own assigned
+/// goal (if it can reach it), a stopped peer's
+/// cell if it is a goal, else the goal its announced plan is for, else
+/// (nothing announced yet, or a plan for no goal: an aside, the way to
+/// its charger) its assigned goal.
 fn claims<'a>(env: &'a RobotEnv, cache: &mut PlanCache, grid: &Map, team_at: &[usize]) -> Vec<local::Claim<'a>> {
     let mut out = Vec::new();
+    // its own: the peers' options it weighs are the goals it leaves them
+    if let Some(g) = env.assigned.first().copied().flatten() {
+        if let Some(d) = cache.distance(grid, team_at[0], g) {
+            out.push(local::Claim { goal: g, moves: d as u32, robot: &env.team()[0], assigned: true });
+        }
+    }
     for (k, id) in env.team().iter().enumerate().skip(1) {
-        let goal = if env.has_stopped(id) {
+        let stopped = env.has_stopped(id);
+        let goal = if stopped {
             Some(team_at[k]).filter(|p| env.goals().contains(p))
         } else {
-            env.intention_of(id).and_then(|(i, _)| i.own_part()?.goal())
+            env.intention_of(id).and_then(|(i, _)| i.own_part()?.goal()).or(env.assigned.get(k).copied().flatten())
         };
         if let Some(g) = goal {
-            let moves = if env.has_stopped(id) {
-                0
-            } else {
-                cache.distance(grid, team_at[k], g).map_or(u32::MAX, |d| d as u32)
-            };
-            out.push(local::Claim { goal: g, moves, robot: id });
+            let moves = if stopped { 0 } else { cache.distance(grid, team_at[k], g).map_or(u32::MAX, |d| d as u32) };
+            let assigned = env.assigned.get(k).copied().flatten() == Some(g) && moves != u32::MAX;
+            out.push(local::Claim { goal: g, moves, robot: id, assigned });
         }
     }
     out
@@ -545,7 +689,8 @@ fn reservations(env: &RobotEnv, grid: &Map, slots: &[usize], team_at: &[usize], 
 /// scored by G over the pair's modalities with the other followers waiting
 /// (the result modalities are pairwise, so the pair's terms decide); a
 /// response that clashes with this robot, a leader or an earlier
-/// follower's response is passed over. For each own candidate one joint
+/// follower's response is passed over (a clash within `within` steps).
+/// For each own candidate one joint
 /// policy, and one more for each follower that this leaves waiting against
 /// its best response, fitted first (the same ones merged).
 fn pairwise(
@@ -554,6 +699,7 @@ fn pairwise(
     beliefs: &[Vec<f64>],
     per_robot: &[Vec<Candidate>],
     c: &[Vec<f64>],
+    within: usize,
 ) -> Vec<Policy> {
     let n = per_robot.len();
     let single = |choice: &[usize]| {
@@ -588,7 +734,10 @@ fn pairwise(
         // a model that cannot score the pair leaves the follower waiting
         g[j] = model.infer_policies(&d).map(|r| r.g).unwrap_or_default();
     }
-    let cells = |r: usize, k: usize| &per_robot[r][k].cells[..];
+    let cells = |r: usize, k: usize| {
+        let c = &per_robot[r][k].cells;
+        &c[..c.len().min(within.saturating_add(1))]
+    };
     let fixed: Vec<usize> = (0..n).filter(|r| !free.contains(r)).collect();
     let mut chosen: Vec<Vec<usize>> = Vec::new();
     for a in 0..per_robot[0].len() {

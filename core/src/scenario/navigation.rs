@@ -94,6 +94,10 @@ pub struct NavigationModel {
     /// ([`position_likelihood`]), shared by every robot built from this
     /// model (their position filters read them).
     pub sensors: Arc<[Tensor; 2]>,
+    /// The goal each robot of the scenario (its index) is assigned from
+    /// the starts, in a team that reasons locally (`robot::local`,
+    /// `assignment`); empty where the whole team chooses its goals.
+    pub assigned: Arc<[Option<usize>]>,
 }
 
 /// The position likelihood `A[o, s]`: `accuracy` on the diagonal, the rest
@@ -178,7 +182,12 @@ impl Navigation<'_> {
             position_likelihood(self.map, self.sensors.own),
             position_likelihood(self.map, self.sensors.peer),
         ]);
-        Ok(NavigationModel { model: Model::new(factors, modalities, Normalize::Reject)?, c, sensors })
+        Ok(NavigationModel {
+            model: Model::new(factors, modalities, Normalize::Reject)?,
+            c,
+            sensors,
+            assigned: Arc::from(Vec::new()),
+        })
     }
 
     /// The model's parts before compilation, and C (to write as a model
@@ -290,7 +299,13 @@ pub fn clash(a: &[usize], b: &[usize]) -> bool {
 /// robots clash (over the shortest horizon). Empty when every one does.
 /// The clashes of each pair of candidates are found once.
 pub fn clash_free_joint_policies(map: &Map, per_robot: &[Vec<Candidate>]) -> Vec<Policy> {
-    let horizon = per_robot.iter().flatten().map(|c| c.moves.len()).min().unwrap_or(0);
+    clash_free_within(map, per_robot, usize::MAX)
+}
+
+/// Like [`clash_free_joint_policies`], the clashes looked for over the
+/// first `steps` steps only (a team that plans again at every step).
+pub fn clash_free_within(map: &Map, per_robot: &[Vec<Candidate>], steps: usize) -> Vec<Policy> {
+    let horizon = per_robot.iter().flatten().map(|c| c.moves.len()).min().unwrap_or(0).min(steps);
     let n = per_robot.len();
     // table[a][b][i][j] for robots a < b: candidate i of a clashes with j of b
     let table: Vec<Vec<Vec<Vec<bool>>>> = (0..n)
