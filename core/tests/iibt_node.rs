@@ -108,6 +108,7 @@ fn manipulation(policies: &[usize]) -> TaskModel {
         follow_leader: false,
         prune: false,
         underway: None,
+        fresh_after_halt: false,
         e: vec![],
         gamma: 1.06,
         efe: file.inputs.efe,

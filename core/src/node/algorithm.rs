@@ -68,6 +68,8 @@ pub struct IibtNode {
     observation: Vec<Option<usize>>,
     last_step: Option<Vec<usize>>,
     promoted: bool,
+    /// Set by a halt: the belief may be stale (`TaskModel::fresh_after_halt`).
+    halted: bool,
     /// When the ticks that find no candidate whose preconditions hold
     /// began (the clock of lines 26-28), if this tick is one of them.
     unmet_since: Option<u64>,
@@ -175,6 +177,9 @@ impl IibtNode {
         name: &str,
         env: &mut E,
     ) -> Result<BTreeSet<String>, String> {
+        if std::mem::take(&mut self.halted) && task.fresh_after_halt {
+            self.belief = None;
+        }
         let m = &task.model;
         let prior = match (&self.belief, &self.last_step) {
             (Some(b), Some(step)) => {
@@ -539,6 +544,7 @@ impl<E: IibtEnv> Leaf<E> for IibtNode {
 
     fn halt(&mut self, _ctx: &mut LeafCtx<'_, E>) {
         self.promoted = false;
+        self.halted = true;
         self.last_step = None;
         self.unmet_since = None;
     }

@@ -137,6 +137,13 @@ pub struct TaskModel {
     /// many cells is one step of the model but many ticks of the world.
     /// `None`: the executed action's B, always.
     pub underway: Option<usize>,
+    /// Beyond the paper: after a halt (the node did not tick while another
+    /// branch of the tree ran: a robot away charging), the belief starts
+    /// again from D instead of where the node left it, the robots having
+    /// moved meanwhile without it. For a task whose D is what the robot
+    /// knows now (a large team's navigation: its position filters). Off:
+    /// the belief resumes.
+    pub fresh_after_halt: bool,
     /// Precision gamma.
     pub gamma: f64,
     /// Which G.

@@ -219,6 +219,7 @@ impl TaskFile {
             follow_leader: f.follow_leader,
             prune: f.prune,
             underway: None,
+            fresh_after_halt: false,
             gamma: d.gamma,
             efe: d.efe,
             model: Arc::new(model.model),

@@ -242,6 +242,7 @@ impl Manip {
             follow_leader: false,
             prune: true,
             underway: Some(IDLE),
+            fresh_after_halt: false,
             e: vec![],
             gamma,
             efe,

@@ -97,6 +97,10 @@ fn pull(cache: &mut PlanCache, grid: &Map, row: &mut [f64], options: &[usize]) {
     }
 }
 
+/// Moves of the longest aside in a large team: two cells out, the
+/// longest hold, two back ([`asides`]).
+const ASIDE_SPAN: usize = 2 + (5 - 1) + 2;
+
 /// Steps the whole team may stand still, everyone connected and in the
 /// team and not home, before its robots accept arriving one by one.
 pub const STILL_LIMIT: usize = 6;
@@ -250,16 +254,17 @@ fn in_the_way(grid: &Map, at: &[usize], k: usize, goals: &[usize], options: Opti
     })
 }
 
-/// The rest of the aside this robot started (its own latest plan, if an
-/// aside it has not finished), as a candidate from `at`: deciding afresh
-/// at every step, a robot half way out of a door has no aside left (it is
-/// on no goal) and steps back in, and the door never clears.
-fn under_way(env: &RobotEnv, grid: &Map, at: usize, horizon: usize) -> Option<Candidate> {
-    let (i, age) = env.own_plan.as_ref()?;
-    if !matches!(i.own_part()?, Meaning::Aside { .. }) || *age >= i.steps.len() {
+/// The rest of an aside a robot of the space started (its latest plan,
+/// this robot's own or a follower's announced one, if an aside it has not
+/// finished), as a candidate from `at`: deciding afresh at every step, a
+/// robot half way out of a door has no aside left (it is on no goal) and
+/// steps back in, and the door never clears.
+fn under_way(grid: &Map, at: usize, plan: Option<(&Intention, usize)>, horizon: usize) -> Option<Candidate> {
+    let (i, age) = plan?;
+    if !matches!(i.own_part()?, Meaning::Aside { .. }) || age >= i.steps.len() {
         return None;
     }
-    let mut c = announced(grid, at, i, *age, horizon)?;
+    let mut c = announced(grid, at, i, age, horizon)?;
     c.name = c.name.replace(" (announced)", " (under way)");
     Some(c)
 }
@@ -305,16 +310,17 @@ fn wait_index(list: &[Candidate]) -> usize {
 const RESERVE_STEPS: usize = 3;
 
 /// The local model for this tick (local.rs): the template's slots renamed
-/// to the robots of `slots`, each peer's D its filter. `None` (with the
+/// to the robots of `slots`, each robot's D its filter. `None` (with the
 /// reason logged) if the names clash.
 fn slot_model(env: &RobotEnv, slots: &[usize]) -> Option<Arc<Model>> {
     let team = env.team();
     let ids: Vec<String> = slots.iter().map(|&k| team[k].clone()).collect();
     let mut names: Vec<String> = ids.iter().map(|r| format!("pos_{r}")).collect();
     names.extend(ids[1..].iter().map(|p| format!("result_{}_{p}", ids[0])));
-    let built = env.model.renamed(ids, names).and_then(|m| {
-        slots.iter().enumerate().skip(1).try_fold(m, |m, (f, &k)| m.with_prior(f, env.filters[k].clone()))
-    });
+    let built = env
+        .model
+        .renamed(ids, names)
+        .and_then(|m| slots.iter().enumerate().try_fold(m, |m, (f, &k)| m.with_prior(f, env.filters[k].clone())));
     match built {
         Ok(m) => Some(Arc::new(m)),
         Err(e) => {
@@ -395,7 +401,11 @@ pub fn task(env: &RobotEnv) -> TaskModel {
             horizon = horizon.max(to_w + far(&mut cache, w, &options[r]).unwrap_or(0));
         }
     }
-    let horizon = env.settings.horizon.unwrap_or(horizon).max(1);
+    // in a large team at least an aside out and back: a robot a few moves
+    // from its goal, behind a parked one, is otherwise not worth letting by
+    // (its arrival counts for the last steps of the horizon only)
+    let least = if env.local_model { ASIDE_SPAN } else { 1 };
+    let horizon = env.settings.horizon.unwrap_or(horizon.max(least)).max(1);
     let s = &env.settings;
     // a team that stood still too long arrives one by one (Stillness)
     let engaged = env.team().iter().skip(1).all(|id| env.is_alive(id));
@@ -459,11 +469,18 @@ pub fn task(env: &RobotEnv) -> TaskModel {
                 let wait = list.iter().position(|c| c.meaning.is_wait()).map(|w| list.remove(w));
                 // two moves in a large team: out of a door and its cells
                 let reach = if env.local_model { 2 } else { 1 };
-                list.extend(asides(grid, at[r], horizon, reach));
+                let mut out = asides(grid, at[r], horizon, reach);
+                if env.local_model {
+                    // not onto a goal someone of the space may choose: the
+                    // robot let by would find it there
+                    out.retain(|c| !matches!(c.meaning, Meaning::Aside { cell, .. } if wanted.contains(&cell)));
+                }
+                list.extend(out);
                 list.extend(wait);
             }
-            if r == 0 && env.local_model {
-                if let Some(going) = under_way(env, grid, at[0], horizon) {
+            if env.local_model {
+                let plan = if r == 0 { env.own_plan.as_ref().map(|(i, a)| (i, *a)) } else { env.intention_of(id) };
+                if let Some(going) = under_way(grid, at[r], plan, horizon) {
                     let wait = list.iter().position(|c| c.meaning.is_wait()).map(|w| list.remove(w));
                     if !list.iter().any(|c| c.moves == going.moves) {
                         list.push(going);
@@ -598,6 +615,7 @@ pub fn task(env: &RobotEnv) -> TaskModel {
         follow_leader: true,
         prune: false,
         underway: None,
+        fresh_after_halt: env.local_model,
         e: vec![],
         gamma: s.gamma,
         efe: s.efe,
