@@ -392,8 +392,16 @@ pub fn task(env: &RobotEnv) -> TaskModel {
     };
     for (r, free) in clear.iter().enumerate() {
         let d = plan::distances(free, &[at[r]]);
-        let way = options[r].iter().filter_map(|&g| d.get(g).copied().filter(|&x| x != u32::MAX)).max();
-        horizon = horizon.max(way.unwrap_or(0) as usize);
+        let way = options[r]
+            .iter()
+            .filter_map(|&g| {
+                let round = d.get(g).copied().filter(|&x| x != u32::MAX)? as usize;
+                // no longer than the way through the sitters and an aside
+                let through = cache.distance(grid, at[r], g).map_or(usize::MAX, |x| x + ASIDE_SPAN);
+                Some(round.min(through))
+            })
+            .max();
+        horizon = horizon.max(way.unwrap_or(0));
     }
     for (r, w) in waypoints.iter().enumerate() {
         if let Some(&(w, _)) = w.first() {
@@ -453,7 +461,7 @@ pub fn task(env: &RobotEnv) -> TaskModel {
             v
         } else {
             let mut list = if let Some(free) = clear.get(r) {
-                around_sitters(grid, free, at[r], &options[r], s.k, delays, horizon)
+                around_sitters(&mut cache, grid, free, at[r], &options[r], (s.k, delays, horizon))
             } else {
                 cache
                     .cands
@@ -634,21 +642,34 @@ fn without(grid: &Map, sitters: &[usize], at: usize) -> Map {
 /// In a large team, the paths from `at` to `goals` on `free`, the grid
 /// with the robots that stand on goals blocked (a path through one clashes
 /// with every way it has of staying home), and on `grid`, through them,
-/// only to a goal it cannot reach otherwise; then the wait.
+/// to a goal it cannot reach otherwise or only by a way round longer than
+/// an aside ([`ASIDE_SPAN`]) of the robot in the way; then the wait.
+/// `plan`: paths per goal, the waits, the horizon.
 fn around_sitters(
+    cache: &mut PlanCache,
     grid: &Map,
     free: &Map,
     at: usize,
     goals: &[usize],
-    paths: usize,
-    delays: Delays,
-    horizon: usize,
+    plan: (usize, Delays, usize),
 ) -> Vec<Candidate> {
+    let (paths, delays, horizon) = plan;
     let mut list = timed_candidates(free, at, goals, paths, delays, horizon, &[]);
     // its wait (last) comes again with the paths through the sitters, or
     // at the end
     let wait = list.pop();
-    let reached: Vec<usize> = list.iter().filter_map(|c| c.meaning.goal()).collect();
+    let short = |c: &Candidate, g: usize, cache: &mut PlanCache| {
+        let round = c.cells.iter().rposition(|&p| p != g).map_or(0, |i| i + 1);
+        cache.distance(grid, at, g).is_some_and(|through| round <= through + ASIDE_SPAN)
+    };
+    let mut reached: Vec<usize> = Vec::new();
+    for c in &list {
+        if let Some(g) = c.meaning.goal() {
+            if !reached.contains(&g) && short(c, g, cache) {
+                reached.push(g);
+            }
+        }
+    }
     let rest: Vec<usize> = goals.iter().copied().filter(|g| !reached.contains(g)).collect();
     if rest.is_empty() {
         list.extend(wait);
