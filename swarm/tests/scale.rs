@@ -40,9 +40,24 @@ fn sixteen_robots_on_empty_8_8_finish_with_no_rejected_move() {
         let (success, makespan, violations) = ends("empty-8-8", &grid, 16, seed, Events::None);
         assert!(success && violations == 0, "seed {seed}: {makespan} steps, {violations} violations");
     }
-    // with the obstacle and a robot that leaves to charge (the team waits)
-    let (success, makespan, violations) = ends("empty-8-8", &grid, 16, 0, Events::All);
-    assert!(success && violations == 0, "events: {makespan} steps, {violations} violations");
+    // with the obstacle and a robot that leaves to charge (the team waits;
+    // seed 5: the robot back from charging stops one cell from its goal
+    // when its IIBT node resumes the belief it had before)
+    for seed in [0, 5] {
+        let (success, makespan, violations) = ends("empty-8-8", &grid, 16, seed, Events::All);
+        assert!(success && violations == 0, "events, seed {seed}: {makespan} steps, {violations} violations");
+    }
+}
+
+#[test]
+fn sixteen_robots_pass_the_one_cell_doors_of_room_32_32_4() {
+    // seeds 3 and 4: robots parked on goals in and next to the doors (one
+    // cell wide) must step out of the way, two cells, and carry on with it
+    let grid = map("room-32-32-4", MapStyle::Rooms(4), 32);
+    for seed in [3, 4] {
+        let (success, makespan, violations) = ends("room-32-32-4", &grid, 16, seed, Events::None);
+        assert!(success && violations == 0, "seed {seed}: {makespan} steps, {violations} violations");
+    }
 }
 
 #[test]
