@@ -340,29 +340,55 @@ async fn iibt_run_stops_every_daemon_on_ctrl_c_and_goes_on_when_a_robot_dies() {
     let _one = ONE_AT_A_TIME.lock().await;
     let swarm = format!("stop{}", std::process::id());
     let mut run = spawn_run(&swarm, 300);
-    // its children come up: the world and three robots
+    // what it says, as it says it (the world's port is on the first line)
+    let said = std::sync::Arc::new(std::sync::Mutex::new(String::new()));
+    let stderr = run.stderr.take().unwrap();
+    let into = said.clone();
+    let reader = std::thread::spawn(move || {
+        for line in std::io::BufRead::lines(std::io::BufReader::new(stderr)).map_while(Result::ok) {
+            let mut s = into.lock().unwrap();
+            s.push_str(&line);
+            s.push('\n');
+        }
+    });
+    let said_now = || said.lock().unwrap().clone();
+    // its children come up: the world and three robots; then the world
+    // steps (a robot that dies before the first step ends the run instead)
     let r3_of = || robot_pids("r3", &swarm);
     let up = Instant::now();
-    while (processes_with(&swarm).len() < 5 || r3_of().is_empty()) && up.elapsed() < Duration::from_secs(30) {
+    let stepped = || {
+        let text = said_now();
+        let Some(port) = text.split("tcp/127.0.0.1:").nth(1).and_then(|r| r.split(',').next()) else { return false };
+        let out = Command::new(bin())
+            .args(["ctl", "status", "--json", "--swarm", &swarm, "--port", port, "--timeout-ms", "500"])
+            .output()
+            .unwrap();
+        let status: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap_or_default();
+        status["world"]["tick"].as_u64().is_some_and(|t| t >= 2)
+    };
+    while (processes_with(&swarm).len() < 5 || r3_of().is_empty() || !stepped())
+        && up.elapsed() < Duration::from_secs(60)
+    {
         if run.try_wait().unwrap().is_some() {
             break;
         }
-        tokio::time::sleep(Duration::from_millis(50)).await;
+        tokio::time::sleep(Duration::from_millis(100)).await;
     }
-    tokio::time::sleep(Duration::from_millis(1000)).await;
     // a robot killed from outside: the run reports it and goes on
     let r3 = r3_of();
     if r3.len() != 1 {
         let _ = run.kill();
-        let out = run.wait_with_output().unwrap();
-        panic!("r3 is not running ({r3:?}); iibt run said:\n{}", String::from_utf8_lossy(&out.stderr));
+        let _ = run.wait();
+        panic!("r3 is not running ({r3:?}); iibt run said:\n{}", said_now());
     }
     // SAFETY: kill(2) on a process of this test's own run
     unsafe {
         libc::kill(r3[0], libc::SIGKILL);
     }
     tokio::time::sleep(Duration::from_millis(800)).await;
-    assert!(run.try_wait().unwrap().is_none(), "iibt run ended when a robot died");
+    if let Some(status) = run.try_wait().unwrap() {
+        panic!("iibt run ended ({status}) when a robot died; it said:\n{}", said_now());
+    }
     // SAFETY: the pid of the child this test started, not yet reaped
     unsafe {
         libc::kill(run.id() as libc::pid_t, libc::SIGINT);
@@ -378,8 +404,8 @@ async fn iibt_run_stops_every_daemon_on_ctrl_c_and_goes_on_when_a_robot_dies() {
     assert!(!status.success());
     let left = processes_with(&format!("--swarm {swarm}"));
     assert!(left.is_empty(), "still running: {left:?}");
-    let mut err = String::new();
-    std::io::Read::read_to_string(run.stderr.as_mut().unwrap(), &mut err).unwrap();
+    reader.join().unwrap();
+    let err = said_now();
     assert!(err.contains("error: interrupted; every daemon stopped (the daemons' logs are in "), "{err}");
     // an interrupted run keeps its logs; this test's are not needed
     if let Some(dir) = err.split("logs are in ").nth(1).and_then(|r| r.split(')').next()) {
