@@ -76,6 +76,7 @@
 //! them, `swarm/tests/sim.rs` runs the paper's scenarios for many seeds
 //! without a failure.
 
+mod crowd;
 mod env;
 mod extend;
 mod filter;

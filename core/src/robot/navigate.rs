@@ -8,6 +8,7 @@
 use std::collections::HashMap;
 use std::sync::Arc;
 
+use super::crowd::{behind, pull, under_way, ASIDE_SPAN};
 use super::env::RobotEnv;
 use super::local;
 use crate::infer::{Inputs, Model, Policy};
@@ -52,6 +53,11 @@ impl PlanCache {
         }
     }
 
+    /// Path lengths to `to` from every cell.
+    pub(super) fn distances_to(&mut self, grid: &Map, to: usize) -> &[u32] {
+        self.dist.entry(to).or_insert_with(|| plan::distances(grid, &[to]))
+    }
+
     /// Length in moves of the shortest path, if any.
     fn distance(&mut self, grid: &Map, from: usize, to: usize) -> Option<usize> {
         let d = self.dist.entry(to).or_insert_with(|| plan::distances(grid, &[to]));
@@ -68,38 +74,6 @@ impl PlanCache {
 /// The preference of a robot's position modality for a goal cell (the
 /// navigation model's C, `scenario::navigation`).
 const GOAL_PREFERENCE: f64 = 1.0;
-
-/// How much less a robot of a large team prefers a cell for each move it
-/// lies from the nearest goal it may choose ([`pull`]).
-const PULL: f64 = 0.5;
-
-/// Lowers `row` (a robot's position preferences) by [`PULL`] per move
-/// from the nearest of `options` on `grid`. With preferences for the goal
-/// cells alone, a step towards a goal that is not reached within the
-/// horizon is worth nothing, and a robot whose way leads through a door a
-/// parked robot stands in weighs its own arrival, one step at the end of
-/// the horizon, against the parked robot's steps away from its goal, and
-/// both wait for good; a robot pulled towards its goal at every step is
-/// worth letting by (as PIBT moves each robot towards its goal at each
-/// step, the one further from it first).
-fn pull(cache: &mut PlanCache, grid: &Map, row: &mut [f64], options: &[usize]) {
-    let mut near = vec![u32::MAX; row.len()];
-    for &g in options {
-        let d = cache.dist.entry(g).or_insert_with(|| plan::distances(grid, &[g]));
-        for (n, &x) in near.iter_mut().zip(d.iter()) {
-            *n = (*n).min(x);
-        }
-    }
-    for (x, &d) in row.iter_mut().zip(&near) {
-        if d != u32::MAX {
-            *x -= PULL * f64::from(d);
-        }
-    }
-}
-
-/// Moves of the longest aside in a large team: two cells out, the
-/// longest hold, two back ([`asides`]).
-const ASIDE_SPAN: usize = 2 + (5 - 1) + 2;
 
 /// Steps the whole team may stand still, everyone connected and in the
 /// team and not home, before its robots accept arriving one by one.
@@ -141,7 +115,7 @@ impl Stillness {
 }
 
 /// A path of cells padded with waits (or cut) to `horizon` moves.
-fn padded(grid: &Map, name: String, meaning: Meaning, mut cells: Vec<usize>, horizon: usize) -> Candidate {
+pub(super) fn padded(grid: &Map, name: String, meaning: Meaning, mut cells: Vec<usize>, horizon: usize) -> Candidate {
     cells.truncate(horizon + 1);
     let last = *cells.last().unwrap_or(&0);
     cells.resize(horizon + 1, last);
@@ -204,35 +178,6 @@ fn asides(grid: &Map, at: usize, horizon: usize, reach: u32) -> Vec<Candidate> {
     out
 }
 
-/// For each of `list`'s paths whose first move enters a cell a robot of
-/// `team_at` stands on now: the same path one step later, added before the
-/// wait (which stays last). No first move into a robot's cell is safe
-/// (`RobotEnv::occupied`), so in a crowd a robot whose way out leads
-/// through a peer otherwise has no candidate in which that peer steps away
-/// and it follows, and both wait for good (a chain of robots moves one
-/// step apart, as PIBT's pushes do).
-fn behind(grid: &Map, list: &mut Vec<Candidate>, team_at: &[usize], horizon: usize) {
-    let wait = list.iter().position(|c| c.meaning.is_wait()).map(|w| list.remove(w));
-    let mut later = Vec::new();
-    for c in list.iter() {
-        let (Some(&from), Some(&next)) = (c.cells.first(), c.cells.get(1)) else { continue };
-        if next == from || !team_at.contains(&next) {
-            continue;
-        }
-        let meaning = match c.meaning {
-            Meaning::Goal { goal, rank, waits, via } => Meaning::Goal { goal, rank, waits: waits + 1, via },
-            ref m => m.clone(),
-        };
-        let cells: Vec<usize> = std::iter::once(from).chain(c.cells.iter().copied()).collect();
-        let later_one = padded(grid, format!("{} behind", c.name), meaning, cells, horizon);
-        if !list.iter().chain(&later).any(|o| o.moves == later_one.moves) {
-            later.push(later_one);
-        }
-    }
-    list.extend(later);
-    list.extend(wait);
-}
-
 /// Whether robot `k` stands on a goal that lies on another robot's
 /// shortest way to a goal nobody holds (it may have to step aside): to
 /// any of `goals`, or in a large team (`options`, per robot of the space)
@@ -254,24 +199,9 @@ fn in_the_way(grid: &Map, at: &[usize], k: usize, goals: &[usize], options: Opti
     })
 }
 
-/// The rest of an aside a robot of the space started (its latest plan,
-/// this robot's own or a follower's announced one, if an aside it has not
-/// finished), as a candidate from `at`: deciding afresh at every step, a
-/// robot half way out of a door has no aside left (it is on no goal) and
-/// steps back in, and the door never clears.
-fn under_way(grid: &Map, at: usize, plan: Option<(&Intention, usize)>, horizon: usize) -> Option<Candidate> {
-    let (i, age) = plan?;
-    if !matches!(i.own_part()?, Meaning::Aside { .. }) || age >= i.steps.len() {
-        return None;
-    }
-    let mut c = announced(grid, at, i, age, horizon)?;
-    c.name = c.name.replace(" (announced)", " (under way)");
-    Some(c)
-}
-
 /// A leader's announced moves for itself from step `age` of its plan on
 /// (the steps before are past), as one candidate from `at`.
-fn announced(grid: &Map, at: usize, intention: &Intention, age: usize, horizon: usize) -> Option<Candidate> {
+pub(super) fn announced(grid: &Map, at: usize, intention: &Intention, age: usize, horizon: usize) -> Option<Candidate> {
     let k = intention.factors.iter().position(|f| *f == intention.robot)?;
     let mut cells = vec![at];
     for s in intention.steps.get(age..)? {
@@ -679,11 +609,11 @@ fn around_sitters(
     list
 }
 
-/// The goals the robots hold or head for (local::Claim): its own assigned
-/// goal (if it can reach it), a stopped peer's
-/// cell if it is a goal, else the goal its announced plan is for, else
-/// (nothing announced yet, or a plan for no goal: an aside, the way to
-/// its charger) its assigned goal.
+/// The goals the robots hold or head for (local::Claim): this robot's
+/// assigned goal (if it can reach it); a stopped peer's cell if it is a
+/// goal, else the goal the peer's announced plan is for, else (nothing
+/// announced yet, or a plan for no goal: an aside, the way to its
+/// charger) the peer's assigned goal.
 fn claims<'a>(env: &'a RobotEnv, cache: &mut PlanCache, grid: &Map, team_at: &[usize]) -> Vec<local::Claim<'a>> {
     let mut out = Vec::new();
     // its own: the peers' options it weighs are the goals it leaves them
