@@ -253,7 +253,7 @@ async fn garbage_on_the_swarms_keys_is_counted_and_dropped() {
         vec![vec![0xff; 7], valid[..valid.len() - 1].to_vec(), newer, vec![0u8; 70 * 1024], b"hello".to_vec()];
     let keys = [
         keys::robot(name, "r1", RobotTopic::Intention),
-        keys::robot(name, "r2", RobotTopic::Summary),
+        keys::robot(name, "r2", RobotTopic::Ticked),
         keys::world_observation(name, "r1"),
         keys::robot(name, "r1", RobotTopic::Action),
         keys::world(name, "cmd"),

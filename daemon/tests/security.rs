@@ -66,7 +66,7 @@ async fn outsiders_and_forgers_are_shut_out_and_the_run_goes_on() {
     let insider = sw.session_with(&certs.join("r2.json5")).await;
     let (_i, insider_heard) = listener(&insider, &name).await;
     burst(&insider, &keys::robot(&name, "r1", RobotTopic::Intention)).await;
-    burst(&insider, &keys::robot(&name, "r1", RobotTopic::Summary)).await;
+    burst(&insider, &keys::robot(&name, "r1", RobotTopic::Ticked)).await;
     burst(&insider, &keys::world(&name, "step")).await;
     burst(&insider, &keys::world(&name, "event")).await;
     burst(&insider, &keys::world_observation(&name, "r3")).await;

@@ -22,8 +22,10 @@ pub fn world_alive(swarm: &str) -> String {
 pub enum RobotTopic {
     /// Its chosen policy.
     Intention,
-    /// Its joint-observation summary.
+    /// Its joint-observation summary (for the run's record).
     Summary,
+    /// What its peers need of the summary (`messages::Ticked`).
+    Ticked,
     /// Its action request to the world.
     Action,
     /// Its state queryable.
@@ -35,6 +37,7 @@ impl RobotTopic {
         match self {
             RobotTopic::Intention => "intention",
             RobotTopic::Summary => "summary",
+            RobotTopic::Ticked => "ticked",
             RobotTopic::Action => "action",
             RobotTopic::State => "state",
         }

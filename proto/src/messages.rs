@@ -79,7 +79,8 @@ pub enum NodeStatus {
 }
 
 /// A robot's joint-observation summary, published on `robot/<id>/summary`
-/// each tick: what its peers need to know of it besides its plan.
+/// each tick, for whoever watches the run (`iibt run`'s record and
+/// report); its peers get the part they need, [`Ticked`].
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Summary {
     /// The robot.
@@ -106,6 +107,33 @@ pub struct Summary {
     pub log: Vec<String>,
     /// Peers' intentions it received since its last summary.
     pub heard: u64,
+}
+
+/// What a robot's peers need of its summary of a tick, published on
+/// `robot/<id>/ticked` beside it: that it ticked, whether an intention came
+/// first, whether it is done or away charging. A peer's summary carries its
+/// beliefs of every robot and its decisions, so that a team in which every
+/// robot heard every summary moved a number of bytes that grows as the cube
+/// of the team (100 robots: about 30 MB a step).
+#[derive(Clone, Debug, PartialEq, Eq, Serialize, Deserialize)]
+pub struct Ticked {
+    /// The robot.
+    pub robot: String,
+    /// The world step.
+    pub tick: u64,
+    /// Whether it published an intention for this tick (sent before, so a
+    /// peer that has this waits for it).
+    pub announced: bool,
+    /// The tree's root status (SUCCESS: done, it stays where it is).
+    pub status: NodeStatus,
+    /// Away charging (out of the team).
+    pub charging: bool,
+}
+
+impl From<&Summary> for Ticked {
+    fn from(s: &Summary) -> Ticked {
+        Ticked { robot: s.robot.clone(), tick: s.tick, announced: s.announced, status: s.status, charging: s.charging }
+    }
 }
 
 /// One decision of an IIBT node (Algorithm 1), as much of its trace as the
@@ -424,6 +452,7 @@ pub fn decode_as_every_kind(bytes: &[u8]) -> usize {
     [
         decode::<Intention>(bytes).is_ok(),
         decode::<Summary>(bytes).is_ok(),
+        decode::<Ticked>(bytes).is_ok(),
         decode::<ActionRequest>(bytes).is_ok(),
         decode::<Observation>(bytes).is_ok(),
         decode::<WorldEvent>(bytes).is_ok(),
@@ -495,6 +524,7 @@ mod tests {
             log: vec![],
             heard: 1,
         });
+        roundtrip(Ticked { robot: "r2".into(), tick: 3, announced: true, status: NodeStatus::Success, charging: true });
         roundtrip(ActionRequest {
             robot: "r1".into(),
             tick: 4,

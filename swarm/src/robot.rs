@@ -63,7 +63,8 @@ const KEPT_INTENTIONS: usize = 3;
 pub struct Outputs {
     /// On `robot/<id>/intention`.
     pub intention: Option<wire::Intention>,
-    /// On `robot/<id>/summary`.
+    /// On `robot/<id>/summary`, and its [`wire::Ticked`] part on
+    /// `robot/<id>/ticked` (the peers subscribe to that one only).
     pub summary: Option<wire::Summary>,
     /// On `robot/<id>/action`.
     pub action: Option<wire::ActionRequest>,
@@ -99,7 +100,8 @@ struct Pending {
 /// A peer as this robot hears it.
 #[derive(Default)]
 struct Peer {
-    summary: Option<wire::Summary>,
+    /// Its report of its latest tick.
+    ticked: Option<wire::Ticked>,
     /// Its latest intentions by step ([`KEPT_INTENTIONS`] at most), and
     /// whether the Robot has each: a leader this robot does not wait for
     /// may announce its next step's before this robot took its last one.
@@ -357,8 +359,8 @@ impl Driver {
         true
     }
 
-    /// A peer's summary.
-    pub fn on_summary(&mut self, w: wire::Summary) -> Outputs {
+    /// A peer's report of a tick (its summary's part for peers).
+    pub fn on_ticked(&mut self, w: wire::Ticked) -> Outputs {
         if !self.peers.contains_key(&w.robot) {
             if w.robot != self.id {
                 self.mismatches += 1;
@@ -372,13 +374,13 @@ impl Driver {
         self.unheard.remove(&w.robot);
         let relink = self.heard_while_gone(&w.robot, w.tick);
         let Some(peer) = self.peers.get_mut(&w.robot) else { return Outputs::default() };
-        if peer.summary.as_ref().is_none_or(|s| w.tick >= s.tick) {
+        if peer.ticked.as_ref().is_none_or(|s| w.tick >= s.tick) {
             // a stopped peer that runs again (its daemon restarted) moves again
             if peer.stopped && w.status != wire::NodeStatus::Success {
                 peer.stopped = false;
                 self.robot.handle_peer_resumed(&w.robot);
             }
-            peer.summary = Some(w);
+            peer.ticked = Some(w);
         }
         Outputs { relink, ..self.progress() }
     }
@@ -493,7 +495,7 @@ impl Driver {
 
     fn has_reported(&self, robot: &str, tick: u64) -> bool {
         let Some(peer) = self.peers.get(robot) else { return true };
-        match &peer.summary {
+        match &peer.ticked {
             Some(s) if s.tick >= tick => {
                 s.tick > tick || !s.announced || peer.intentions.last_key_value().is_some_and(|(&t, _)| t >= tick)
             }
@@ -550,7 +552,7 @@ impl Driver {
                     }
                 }
             }
-            let done = peer.summary.as_ref().is_some_and(|s| s.status == wire::NodeStatus::Success);
+            let done = peer.ticked.as_ref().is_some_and(|s| s.status == wire::NodeStatus::Success);
             if done && !peer.stopped {
                 peer.stopped = true;
                 self.robot.handle_peer_stopped(id);
@@ -631,7 +633,7 @@ impl Driver {
     }
 
     fn engaged(&self, peer: &str) -> bool {
-        self.peers.get(peer).and_then(|p| p.summary.as_ref()).is_none_or(|s| !s.charging)
+        self.peers.get(peer).and_then(|p| p.ticked.as_ref()).is_none_or(|s| !s.charging)
     }
 
     fn tick(&mut self, tick: u64) -> Outputs {
@@ -775,7 +777,7 @@ mod tests {
         assert!(r2.on_observation(obs2).is_empty());
         assert_eq!(r2.missing(), vec!["r1".to_string()]);
         // the summary says an intention came first: it waits for it too
-        assert!(r2.on_summary(s).is_empty());
+        assert!(r2.on_ticked((&s).into()).is_empty());
         let out2 = r2.on_intention(i);
         assert_eq!(out2.action.map(|a| a.tick), Some(0));
         assert!(!r2.is_waiting());
@@ -793,11 +795,11 @@ mod tests {
             r2.on_alive("r1", true);
             let out = if early {
                 r2.on_intention(i.clone());
-                r2.on_summary(s.clone());
+                r2.on_ticked((&s).into());
                 r2.on_observation(o[1].clone())
             } else {
                 assert!(r2.on_observation(o[1].clone()).is_empty(), "it waits for its leader");
-                r2.on_summary(s.clone());
+                r2.on_ticked((&s).into());
                 r2.on_intention(i.clone())
             };
             (out.action, out.intention.map(|x| (x.policy, x.steps)))
@@ -952,7 +954,7 @@ mod tests {
         let mut next = obs[1].clone();
         assert!(r2.on_observation(next.clone()).is_empty());
         r2.on_intention(out1.intention.unwrap());
-        let step0 = r2.on_summary(out1.summary.unwrap());
+        let step0 = r2.on_ticked(out1.summary.as_ref().unwrap().into());
         assert!(step0.action.is_some(), "r2 ticks step 0 once r1 reported");
         // step 1: r2 waits for r3's report of step 0 (a follower) and r1's of step 1
         next.tick = 1;
@@ -997,7 +999,7 @@ mod tests {
             log: vec![],
             heard: 0,
         };
-        assert!(r1.on_summary(stranger).is_empty());
+        assert!(r1.on_ticked((&stranger).into()).is_empty());
         assert_eq!(r1.state(3).decode_errors, 5);
     }
 

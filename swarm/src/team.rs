@@ -7,8 +7,10 @@
 //! purpose and check that it still ends the task without a conflict.
 //!
 //! How the bus models the swarm (docs/SWARM.md):
-//! - every message a robot publishes (intention, summary) goes to each
-//!   running peer it is linked to, and its action request to the world;
+//! - every message a robot publishes for its peers (intention, and the
+//!   summary's part for peers, `wire::Ticked`) goes to each running peer
+//!   it is linked to, the summary to the observer, and its action request
+//!   to the world;
 //!   the world's observation to its robot; each copy is lost with
 //!   probability `drop` and takes a delay drawn from `delay_ms`;
 //! - liveliness: a killed robot's token vanishes for its peers and the
@@ -179,7 +181,7 @@ impl Observer for Quiet {}
 enum Msg {
     Observation(wire::Observation),
     Intention(wire::Intention),
-    Summary(wire::Summary),
+    Ticked(wire::Ticked),
     Action(wire::ActionRequest),
     /// A robot's liveliness token, for a peer or the world.
     Alive(usize, bool),
@@ -292,9 +294,11 @@ impl Bus<'_> {
         self.at(self.now + delay.min(hi.max(lo)), to, msg);
     }
 
-    /// What robot `from` publishes: intention and summary to its linked
-    /// running peers, the action request to the world.
+    /// What robot `from` publishes: its intention and the summary's part
+    /// for peers to its linked running peers, the summary to the observer,
+    /// the action request to the world.
     fn publish(&mut self, from: usize, out: Outputs) {
+        let ticked = out.summary.as_ref().map(wire::Ticked::from);
         if let Some(s) = &out.summary {
             let traces = self.robots[from].as_mut().map(robot::Driver::take_traces).unwrap_or_default();
             self.observer.summary(s, traces);
@@ -310,8 +314,8 @@ impl Bus<'_> {
             if let Some(i) = &out.intention {
                 self.send(To::Robot(j), Msg::Intention(i.clone()));
             }
-            if let Some(s) = &out.summary {
-                self.send(To::Robot(j), Msg::Summary(s.clone()));
+            if let Some(t) = &ticked {
+                self.send(To::Robot(j), Msg::Ticked(t.clone()));
             }
         }
         if let Some(a) = out.action {
@@ -398,7 +402,7 @@ impl Bus<'_> {
                     (_, Some((id, up))) => r.on_alive(&id, up),
                     (Msg::Observation(o), _) => r.on_observation(o),
                     (Msg::Intention(x), _) => r.on_intention(x),
-                    (Msg::Summary(x), _) => r.on_summary(x),
+                    (Msg::Ticked(x), _) => r.on_ticked(x),
                     (Msg::WorldAlive, _) => {
                         r.on_world_alive(true);
                         return Ok(());

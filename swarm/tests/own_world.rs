@@ -107,8 +107,9 @@ fn a_world_written_from_the_wire_contract_drives_the_robots_on_a_roadmap() {
                     let o = robots[to].on_intention(i.clone());
                     queue.push((to, o));
                 }
+                // a peer gets the summary's part for peers
                 if let Some(m) = &out.summary {
-                    let o = robots[to].on_summary(m.clone());
+                    let o = robots[to].on_ticked(m.into());
                     queue.push((to, o));
                 }
             }

@@ -78,7 +78,7 @@ pub fn run(args: &Args, ext: &Extensions) -> Result<ExitCode> {
 
 /// A summary in its envelope; one too large for the wire (a huge team's
 /// decisions) loses its decisions' C and L, then its candidates, then its
-/// decisions, rather than not going out: peers wait for it.
+/// decisions, rather than not going out: the run's record waits for it.
 fn wrap_summary(out: &mut Outgoing, mut s: wire::Summary) -> Result<Vec<u8>> {
     for attempt in 0..3 {
         match out.wrap(s.clone()) {
@@ -142,7 +142,9 @@ async fn serve(args: &Args, mut driver: Driver) -> Result<()> {
         // subscribers first, so that whoever sees the token can reach them
         let observations = session.declare_subscriber(keys::world_observation(swarm, &id)).await.map_err(z)?;
         let intentions = session.declare_subscriber(keys::robot(swarm, "*", RobotTopic::Intention)).await.map_err(z)?;
-        let summaries = session.declare_subscriber(keys::robot(swarm, "*", RobotTopic::Summary)).await.map_err(z)?;
+        // the peers' reports of their ticks; their summaries are for the
+        // run's record (a summary holds beliefs of the whole team)
+        let ticks = session.declare_subscriber(keys::robot(swarm, "*", RobotTopic::Ticked)).await.map_err(z)?;
         let alive = session.liveliness().declare_subscriber(keys::alive_all(swarm)).history(true).await.map_err(z)?;
         let world = session.liveliness().declare_subscriber(keys::world_alive(swarm)).history(true).await.map_err(z)?;
         let steps = session.declare_subscriber(keys::world(swarm, "step")).await.map_err(z)?;
@@ -158,6 +160,11 @@ async fn serve(args: &Args, mut driver: Driver) -> Result<()> {
             .map_err(z)?;
         let pub_summary = session
             .declare_publisher(keys::robot(swarm, &id, RobotTopic::Summary))
+            .congestion_control(block)
+            .await
+            .map_err(z)?;
+        let pub_ticked = session
+            .declare_publisher(keys::robot(swarm, &id, RobotTopic::Ticked))
             .congestion_control(block)
             .await
             .map_err(z)?;
@@ -195,11 +202,11 @@ async fn serve(args: &Args, mut driver: Driver) -> Result<()> {
                             None => Outputs::default(),
                         }
                     }
-                    s = summaries.recv_async() => {
+                    s = ticks.recv_async() => {
                         let Ok(s) = s else { break false };
                         let key = s.key_expr().as_str();
-                        match incoming.open_own::<wire::Summary>(key, &s.payload().to_bytes(), |x| &x.robot) {
-                            Some(x) => driver.on_summary(x),
+                        match incoming.open_own::<wire::Ticked>(key, &s.payload().to_bytes(), |x| &x.robot) {
+                            Some(x) => driver.on_ticked(x),
                             None => Outputs::default(),
                         }
                     }
@@ -278,6 +285,10 @@ async fn serve(args: &Args, mut driver: Driver) -> Result<()> {
                 }
             }
             if let Some(s) = outputs.summary {
+                match out.wrap(wire::Ticked::from(&s)) {
+                    Ok(bytes) => pub_ticked.put(bytes).await.map_err(z)?,
+                    Err(e) => tracing::error!("{id}: report of the tick not sent: {e}"),
+                }
                 match wrap_summary(&mut out, s) {
                     Ok(bytes) => pub_summary.put(bytes).await.map_err(z)?,
                     Err(e) => tracing::error!("{id}: summary not sent: {e}"),
