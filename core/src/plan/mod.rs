@@ -71,6 +71,32 @@ pub fn distances(grid: &Map, from: &[usize]) -> Vec<u32> {
     d
 }
 
+/// The connected part of every free cell (cells of one part reach each
+/// other; `u32::MAX` for blocked cells): one pass over the map, where a
+/// search per pair would cost one [`distances`] each.
+pub fn components(grid: &Map) -> Vec<u32> {
+    let mut part = vec![u32::MAX; grid.cells()];
+    let mut next = 0;
+    let mut queue = std::collections::VecDeque::new();
+    for start in 0..grid.cells() {
+        if !grid.is_free(start) || part[start] != u32::MAX {
+            continue;
+        }
+        part[start] = next;
+        queue.push_back(start);
+        while let Some(c) = queue.pop_front() {
+            for n in grid.neighbours(c) {
+                if part[n] == u32::MAX {
+                    part[n] = next;
+                    queue.push_back(n);
+                }
+            }
+        }
+        next += 1;
+    }
+    part
+}
+
 /// The moves along a path of adjacent cells.
 pub fn moves_of(grid: &Map, path: &[usize]) -> Vec<Move> {
     path.windows(2).map(|w| grid.move_between(w[0], w[1]).unwrap_or(Move::Wait)).collect()
@@ -249,6 +275,16 @@ mod tests {
         let timed = timed_candidates(&g, 0, &[3], 1, d, 11, &[]);
         let arrivals: Vec<usize> = timed.iter().filter_map(|c| c.cells.iter().position(|&p| p == 3)).collect();
         assert_eq!(arrivals, vec![9, 10, 11]);
+    }
+
+    #[test]
+    fn the_parts_of_a_map_are_the_cells_that_reach_each_other() {
+        let g = Map::from_rows(&["..@..", "..@..", "@@@.."]).unwrap();
+        let part = components(&g);
+        assert_eq!(part[0], part[6], "p0 and p6 on the left");
+        assert_eq!(part[3], part[14], "p3 and p14 on the right");
+        assert_ne!(part[0], part[3], "the wall between them");
+        assert_eq!(part[2], u32::MAX, "a wall is in no part");
     }
 
     #[test]

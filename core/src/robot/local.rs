@@ -71,7 +71,9 @@ pub fn assignment(map: &Map, starts: &[usize], goals: &[usize]) -> Vec<Option<us
 pub struct Claim<'a> {
     /// The goal cell.
     pub goal: usize,
-    /// The claimant's path length to it (0 once it stopped there).
+    /// The claimant's path length to it (0 once it stopped there; not
+    /// counted for an assigned claim, which comes first whatever its
+    /// length: one robot is assigned each goal).
     pub moves: u32,
     /// Its id.
     pub robot: &'a str,
@@ -84,7 +86,7 @@ impl Claim<'_> {
     /// The claim's precedence, least first: an assigned claimant, then the
     /// nearer, then the lower id.
     fn rank(&self) -> (bool, u32, &str) {
-        (!self.assigned, self.moves, self.robot)
+        (!self.assigned, if self.assigned { 0 } else { self.moves }, self.robot)
     }
 }
 

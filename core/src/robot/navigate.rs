@@ -34,6 +34,11 @@ pub struct PlanCache {
     /// Path lengths to a cell from every cell (one breadth-first search
     /// per target: goals and waypoints).
     dist: HashMap<usize, Vec<u32>>,
+    /// Path lengths from a cell to every cell (one search per robot of the
+    /// joint policy space, for its ways to all the goals).
+    from: HashMap<usize, Vec<u32>>,
+    /// The connected part of every cell (`plan::components`).
+    parts: Option<Vec<u32>>,
     cands: HashMap<(usize, usize, Option<usize>), Vec<Candidate>>,
     vias: HashMap<ViaKey, Vec<Candidate>>,
 }
@@ -47,7 +52,7 @@ const CACHE_LIMIT: usize = 4096;
 impl PlanCache {
     fn sync(&mut self, grid: &Map) {
         let blocked: Vec<usize> = (0..grid.cells()).filter(|&p| !grid.is_free(p)).collect();
-        let full = self.dist.len() + self.cands.len() + self.vias.len() > CACHE_LIMIT;
+        let full = self.dist.len() + self.from.len() + self.cands.len() + self.vias.len() > CACHE_LIMIT;
         if blocked != self.blocked || full {
             *self = PlanCache { blocked, ..PlanCache::default() };
         }
@@ -58,16 +63,46 @@ impl PlanCache {
         self.dist.entry(to).or_insert_with(|| plan::distances(grid, &[to]))
     }
 
-    /// Length in moves of the shortest path, if any.
+    /// Length in moves of the shortest path, if any. A blocked start (an
+    /// obstacle appeared under the robot) can still be left, as
+    /// plan::shortest_path allows; a blocked goal cannot be reached. The
+    /// map's moves go both ways, so the search runs from whichever end is
+    /// already searched, else from the start (the robots of a joint policy
+    /// space ask for their ways to every goal: one search each).
     fn distance(&mut self, grid: &Map, from: usize, to: usize) -> Option<usize> {
-        let d = self.dist.entry(to).or_insert_with(|| plan::distances(grid, &[to]));
-        let at = |p: usize| d.get(p).copied().filter(|&x| x != u32::MAX).map(|x| x as usize);
-        if from == to || grid.is_free(from) {
-            return at(from);
+        if to >= grid.cells() || !grid.is_free(to) {
+            return None;
         }
-        // a blocked start (an obstacle appeared under the robot): it can
-        // still leave, as plan::shortest_path allows
-        grid.neighbours(from).filter_map(at).min().map(|x| x + 1)
+        if from == to {
+            return Some(0);
+        }
+        let found = |d: &[u32], p: usize| d.get(p).copied().filter(|&x| x != u32::MAX).map(|x| x as usize);
+        if grid.is_free(from) && !self.dist.contains_key(&to) {
+            let d = self.from.entry(from).or_insert_with(|| plan::distances(grid, &[from]));
+            return found(d, to);
+        }
+        let d = self.distances_to(grid, to);
+        if grid.is_free(from) {
+            return found(d, from);
+        }
+        grid.neighbours(from).filter_map(|n| found(d, n)).min().map(|x| x + 1)
+    }
+
+    /// Whether a path leads from `from` to `to` (as [`PlanCache::distance`]
+    /// finds one), without searching for its length.
+    fn reachable(&mut self, grid: &Map, from: usize, to: usize) -> bool {
+        if to >= grid.cells() || !grid.is_free(to) {
+            return false;
+        }
+        if from == to {
+            return true;
+        }
+        let parts = self.parts.get_or_insert_with(|| plan::components(grid));
+        let part = parts[to];
+        if grid.is_free(from) {
+            return parts.get(from) == Some(&part);
+        }
+        grid.neighbours(from).any(|n| parts[n] == part)
     }
 }
 
@@ -617,9 +652,10 @@ fn around_sitters(
 fn claims<'a>(env: &'a RobotEnv, cache: &mut PlanCache, grid: &Map, team_at: &[usize]) -> Vec<local::Claim<'a>> {
     let mut out = Vec::new();
     // its own: the peers' options it weighs are the goals it leaves them
+    // (an assigned claim comes first whatever its length: no search)
     if let Some(g) = env.assigned.first().copied().flatten() {
-        if let Some(d) = cache.distance(grid, team_at[0], g) {
-            out.push(local::Claim { goal: g, moves: d as u32, robot: &env.team()[0], assigned: true });
+        if cache.reachable(grid, team_at[0], g) {
+            out.push(local::Claim { goal: g, moves: 0, robot: &env.team()[0], assigned: true });
         }
     }
     for (k, id) in env.team().iter().enumerate().skip(1) {
@@ -630,8 +666,14 @@ fn claims<'a>(env: &'a RobotEnv, cache: &mut PlanCache, grid: &Map, team_at: &[u
             env.intention_of(id).and_then(|(i, _)| i.own_part()?.goal()).or(env.assigned.get(k).copied().flatten())
         };
         if let Some(g) = goal {
-            let moves = if stopped { 0 } else { cache.distance(grid, team_at[k], g).map_or(u32::MAX, |d| d as u32) };
-            let assigned = env.assigned.get(k).copied().flatten() == Some(g) && moves != u32::MAX;
+            let mine = env.assigned.get(k).copied().flatten() == Some(g);
+            let (moves, assigned) = if stopped {
+                (0, mine)
+            } else if mine && cache.reachable(grid, team_at[k], g) {
+                (0, true)
+            } else {
+                (cache.distance(grid, team_at[k], g).map_or(u32::MAX, |d| d as u32), false)
+            };
             out.push(local::Claim { goal: g, moves, robot: id, assigned });
         }
     }
@@ -824,5 +866,34 @@ mod tests {
         let split = first_moves(&[(7, 0.989), (4, 0.011)]);
         assert!(!split.contains(&"up".to_string()), "{split:?}");
         assert!(split.contains(&"left".to_string()), "left is safe from both: {split:?}");
+    }
+
+    #[test]
+    fn a_way_is_as_long_searched_from_either_end() {
+        use crate::world::{generate, MapStyle};
+        // the one definition: a search from the goal, a blocked start
+        // leaving by a free neighbour
+        let to_goal = |g: &Map, from: usize, to: usize| {
+            let d = plan::distances(g, &[to]);
+            let at = |p: usize| d.get(p).copied().filter(|&x| x != u32::MAX).map(|x| x as usize);
+            if from == to || g.is_free(from) {
+                at(from)
+            } else {
+                g.neighbours(from).filter_map(at).min().map(|x| x + 1)
+            }
+        };
+        for seed in 0..4 {
+            // walls at 30%: cells cut off, starts and goals blocked
+            let g = generate(9, 7, MapStyle::Random(0.3), seed);
+            let mut cache = PlanCache::default();
+            cache.sync(&g);
+            for from in (0..g.cells()).step_by(5) {
+                for to in (0..g.cells()).step_by(3) {
+                    let want = to_goal(&g, from, to);
+                    assert_eq!(cache.distance(&g, from, to), want, "seed {seed}: p{from} to p{to}");
+                    assert_eq!(cache.reachable(&g, from, to), want.is_some(), "seed {seed}: p{from} to p{to}");
+                }
+            }
+        }
     }
 }
