@@ -504,32 +504,37 @@ impl Driver {
     }
 
     fn waiting_for(&self, tick: u64, phase: Phase) -> Vec<String> {
+        self.waiting(tick, phase).cloned().collect()
+    }
+
+    /// The peers it waits for at `phase` of step `tick` (lazily: a robot
+    /// asks after every message whether it still waits for anyone).
+    fn waiting(&self, tick: u64, phase: Phase) -> Box<dyn Iterator<Item = &String> + '_> {
         let stopped = |p: &str| self.peers.get(p).is_some_and(|x| x.stopped) || self.given_up.contains(p);
         match phase {
-            Phase::Before if tick == 0 || self.last_tick.is_none() => Vec::new(),
-            Phase::Before => self
-                .alive
-                .iter()
-                .filter(|p| self.counted.contains(*p) && !self.awaited.contains(*p) && !stopped(p))
-                .filter(|p| !self.has_reported(p, tick - 1))
-                .cloned()
-                .collect(),
+            Phase::Before if tick == 0 || self.last_tick.is_none() => Box::new(std::iter::empty()),
+            Phase::Before => Box::new(
+                self.alive
+                    .iter()
+                    .filter(move |p| self.counted.contains(*p) && !self.awaited.contains(*p) && !stopped(p))
+                    .filter(move |p| !self.has_reported(p, tick - 1)),
+            ),
             // the first step of a run starts with the whole team, as in
             // `iibt sim`: a peer not heard of yet is being discovered
-            Phase::After if tick == 0 => self
-                .peers
-                .keys()
-                .filter(|p| !self.alive.contains(*p) || (self.awaited.contains(*p) && !self.has_reported(p, 0)))
-                .filter(|p| !self.given_up.contains(*p))
-                .cloned()
-                .collect(),
-            Phase::After => self
-                .alive
-                .iter()
-                .filter(|p| self.awaited.contains(*p) && !stopped(p))
-                .filter(|p| !self.has_reported(p, tick))
-                .cloned()
-                .collect(),
+            Phase::After if tick == 0 => Box::new(
+                self.peers
+                    .keys()
+                    .filter(move |p| {
+                        !self.alive.contains(*p) || (self.awaited.contains(*p) && !self.has_reported(p, 0))
+                    })
+                    .filter(|p| !self.given_up.contains(*p)),
+            ),
+            Phase::After => Box::new(
+                self.alive
+                    .iter()
+                    .filter(move |p| self.awaited.contains(*p) && !stopped(p))
+                    .filter(move |p| !self.has_reported(p, tick)),
+            ),
         }
     }
 
@@ -567,7 +572,7 @@ impl Driver {
             if self.robot.is_done() {
                 return self.answer_done(tick);
             }
-            if !self.waiting_for(tick, phase).is_empty() {
+            if self.waiting(tick, phase).next().is_some() {
                 return Outputs::default();
             }
             match phase {

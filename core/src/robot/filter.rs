@@ -28,9 +28,18 @@ pub enum Known {
 }
 
 /// The prediction of `belief` after `known`, then the posterior given the
-/// cell the sensor `a` reported (`None`: the prediction alone).
+/// cell the sensor `a` reported (`None`: the prediction alone). The work
+/// is over the cells the belief holds and their neighbours (a robot's
+/// belief holds a few cells of the map), the sums in the cells' order.
 pub fn track(grid: &Map, a: &Tensor, belief: &[f64], known: Known, observed: Option<usize>) -> Vec<f64> {
     let mut prior = vec![0.0; grid.cells()];
+    let mut held: Vec<usize> = Vec::new();
+    let mut add = |prior: &mut [f64], q: usize, x: f64| {
+        if prior[q] == 0.0 {
+            held.push(q);
+        }
+        prior[q] += x;
+    };
     for (s, &p) in belief.iter().enumerate() {
         if p == 0.0 {
             continue;
@@ -38,27 +47,36 @@ pub fn track(grid: &Map, a: &Tensor, belief: &[f64], known: Known, observed: Opt
         let spread = match known {
             Known::Move(m) => {
                 let to = grid.step(s, m).filter(|&q| grid.is_free(q)).unwrap_or(s);
-                prior[to] += (1.0 - SLACK) * MOVE_SUCCEEDS * p;
-                prior[s] += (1.0 - SLACK) * (1.0 - MOVE_SUCCEEDS) * p;
+                add(&mut prior, to, (1.0 - SLACK) * MOVE_SUCCEEDS * p);
+                add(&mut prior, s, (1.0 - SLACK) * (1.0 - MOVE_SUCCEEDS) * p);
                 SLACK * p
             }
             Known::Unknown => p,
         };
         let near: Vec<usize> = grid.neighbours(s).collect();
         let share = spread / (near.len() + 1) as f64;
-        prior[s] += share;
+        add(&mut prior, s, share);
         for q in near {
-            prior[q] += share;
+            add(&mut prior, q, share);
         }
     }
     let Some(o) = observed else { return prior };
-    let mut post: Vec<f64> = prior.iter().enumerate().map(|(s, &p)| p * a.at(o, s)).collect();
-    if post.iter().sum::<f64>() <= 0.0 {
+    held.sort_unstable();
+    held.dedup();
+    let mut post = vec![0.0; grid.cells()];
+    for &s in &held {
+        post[s] = prior[s] * a.at(o, s);
+    }
+    // (the cells outside `held` are 0 and add nothing to the sum)
+    let mut z: f64 = held.iter().map(|&s| post[s]).sum();
+    if z <= 0.0 {
         // the observation contradicts the prediction: start from it
         post = (0..grid.cells()).map(|s| a.at(o, s)).collect();
+        z = post.iter().sum();
+        post.iter_mut().for_each(|x| *x /= z);
+        return post;
     }
-    let z: f64 = post.iter().sum();
-    post.iter_mut().for_each(|x| *x /= z);
+    held.iter().for_each(|&s| post[s] /= z);
     post
 }
 

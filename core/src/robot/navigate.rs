@@ -77,15 +77,14 @@ impl PlanCache {
             return Some(0);
         }
         let found = |d: &[u32], p: usize| d.get(p).copied().filter(|&x| x != u32::MAX).map(|x| x as usize);
-        if grid.is_free(from) && !self.dist.contains_key(&to) {
-            let d = self.from.entry(from).or_insert_with(|| plan::distances(grid, &[from]));
-            return found(d, to);
+        if let Some(d) = self.dist.get(&to) {
+            if grid.is_free(from) {
+                return found(d, from);
+            }
+            return grid.neighbours(from).filter_map(|n| found(d, n)).min().map(|x| x + 1);
         }
-        let d = self.distances_to(grid, to);
-        if grid.is_free(from) {
-            return found(d, from);
-        }
-        grid.neighbours(from).filter_map(|n| found(d, n)).min().map(|x| x + 1)
+        let d = self.from.entry(from).or_insert_with(|| from_cell(grid, from));
+        found(d, to)
     }
 
     /// Whether a path leads from `from` to `to` (as [`PlanCache::distance`]
@@ -104,6 +103,19 @@ impl PlanCache {
         }
         grid.neighbours(from).any(|n| parts[n] == part)
     }
+}
+
+/// Path lengths from `from` to every cell; from a blocked cell (an
+/// obstacle appeared under the robot) one more than from its nearest free
+/// neighbour.
+fn from_cell(grid: &Map, from: usize) -> Vec<u32> {
+    if grid.is_free(from) {
+        return plan::distances(grid, &[from]);
+    }
+    let exits: Vec<usize> = grid.neighbours(from).collect();
+    let mut d = plan::distances(grid, &exits);
+    d.iter_mut().filter(|x| **x != u32::MAX).for_each(|x| *x += 1);
+    d
 }
 
 /// The preference of a robot's position modality for a goal cell (the
