@@ -5,9 +5,11 @@
 //! modalities are quadratic in the cells, docs/BENCHMARKS.md),
 //! goals at random (`coord::instance`, no events), run as `iibt sim` runs
 //! them (the protocol's state machines, `iibt_swarm::team`) for a few
-//! steps. A robot's tick is timed from the message before it to its
-//! summary: its decision (Algorithm 1 over its candidates) and the
-//! messages around it, which the decision dominates.
+//! steps. A robot's tick is timed over the call in which it ticks (the
+//! observation or the last report it waited for in, its summary out): its
+//! decision (Algorithm 1 over its candidates) and the filters' update. The
+//! robot ticks per second count every call of the run (the peers' reports
+//! and intentions each robot hears), not the building of the team.
 
 use std::io::Write;
 use std::path::Path;
@@ -26,29 +28,27 @@ use serde_json::json;
 
 use crate::error::{read_input, BadInput};
 
-/// Times the robots' ticks: the wall time from the previous message of
-/// the run to each summary that reports a decision (the first one also
-/// spans building the team, and is left out).
+/// Times the robots' ticks: from the bus's call into a robot to the
+/// summary that call published, when the summary reports a decision; and
+/// the span of all the calls.
 struct Clock {
     last: Instant,
+    first: Option<Instant>,
+    end: Option<Instant>,
     ticks: Vec<f64>,
-    started: bool,
 }
 
 impl Observer for Clock {
-    fn step(&mut self, _: &wire::Step) {
+    fn delivering(&mut self) {
         self.last = Instant::now();
-    }
-    fn event(&mut self, _: &wire::WorldEvent) {
-        self.last = Instant::now();
+        self.first.get_or_insert(self.last);
     }
     fn summary(&mut self, s: &wire::Summary, _: Vec<DecisionTrace>) {
         let now = Instant::now();
-        if !s.decisions.is_empty() && self.started {
+        if !s.decisions.is_empty() {
             self.ticks.push((now - self.last).as_secs_f64());
         }
-        self.started = true;
-        self.last = now;
+        self.end = Some(now);
     }
 }
 
@@ -89,13 +89,15 @@ pub fn print(forest: &Forest, robots: &[usize], steps: u64, maps: Option<&Path>,
             return Err(BadInput(format!("--robots {n}: {name} has too few free cells")).into());
         };
         s.max_steps = steps;
-        let mut clock = Clock { last: Instant::now(), ticks: Vec::new(), started: false };
+        let mut clock = Clock { last: Instant::now(), first: None, end: None, ticks: Vec::new() };
         let timing = Timing::with_period(s.tick_ms);
         let limit = (steps + 2) * 10_000;
-        let t0 = Instant::now();
         team::run_observed(&s, forest, &Extensions::default(), timing, &Faults::default(), limit, &mut clock)
             .map_err(|e| anyhow!("{}: {e}", s.name))?;
-        let wall = t0.elapsed().as_secs_f64();
+        let wall = match (clock.first, clock.end) {
+            (Some(a), Some(b)) => (b - a).as_secs_f64(),
+            _ => f64::NAN,
+        };
         let mut t = clock.ticks;
         t.sort_by(f64::total_cmp);
         let mean = t.iter().sum::<f64>() / t.len().max(1) as f64;

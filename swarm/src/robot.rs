@@ -19,6 +19,7 @@
 //! liveliness token vanishes is not waited for at all.
 
 use std::collections::{BTreeMap, BTreeSet};
+use std::ops::Bound;
 
 use iibt::bt::Status;
 use iibt::node::{DecisionTrace, Outcome};
@@ -157,6 +158,9 @@ pub struct Driver {
     observed: usize,
     /// Peers not waited for any longer this step (they timed out).
     given_up: BTreeSet<String>,
+    /// The peer it found missing when it last asked whether it waits
+    /// ([`Driver::waits`]).
+    missing_hint: String,
     /// Per peer: the steps in a row it was given up on with nothing heard
     /// from it in between ([`RELINK_AFTER`]).
     unheard: BTreeMap<String, u32>,
@@ -223,6 +227,7 @@ impl Driver {
             heard: 0,
             observed: 0,
             given_up: BTreeSet::new(),
+            missing_hint: String::new(),
             unheard: BTreeMap::new(),
             heard_gone: BTreeMap::new(),
             relinks: 0,
@@ -504,18 +509,36 @@ impl Driver {
     }
 
     fn waiting_for(&self, tick: u64, phase: Phase) -> Vec<String> {
-        self.waiting(tick, phase).cloned().collect()
+        self.waiting(tick, phase, "").cloned().collect()
     }
 
-    /// The peers it waits for at `phase` of step `tick` (lazily: a robot
-    /// asks after every message whether it still waits for anyone).
-    fn waiting(&self, tick: u64, phase: Phase) -> Box<dyn Iterator<Item = &String> + '_> {
+    /// Whether it still waits for a peer at `phase` of step `tick`. It asks
+    /// after every message, so the search starts at the peer it found
+    /// missing last time (peers report one after another; a search from
+    /// the team's first peer each time cost a pass over the team per
+    /// message, and a step as many passes as the team has robots).
+    fn waits(&mut self, tick: u64, phase: Phase) -> bool {
+        let hint = std::mem::take(&mut self.missing_hint);
+        let found = self.waiting(tick, phase, &hint).next().cloned();
+        let waits = found.is_some();
+        self.missing_hint = found.unwrap_or_default();
+        waits
+    }
+
+    /// The peers it waits for at `phase` of step `tick`, in id order from
+    /// `from` on and then from the first (lazily).
+    fn waiting<'a>(&'a self, tick: u64, phase: Phase, from: &'a str) -> Box<dyn Iterator<Item = &'a String> + 'a> {
         let stopped = |p: &str| self.peers.get(p).is_some_and(|x| x.stopped) || self.given_up.contains(p);
+        let alive = || {
+            let (after, before) = (Bound::Included(from), Bound::Excluded(from));
+            self.alive
+                .range::<str, _>((after, Bound::Unbounded))
+                .chain(self.alive.range::<str, _>((Bound::Unbounded, before)))
+        };
         match phase {
             Phase::Before if tick == 0 || self.last_tick.is_none() => Box::new(std::iter::empty()),
             Phase::Before => Box::new(
-                self.alive
-                    .iter()
+                alive()
                     .filter(move |p| self.counted.contains(*p) && !self.awaited.contains(*p) && !stopped(p))
                     .filter(move |p| !self.has_reported(p, tick - 1)),
             ),
@@ -530,8 +553,7 @@ impl Driver {
                     .filter(|p| !self.given_up.contains(*p)),
             ),
             Phase::After => Box::new(
-                self.alive
-                    .iter()
+                alive()
                     .filter(move |p| self.awaited.contains(*p) && !stopped(p))
                     .filter(move |p| !self.has_reported(p, tick)),
             ),
@@ -572,7 +594,7 @@ impl Driver {
             if self.robot.is_done() {
                 return self.answer_done(tick);
             }
-            if self.waiting(tick, phase).next().is_some() {
+            if self.waits(tick, phase) {
                 return Outputs::default();
             }
             match phase {

@@ -170,6 +170,10 @@ pub trait Observer {
     /// A robot's summary of a tick, with the full traces of the decisions
     /// it lists (in the wire's summary they are cut to the top candidates).
     fn summary(&mut self, _summary: &wire::Summary, _traces: Vec<DecisionTrace>) {}
+    /// The bus is about to hand one message to a robot or the world: what
+    /// it publishes in return (a summary, once it ticked) comes before the
+    /// next call, so that a clock can time each robot's calls.
+    fn delivering(&mut self) {}
 }
 
 /// An observer that keeps nothing.
@@ -369,6 +373,7 @@ impl Bus<'_> {
     }
 
     fn deliver(&mut self, to: To, msg: Msg) -> Result<(), SetupError> {
+        self.observer.delivering();
         match (to, msg) {
             (_, Msg::Kill(i)) => {
                 self.run.timeouts += self.robots[i].take().map_or(0, |r| r.timeouts);
@@ -520,6 +525,7 @@ pub fn run_observed(
         }
         for i in 0..n {
             if bus.deadlines[i].is_some_and(|d| d <= bus.now) {
+                bus.observer.delivering();
                 let now = bus.now;
                 let out = bus.robots[i].as_mut().map(|r| r.handle_timeout(now)).unwrap_or_default();
                 bus.publish(i, out);
