@@ -141,6 +141,10 @@ enum Command {
         /// Longest measuring window, seconds.
         #[arg(long, default_value_t = 10)]
         seconds: u64,
+        /// The robots as Zenoh clients of the world (it routes), not a
+        /// full mesh of peers.
+        #[arg(long)]
+        via_world: bool,
         /// Print one JSON object.
         #[arg(long)]
         json: bool,
@@ -230,8 +234,8 @@ pub fn run(args: &Args) -> Result<ExitCode> {
             crate::swarmbench::print_kill(scenario, (*runs).max(1), *period_ms, *json)?;
             return Ok(ExitCode::SUCCESS);
         }
-        Command::Cpu { scenario, tree, seconds, json } => {
-            crate::swarmbench::print_cpu(scenario, *tree, (*seconds).max(1), *json)?;
+        Command::Cpu { scenario, tree, seconds, via_world, json } => {
+            crate::swarmbench::print_cpu(scenario, *tree, (*seconds).max(1), *via_world, *json)?;
             return Ok(ExitCode::SUCCESS);
         }
         Command::Faults { scenarios, seeds, json } => {

@@ -1,8 +1,9 @@
 //! Starting a swarm on this machine: the world daemon (a Zenoh router on
 //! 127.0.0.1) and one robot daemon per robot as child processes, each robot
 //! listening on a loopback port of its own and connecting to the world and
-//! to every robot started before it (a full mesh: peers do not relay). For
-//! `iibt run` and the swarm benchmarks.
+//! to every robot started before it (a full mesh: peers do not relay), or
+//! (`Plan::via_world`) as Zenoh clients of the world, which routes their
+//! messages. For `iibt run` and the swarm benchmarks.
 
 use std::fs::File;
 use std::net::TcpListener;
@@ -36,6 +37,9 @@ pub struct Plan<'a> {
     /// Mutual TLS and access control with these certificates (`tls/`
     /// endpoints, each daemon's zenoh configuration); none: plain TCP.
     pub certs: Option<&'a Issued>,
+    /// The robots as clients of the world (a star: one link each, the
+    /// world routes) instead of a full mesh of peers.
+    pub via_world: bool,
 }
 
 /// A started swarm.
@@ -46,7 +50,7 @@ pub struct Launch {
     pub port: u16,
     /// `tcp/127.0.0.1:<port>` (`tls/` with certificates).
     pub world_endpoint: String,
-    /// Each robot's endpoint, scenario order.
+    /// Each robot's endpoint, scenario order (none via the world).
     pub robot_endpoints: Vec<String>,
 }
 
@@ -108,13 +112,19 @@ pub fn launch(plan: &Plan) -> Result<Launch> {
         let ep = format!("{scheme}/127.0.0.1:{}", free_port()?);
         let mut argv: Vec<String> =
             vec!["robot".into(), "--id".into(), id.clone(), "--tree".into(), plan.tree.as_str().into()];
-        argv.extend(["--listen".into(), ep.clone(), "--connect".into(), world_ep.clone()]);
         argv.extend(config(id));
-        for other in &robot_eps {
-            argv.extend(["--connect".into(), other.clone()]);
+        if plan.via_world {
+            argv.extend(["--mode".into(), "client".into(), "--connect".into(), world_ep.clone()]);
+        } else {
+            argv.extend(["--listen".into(), ep.clone(), "--connect".into(), world_ep.clone()]);
+            for other in &robot_eps {
+                argv.extend(["--connect".into(), other.clone()]);
+            }
         }
         start(id, argv, &mut children)?;
-        robot_eps.push(ep);
+        if !plan.via_world {
+            robot_eps.push(ep);
+        }
     }
     Ok(Launch { children, port, world_endpoint: world_ep, robot_endpoints: robot_eps })
 }

@@ -74,6 +74,12 @@ pub struct Args {
     /// only under its own keys (docs/SECURITY.md).
     #[arg(long)]
     secure: bool,
+    /// The robots as Zenoh clients of the world, which routes their
+    /// messages (one link each), instead of a full mesh of peers: for
+    /// large teams, where the mesh's links and keep-alives take the
+    /// machine (docs/BENCHMARKS.md).
+    #[arg(long)]
+    via_world: bool,
     /// Give up when the world has not stepped for this long, seconds.
     #[arg(long, default_value_t = 30, value_name = "S", value_parser = clap::value_parser!(u64).range(1..))]
     stall_timeout: u64,
@@ -88,6 +94,16 @@ pub fn run(args: &Args, ext: &Extensions) -> Result<ExitCode> {
     }
     if !keys::is_valid_chunk(&args.swarm) {
         return Err(BadInput(format!("--swarm {:?}: expected a name without / * $ ? #", args.swarm)).into());
+    }
+    if args.via_world && args.secure {
+        // docs/DEPLOY.md: over TLS, robots linked to the world's router
+        // only heard nothing from each other
+        return Err(BadInput(
+            "--via-world with --secure: over TLS the robots need their full mesh (docs/DEPLOY.md); \
+             pass one of the two"
+                .into(),
+        )
+        .into());
     }
     // what would stop a robot daemon at its start is said here, as iibt sim
     // says it (exit 2 for a tree that does not load)
@@ -124,6 +140,7 @@ pub fn run(args: &Args, ext: &Extensions) -> Result<ExitCode> {
         tree: args.tree,
         logs: &logs,
         certs: certs.as_ref(),
+        via_world: args.via_world,
     };
     let Launch { mut children, port, world_endpoint: world_ep, .. } = launch(&plan)?;
     let mut ctl = format!("{} ctl", crate::launch::command_name());

@@ -201,7 +201,18 @@ fn plan_for<'a>(
     tree: TreeKind,
     logs: &'a Path,
 ) -> Plan<'a> {
-    Plan { scenario, ids, swarm, port: 0, seed: None, period_ms: Some(period_ms), tree, logs, certs: None }
+    Plan {
+        scenario,
+        ids,
+        swarm,
+        port: 0,
+        seed: None,
+        period_ms: Some(period_ms),
+        tree,
+        logs,
+        certs: None,
+        via_world: false,
+    }
 }
 
 /// One SIGKILL: milliseconds until each peer counts the robot gone and
@@ -329,15 +340,15 @@ fn cpu_seconds(pid: u32) -> Option<f64> {
 }
 
 /// CPU of the robot daemons and of the world while a run goes on.
-pub fn print_cpu(scenario: &Path, tree: TreeKind, seconds: u64, json_out: bool) -> Result<()> {
+pub fn print_cpu(scenario: &Path, tree: TreeKind, seconds: u64, via_world: bool, json_out: bool) -> Result<()> {
     let loaded = load(Some(scenario), tree)?;
     let ids: Vec<String> = loaded.scenario.robots.iter().map(|r| r.id.clone()).collect();
     let period = loaded.scenario.tick_ms;
     let swarm = format!("cpu{}", std::process::id());
     let logs: PathBuf = std::env::temp_dir().join(format!("iibt-bench-{swarm}"));
     let rt = net::runtime()?;
-    let Launch { mut children, world_endpoint, .. } =
-        launch(&plan_for(Some(scenario), ids.clone(), &swarm, period, tree, &logs))?;
+    let plan = Plan { via_world, ..plan_for(Some(scenario), ids.clone(), &swarm, period, tree, &logs) };
+    let Launch { mut children, world_endpoint, .. } = launch(&plan)?;
     let measured = rt.block_on(async {
         let s = zenoh::open(peer_config(None, &[world_endpoint])?).await.map_err(|e| anyhow!("zenoh: {e}"))?;
         let tick = |s: &zenoh::Session| {
@@ -370,7 +381,7 @@ pub fn print_cpu(scenario: &Path, tree: TreeKind, seconds: u64, json_out: bool) 
         net::close(s, Duration::from_secs(1)).await;
         let used: Vec<(String, f64)> =
             pids.iter().zip(cpu0.iter().zip(&cpu1)).map(|((n, _), (a, b))| (n.clone(), b - a)).collect();
-        Ok::<_, anyhow::Error>((used, wall, last.tick - first.tick, last.finished.is_some()))
+        Ok::<_, anyhow::Error>((used, wall, last.tick - first.tick, last.finished.clone()))
     });
     children.stop();
     let _ = std::fs::remove_dir_all(&logs);
@@ -385,16 +396,24 @@ pub fn print_cpu(scenario: &Path, tree: TreeKind, seconds: u64, json_out: bool) 
             "{}",
             json!({"scenario": name.to_string(), "tree": tree.as_str(), "robots": ids.len(), "period_ms": period,
             "wall_s": wall, "steps": steps, "steps_per_s": steps as f64 / wall,
-            "robot_cores": robots / wall, "world_cores": world / wall, "finished_in_window": ended})
+            "via_world": via_world, "robot_cores": robots / wall, "world_cores": world / wall,
+            "finished_in_window": ended.is_some(), "success": ended.as_ref().map(|f| f.success),
+            "makespan": ended.as_ref().map(|f| f.makespan)})
         )?;
     } else {
-        writeln!(out, "{name}, {} robot daemons, {} tree, world period {period} ms", ids.len(), tree.as_str())?;
-        writeln!(
-            out,
-            "over {wall:.1} s: {steps} steps ({:.1} per s){}",
-            steps as f64 / wall,
-            if ended { ", the run ended in the window" } else { "" }
-        )?;
+        let how = if via_world { "clients of the world" } else { "a full mesh" };
+        writeln!(out, "{name}, {} robot daemons ({how}), {} tree, world period {period} ms", ids.len(), tree.as_str())?;
+        let end = match &ended {
+            Some(f) => {
+                format!(
+                    ", the run ended in the window ({}, makespan {})",
+                    if f.success { "success" } else { "failed" },
+                    f.makespan
+                )
+            }
+            None => String::new(),
+        };
+        writeln!(out, "over {wall:.1} s: {steps} steps ({:.1} per s){end}", steps as f64 / wall)?;
         writeln!(
             out,
             "robot daemons: {:.3} cores in total ({:.4} each); world: {:.3} cores",

@@ -447,6 +447,27 @@ async fn daemons_shut_down_cleanly_on_sigint_and_sigterm() {
 }
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn sixteen_robots_as_clients_of_the_world_end_as_the_simulator_says() {
+    let _one = ONE_AT_A_TIME.lock().await;
+    // iibt run --via-world: one link per robot, the world routes
+    let file = scenario("crowd-16.toml");
+    let sim = Command::new(bin()).arg("sim").arg(&file).arg("--json").output().unwrap();
+    let run = Command::new(bin())
+        .arg("run")
+        .arg(&file)
+        .args(["--json", "--port", "0", "--period-ms", "20", "--via-world"])
+        .args(["--swarm", &format!("star{}", std::process::id())])
+        .output()
+        .unwrap();
+    assert!(run.status.success(), "iibt run --via-world failed: {}", String::from_utf8_lossy(&run.stderr));
+    let (sim, run) = (json(&sim), json(&run));
+    assert_eq!((&run["success"], &run["violations"]), (&Value::Bool(true), &Value::from(0)));
+    for k in ["success", "makespan", "violations", "robots", "decisions", "messages", "replans", "events"] {
+        assert_eq!(run[k], sim[k], "{k} differs between iibt run --via-world and iibt sim");
+    }
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn robots_linked_only_to_the_world_router_hear_each_other_through_it() {
     let _one = ONE_AT_A_TIME.lock().await;
     let sw = Swarm::start_with("two-robot-goals.toml", &["r1", "r2"], 50, false);
@@ -538,6 +559,15 @@ fn iibt_run_says_what_is_wrong_with_a_tree_before_starting_anything() {
     assert!(err.contains("bad.xml:1:48: unknown node type \"Bogus\""), "{err}");
     assert!(processes_with(&format!("--swarm {swarm}")).is_empty(), "a daemon was started");
     let _ = std::fs::remove_dir_all(&dir);
+    // robots as clients of the world do not hear each other over TLS
+    let out = Command::new(bin())
+        .arg("run")
+        .args(["--port", "0", "--swarm", &swarm, "--via-world", "--secure"])
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("--via-world with --secure"));
+    assert!(processes_with(&format!("--swarm {swarm}")).is_empty(), "a daemon was started");
 }
 
 /// `iibt world --exit` with two robots linked to it: the world's exit code

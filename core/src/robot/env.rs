@@ -396,7 +396,7 @@ impl RobotEnv {
     /// The estimated cell of the robot with world index `w`.
     fn cell_of_world(&self, w: usize) -> Option<usize> {
         let k = self.world_index.iter().position(|&j| j == w)?;
-        Some(self.estimates()[k])
+        Some(argmax(&self.filters[k]))
     }
 
     /// Where `at` is for this robot: `meet` (its rendezvous cell) or
