@@ -1,6 +1,6 @@
 //! A robot's side of the protocol without the network: what arrives (the
-//! world's observation, peers' intentions and summaries, who is alive)
-//! goes in, what to publish comes out. `iibt sim` drives this machine in
+//! world's observation, peers' intentions and reports of their ticks, who
+//! is alive) goes in, what to publish comes out. `iibt sim` drives this machine in
 //! process (`crate::sim`), the robot daemon over Zenoh (its async loop
 //! only moves bytes): the step order below exists here only, so a
 //! scenario ends the same way under both drivers. Each world step:
@@ -13,8 +13,9 @@
 //!    on both sides), the alive set (countConnectedRobot), the tick. Robots
 //!    far apart do not wait for each other, and tick at the same time.
 //!
-//! Each wait is for the peers that are alive: a peer's summary of the step
-//! says that it ticked and whether it announced. A peer that stays silent
+//! Each wait is for the peers that are alive: a peer's report of the step
+//! (`wire::Ticked`, its summary's part for peers) says that it ticked and
+//! whether it announced. A peer that stays silent
 //! past the timeout is not waited for any longer that step; a peer whose
 //! liveliness token vanishes is not waited for at all.
 
@@ -86,7 +87,7 @@ impl Outputs {
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 enum Phase {
-    /// Waiting for the followers' summaries of the last step.
+    /// Waiting for the followers' reports of the last step.
     Before,
     /// The observation is in; waiting for the leaders' of this one.
     After,
@@ -152,7 +153,7 @@ pub struct Driver {
     pub waits: u64,
     /// Steps on which it stopped waiting for a silent peer.
     pub timeouts: u64,
-    /// Peers' intentions received since the last summary.
+    /// Peers' intentions received since its last summary.
     heard: u64,
     /// The cell its own sensor reported last.
     observed: usize,

@@ -894,16 +894,22 @@ mod tests {
                 g.neighbours(from).filter_map(at).min().map(|x| x + 1)
             }
         };
-        for seed in 0..4 {
-            // walls at 30%: cells cut off, starts and goals blocked
-            let g = generate(9, 7, MapStyle::Random(0.3), seed);
+        // walls at 30% (starts and goals on walls), and a wall that cuts
+        // the map in two
+        let mut maps: Vec<Map> = (0..4).map(|seed| generate(9, 7, MapStyle::Random(0.3), seed)).collect();
+        maps.push(Map::from_rows(&["..@....", "..@.@..", "..@....", "@@@...."]).unwrap());
+        for (seed, g) in maps.iter().enumerate() {
             let mut cache = PlanCache::default();
-            cache.sync(&g);
+            cache.sync(g);
             for from in (0..g.cells()).step_by(5) {
                 for to in (0..g.cells()).step_by(3) {
-                    let want = to_goal(&g, from, to);
-                    assert_eq!(cache.distance(&g, from, to), want, "seed {seed}: p{from} to p{to}");
-                    assert_eq!(cache.reachable(&g, from, to), want.is_some(), "seed {seed}: p{from} to p{to}");
+                    if to % 2 == 0 {
+                        // searched from the goal already (as for the pull)
+                        cache.distances_to(g, to);
+                    }
+                    let want = to_goal(g, from, to);
+                    assert_eq!(cache.distance(g, from, to), want, "map {seed}: p{from} to p{to}");
+                    assert_eq!(cache.reachable(g, from, to), want.is_some(), "map {seed}: p{from} to p{to}");
                 }
             }
         }
