@@ -145,9 +145,9 @@ fn scale_times_the_robots_ticks_per_team_size() {
     let rows = rows(&out);
     assert_eq!(rows.iter().map(|r| r["robots"].as_u64().unwrap()).collect::<Vec<_>>(), [2, 3]);
     for r in &rows {
-        // every robot decides at each of the two steps; the first tick of
-        // the run (it spans building the team) is left out
-        assert_eq!(r["ticks"].as_u64().unwrap() + 1, 2 * r["robots"].as_u64().unwrap(), "{r}");
+        // every robot decides at each of the two steps, each tick timed
+        // over the call in which it ticks
+        assert_eq!(r["ticks"].as_u64().unwrap(), 2 * r["robots"].as_u64().unwrap(), "{r}");
         let (p50, p99) = (r["p50_ms"].as_f64().unwrap(), r["p99_ms"].as_f64().unwrap());
         assert!(p50 > 0.0 && p99 >= p50, "{r}");
     }
