@@ -109,20 +109,19 @@ pub fn launch(plan: &Plan) -> Result<Launch> {
     start("world", world_args, &mut children)?;
     let mut robot_eps: Vec<String> = Vec::new();
     for id in &plan.ids {
-        let ep = format!("{scheme}/127.0.0.1:{}", free_port()?);
         let mut argv: Vec<String> =
             vec!["robot".into(), "--id".into(), id.clone(), "--tree".into(), plan.tree.as_str().into()];
         argv.extend(config(id));
         if plan.via_world {
             argv.extend(["--mode".into(), "client".into(), "--connect".into(), world_ep.clone()]);
+            start(id, argv, &mut children)?;
         } else {
+            let ep = format!("{scheme}/127.0.0.1:{}", free_port()?);
             argv.extend(["--listen".into(), ep.clone(), "--connect".into(), world_ep.clone()]);
             for other in &robot_eps {
                 argv.extend(["--connect".into(), other.clone()]);
             }
-        }
-        start(id, argv, &mut children)?;
-        if !plan.via_world {
+            start(id, argv, &mut children)?;
             robot_eps.push(ep);
         }
     }

@@ -87,6 +87,14 @@ impl PlanCache {
         found(d, to)
     }
 
+    /// The longest way round from `at` to `g` worth going in a large team
+    /// (around the robots standing on goals): the way through them plus an
+    /// aside ([`ASIDE_SPAN`]) of the one in the way; `None` when there is
+    /// no way at all.
+    fn longest_way_round(&mut self, grid: &Map, at: usize, g: usize) -> Option<usize> {
+        self.distance(grid, at, g).map(|through| through + ASIDE_SPAN)
+    }
+
     /// Whether a path leads from `from` to `to` (as [`PlanCache::distance`]
     /// finds one), without searching for its length.
     fn reachable(&mut self, grid: &Map, from: usize, to: usize) -> bool {
@@ -373,9 +381,7 @@ pub fn task(env: &RobotEnv) -> TaskModel {
             .iter()
             .filter_map(|&g| {
                 let round = d.get(g).copied().filter(|&x| x != u32::MAX)? as usize;
-                // no longer than the way through the sitters and an aside
-                let through = cache.distance(grid, at[r], g).map_or(usize::MAX, |x| x + ASIDE_SPAN);
-                Some(round.min(through))
+                Some(round.min(cache.longest_way_round(grid, at[r], g).unwrap_or(usize::MAX)))
             })
             .max();
         horizon = horizon.max(way.unwrap_or(0));
@@ -637,7 +643,7 @@ fn around_sitters(
     let wait = list.pop();
     let short = |c: &Candidate, g: usize, cache: &mut PlanCache| {
         let round = c.cells.iter().rposition(|&p| p != g).map_or(0, |i| i + 1);
-        cache.distance(grid, at, g).is_some_and(|through| round <= through + ASIDE_SPAN)
+        cache.longest_way_round(grid, at, g).is_some_and(|most| round <= most)
     };
     let mut reached: Vec<usize> = Vec::new();
     for c in &list {
