@@ -110,6 +110,10 @@ struct Peer {
     intentions: BTreeMap<u64, (wire::Intention, bool)>,
     /// Told to the Robot that it stopped.
     stopped: bool,
+    /// The first step of its latest run of SUCCESS reports (its tree done
+    /// since then): a report of a later step may come before this robot
+    /// hands over an earlier one, and the stop counts from its own step.
+    done_since: Option<u64>,
 }
 
 fn node_status(s: Status) -> wire::NodeStatus {
@@ -386,6 +390,10 @@ impl Driver {
                 peer.stopped = false;
                 self.robot.handle_peer_resumed(&w.robot);
             }
+            peer.done_since = match w.status {
+                wire::NodeStatus::Success => Some(peer.done_since.unwrap_or(w.tick)),
+                _ => None,
+            };
             peer.ticked = Some(w);
         }
         Outputs { relink, ..self.progress() }
@@ -580,7 +588,7 @@ impl Driver {
                     }
                 }
             }
-            let done = peer.ticked.as_ref().is_some_and(|s| s.status == wire::NodeStatus::Success);
+            let done = peer.done_since.is_some_and(|t| t <= upto);
             if done && !peer.stopped {
                 peer.stopped = true;
                 self.robot.handle_peer_stopped(id);
