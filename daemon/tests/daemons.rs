@@ -252,7 +252,7 @@ async fn garbage_on_the_swarms_keys_is_counted_and_dropped() {
     let garbage: Vec<Vec<u8>> =
         vec![vec![0xff; 7], valid[..valid.len() - 1].to_vec(), newer, vec![0u8; 70 * 1024], b"hello".to_vec()];
     let keys = [
-        keys::robot(name, "r1", RobotTopic::Intention),
+        keys::robot(name, "r1", RobotTopic::Ticked),
         keys::robot(name, "r2", RobotTopic::Ticked),
         keys::world_observation(name, "r1"),
         keys::robot(name, "r1", RobotTopic::Action),
@@ -265,8 +265,8 @@ async fn garbage_on_the_swarms_keys_is_counted_and_dropped() {
             s.put(k, g.clone()).congestion_control(block).await.unwrap();
         }
     }
-    // a well-formed intention of a robot this swarm does not have
-    let stranger = wire::Intention {
+    // a well-formed report and intention of a robot this swarm does not have
+    let plan = wire::Intention {
         robot: "r9".into(),
         tick: 0,
         policy: "x".into(),
@@ -276,7 +276,15 @@ async fn garbage_on_the_swarms_keys_is_counted_and_dropped() {
         goal: None,
         parts: vec![],
     };
-    s.put(keys::robot(name, "r9", RobotTopic::Intention), envelope(stranger)).congestion_control(block).await.unwrap();
+    let stranger = wire::Ticked {
+        robot: "r9".into(),
+        tick: 0,
+        announced: true,
+        status: wire::NodeStatus::Running,
+        charging: false,
+        intention: Some(plan),
+    };
+    s.put(keys::robot(name, "r9", RobotTopic::Ticked), envelope(stranger)).congestion_control(block).await.unwrap();
     // each state query can take up to 1.5 s on a loaded machine: 15 s is
     // ten rounds (a 5 s limit once ran out with the counters unread)
     let last = std::sync::Mutex::new(String::from("no state read"));

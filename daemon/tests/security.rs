@@ -59,7 +59,7 @@ async fn outsiders_and_forgers_are_shut_out_and_the_run_goes_on() {
     make_certs(&sw.scenario, &name, &foreign);
     let outsider = sw.session_with(&foreign.join("r2.json5")).await;
     let (_o, outsider_heard) = listener(&outsider, &name).await;
-    burst(&outsider, &keys::robot(&name, "r1", RobotTopic::Intention)).await;
+    burst(&outsider, &keys::robot(&name, "r1", RobotTopic::Ticked)).await;
     burst(&outsider, &keys::world(&name, "step")).await;
 
     // r2's own certificate, on r1's key and on the world's: denied
@@ -83,7 +83,7 @@ async fn outsiders_and_forgers_are_shut_out_and_the_run_goes_on() {
 
     // the same session on r2's own key is let through (and dropped as
     // garbage by the robots that decode it): the denial above is the rule's
-    burst(&insider, &keys::robot(&name, "r2", RobotTopic::Intention)).await;
+    burst(&insider, &keys::robot(&name, "r2", RobotTopic::Ticked)).await;
     let through = wait_for(Duration::from_secs(5), || async {
         robot_state(&admin, &name, "r3").await.filter(|s| s.decode_errors > 0)
     })

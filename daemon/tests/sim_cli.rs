@@ -111,11 +111,15 @@ fn the_bus_can_lose_and_delay_from_the_command_line() {
     let v: serde_json::Value = serde_json::from_slice(&lossy.stdout).unwrap();
     let clean = iibt(&["sim", &scenario("two-robot-goals.toml"), "--json"]);
     let w: serde_json::Value = serde_json::from_slice(&clean.stdout).unwrap();
+    // a lossy run may take more steps: fewer intentions heard a step
+    let per_step = |x: &serde_json::Value| x["messages"].as_f64().unwrap() / x["makespan"].as_f64().unwrap();
     assert!(
-        v["messages"].as_u64() < w["messages"].as_u64(),
-        "fewer intentions delivered: {} vs {}",
+        per_step(&v) < per_step(&w),
+        "fewer intentions delivered a step: {} in {} steps vs {} in {}",
         v["messages"],
-        w["messages"]
+        v["makespan"],
+        w["messages"],
+        w["makespan"]
     );
     assert_eq!(v["violations"], 0);
     let late = iibt(&["sim", &scenario("two-robot-goals.toml"), "--delay", "1"]);

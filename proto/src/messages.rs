@@ -109,30 +109,44 @@ pub struct Summary {
     pub heard: u64,
 }
 
-/// What a robot's peers need of its summary of a tick, published on
-/// `robot/<id>/ticked` beside it: that it ticked, whether an intention came
-/// first, whether it is done or away charging. A peer's summary carries its
-/// beliefs of every robot and its decisions, so that a team in which every
-/// robot heard every summary moved a number of bytes that grows as the cube
-/// of the team (100 robots: about 30 MB a step).
-#[derive(Clone, Debug, PartialEq, Eq, Serialize, Deserialize)]
+/// What a robot's peers need of its tick, published on `robot/<id>/ticked`
+/// beside its summary: that it ticked, the intention it announced with the
+/// tick if it did, whether it is done or away charging. A peer's summary
+/// carries its beliefs of every robot and its decisions, so that a team in
+/// which every robot heard every summary moved a number of bytes that grows
+/// as the cube of the team (100 robots: about 30 MB a step); and the
+/// intention rides in the report rather than beside it, so that a step is
+/// one message to each peer, not two.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Ticked {
     /// The robot.
     pub robot: String,
     /// The world step.
     pub tick: u64,
-    /// Whether it published an intention for this tick (sent before, so a
-    /// peer that has this waits for it).
+    /// Whether it announced an intention for this tick.
     pub announced: bool,
     /// The tree's root status (SUCCESS: done, it stays where it is).
     pub status: NodeStatus,
     /// Away charging (out of the team).
     pub charging: bool,
+    /// Its latest intention: the one announced for this tick when
+    /// `announced`, else an earlier one sent again (to a peer that joined)
+    /// or none. Also published alone on `robot/<id>/intention` for
+    /// whoever watches (`iibt ctl watch`).
+    pub intention: Option<Intention>,
 }
 
-impl From<&Summary> for Ticked {
-    fn from(s: &Summary) -> Ticked {
-        Ticked { robot: s.robot.clone(), tick: s.tick, announced: s.announced, status: s.status, charging: s.charging }
+impl Ticked {
+    /// The report of the tick `s` summarises, with `intention`.
+    pub fn new(s: &Summary, intention: Option<Intention>) -> Ticked {
+        Ticked {
+            robot: s.robot.clone(),
+            tick: s.tick,
+            announced: s.announced,
+            status: s.status,
+            charging: s.charging,
+            intention,
+        }
     }
 }
 
@@ -486,18 +500,22 @@ mod tests {
         }
     }
 
-    #[test]
-    fn every_message_survives_the_wire() {
-        roundtrip(Intention {
-            robot: "r1".into(),
-            tick: 3,
+    fn sample_intention(robot: &str, tick: u64) -> Intention {
+        Intention {
+            robot: robot.into(),
+            tick,
             policy: "goal p24 path 0 | wait".into(),
-            factors: vec!["r1".into(), "r2".into()],
+            factors: vec![robot.into(), "r9".into()],
             steps: vec![vec!["right".into(), "wait".into()]; 6],
             top: vec![("a".into(), 0.6), ("b".into(), 0.4)],
             goal: Some(24),
             parts: vec![Meaning::Goal { goal: 24, rank: 0, waits: 0, via: None }, Meaning::Wait],
-        });
+        }
+    }
+
+    #[test]
+    fn every_message_survives_the_wire() {
+        roundtrip(sample_intention("r1", 3));
         roundtrip(Summary {
             robot: "r2".into(),
             tick: 3,
@@ -524,7 +542,14 @@ mod tests {
             log: vec![],
             heard: 1,
         });
-        roundtrip(Ticked { robot: "r2".into(), tick: 3, announced: true, status: NodeStatus::Success, charging: true });
+        roundtrip(Ticked {
+            robot: "r2".into(),
+            tick: 3,
+            announced: true,
+            status: NodeStatus::Success,
+            charging: true,
+            intention: Some(sample_intention("r2", 3)),
+        });
         roundtrip(ActionRequest {
             robot: "r1".into(),
             tick: 4,

@@ -83,6 +83,13 @@ impl Outputs {
     fn is_empty(&self) -> bool {
         self.intention.is_none() && self.summary.is_none() && self.action.is_none()
     }
+
+    /// What goes to every peer (on `robot/<id>/ticked`): the summary's part
+    /// for peers with the intention in it, one message a step. An
+    /// intention comes out only beside a summary.
+    pub fn ticked(&self) -> Option<wire::Ticked> {
+        self.summary.as_ref().map(|s| wire::Ticked::new(s, self.intention.clone()))
+    }
 }
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -323,18 +330,26 @@ impl Driver {
         tick <= now.saturating_add(MAX_TICK_JUMP)
     }
 
-    /// A peer's intention.
+    /// A peer's intention on its own (peers send theirs inside their
+    /// reports, [`Driver::on_ticked`]).
     pub fn on_intention(&mut self, w: wire::Intention) -> Outputs {
+        let relink = self.take_intention(w);
+        Outputs { relink, ..self.progress() }
+    }
+
+    /// Keeps a peer's intention until its step is handed over; whether
+    /// the peer, counted gone, asks for a relink ([`RELINK_HEARD_AFTER`]).
+    fn take_intention(&mut self, w: wire::Intention) -> bool {
         let Some(peer) = self.peers.get_mut(&w.robot) else {
             if w.robot != self.id {
                 self.mismatches += 1;
             }
-            return Outputs::default();
+            return false;
         };
         let fresh = !peer.intentions.contains_key(&w.tick);
         if !self.plausible(w.tick) {
             self.mismatches += 1;
-            return Outputs::default();
+            return false;
         }
         self.heard += 1;
         self.unheard.remove(&w.robot);
@@ -345,7 +360,7 @@ impl Driver {
                 peer.intentions.pop_first();
             }
         }
-        Outputs { relink, ..self.progress() }
+        relink
     }
 
     /// Counts a report of step `tick` from `robot`; whether the robot,
@@ -369,8 +384,9 @@ impl Driver {
         true
     }
 
-    /// A peer's report of a tick (its summary's part for peers).
-    pub fn on_ticked(&mut self, w: wire::Ticked) -> Outputs {
+    /// A peer's report of a tick (its summary's part for peers), and the
+    /// intention in it, which counts as heard first.
+    pub fn on_ticked(&mut self, mut w: wire::Ticked) -> Outputs {
         if !self.peers.contains_key(&w.robot) {
             if w.robot != self.id {
                 self.mismatches += 1;
@@ -381,8 +397,15 @@ impl Driver {
             self.mismatches += 1;
             return Outputs::default();
         }
+        let mut relink = false;
+        match w.intention.take() {
+            Some(i) if i.robot == w.robot => relink = self.take_intention(i),
+            // a report carrying another robot's plan is not believed
+            Some(_) => self.mismatches += 1,
+            None => {}
+        }
         self.unheard.remove(&w.robot);
-        let relink = self.heard_while_gone(&w.robot, w.tick);
+        relink |= self.heard_while_gone(&w.robot, w.tick);
         let Some(peer) = self.peers.get_mut(&w.robot) else { return Outputs::default() };
         if peer.ticked.as_ref().is_none_or(|s| w.tick >= s.tick) {
             // a stopped peer that runs again (its daemon restarted) moves again
@@ -805,15 +828,14 @@ mod tests {
         assert!(r1.on_alive("r2", true).is_empty());
         assert!(r2.on_alive("r1", true).is_empty());
         let out1 = r1.on_observation(obs[0].clone());
-        let (Some(i), Some(s), Some(a)) = (out1.intention, out1.summary, out1.action) else {
-            panic!("the leader ticks at once")
-        };
-        assert_eq!((a.tick, s.tick, i.tick, s.announced), (0, 0, 0, true));
+        let (Some(mut t), Some(a)) = (out1.ticked(), out1.action) else { panic!("the leader ticks at once") };
+        let i = t.intention.take().expect("its plan rides in its report");
+        assert_eq!((a.tick, t.tick, i.tick, t.announced), (0, 0, 0, true));
         // the follower waits for the leader's report of step 0
         assert!(r2.on_observation(obs2).is_empty());
         assert_eq!(r2.missing(), vec!["r1".to_string()]);
-        // the summary says an intention came first: it waits for it too
-        assert!(r2.on_ticked((&s).into()).is_empty());
+        // a report that says it announced, without the plan: it waits for that too
+        assert!(r2.on_ticked(t).is_empty());
         let out2 = r2.on_intention(i);
         assert_eq!(out2.action.map(|a| a.tick), Some(0));
         assert!(!r2.is_waiting());
@@ -825,18 +847,16 @@ mod tests {
         let (mut r1, obs) = setup("r1");
         r1.on_alive("r2", true);
         let out1 = r1.on_observation(obs[0].clone());
-        let (Some(i), Some(s)) = (out1.intention, out1.summary) else { panic!("the leader ticks at once") };
+        let Some(t) = out1.ticked() else { panic!("the leader ticks at once") };
         let decide = |early: bool| {
             let (mut r2, o) = setup("r2");
             r2.on_alive("r1", true);
             let out = if early {
-                r2.on_intention(i.clone());
-                r2.on_ticked((&s).into());
+                r2.on_ticked(t.clone());
                 r2.on_observation(o[1].clone())
             } else {
                 assert!(r2.on_observation(o[1].clone()).is_empty(), "it waits for its leader");
-                r2.on_ticked((&s).into());
-                r2.on_intention(i.clone())
+                r2.on_ticked(t.clone())
             };
             (out.action, out.intention.map(|x| (x.policy, x.steps)))
         };
@@ -905,7 +925,7 @@ mod tests {
         assert!(r2.on_observation(step(3)).is_empty());
         assert!(!r2.on_timeout().relink);
         let late = r1.on_observation(obs1[0].clone());
-        r2.on_intention(late.intention.unwrap());
+        r2.on_ticked(late.ticked().unwrap());
         for tick in 4..6 {
             assert!(r2.on_observation(step(tick)).is_empty());
             assert!(!r2.on_timeout().relink, "heard since the last time");
@@ -989,8 +1009,7 @@ mod tests {
         assert!(out1.action.is_some());
         let mut next = obs[1].clone();
         assert!(r2.on_observation(next.clone()).is_empty());
-        r2.on_intention(out1.intention.unwrap());
-        let step0 = r2.on_ticked(out1.summary.as_ref().unwrap().into());
+        let step0 = r2.on_ticked(out1.ticked().unwrap());
         assert!(step0.action.is_some(), "r2 ticks step 0 once r1 reported");
         // step 1: r2 waits for r3's report of step 0 (a follower) and r1's of step 1
         next.tick = 1;
@@ -1022,21 +1041,24 @@ mod tests {
         let mut bad = obs[0].clone();
         bad.own = 10_000;
         assert!(r1.on_observation(bad).is_empty());
-        let stranger = wire::Summary {
+        let stranger = wire::Ticked {
             robot: "r9".into(),
             tick: 0,
-            observed: 0,
-            beliefs: vec![],
-            battery: 1.0,
-            charging: false,
-            status: wire::NodeStatus::Running,
             announced: false,
-            decisions: vec![],
-            log: vec![],
-            heard: 0,
+            status: wire::NodeStatus::Running,
+            charging: false,
+            intention: None,
         };
-        assert!(r1.on_ticked((&stranger).into()).is_empty());
+        assert!(r1.on_ticked(stranger).is_empty());
         assert_eq!(r1.state(3).decode_errors, 5);
+        // r2's report carrying a plan in r1's name: the plan is not believed
+        let (mut other, obs_other) = setup("r1");
+        other.on_alive("r2", true);
+        let mut forged = other.on_observation(obs_other[0].clone()).ticked().expect("r1 ticks at once");
+        forged.robot = "r2".into();
+        r1.on_ticked(forged);
+        assert_eq!(r1.state(3).decode_errors, 6);
+        assert!(r1.peers["r2"].intentions.is_empty());
     }
 
     #[test]

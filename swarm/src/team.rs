@@ -7,9 +7,8 @@
 //! purpose and check that it still ends the task without a conflict.
 //!
 //! How the bus models the swarm (docs/SWARM.md):
-//! - every message a robot publishes for its peers (intention, and the
-//!   summary's part for peers, `wire::Ticked`) goes to each running peer
-//!   it is linked to, the summary to the observer, and its action request
+//! - a robot's report of its tick for its peers (`wire::Ticked`, its
+//!   intention in it) goes to each running peer it is linked to, the summary to the observer, and its action request
 //!   to the world;
 //!   the world's observation to its robot; each copy is lost with
 //!   probability `drop` and takes a delay drawn from `delay_ms`;
@@ -184,7 +183,6 @@ impl Observer for Quiet {}
 #[derive(Clone, Debug)]
 enum Msg {
     Observation(wire::Observation),
-    Intention(wire::Intention),
     Ticked(wire::Ticked),
     Action(wire::ActionRequest),
     /// A robot's liveliness token, for a peer or the world.
@@ -298,11 +296,11 @@ impl Bus<'_> {
         self.at(self.now + delay.min(hi.max(lo)), to, msg);
     }
 
-    /// What robot `from` publishes: its intention and the summary's part
-    /// for peers to its linked running peers, the summary to the observer,
+    /// What robot `from` publishes: its report of the tick (the intention
+    /// in it) to its linked running peers, the summary to the observer,
     /// the action request to the world.
     fn publish(&mut self, from: usize, out: Outputs) {
-        let ticked = out.summary.as_ref().map(wire::Ticked::from);
+        let ticked = out.ticked();
         if let Some(s) = &out.summary {
             let traces = self.robots[from].as_mut().map(robot::Driver::take_traces).unwrap_or_default();
             self.observer.summary(s, traces);
@@ -312,11 +310,8 @@ impl Bus<'_> {
                 continue;
             }
             if !self.linked(from, j) {
-                self.run.lost += u64::from(out.intention.is_some()) + u64::from(out.summary.is_some());
+                self.run.lost += u64::from(ticked.is_some());
                 continue;
-            }
-            if let Some(i) = &out.intention {
-                self.send(To::Robot(j), Msg::Intention(i.clone()));
             }
             if let Some(t) = &ticked {
                 self.send(To::Robot(j), Msg::Ticked(t.clone()));
@@ -406,7 +401,6 @@ impl Bus<'_> {
                 let out = match (msg, peer) {
                     (_, Some((id, up))) => r.on_alive(&id, up),
                     (Msg::Observation(o), _) => r.on_observation(o),
-                    (Msg::Intention(x), _) => r.on_intention(x),
                     (Msg::Ticked(x), _) => r.on_ticked(x),
                     (Msg::WorldAlive, _) => {
                         r.on_world_alive(true);

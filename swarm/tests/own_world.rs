@@ -103,13 +103,9 @@ fn a_world_written_from_the_wire_contract_drives_the_robots_on_a_roadmap() {
         let mut requests: BTreeMap<String, wire::ActionRequest> = BTreeMap::new();
         while let Some((from, out)) = queue.pop() {
             for to in (0..robots.len()).filter(|&j| j != from) {
-                if let Some(i) = &out.intention {
-                    let o = robots[to].on_intention(i.clone());
-                    queue.push((to, o));
-                }
-                // a peer gets the summary's part for peers
-                if let Some(m) = &out.summary {
-                    let o = robots[to].on_ticked(m.into());
+                // a peer gets the report of the tick, the intention in it
+                if let Some(t) = out.ticked() {
+                    let o = robots[to].on_ticked(t);
                     queue.push((to, o));
                 }
             }

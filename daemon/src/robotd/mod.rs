@@ -1,10 +1,11 @@
 //! `iibt robot --scenario S --id r1`: one robot of a scenario as a daemon.
 //! The same `Robot::tick` as `iibt sim`, fed from Zenoh: the world's
-//! observations on `world/obs/<id>`, the peers' intentions and summaries,
-//! and the alive set from the liveliness tokens `alive/*` (its own left
-//! out). It ticks once per observation (the world paces the steps at the
-//! scenario's rate) and publishes its intention, its summary and its action
-//! request; `robot/<id>/state` answers with its whole state.
+//! observations on `world/obs/<id>`, the peers' reports of their ticks
+//! (their intentions in them), and the alive set from the liveliness
+//! tokens `alive/*` (its own left out). It ticks once per observation (the
+//! world paces the steps at the scenario's rate) and publishes its report
+//! of the tick, its intention alone (for watchers), its summary and its
+//! action request; `robot/<id>/state` answers with its whole state.
 //!
 //! The logic is `iibt_swarm::robot` (no network); this file moves bytes.
 
@@ -141,9 +142,9 @@ async fn serve(args: &Args, mut driver: Driver) -> Result<()> {
         let session = if reopening { reopen(args).await? } else { args.zenoh.open(Mode::Peer).await? };
         // subscribers first, so that whoever sees the token can reach them
         let observations = session.declare_subscriber(keys::world_observation(swarm, &id)).await.map_err(z)?;
-        let intentions = session.declare_subscriber(keys::robot(swarm, "*", RobotTopic::Intention)).await.map_err(z)?;
-        // the peers' reports of their ticks; their summaries are for the
-        // run's record (a summary holds beliefs of the whole team)
+        // the peers' reports of their ticks, their intentions in them; their
+        // summaries are for the run's record (a summary holds beliefs of the
+        // whole team), their intentions alone for whoever watches
         let ticks = session.declare_subscriber(keys::robot(swarm, "*", RobotTopic::Ticked)).await.map_err(z)?;
         let alive = session.liveliness().declare_subscriber(keys::alive_all(swarm)).history(true).await.map_err(z)?;
         let world = session.liveliness().declare_subscriber(keys::world_alive(swarm)).history(true).await.map_err(z)?;
@@ -191,14 +192,6 @@ async fn serve(args: &Args, mut driver: Driver) -> Result<()> {
                         match incoming.open::<wire::Observation>(&key, &s.payload().to_bytes()) {
                             Some(e) if e.sender == "world" => driver.on_observation(e.body),
                             Some(e) => { incoming.drop_message(&key, &format!("an observation from {:?}, not the world", e.sender)); Outputs::default() }
-                            None => Outputs::default(),
-                        }
-                    }
-                    s = intentions.recv_async() => {
-                        let Ok(s) = s else { break false };
-                        let key = s.key_expr().as_str();
-                        match incoming.open_own::<wire::Intention>(key, &s.payload().to_bytes(), |i| &i.robot) {
-                            Some(i) => driver.on_intention(i),
                             None => Outputs::default(),
                         }
                     }
@@ -278,6 +271,12 @@ async fn serve(args: &Args, mut driver: Driver) -> Result<()> {
             // Block): say so when it lasts, so that a robot its peers find
             // silent tells why
             let sent = Instant::now();
+            if let Some(t) = outputs.ticked() {
+                match out.wrap(t) {
+                    Ok(bytes) => pub_ticked.put(bytes).await.map_err(z)?,
+                    Err(e) => tracing::error!("{id}: report of the tick not sent: {e}"),
+                }
+            }
             if let Some(i) = outputs.intention {
                 match out.wrap(i) {
                     Ok(bytes) => pub_intention.put(bytes).await.map_err(z)?,
@@ -285,10 +284,6 @@ async fn serve(args: &Args, mut driver: Driver) -> Result<()> {
                 }
             }
             if let Some(s) = outputs.summary {
-                match out.wrap(wire::Ticked::from(&s)) {
-                    Ok(bytes) => pub_ticked.put(bytes).await.map_err(z)?,
-                    Err(e) => tracing::error!("{id}: report of the tick not sent: {e}"),
-                }
                 match wrap_summary(&mut out, s) {
                     Ok(bytes) => pub_summary.put(bytes).await.map_err(z)?,
                     Err(e) => tracing::error!("{id}: summary not sent: {e}"),
