@@ -130,7 +130,8 @@ enum Command {
         json: bool,
     },
     /// CPU of a scenario's robot daemons and world while they tick at its
-    /// rate.
+    /// rate, and the world's steps per second and time between steps, from
+    /// its step messages (from step 2 to the last step before the end).
     Cpu {
         /// The scenario (default scenarios/bench/swarm-20.toml).
         #[arg(default_value = "scenarios/bench/swarm-20.toml")]

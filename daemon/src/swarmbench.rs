@@ -351,41 +351,59 @@ pub fn print_cpu(scenario: &Path, tree: TreeKind, seconds: u64, via_world: bool,
     let Launch { mut children, world_endpoint, .. } = launch(&plan)?;
     let measured = rt.block_on(async {
         let s = zenoh::open(peer_config(None, &[world_endpoint])?).await.map_err(|e| anyhow!("zenoh: {e}"))?;
-        let tick = |s: &zenoh::Session| {
-            let key = keys::world(&swarm, "state");
-            let s = s.clone();
-            async move { ask::<wire::WorldState>(&s, &key).await }
-        };
-        let started = Instant::now();
-        let first = loop {
-            if let Some(w) = tick(&s).await.filter(|w| w.tick >= 2) {
-                break w;
-            }
-            if started.elapsed() > Duration::from_secs(60) {
-                return Err(anyhow!("the swarm did not start (logs in {})", logs.display()));
-            }
-            tokio::time::sleep(Duration::from_millis(20)).await;
-        };
+        // the world's own step messages time the window: polling its state
+        // added the query's latency to the window's end (a 23-step run
+        // read 9.2 steps/s where the world kept its 10)
+        let steps = s.declare_subscriber(keys::world(&swarm, "step")).await.map_err(|e| anyhow!("zenoh: {e}"))?;
         let pids = children.pids();
-        let cpu0: Vec<f64> = pids.iter().map(|(_, p)| cpu_seconds(*p).unwrap_or(0.0)).collect();
-        let t0 = Instant::now();
-        let mut last = first.clone();
-        while t0.elapsed() < Duration::from_secs(seconds) && last.finished.is_none() {
-            tokio::time::sleep(Duration::from_millis(100)).await;
-            if let Some(w) = tick(&s).await {
-                last = w;
+        let cpu = || -> Vec<f64> { pids.iter().map(|(_, p)| cpu_seconds(*p).unwrap_or(0.0)).collect() };
+        let mut incoming = Incoming::default();
+        let started = Instant::now();
+        // (step, when it arrived, the daemons' CPU then): the first from
+        // step 2 on (past the start), and the latest
+        let mut first: Option<(u64, Instant, Vec<f64>)> = None;
+        let mut last: Option<(u64, Instant, Vec<f64>)> = None;
+        let mut ended = None;
+        // the time between consecutive steps, milliseconds
+        let mut gaps: Vec<f64> = Vec::new();
+        loop {
+            let limit = match &first {
+                Some((_, t0, _)) => *t0 + Duration::from_secs(seconds),
+                None => started + Duration::from_secs(60),
+            };
+            let Ok(Ok(sample)) = tokio::time::timeout_at(limit, steps.recv_async()).await else { break };
+            let key = sample.key_expr().as_str().to_string();
+            let Some(e) = incoming.open::<wire::Step>(&key, &sample.payload().to_bytes()) else { continue };
+            if e.body.finished.is_some() {
+                // the end comes a period after the last step, on its tick
+                ended = e.body.finished;
+                break;
+            }
+            let now = (e.body.tick, Instant::now(), cpu());
+            if e.body.tick < 2 {
+                continue;
+            }
+            if let Some((_, t, _)) = last.as_ref().or(first.as_ref()) {
+                gaps.push((now.1 - *t).as_secs_f64() * 1e3);
+            }
+            if first.is_none() {
+                first = Some(now);
+            } else {
+                last = Some(now);
             }
         }
-        let wall = t0.elapsed().as_secs_f64();
-        let cpu1: Vec<f64> = pids.iter().map(|(_, p)| cpu_seconds(*p).unwrap_or(0.0)).collect();
         net::close(s, Duration::from_secs(1)).await;
+        let (Some((k0, t0, cpu0)), Some((k1, t1, cpu1))) = (first, last) else {
+            return Err(anyhow!("the swarm did not take two steps past its start (logs in {})", logs.display()));
+        };
         let used: Vec<(String, f64)> =
             pids.iter().zip(cpu0.iter().zip(&cpu1)).map(|((n, _), (a, b))| (n.clone(), b - a)).collect();
-        Ok::<_, anyhow::Error>((used, wall, last.tick - first.tick, last.finished.clone()))
+        gaps.sort_by(f64::total_cmp);
+        Ok::<_, anyhow::Error>((used, (t1 - t0).as_secs_f64(), k1 - k0, ended, gaps))
     });
     children.stop();
     let _ = std::fs::remove_dir_all(&logs);
-    let (used, wall, steps, ended) = measured?;
+    let (used, wall, steps, ended, gaps) = measured?;
     let robots: f64 = used.iter().filter(|(n, _)| n != "world").map(|(_, c)| c).sum();
     let world: f64 = used.iter().filter(|(n, _)| n == "world").map(|(_, c)| c).sum();
     let mut out = std::io::stdout().lock();
@@ -396,6 +414,7 @@ pub fn print_cpu(scenario: &Path, tree: TreeKind, seconds: u64, via_world: bool,
             "{}",
             json!({"scenario": name.to_string(), "tree": tree.as_str(), "robots": ids.len(), "period_ms": period,
             "wall_s": wall, "steps": steps, "steps_per_s": steps as f64 / wall,
+            "step_ms": {"p50": percentile(&gaps, 0.5), "p90": percentile(&gaps, 0.9), "max": percentile(&gaps, 1.0)},
             "via_world": via_world, "robot_cores": robots / wall, "world_cores": world / wall,
             "finished_in_window": ended.is_some(), "success": ended.as_ref().map(|f| f.success),
             "makespan": ended.as_ref().map(|f| f.makespan)})
@@ -414,6 +433,13 @@ pub fn print_cpu(scenario: &Path, tree: TreeKind, seconds: u64, via_world: bool,
             None => String::new(),
         };
         writeln!(out, "over {wall:.1} s: {steps} steps ({:.1} per s){end}", steps as f64 / wall)?;
+        writeln!(
+            out,
+            "a step: p50 {:.1} ms, p90 {:.1} ms, longest {:.1} ms",
+            percentile(&gaps, 0.5),
+            percentile(&gaps, 0.9),
+            percentile(&gaps, 1.0)
+        )?;
         writeln!(
             out,
             "robot daemons: {:.3} cores in total ({:.4} each); world: {:.3} cores",

@@ -118,6 +118,12 @@ fn swarm_benchmarks_measure_what_they_say() {
     let v = &rows(&out)[0];
     assert_eq!(v["robots"], 2);
     assert!(v["robot_cores"].as_f64().unwrap() >= 0.0 && v["steps"].as_u64().unwrap() >= 1, "{v}");
+    // timed by the world's step messages: the steps fill the window, and
+    // the world never steps faster than its period (100 ms) by much
+    let (steps, wall) = (v["steps"].as_f64().unwrap(), v["wall_s"].as_f64().unwrap());
+    assert!((v["steps_per_s"].as_f64().unwrap() * wall - steps).abs() < 1e-6, "{v}");
+    let (p50, max) = (v["step_ms"]["p50"].as_f64().unwrap(), v["step_ms"]["max"].as_f64().unwrap());
+    assert!(p50 > 50.0 && max >= p50, "{v}");
 }
 
 #[test]
