@@ -697,8 +697,9 @@ impl Driver {
 
     fn tick(&mut self, tick: u64) -> Outputs {
         // countConnectedRobot: the peers alive and in the team now
-        let alive: Vec<String> = self.alive.iter().filter(|p| self.engaged(p)).cloned().collect();
+        let (alive, away): (Vec<String>, Vec<String>) = self.alive.iter().cloned().partition(|p| self.engaged(p));
         self.robot.handle_alive(&alive);
+        self.robot.handle_away(&away);
         self.counted = self.alive.clone();
         // the world's step clock: the same in `iibt sim` (virtual) and in
         // the daemons, so that time in a tree (an IIBT node's timeout_ms,

@@ -66,3 +66,19 @@ fn fifty_robots_on_random_32_32_10_finish_with_no_rejected_move() {
     let (success, makespan, violations) = ends("random-32-32-10", &grid, 50, 1, Events::None);
     assert!(success && violations == 0, "{makespan} steps, {violations} violations");
 }
+
+#[test]
+fn a_robot_waiting_on_the_charger_of_a_peer_away_charging_makes_way() {
+    // empty-8-8, 16 robots, seed 19 with events: r16's battery drops at
+    // step 5 while r01 stands on r16's charger (its start) waiting for the
+    // team, r16 waiting next to it for the charger: both held for good
+    // until r01 stepped off (RobotEnv::make_way)
+    let grid = map("empty-8-8", MapStyle::Empty, 8);
+    let s = instance("empty-8-8", &grid, 16, 19, Events::All).expect("the map holds the team");
+    let r = run(&s, &forest()).unwrap();
+    let last = s.robots.len() - 1;
+    let full = s.robots[last].battery.capacity;
+    assert!(r.batteries[last].iter().skip(6).any(|&b| b >= full), "r16 never charged: {:?}", r.paths[last]);
+    assert!(r.goals[last].is_some(), "r16 charged and went on to a goal");
+    assert_eq!(r.violations, 0);
+}

@@ -126,6 +126,10 @@ pub struct RobotEnv {
     /// anywhere next to them, whatever their older plan says.
     pub(super) missing_plans: BTreeSet<String>,
     pub(super) power: Power,
+    /// Every robot's charger by id (the scenario's), and the peers away
+    /// charging now ([`RobotEnv::make_way`]).
+    pub(super) chargers: BTreeMap<String, usize>,
+    pub(super) away: BTreeSet<String>,
     /// The preference of each robot's waypoints (the paper's l = 2),
     /// factor order.
     pub(super) waypoint_prefs: Vec<Vec<(usize, f64)>>,
@@ -348,6 +352,30 @@ impl RobotEnv {
         from_here && self.safe_everywhere(m)
     }
 
+    /// The move off the charger of a peer away charging that this robot
+    /// stands on, and the peer: the first free neighbour (in the map's
+    /// order of moves) that is no such charger. The team waits while a
+    /// robot charges (section 6.1's pi_wait), and the charging robot waits
+    /// where its way is blocked: a waiting robot on its charger held both
+    /// for good (empty-8-8, 16 robots, seed 19 with events: 105 steps).
+    /// As PIBT's push, the robot that must move first makes the other
+    /// step away. `None` when it stands on no such charger or cannot move.
+    pub fn make_way(&self) -> Option<(Move, String)> {
+        let here = self.here();
+        let needed = |c: usize| self.away.iter().any(|p| self.chargers.get(p) == Some(&c));
+        let peer = self.away.iter().find(|p| self.chargers.get(*p) == Some(&here))?;
+        // the peer on its charger already charges: nothing to make way for
+        let k = self.order.iter().position(|o| o == peer)?;
+        if self.filters[k][here] > RISK {
+            return None;
+        }
+        let m = Move::ALL
+            .into_iter()
+            .filter(|&m| m != Move::Wait)
+            .find(|&m| self.map.step(here, m).is_some_and(|q| q != here && !needed(q)) && self.free_move(m))?;
+        Some((m, peer.clone()))
+    }
+
     /// The cells the own filter gives at least [`PLAUSIBLE`].
     pub fn plausible_places(&self) -> Vec<usize> {
         (0..self.filters[0].len()).filter(|&p| self.filters[0][p] >= PLAUSIBLE).collect()
@@ -560,6 +588,21 @@ impl IibtEnv for RobotEnv {
             return;
         }
         self.walking = None;
+        if let (true, Some((m, peer))) = (action == "wait", self.make_way()) {
+            // pi_wait, on a charger a peer away charging needs: one step
+            // off it, announced as the move it is
+            self.act(Action::Move(m));
+            let me = self.order[0].clone();
+            let cell = self.map.step(self.here(), m).unwrap_or(self.here());
+            self.announce(Intention {
+                robot: me.clone(),
+                policy: format!("make way for {peer}"),
+                factors: vec![me],
+                steps: vec![vec![m.name().to_string()]],
+                parts: vec![Meaning::Aside { cell, hold: 0 }],
+            });
+            return;
+        }
         if action == "moveTo" && self.manip.is_some() {
             let at = if self.current_task == "hold" { "object" } else { "meet" };
             self.walking = self.target(at).ok().flatten();

@@ -389,6 +389,8 @@ impl Robot {
                 charger: me.charger,
                 charging: false,
             },
+            chargers: scenario.robots.iter().filter_map(|r| Some((r.id.clone(), r.charger?))).collect(),
+            away: BTreeSet::new(),
             waypoint_prefs,
             claim: None,
             out_action: None,
@@ -575,6 +577,13 @@ impl Robot {
         env.alive = peers.iter().filter(|p| env.order[1..].contains(p)).cloned().collect();
         let alive = &env.alive;
         env.intentions.retain(|id, _| alive.contains(id));
+    }
+
+    /// The peers away charging now (out of the team, not in
+    /// [`Robot::handle_alive`]'s set): a robot waiting on one's charger
+    /// steps off it (`RobotEnv::make_way`).
+    pub fn handle_away(&mut self, peers: &[String]) {
+        self.env.away = peers.iter().filter(|p| self.env.order[1..].contains(p)).cloned().collect();
     }
 
     /// Whether it is in the team: false while it is away charging (the
