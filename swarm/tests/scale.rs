@@ -72,7 +72,10 @@ fn a_robot_waiting_on_the_charger_of_a_peer_away_charging_makes_way() {
     // empty-8-8, 16 robots, seed 19 with events: r16's battery drops at
     // step 5 while r01 stands on r16's charger (its start) waiting for the
     // team, r16 waiting next to it for the charger: both held for good
-    // until r01 stepped off (RobotEnv::make_way)
+    // until r01 stepped off (RobotEnv::make_way); its node's belief then
+    // follows the step it took, not the wait it chose
+    // (IibtEnv::replaced_action), else it believed itself a cell further
+    // on, at its goal, and waited for good beside it
     let grid = map("empty-8-8", MapStyle::Empty, 8);
     let s = instance("empty-8-8", &grid, 16, 19, Events::All).expect("the map holds the team");
     let r = run(&s, &forest()).unwrap();
@@ -80,5 +83,24 @@ fn a_robot_waiting_on_the_charger_of_a_peer_away_charging_makes_way() {
     let full = s.robots[last].battery.capacity;
     assert!(r.batteries[last].iter().skip(6).any(|&b| b >= full), "r16 never charged: {:?}", r.paths[last]);
     assert!(r.goals[last].is_some(), "r16 charged and went on to a goal");
+    assert!(r.success, "the team finished ({} steps)", r.makespan);
     assert_eq!(r.violations, 0);
+}
+
+#[test]
+fn a_robot_waiting_in_the_way_of_a_peer_going_to_charge_makes_way() {
+    // room-32-32-4, 8 robots, seed 18 with events: r08 goes to charge at
+    // step 5, r06 waits for it in the one cell of its way through a door,
+    // and r08 waits for r06 (228 steps, failed, until RobotEnv::make_way
+    // cleared the way as well as the charger). The instance is the
+    // MovingAI map's; the generator's room map makes another one.
+    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../shared/data/maps/room-32-32-4.map");
+    let Ok(text) = std::fs::read_to_string(&path) else {
+        eprintln!("SKIPPED: {} is not here (the instance is that map's)", path.display());
+        return;
+    };
+    let grid = Map::parse_movingai(&text).unwrap();
+    let (success, makespan, violations) = ends("room-32-32-4", &grid, 8, 18, Events::All);
+    assert!(success, "failed in {makespan} steps");
+    assert_eq!(violations, 0);
 }

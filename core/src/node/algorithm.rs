@@ -219,10 +219,12 @@ impl IibtNode {
             .map(|f| {
                 if f == task.own_factor {
                     // a durative action still under way has not changed the
-                    // task's state yet
+                    // task's state yet; an action the environment carried
+                    // out instead of the chosen one did
+                    let replaced = env.replaced_action().and_then(|a| m.action_index(f, &a));
                     return match task.underway {
                         Some(a) if env.underway() => a,
-                        _ => executed[f],
+                        _ => replaced.unwrap_or(executed[f]),
                     };
                 }
                 let name = m.factor_name(f);

@@ -81,6 +81,13 @@ pub trait IibtEnv {
     fn underway(&mut self) -> bool {
         false
     }
+    /// The own action the environment carried out on the last tick in
+    /// place of the one `execute` was given, if it did (a robot that made
+    /// way while its team waited): the belief's prediction (Algorithm 1
+    /// line 5) follows the step taken, not the step chosen.
+    fn replaced_action(&mut self) -> Option<String> {
+        None
+    }
 }
 
 /// The IIBT node's XML name.

@@ -130,6 +130,11 @@ pub struct RobotEnv {
     /// charging now ([`RobotEnv::make_way`]).
     pub(super) chargers: BTreeMap<String, usize>,
     pub(super) away: BTreeSet<String>,
+    /// The move it made in place of its node's wait this tick, and the one
+    /// of the tick before, which the node's decision of this tick reads
+    /// (`IibtEnv::replaced_action`).
+    pub(super) made_way: Option<Move>,
+    pub(super) made_way_before: Option<Move>,
     /// The preference of each robot's waypoints (the paper's l = 2),
     /// factor order.
     pub(super) waypoint_prefs: Vec<Vec<(usize, f64)>>,
@@ -352,23 +357,32 @@ impl RobotEnv {
         from_here && self.safe_everywhere(m)
     }
 
-    /// The move off the charger of a peer away charging that this robot
-    /// stands on, and the peer: the first free neighbour (in the map's
-    /// order of moves) that is no such charger. The team waits while a
-    /// robot charges (section 6.1's pi_wait), and the charging robot waits
-    /// where its way is blocked: a waiting robot on its charger held both
-    /// for good (empty-8-8, 16 robots, seed 19 with events: 105 steps).
-    /// As PIBT's push, the robot that must move first makes the other
-    /// step away. `None` when it stands on no such charger or cannot move.
+    /// The move off the way of a peer away charging that this robot stands
+    /// on (its charger, or a cell of its shortest path there from where
+    /// this robot believes it is), and the peer: the first free neighbour
+    /// (in the map's order of moves) on no such way. The team waits while
+    /// a robot charges (section 6.1's pi_wait), and the charging robot
+    /// waits where its way is blocked: a waiting robot on its charger held
+    /// both for good (empty-8-8, 16 robots, seed 19 with events), and so
+    /// did one in the door on its way (room-32-32-4, 8 robots, seed 18).
+    /// As PIBT's push, the robot that must move first makes the other step
+    /// away. `None` when it is on no such way or cannot step off it.
     pub fn make_way(&self) -> Option<(Move, String)> {
         let here = self.here();
-        let needed = |c: usize| self.away.iter().any(|p| self.chargers.get(p) == Some(&c));
-        let peer = self.away.iter().find(|p| self.chargers.get(*p) == Some(&here))?;
-        // the peer on its charger already charges: nothing to make way for
-        let k = self.order.iter().position(|o| o == peer)?;
-        if self.filters[k][here] > RISK {
-            return None;
-        }
+        let at = self.estimates();
+        let way = |p: &String| -> Vec<usize> {
+            let (Some(&c), Some(k)) = (self.chargers.get(p), self.order.iter().position(|o| o == p)) else {
+                return Vec::new();
+            };
+            // the peer on its charger already charges: no way to clear
+            if at[k] == c {
+                return Vec::new();
+            }
+            shortest_path(&self.map, at[k], c).map(|w| w[1..].to_vec()).unwrap_or_else(|| vec![c])
+        };
+        let ways: Vec<(String, Vec<usize>)> = self.away.iter().map(|p| (p.clone(), way(p))).collect();
+        let (peer, _) = ways.iter().find(|(_, w)| w.contains(&here))?;
+        let needed = |c: usize| ways.iter().any(|(_, w)| w.contains(&c));
         let m = Move::ALL
             .into_iter()
             .filter(|&m| m != Move::Wait)
@@ -563,6 +577,10 @@ impl IibtEnv for RobotEnv {
         self.walking.is_some_and(|t| self.here() != t)
     }
 
+    fn replaced_action(&mut self) -> Option<String> {
+        self.made_way_before.take().map(|m| m.name().to_string())
+    }
+
     fn execute(&mut self, action: &str, policy: &Intention) {
         if let Some(t) = self.ext.find_task(&self.current_task) {
             // a user's task acts in the world through its own mapping, and
@@ -592,6 +610,7 @@ impl IibtEnv for RobotEnv {
             // pi_wait, on a charger a peer away charging needs: one step
             // off it, announced as the move it is
             self.act(Action::Move(m));
+            self.made_way = Some(m);
             let me = self.order[0].clone();
             let cell = self.map.step(self.here(), m).unwrap_or(self.here());
             self.announce(Intention {

@@ -391,6 +391,8 @@ impl Robot {
             },
             chargers: scenario.robots.iter().filter_map(|r| Some((r.id.clone(), r.charger?))).collect(),
             away: BTreeSet::new(),
+            made_way: None,
+            made_way_before: None,
             waypoint_prefs,
             claim: None,
             out_action: None,
@@ -603,6 +605,7 @@ impl Robot {
             return Status::Success;
         }
         self.env.now_ms = now_ms;
+        self.env.made_way_before = self.env.made_way.take();
         self.env.ticking.set(true);
         self.env.moved.replace(None);
         let s = self.tree.tick_exactly_once(now_ms, &mut self.env);
