@@ -607,7 +607,7 @@ impl IibtEnv for RobotEnv {
         }
         self.walking = None;
         if let (true, Some((m, peer))) = (action == "wait", self.make_way()) {
-            // pi_wait, on a charger a peer away charging needs: one step
+            // pi_wait, on the way of a peer away charging: one step
             // off it, announced as the move it is
             self.act(Action::Move(m));
             self.made_way = Some(m);
