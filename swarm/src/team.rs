@@ -8,8 +8,8 @@
 //!
 //! How the bus models the swarm (docs/SWARM.md):
 //! - a robot's report of its tick for its peers (`wire::Ticked`, its
-//!   intention in it) goes to each running peer it is linked to, the summary to the observer, and its action request
-//!   to the world;
+//!   intention in it) goes to each running peer it is linked to, the
+//!   summary to the observer, and its action request to the world;
 //!   the world's observation to its robot; each copy is lost with
 //!   probability `drop` and takes a delay drawn from `delay_ms`;
 //! - liveliness: a killed robot's token vanishes for its peers and the

@@ -367,7 +367,11 @@ impl RobotEnv {
     /// did one in the door on its way (room-32-32-4, 8 robots, seed 18).
     /// As PIBT's push, the robot that must move first makes the other step
     /// away. `None` when it is on no such way or cannot step off it.
-    pub fn make_way(&self) -> Option<(Move, String)> {
+    pub(super) fn make_way(&self) -> Option<(Move, String)> {
+        // (every waiting robot asks: nothing to compute while nobody charges)
+        if self.away.is_empty() {
+            return None;
+        }
         let here = self.here();
         let at = self.estimates();
         let way = |p: &String| -> Vec<usize> {

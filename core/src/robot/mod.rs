@@ -582,8 +582,8 @@ impl Robot {
     }
 
     /// The peers away charging now (out of the team, not in
-    /// [`Robot::handle_alive`]'s set): a robot waiting on one's charger
-    /// steps off it (`RobotEnv::make_way`).
+    /// [`Robot::handle_alive`]'s set): a robot waiting on one's way to its
+    /// charger steps off it (`RobotEnv::make_way`).
     pub fn handle_away(&mut self, peers: &[String]) {
         self.env.away = peers.iter().filter(|p| self.env.order[1..].contains(p)).cloned().collect();
     }
