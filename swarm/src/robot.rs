@@ -111,10 +111,11 @@ struct Pending {
 struct Peer {
     /// Its report of its latest tick.
     ticked: Option<wire::Ticked>,
-    /// Its latest intentions by step ([`KEPT_INTENTIONS`] at most), and
-    /// whether the Robot has each: a leader this robot does not wait for
-    /// may announce its next step's before this robot took its last one.
-    intentions: BTreeMap<u64, (wire::Intention, bool)>,
+    /// Its latest intentions by step ([`KEPT_INTENTIONS`] at most), each
+    /// until the Robot has it (then `None`): a leader this robot does not
+    /// wait for may announce its next step's before this robot took its
+    /// last one.
+    intentions: BTreeMap<u64, Option<wire::Intention>>,
     /// Told to the Robot that it stopped.
     stopped: bool,
     /// The first step of its latest run of SUCCESS reports (its tree done
@@ -355,7 +356,7 @@ impl Driver {
         self.unheard.remove(&w.robot);
         let relink = self.heard_while_gone(&w.robot, w.tick);
         if let (true, Some(peer)) = (fresh, self.peers.get_mut(&w.robot)) {
-            peer.intentions.insert(w.tick, (w, false));
+            peer.intentions.insert(w.tick, Some(w));
             while peer.intentions.len() > KEPT_INTENTIONS {
                 peer.intentions.pop_first();
             }
@@ -596,13 +597,12 @@ impl Driver {
     /// step `upto` (of the peers `which` selects), and who stopped.
     fn deliver(&mut self, upto: u64, which: impl Fn(&str) -> bool) {
         for (id, peer) in self.peers.iter_mut().filter(|(id, _)| which(id)) {
-            for (w, seen) in peer.intentions.values_mut() {
-                if !*seen && w.tick < upto {
+            for (&t, kept) in peer.intentions.iter_mut() {
+                if t < upto {
                     // too late: its first step is not the move made now
-                    *seen = true;
-                } else if !*seen && w.tick == upto {
-                    *seen = true;
-                    match intention_in(w.clone(), self.cells) {
+                    *kept = None;
+                } else if let Some(w) = kept.take_if(|_| t == upto) {
+                    match intention_in(w, self.cells) {
                         Ok(i) => self.robot.handle_intention(i),
                         Err(e) => {
                             self.mismatches += 1;

@@ -214,7 +214,9 @@ impl IibtNode {
     /// `unknown_action`; else what the executed joint step assumed.
     fn taken_step<E: IibtEnv>(task: &TaskModel, executed: &[usize], env: &mut E) -> Vec<usize> {
         let m = &task.model;
-        let intentions = env.peer_moves();
+        let peers: Vec<&str> =
+            (0..m.factor_count()).filter(|&f| f != task.own_factor).map(|f| m.factor_name(f)).collect();
+        let intentions = env.peer_moves(&peers);
         (0..m.factor_count())
             .map(|f| {
                 if f == task.own_factor {

@@ -62,11 +62,14 @@ pub trait IibtEnv {
     /// The latest intention of each peer (Algorithm 1 lines 8-11, 21-24),
     /// from the step now on.
     fn peer_intentions(&mut self) -> Vec<Intention>;
-    /// The plans the peers followed during the last step, whose first
-    /// steps are the moves the belief update predicts them with (line 6);
-    /// by default the latest intentions.
-    fn peer_moves(&mut self) -> Vec<Intention> {
-        self.peer_intentions()
+    /// The plans the peers named `peers` (the task's factors) followed
+    /// during the last step, whose first steps are the moves the belief
+    /// update predicts them with (line 6); by default their latest
+    /// intentions.
+    fn peer_moves(&mut self, peers: &[&str]) -> Vec<Intention> {
+        let mut plans = self.peer_intentions();
+        plans.retain(|i| peers.contains(&i.robot.as_str()));
+        plans
     }
     /// countConnectedRobot: peers alive now.
     fn connected_peers(&mut self) -> usize;

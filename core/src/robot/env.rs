@@ -6,7 +6,7 @@ use std::collections::{BTreeMap, BTreeSet};
 use std::sync::Arc;
 
 use super::extend::Extensions;
-use super::filter::{argmax, track, Known};
+use super::filter::{Filter, Known};
 use super::manipulate::{holds, lying, Manip};
 use super::navigate;
 use crate::infer::{Efe, Model, Tensor};
@@ -28,7 +28,7 @@ pub fn shifted(i: &Intention, age: usize, keep: usize) -> Option<Intention> {
 
 /// Leaders' filters moved by their announced moves, with their factor
 /// indexes.
-type Moved = Vec<(usize, Vec<f64>)>;
+type Moved = Vec<(usize, Filter)>;
 
 /// The probability above which a cell counts as taken by a peer.
 pub const RISK: f64 = 0.05;
@@ -102,7 +102,7 @@ pub struct RobotEnv {
     /// before it announces one, and the one it holds against any other.
     pub(super) assigned: Vec<Option<usize>>,
     pub(super) settings: Settings,
-    pub(super) filters: Vec<Vec<f64>>,
+    pub(super) filters: Vec<Filter>,
     /// What is known of each robot's move (factor order) since the last
     /// observation.
     pub(super) pending: Vec<Known>,
@@ -112,11 +112,11 @@ pub struct RobotEnv {
     /// arrived (0: its plan starts with the move the peer makes now; 1: it
     /// was last step's plan, which this step continues; lost or late
     /// messages make it older).
-    pub(super) intentions: BTreeMap<String, (Intention, usize)>,
-    /// The plans that were in force during the last step (each peer's
-    /// latest intention shifted to start at that step), for the IIBT
-    /// nodes' belief update.
-    pub(super) explained: Vec<Intention>,
+    pub(super) intentions: BTreeMap<String, (Arc<Intention>, usize)>,
+    /// The plans that were in force during the last step, for the IIBT
+    /// nodes' belief update: each peer's latest intention and its age then
+    /// (shifted only for the peers a node asks for, `peer_moves`).
+    pub(super) explained: Vec<(Arc<Intention>, usize)>,
     /// Peers connected and in the team now (countConnectedRobot).
     pub(super) alive: BTreeSet<String>,
     /// Peers whose trees are done: they stay where they are.
@@ -177,14 +177,28 @@ impl RobotEnv {
         &self.likelihoods[usize::from(k > 0)]
     }
 
+    /// The factor index of robot `id` (0 for this robot; the peers follow
+    /// in id order, so a search finds them).
+    pub(super) fn slot(&self, id: &str) -> Option<usize> {
+        if self.order.first().is_some_and(|me| me == id) {
+            return Some(0);
+        }
+        self.order.get(1..)?.binary_search_by(|o| o.as_str().cmp(id)).ok().map(|i| i + 1)
+    }
+
+    /// Whether `id` is a peer of this robot's team.
+    pub(super) fn is_peer(&self, id: &str) -> bool {
+        self.slot(id).is_some_and(|k| k > 0)
+    }
+
     /// The most probable cell of each robot, factor order.
     pub fn estimates(&self) -> Vec<usize> {
-        self.filters.iter().map(|b| argmax(b)).collect()
+        self.filters.iter().map(Filter::best).collect()
     }
 
     /// This robot's cell as it believes.
     pub fn here(&self) -> usize {
-        argmax(&self.filters[0])
+        self.filters[0].best()
     }
 
     /// The map with the obstacles the world reports.
@@ -234,7 +248,7 @@ impl RobotEnv {
     /// plan from this step on is `steps[age..]`); none when all are.
     pub fn intention_of(&self, robot: &str) -> Option<(&Intention, usize)> {
         let (i, age) = self.intentions.get(robot)?;
-        (*age < i.steps.len()).then_some((i, *age))
+        (*age < i.steps.len()).then_some((&**i, *age))
     }
 
     /// The current plans that can count in this tick's task, whose factors
@@ -305,8 +319,10 @@ impl RobotEnv {
     /// announced was lost) may go anywhere next to it.
     pub fn reserved(&self, next: usize) -> bool {
         let here = self.here();
-        let check = |moved: &[(usize, Vec<f64>)]| {
-            moved.iter().any(|(k, after)| after[next] > RISK || (after[here] > RISK && self.filters[*k][next] > RISK))
+        let check = |moved: &[(usize, Filter)]| {
+            moved
+                .iter()
+                .any(|(k, after)| after.p(next) > RISK || (after.p(here) > RISK && self.filters[*k].p(next) > RISK))
         };
         if !self.ticking.get() {
             return check(&self.leaders_moved());
@@ -334,7 +350,7 @@ impl RobotEnv {
                     None if self.alive.contains(id) && !self.stopped.contains(id) => Known::Unknown,
                     None => return None,
                 };
-                Some((k, track(&self.base_map, self.sensor(k), &self.filters[k], known, None)))
+                Some((k, self.filters[k].track(&self.base_map, self.sensor(k), known, None)))
             })
             .collect()
     }
@@ -342,7 +358,7 @@ impl RobotEnv {
     /// Whether a peer may stand on `cell` now (its filter puts more than
     /// [`RISK`] there).
     pub fn occupied(&self, cell: usize) -> bool {
-        self.filters[1..].iter().any(|b| b[cell] > RISK)
+        self.filters[1..].iter().any(|b| b.p(cell) > RISK)
     }
 
     /// Whether the move's target is free of peers and reservations, from
@@ -375,7 +391,7 @@ impl RobotEnv {
         let here = self.here();
         let at = self.estimates();
         let way = |p: &String| -> Vec<usize> {
-            let (Some(&c), Some(k)) = (self.chargers.get(p), self.order.iter().position(|o| o == p)) else {
+            let (Some(&c), Some(k)) = (self.chargers.get(p), self.slot(p)) else {
                 return Vec::new();
             };
             // the peer on its charger already charges: no way to clear
@@ -396,7 +412,7 @@ impl RobotEnv {
 
     /// The cells the own filter gives at least [`PLAUSIBLE`].
     pub fn plausible_places(&self) -> Vec<usize> {
-        (0..self.filters[0].len()).filter(|&p| self.filters[0][p] >= PLAUSIBLE).collect()
+        self.filters[0].held().iter().filter(|&&(_, x)| x >= PLAUSIBLE).map(|&(p, _)| p).collect()
     }
 
     /// Whether `m` exists, and leads into no wall, obstacle, peer or
@@ -442,7 +458,7 @@ impl RobotEnv {
     /// The estimated cell of the robot with world index `w`.
     fn cell_of_world(&self, w: usize) -> Option<usize> {
         let k = self.world_index.iter().position(|&j| j == w)?;
-        Some(argmax(&self.filters[k]))
+        Some(self.filters[k].best())
     }
 
     /// Where `at` is for this robot: `meet` (its rendezvous cell) or
@@ -565,8 +581,12 @@ impl IibtEnv for RobotEnv {
         self.plans_for_the_space()
     }
 
-    fn peer_moves(&mut self) -> Vec<Intention> {
-        self.explained.clone()
+    fn peer_moves(&mut self, peers: &[&str]) -> Vec<Intention> {
+        self.explained
+            .iter()
+            .filter(|(i, _)| peers.contains(&i.robot.as_str()))
+            .filter_map(|(i, age)| shifted(i, *age, 1))
+            .collect()
     }
 
     fn connected_peers(&mut self) -> usize {

@@ -163,7 +163,7 @@ fn select_goal(ctx: &mut Ctx<'_>) -> Status {
     let mut claimed: Vec<usize> = env
         .intentions
         .values()
-        .map(|(i, _)| i)
+        .map(|(i, _)| &**i)
         .filter(|i| i.robot < me && env.alive.contains(&i.robot))
         .filter_map(claim_of)
         .collect();

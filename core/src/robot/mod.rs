@@ -91,7 +91,7 @@ use std::sync::Arc;
 use env::Settings;
 pub use env::{Power, RobotEnv};
 pub use extend::{BuildError, Extensions, Task};
-use filter::Known;
+use filter::{Filter, Known};
 pub use leaves::declare as declare_leaves;
 
 use crate::bt::{Forest, LoadError, Registry, Status, Tree};
@@ -101,7 +101,6 @@ use crate::scenario::navigation::{position_likelihood, Navigation, NavigationMod
 use crate::scenario::{Scenario, TaskKind};
 use crate::world::Place;
 use crate::world::{Action, Move, Observation};
-use filter::track;
 use manipulate::Manip;
 
 /// The tree a navigation scenario runs when it names none.
@@ -323,14 +322,7 @@ impl Robot {
                 (m.model.clone(), Vec::new(), Some(m), sensors, Vec::new())
             }
         };
-        let filters = world_index
-            .iter()
-            .map(|&j| {
-                let mut b = vec![0.0; scenario.map.cells()];
-                b[scenario.robots[j].start] = 1.0;
-                b
-            })
-            .collect();
+        let filters = world_index.iter().map(|&j| Filter::at(scenario.map.cells(), scenario.robots[j].start)).collect();
         let own_tree = forest.tree_ids().contains(&me.id.as_str()).then_some(me.id.as_str());
         let mut reg = registry();
         ext.register(&mut reg);
@@ -433,7 +425,7 @@ impl Robot {
         // the filters move on the map without the event obstacles: an
         // obstacle can appear under a robot, which then still stands there
         for (k, seen) in cells_seen(&obs, &env.world_index).into_iter().enumerate() {
-            env.filters[k] = track(&env.base_map, env.sensor(k), &env.filters[k], env.pending[k], seen);
+            env.filters[k] = env.filters[k].track(&env.base_map, env.sensor(k), env.pending[k], seen);
             // until told otherwise: this robot stays, a stopped peer stays,
             // any other peer's move is unknown
             env.pending[k] =
@@ -445,8 +437,11 @@ impl Robot {
         // a step has passed: every plan is a step older; what was in force
         // during that step explains this observation
         // (the first step of each is the move the belief update needs)
-        env.explained = env.intentions.values().filter_map(|(i, age)| env::shifted(i, *age, 1)).collect();
-        for (_, age) in env.intentions.values_mut().chain(env.own_plan.as_mut()) {
+        env.explained = env.intentions.values().map(|(i, age)| (i.clone(), *age)).collect();
+        for (_, age) in env.intentions.values_mut() {
+            *age += 1;
+        }
+        if let Some((_, age)) = env.own_plan.as_mut() {
             *age += 1;
         }
     }
@@ -465,7 +460,7 @@ impl Robot {
             let z: f64 = b.iter().sum();
             if z > 0.0 {
                 b.iter_mut().for_each(|x| *x /= z);
-                env.filters[k] = b;
+                env.filters[k] = Filter::new(&b);
             }
             env.pending[k] = Known::Move(Move::Wait);
         }
@@ -479,7 +474,7 @@ impl Robot {
             .iter()
             .zip(&self.env.filters)
             .map(|(id, b)| {
-                let mut cells: Vec<(usize, f64)> = b.iter().copied().enumerate().filter(|(_, p)| *p > 0.0).collect();
+                let mut cells: Vec<(usize, f64)> = b.held().to_vec();
                 cells.sort_by(|x, y| y.1.total_cmp(&x.1).then(x.0.cmp(&y.0)));
                 cells.truncate(top);
                 (id.clone(), cells)
@@ -506,7 +501,7 @@ impl Robot {
     /// A peer's announced policy; its first step is the move it makes now.
     pub fn handle_intention(&mut self, intention: Intention) {
         let env = &mut self.env;
-        if let Some(k) = env.order.iter().position(|id| *id == intention.robot) {
+        if let Some(k) = env.slot(&intention.robot) {
             if k > 0 {
                 let first = intention
                     .factors
@@ -517,7 +512,7 @@ impl Robot {
                 if let Some(m) = first {
                     env.pending[k] = Known::Move(m);
                 }
-                env.intentions.insert(intention.robot.clone(), (intention, 0));
+                env.intentions.insert(intention.robot.clone(), (Arc::new(intention), 0));
             }
         }
     }
@@ -532,7 +527,9 @@ impl Robot {
     /// [`Robot::handle_observation`].
     pub fn awaited(&self) -> Vec<String> {
         let env = &self.env;
-        let places = |b: &[f64]| (0..b.len()).filter(|&p| b[p] >= env::PLAUSIBLE).collect::<Vec<usize>>();
+        let places = |b: &Filter| {
+            b.held().iter().filter(|&&(_, x)| x >= env::PLAUSIBLE).map(|&(p, _)| p).collect::<Vec<usize>>()
+        };
         // unsure of its own place (no cell it may be on): every leader is near
         let mine = env.plausible_places();
         let near = (!mine.is_empty()).then(|| crate::plan::distances(&env.base_map, &mine));
@@ -551,7 +548,7 @@ impl Robot {
     pub fn handle_peer_stopped(&mut self, robot: &str) {
         self.env.intentions.remove(robot);
         self.env.stopped.insert(robot.to_string());
-        if let Some(k) = self.env.order.iter().position(|id| id == robot) {
+        if let Some(k) = self.env.slot(robot) {
             self.env.pending[k] = Known::Move(Move::Wait);
         }
     }
@@ -561,7 +558,7 @@ impl Robot {
     /// the moves into its reach are refused (Algorithm 1 line 32 without
     /// the leader's intention). Cleared by the tick.
     pub fn handle_plan_missing(&mut self, robot: &str) {
-        if self.env.order[1..].iter().any(|id| id == robot) {
+        if self.env.is_peer(robot) {
             self.env.missing_plans.insert(robot.to_string());
         }
     }
@@ -576,7 +573,11 @@ impl Robot {
     /// intentions of the others are dropped (they are not acting on them).
     pub fn handle_alive(&mut self, peers: &[String]) {
         let env = &mut self.env;
-        env.alive = peers.iter().filter(|p| env.order[1..].contains(p)).cloned().collect();
+        // (told every tick, mostly the same peers in id order: no new set
+        // then)
+        if !peers.iter().eq(env.alive.iter()) {
+            env.alive = peers.iter().filter(|p| env.is_peer(p)).cloned().collect();
+        }
         let alive = &env.alive;
         env.intentions.retain(|id, _| alive.contains(id));
     }
@@ -585,7 +586,7 @@ impl Robot {
     /// [`Robot::handle_alive`]'s set): a robot waiting on one's way to its
     /// charger steps off it (`RobotEnv::make_way`).
     pub fn handle_away(&mut self, peers: &[String]) {
-        self.env.away = peers.iter().filter(|p| self.env.order[1..].contains(p)).cloned().collect();
+        self.env.away = peers.iter().filter(|p| self.env.is_peer(p)).cloned().collect();
     }
 
     /// Whether it is in the team: false while it is away charging (the

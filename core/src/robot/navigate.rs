@@ -305,7 +305,7 @@ fn slot_model(env: &RobotEnv, slots: &[usize]) -> Option<Arc<Model>> {
     let built = env
         .model
         .renamed(ids, names)
-        .and_then(|m| slots.iter().enumerate().try_fold(m, |m, (f, &k)| m.with_prior(f, env.filters[k].clone())));
+        .and_then(|m| slots.iter().enumerate().try_fold(m, |m, (f, &k)| m.with_prior(f, env.filters[k].dense())));
     match built {
         Ok(m) => Some(Arc::new(m)),
         Err(e) => {
@@ -548,7 +548,7 @@ pub fn task(env: &RobotEnv) -> TaskModel {
     }
     let model =
         if env.local_model { slot_model(env, slots).unwrap_or_else(|| env.model.clone()) } else { env.model.clone() };
-    let beliefs: Vec<Vec<f64>> = slots.iter().map(|&k| env.filters[k].clone()).collect();
+    let beliefs: Vec<Vec<f64>> = slots.iter().map(|&k| env.filters[k].dense()).collect();
     let product = per_robot.iter().map(Vec::len).try_fold(1usize, |p, n| p.checked_mul(n)).unwrap_or(usize::MAX);
     // in a large team the robots of the space plan again at every step,
     // as do the others whose plans are reservations (RESERVE_STEPS): a
@@ -817,6 +817,7 @@ fn pairwise(
 mod tests {
     use super::*;
     use crate::bt::Forest;
+    use crate::robot::filter::Filter;
     use crate::robot::{Robot, DEFAULT_TREE};
     use crate::scenario::Scenario;
 
@@ -837,12 +838,8 @@ mod tests {
     fn first_moves(own: &[(usize, f64)]) -> Vec<String> {
         let mut r2 = r2_on(r#"["...", "...", "..."]"#, "[1, 3]", 1);
         let env = &mut r2.env;
-        env.filters[0] = vec![0.0; 9];
-        for &(p, x) in own {
-            env.filters[0][p] = x;
-        }
-        env.filters[1] = vec![0.0; 9];
-        env.filters[1][1] = 1.0;
+        env.filters[0] = Filter::from_cells(9, own);
+        env.filters[1] = Filter::at(9, 1);
         // r1's tree is done: it stays on p1
         env.stopped.insert("r1".to_string());
         let t = task(env);
@@ -858,19 +855,15 @@ mod tests {
         // a wall on p1 above the centre p4 of a 3x3 grid, nobody else near
         let mut r2 = r2_on(r#"[".@.", "...", "..."]"#, "[0, 2]", 0);
         let env = &mut r2.env;
-        env.filters[1] = vec![0.0; 9];
-        env.filters[1][0] = 1.0;
-        env.filters[0] = vec![0.0; 9];
-        env.filters[0][7] = 1.0;
+        env.filters[1] = Filter::at(9, 0);
+        env.filters[0] = Filter::at(9, 7);
         assert!(env.safe_everywhere(Move::Up) && env.free_move(Move::Up), "sure of p7: up to p4 is free");
         // a wrong reading: perhaps on p4, from which up is the wall
-        env.filters[0][7] = 0.989;
-        env.filters[0][4] = 0.011;
+        env.filters[0] = Filter::from_cells(9, &[(7, 0.989), (4, 0.011)]);
         assert!(!env.safe_everywhere(Move::Up) && !env.free_move(Move::Up));
         assert!(env.safe_everywhere(Move::Right) && env.safe_everywhere(Move::Wait));
         // below the threshold a place does not count
-        env.filters[0][7] = 0.997;
-        env.filters[0][4] = 0.003;
+        env.filters[0] = Filter::from_cells(9, &[(7, 0.997), (4, 0.003)]);
         assert!(env.safe_everywhere(Move::Up));
     }
 
