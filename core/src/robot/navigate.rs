@@ -41,6 +41,9 @@ pub struct PlanCache {
     parts: Option<Vec<u32>>,
     cands: HashMap<(usize, usize, Option<usize>), Vec<Candidate>>,
     vias: HashMap<ViaKey, Vec<Candidate>>,
+    /// Path lengths from a cell to every cell around the robots standing
+    /// on goals (`without`), by cell and those robots' cells (ascending).
+    around: HashMap<(usize, Vec<usize>), Vec<u32>>,
 }
 
 /// From, waypoint, horizon, the team's arrival and the goals.
@@ -52,7 +55,8 @@ const CACHE_LIMIT: usize = 4096;
 impl PlanCache {
     fn sync(&mut self, grid: &Map) {
         let blocked: Vec<usize> = (0..grid.cells()).filter(|&p| !grid.is_free(p)).collect();
-        let full = self.dist.len() + self.from.len() + self.cands.len() + self.vias.len() > CACHE_LIMIT;
+        let full =
+            self.dist.len() + self.from.len() + self.cands.len() + self.vias.len() + self.around.len() > CACHE_LIMIT;
         if blocked != self.blocked || full {
             *self = PlanCache { blocked, ..PlanCache::default() };
         }
@@ -85,6 +89,26 @@ impl PlanCache {
         }
         let d = self.from.entry(from).or_insert_with(|| from_cell(grid, from));
         found(d, to)
+    }
+
+    /// [`PlanCache::distance`] from `from` to each of `to` (`u32::MAX`:
+    /// none), from one search from `from`: the same lengths, since the
+    /// map's moves go both ways.
+    fn distances_from(&mut self, grid: &Map, from: usize, to: &[usize]) -> Vec<u32> {
+        let d = self.from.entry(from).or_insert_with(|| from_cell(grid, from));
+        to.iter()
+            .map(|&g| match g {
+                _ if g >= grid.cells() || !grid.is_free(g) => u32::MAX,
+                _ if g == from => 0,
+                _ => d[g],
+            })
+            .collect()
+    }
+
+    /// Path lengths from `at` to every cell of `free`: the grid with the
+    /// cells of `sitters` (ascending) blocked, but for `at` (`without`).
+    fn around_from(&mut self, free: &Map, at: usize, sitters: &[usize]) -> &[u32] {
+        self.around.entry((at, sitters.to_vec())).or_insert_with(|| plan::distances(free, &[at]))
     }
 
     /// The longest way round from `at` to `g` worth going in a large team
@@ -348,8 +372,7 @@ pub fn task(env: &RobotEnv) -> TaskModel {
         let claims = claims(env, &mut cache, grid, &team_at);
         (0..at.len())
             .map(|r| {
-                let moves: Vec<u32> =
-                    goals.iter().map(|&g| cache.distance(grid, at[r], g).map_or(u32::MAX, |d| d as u32)).collect();
+                let moves = cache.distances_from(grid, at[r], goals);
                 local::options(
                     goals,
                     &moves,
@@ -369,14 +392,13 @@ pub fn task(env: &RobotEnv) -> TaskModel {
     // in a large team, each robot of the space plans around the robots
     // standing on goals (around_sitters), the horizon long enough for the
     // way around
-    let clear: Vec<Map> = if env.local_model {
-        let sitters: Vec<usize> = team_at.iter().copied().filter(|p| goals.contains(p)).collect();
-        at.iter().map(|&p| without(grid, &sitters, p)).collect()
-    } else {
-        Vec::new()
-    };
+    let mut sitters: Vec<usize> = team_at.iter().copied().filter(|p| goals.contains(p)).collect();
+    sitters.sort_unstable();
+    sitters.dedup();
+    let clear: Vec<Map> =
+        if env.local_model { at.iter().map(|&p| without(grid, &sitters, p)).collect() } else { Vec::new() };
     for (r, free) in clear.iter().enumerate() {
-        let d = plan::distances(free, &[at[r]]);
+        let d = cache.around_from(free, at[r], &sitters).to_vec();
         let way = options[r]
             .iter()
             .filter_map(|&g| {
@@ -502,8 +524,8 @@ pub fn task(env: &RobotEnv) -> TaskModel {
     });
     if env.local_model {
         // the plans of the peers outside the space are reservations
-        let reserved = reservations(env, grid, slots, &team_at, horizon);
         let cut = RESERVE_STEPS.min(horizon);
+        let reserved = reservations(env, grid, slots, &team_at, (horizon, cut));
         per_robot[0]
             .retain(|cand| cand.meaning.is_wait() || reserved.iter().all(|p| !clash(&cand.cells[..=cut], &p[..=cut])));
     }
@@ -699,13 +721,22 @@ fn claims<'a>(env: &'a RobotEnv, cache: &mut PlanCache, grid: &Map, team_at: &[u
 }
 
 /// The cells the announced plans of the peers outside the joint policy
-/// space hold over the horizon, from their estimated cells.
-fn reservations(env: &RobotEnv, grid: &Map, slots: &[usize], team_at: &[usize], horizon: usize) -> Vec<Vec<usize>> {
+/// space hold over the horizon, from their estimated cells: of the peers
+/// that can meet this robot within `cut` steps (two paths of `cut` steps
+/// from cells further apart than `2 * cut` moves never share a cell or
+/// swap; `Map::heuristic` is a lower bound on the moves).
+fn reservations(
+    env: &RobotEnv,
+    grid: &Map,
+    slots: &[usize],
+    team_at: &[usize],
+    (horizon, cut): (usize, usize),
+) -> Vec<Vec<usize>> {
     env.team()
         .iter()
         .enumerate()
         .skip(1)
-        .filter(|(k, _)| !slots.contains(k))
+        .filter(|(k, _)| !slots.contains(k) && grid.heuristic(team_at[0], team_at[*k]) <= 2 * cut)
         .filter_map(|(k, id)| {
             let (i, age) = env.intention_of(id)?;
             announced(grid, team_at[k], i, age, horizon).map(|c| c.cells)
