@@ -100,20 +100,31 @@ fn wrap_summary(out: &mut Outgoing, mut s: wire::Summary) -> Result<Vec<u8>> {
     out.wrap(s)
 }
 
-/// The session opened again after a relink: its listening port may take a
-/// moment to be free after the old session closed, so a few tries, 200 ms
-/// apart, before giving up.
-async fn reopen(args: &Args) -> Result<zenoh::Session> {
+/// Tries at opening the session before a robot daemon gives up (20 s).
+const OPEN_TRIES: u32 = 100;
+
+/// The session, with tries 200 ms apart for up to [`OPEN_TRIES`]: opened
+/// again after a relink, its listening port may take a moment to be free
+/// after the old session closed; and a robot that is a client of the world
+/// (`iibt run --via-world`) fails to open while the world is not listening
+/// yet (zenoh's client gives up at once), which a robot started beside its
+/// world would otherwise do on a loaded machine. A configuration that is
+/// wrong is said at once, not tried again; a failing try is logged every
+/// 5 s.
+async fn open_patiently(args: &Args) -> Result<zenoh::Session> {
+    let config = args.zenoh.config(Mode::Peer)?;
     let mut tries = 0;
     loop {
-        match args.zenoh.open(Mode::Peer).await {
+        match zenoh::open(config.clone()).await {
             Ok(s) => return Ok(s),
-            Err(e) if tries < 25 => {
+            Err(e) if tries < OPEN_TRIES => {
+                if tries % 25 == 0 {
+                    tracing::warn!("{}: cannot open the zenoh session: {}; trying again", args.id, net::brief(&e));
+                }
                 tries += 1;
-                tracing::warn!("{}: {e:#}; trying again", args.id);
                 tokio::time::sleep(Duration::from_millis(200)).await;
             }
-            Err(e) => return Err(e),
+            Err(e) => return Err(anyhow!("cannot open the zenoh session: {}", net::brief(&e))),
         }
     }
 }
@@ -137,9 +148,8 @@ async fn serve(args: &Args, mut driver: Driver) -> Result<()> {
     // what the driver said while the session was being opened again
     let mut carried: Vec<Outputs> = Vec::new();
     let z = |e: zenoh::Error| anyhow!("zenoh: {}", net::brief(&e));
-    let mut reopening = false;
     loop {
-        let session = if reopening { reopen(args).await? } else { args.zenoh.open(Mode::Peer).await? };
+        let session = open_patiently(args).await?;
         // subscribers first, so that whoever sees the token can reach them
         let observations = session.declare_subscriber(keys::world_observation(swarm, &id)).await.map_err(z)?;
         // the peers' reports of their ticks, their intentions in them; their
@@ -313,7 +323,6 @@ async fn serve(args: &Args, mut driver: Driver) -> Result<()> {
         // tokens arrive, nobody is counted alive (a peer gone meanwhile sends
         // no goodbye to the new session)
         net::close(session, Duration::from_millis(1500)).await;
-        reopening = true;
         for peer in driver.state(incoming.errors).alive {
             carried.push(driver.on_alive(&peer, false));
         }
