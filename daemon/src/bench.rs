@@ -49,7 +49,9 @@ enum Command {
         /// Use the generator's maps even where the MovingAI files exist.
         #[arg(long)]
         generate: bool,
-        /// Only these maps (empty-8-8, random-32-32-10, room-32-32-4).
+        /// Only these maps (empty-8-8, random-32-32-10, room-32-32-4; and,
+        /// named here only, from the MovingAI folder: maze-32-32-2,
+        /// random-32-32-20).
         #[arg(long = "map")]
         only: Vec<String>,
         /// Team sizes.
@@ -166,16 +168,24 @@ fn maps(dir: Option<&Path>, generate_only: bool, only: &[String]) -> Result<(Vec
         ("random-32-32-10", 32, MapStyle::Random(0.10)),
         ("room-32-32-4", 32, MapStyle::Rooms(4)),
     ];
-    if let Some(bad) = only.iter().find(|m| !all.iter().any(|(n, _, _)| n == m)) {
-        return Err(BadInput(format!("--map {bad}: expected empty-8-8, random-32-32-10 or room-32-32-4")).into());
+    // maps the generator has no style for: from the MovingAI folder, and
+    // only when asked for by name
+    let extra = ["maze-32-32-2", "random-32-32-20"];
+    if let Some(bad) = only.iter().find(|m| !all.iter().any(|(n, _, _)| n == m) && !extra.contains(&m.as_str())) {
+        return Err(BadInput(format!(
+            "--map {bad}: expected empty-8-8, random-32-32-10, room-32-32-4, maze-32-32-2 or random-32-32-20"
+        ))
+        .into());
     }
     let styles: Vec<_> = all.into_iter().filter(|(n, _, _)| only.is_empty() || only.iter().any(|m| m == n)).collect();
+    let asked: Vec<&str> = extra.into_iter().filter(|n| only.iter().any(|m| m == n)).collect();
     let default = Path::new("../shared/data/maps");
     let dir = dir.or_else(|| (!generate_only && default.join("empty-8-8.map").exists()).then_some(default));
     let mut out = Vec::new();
     let source = match dir {
         Some(d) => {
-            for (name, _, _) in styles {
+            let names = styles.iter().map(|(n, _, _)| *n).chain(asked);
+            for name in names {
                 let path = d.join(format!("{name}.map"));
                 let text = read_input(&path)?;
                 let g = Map::parse_movingai(&text).map_err(|e| BadInput(format!("{}: {e}", path.display())))?;
@@ -184,6 +194,12 @@ fn maps(dir: Option<&Path>, generate_only: bool, only: &[String]) -> Result<(Vec
             format!("MovingAI maps from {}", d.display())
         }
         None => {
+            if let Some(name) = asked.first() {
+                return Err(BadInput(format!(
+                    "--map {name}: the generator makes no such map; give the MovingAI folder with --maps"
+                ))
+                .into());
+            }
             for (name, side, style) in styles {
                 out.push((format!("{name} (generated)"), generate(side, side, style, 1)));
             }

@@ -90,6 +90,10 @@ fn bad_flags_exit_2() {
     let out = iibt(&["bench", "coord", "--maps", "/nonexistent", "--map", "empty-8-8"]);
     assert_eq!(out.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&out.stderr).contains("/nonexistent/empty-8-8.map"));
+    // a map the generator has no style for comes from a folder only
+    let out = iibt(&["bench", "coord", "--generate", "--map", "maze-32-32-2"]);
+    assert_eq!(out.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("--map maze-32-32-2: the generator makes no such map"));
 }
 
 #[test]
