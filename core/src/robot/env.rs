@@ -412,7 +412,7 @@ impl RobotEnv {
 
     /// The cells the own filter gives at least [`PLAUSIBLE`].
     pub fn plausible_places(&self) -> Vec<usize> {
-        self.filters[0].held().iter().filter(|&&(_, x)| x >= PLAUSIBLE).map(|&(p, _)| p).collect()
+        self.filters[0].cells_from(PLAUSIBLE)
     }
 
     /// Whether `m` exists, and leads into no wall, obstacle, peer or

@@ -76,6 +76,11 @@ impl Filter {
         &self.held
     }
 
+    /// The cells it gives at least `min`, in the cells' order.
+    pub fn cells_from(&self, min: f64) -> Vec<usize> {
+        self.held.iter().filter(|&&(_, x)| x >= min).map(|&(s, _)| s).collect()
+    }
+
     /// The probability of `cell`.
     pub fn p(&self, cell: usize) -> f64 {
         self.held.binary_search_by_key(&cell, |&(s, _)| s).map_or(0.0, |i| self.held[i].1)

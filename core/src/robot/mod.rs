@@ -527,9 +527,6 @@ impl Robot {
     /// [`Robot::handle_observation`].
     pub fn awaited(&self) -> Vec<String> {
         let env = &self.env;
-        let places = |b: &Filter| {
-            b.held().iter().filter(|&&(_, x)| x >= env::PLAUSIBLE).map(|&(p, _)| p).collect::<Vec<usize>>()
-        };
         // unsure of its own place (no cell it may be on): every leader is near
         let mine = env.plausible_places();
         let near = (!mine.is_empty()).then(|| crate::plan::distances(&env.base_map, &mine));
@@ -537,7 +534,8 @@ impl Robot {
         (1..env.order.len())
             .filter(|&k| env.order[k] < *me)
             .filter(|&k| {
-                env.local.contains(&k) || near.as_ref().is_none_or(|d| local::within_meet(d, &places(&env.filters[k])))
+                env.local.contains(&k)
+                    || near.as_ref().is_none_or(|d| local::within_meet(d, &env.filters[k].cells_from(env::PLAUSIBLE)))
             })
             .map(|k| env.order[k].clone())
             .collect()

@@ -74,7 +74,7 @@ impl PlanCache {
     /// already searched, else from the start (the robots of a joint policy
     /// space ask for their ways to every goal: one search each).
     fn distance(&mut self, grid: &Map, from: usize, to: usize) -> Option<usize> {
-        if to >= grid.cells() || !grid.is_free(to) {
+        if !reachable_end(grid, to) {
             return None;
         }
         if from == to {
@@ -98,7 +98,7 @@ impl PlanCache {
         let d = self.from.entry(from).or_insert_with(|| from_cell(grid, from));
         to.iter()
             .map(|&g| match g {
-                _ if g >= grid.cells() || !grid.is_free(g) => u32::MAX,
+                _ if !reachable_end(grid, g) => u32::MAX,
                 _ if g == from => 0,
                 _ => d[g],
             })
@@ -122,7 +122,7 @@ impl PlanCache {
     /// Whether a path leads from `from` to `to` (as [`PlanCache::distance`]
     /// finds one), without searching for its length.
     fn reachable(&mut self, grid: &Map, from: usize, to: usize) -> bool {
-        if to >= grid.cells() || !grid.is_free(to) {
+        if !reachable_end(grid, to) {
             return false;
         }
         if from == to {
@@ -135,6 +135,12 @@ impl PlanCache {
         }
         grid.neighbours(from).any(|n| parts[n] == part)
     }
+}
+
+/// Whether a path can end on `to`: a free cell of the map (a blocked start
+/// can still be left, a blocked goal not reached).
+fn reachable_end(grid: &Map, to: usize) -> bool {
+    to < grid.cells() && grid.is_free(to)
 }
 
 /// Path lengths from `from` to every cell; from a blocked cell (an
