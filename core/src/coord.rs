@@ -122,7 +122,7 @@ pub fn instance(name: &str, grid: &Map, robots: usize, seed: u64, events_kind: E
         .map(|p| p.len())
         .max()
         .unwrap_or(1) as u64;
-    let battery = Battery { capacity: 100.0, level: 100.0, drain_per_move: 1.0, low: 20.0, charge_per_step: 25.0 };
+    let battery = fitted_battery(longest);
     Some(Scenario {
         name: format!("{name} {robots} robots seed {seed}"),
         description: String::new(),
@@ -156,7 +156,23 @@ pub fn instance(name: &str, grid: &Map, robots: usize, seed: u64, events_kind: E
     })
 }
 
-/// Runs the instance with the centralized controller.
+/// The robots' battery on a map whose longest way between a start and a
+/// goal is `longest` cells: capacity 100, low at 20, 25 a step at the
+/// charger (section 6.1's numbers), and one unit a move unless the longest
+/// way is more than 40 moves, then less, so that a full battery goes the
+/// longest way twice before it is low. A benchmark of coordination
+/// otherwise measures round trips to the charger on long-way maps (a
+/// maze's ways run to 90 moves and more), which every method then makes.
+fn fitted_battery(longest: u64) -> Battery {
+    let (capacity, low) = (100.0, 20.0);
+    let moves = longest.saturating_sub(1).max(1) as f64;
+    let drain_per_move = ((capacity - low) / (2.0 * moves)).min(1.0);
+    Battery { capacity, level: capacity, drain_per_move, low, charge_per_step: 25.0 }
+}
+
+/// Runs the instance with the centralized controller: a robot whose
+/// battery drops (the scenario's event, or low on the way) goes to its
+/// charger first, as the trees' battery branch sends it.
 pub fn run_central(s: &Scenario) -> Score {
     let n = s.robots.len();
     let mut world = s.world();
@@ -184,6 +200,7 @@ pub fn run_central(s: &Scenario) -> Score {
     // the timeline the trees' runs see (an obstacle on a robot waits)
     let mut timeline = crate::scenario::Timeline::new(s);
     let mut record = Vec::new();
+    let mut low_on_the_way = false;
     for step in 0..s.max_steps {
         let fired = timeline.fire(s, &mut world, step, &mut record);
         for ev in &fired {
@@ -191,7 +208,7 @@ pub fn run_central(s: &Scenario) -> Score {
                 charging[*i] = true;
             }
         }
-        if !fired.is_empty() {
+        if !fired.is_empty() || low_on_the_way {
             current = plan(&world, &charging);
             t = 0;
         }
@@ -211,7 +228,14 @@ pub fn run_central(s: &Scenario) -> Score {
                 }
             })
             .collect();
-        world.step(&actions);
+        let (_, happened) = world.step(&actions);
+        low_on_the_way = false;
+        for ev in &happened {
+            if let WorldEvent::BatteryLow(i) = ev {
+                charging[*i] = true;
+                low_on_the_way = true;
+            }
+        }
         for (i, r) in world.robots().iter().enumerate() {
             if charging[i] && r.battery.level >= r.battery.capacity {
                 charging[i] = false;
@@ -225,8 +249,9 @@ pub fn run_central(s: &Scenario) -> Score {
 /// Runs the instance with PIBT (`plan::Pibt`), centralized and seeing the
 /// true state, as the centralized controller does: goals assigned once by
 /// Kuhn-Munkres on the distances, one step planned at a time; an obstacle
-/// makes it measure the map again, a robot whose battery drops heads for
-/// its charger, charges to full and heads back for its goal.
+/// makes it measure the map again, a robot whose battery drops (the
+/// scenario's event, or low on the way) heads for its charger, charges to
+/// full and heads back for its goal.
 pub fn run_pibt(s: &Scenario) -> Score {
     let n = s.robots.len();
     let mut world = s.world();
@@ -238,12 +263,13 @@ pub fn run_pibt(s: &Scenario) -> Score {
     let mut charging = vec![false; n];
     let mut timeline = crate::scenario::Timeline::new(s);
     let mut record = Vec::new();
+    let mut low_on_the_way = Vec::new();
     for step in 0..s.max_steps {
         let fired = timeline.fire(s, &mut world, step, &mut record);
         if fired.iter().any(|e| matches!(e, WorldEvent::Applied(Event::AddObstacle(_) | Event::RemoveObstacle(_)))) {
             pibt.remap(world.map());
         }
-        for ev in &fired {
+        for ev in fired.iter().chain(&low_on_the_way) {
             if let WorldEvent::BatteryLow(i) = ev {
                 if let Some(c) = world.robots()[*i].charger {
                     charging[*i] = true;
@@ -267,7 +293,7 @@ pub fn run_pibt(s: &Scenario) -> Score {
                 }
             })
             .collect();
-        world.step(&actions);
+        low_on_the_way = world.step(&actions).1;
         for i in 0..n {
             let b = &world.robots()[i].battery;
             if charging[i] && b.level >= b.capacity {
@@ -319,5 +345,37 @@ mod tests {
         let quiet = instance("random-16-16", &g, 4, 7, Events::None).unwrap();
         assert!(quiet.events.is_empty());
         assert_eq!(quiet.goals, a.goals, "the same robots and goals");
+    }
+
+    #[test]
+    fn a_battery_low_on_the_way_sends_every_method_to_the_charger() {
+        let g = generate(16, 16, MapStyle::Random(0.1), 3);
+        let mut a = instance("random-16-16", &g, 4, 7, Events::None).unwrap();
+        let starts: Vec<usize> = a.robots.iter().map(|r| r.start).collect();
+        let goals = assign(&g, &starts, &a.goals).unwrap();
+        let way = |i: usize| shortest_path(&g, starts[i], goals[i]).unwrap().len() - 1;
+        // the robot with the longest way is low after its first move: one
+        // move back, 4 steps of charging (19.5 + 4 x 25 fills 100), off again
+        let far = (0..starts.len()).max_by_key(|&i| way(i)).unwrap();
+        a.robots[far].battery.level = 20.5;
+        let least = (6 + way(far)) as u64;
+        let plain = instance("random-16-16", &g, 4, 7, Events::None).unwrap();
+        let quiet = (run_central(&plain), run_pibt(&plain));
+        assert!(quiet.0.makespan.max(quiet.1.makespan) < least, "the test needs a charge to show: {quiet:?}");
+        let o = run_central(&a);
+        assert!(o.success && o.makespan >= least, "{o:?}, at least {least}");
+        let p = run_pibt(&a);
+        assert!(p.success && p.violations == 0 && p.makespan >= least, "PIBT: {p:?}, at least {least}");
+    }
+
+    #[test]
+    fn the_battery_lasts_the_longest_way_twice() {
+        // up to 40 moves: section 6.1's one unit a move
+        assert_eq!(fitted_battery(41).drain_per_move, 1.0);
+        assert_eq!(fitted_battery(2).drain_per_move, 1.0);
+        // a 90-move way: 180 moves from full to low
+        let b = fitted_battery(91);
+        assert!(((b.capacity - b.low) / b.drain_per_move - 180.0).abs() < 1e-9);
+        assert_eq!((b.capacity, b.low, b.charge_per_step), (100.0, 20.0, 25.0));
     }
 }
