@@ -242,6 +242,7 @@ fn peer_intentions_enter_the_candidate_set() {
             factors: vec!["r2".into(), "r1".into()],
             steps: vec![vec!["idle".into(), "pick".into()]],
             parts: vec![],
+            assigned: None,
         }];
     env.observations =
         VecDeque::from([vec![Some(FREE), Some(FREE)], vec![Some(LOC), Some(FREE)], vec![Some(LOC), Some(FREE)]]);
@@ -259,6 +260,7 @@ fn peer_intentions_enter_the_candidate_set() {
         factors: vec!["r1".into(), "r2".into()],
         steps: vec![vec!["fly".into(), "idle".into()]],
         parts: vec![],
+        assigned: None,
     }];
     t.tick_exactly_once(200, &mut env);
     assert_eq!(env.traces[2].candidates, ["pi3", "pi15"]);
@@ -304,6 +306,7 @@ fn followers_lean_to_a_leaders_intention() {
         factors: vec!["r1".into(), "r2".into()],
         steps: vec![vec!["idle".into(), "idle".into()]],
         parts: vec![],
+        assigned: None,
     };
     for (prior, expect) in [(1.0, "pi7"), (50.0, "pi15")] {
         let mut task = manipulation(&all16());
@@ -332,6 +335,7 @@ fn a_follower_keeps_the_candidates_where_the_leader_does_what_it_announced() {
         factors: vec!["r0".into()],
         steps: vec![vec!["moveTo".into()]],
         parts: vec![],
+        assigned: None,
     }];
     // "r0" names no factor of this model: nothing is filtered
     let mut t = tree(r#"<IIBT task="manip"/>"#);
@@ -351,6 +355,7 @@ fn a_follower_keeps_the_candidates_where_the_leader_does_what_it_announced() {
         factors: vec!["r1".into(), "r2".into()],
         steps: vec![vec!["moveTo".into(), "idle".into()]],
         parts: vec![],
+        assigned: None,
     }];
     let mut t = tree(r#"<IIBT task="manip"/>"#);
     t.tick_exactly_once(0, &mut env);
@@ -368,6 +373,7 @@ fn a_peer_is_predicted_with_the_action_it_announced() {
         factors: vec!["r2".into(), "r1".into()],
         steps: vec![vec!["pick".into(), "idle".into()]],
         parts: vec![],
+        assigned: None,
     };
     // r1's executed joint step assumed r2 idle; r2 said it picks: r2 is
     // predicted to hold, though nothing observes it on the second tick

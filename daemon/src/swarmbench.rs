@@ -62,6 +62,7 @@ fn sample_intention(robot: &str, tick: u64) -> wire::Intention {
             wire::Meaning::Goal { goal: 32, rank: 0, waits: 0, via: None },
             wire::Meaning::Goal { goal: 24, rank: 0, waits: 0, via: Some(35) },
         ],
+        assigned: Some(26),
     }
 }
 

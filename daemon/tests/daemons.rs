@@ -275,6 +275,7 @@ async fn garbage_on_the_swarms_keys_is_counted_and_dropped() {
         top: vec![],
         goal: None,
         parts: vec![],
+        assigned: None,
     };
     let stranger = wire::Ticked {
         robot: "r9".into(),

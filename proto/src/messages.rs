@@ -26,6 +26,9 @@ pub struct Intention {
     /// What each factor's part is for (`parts[k]` for `factors[k]`);
     /// empty when the task says nothing.
     pub parts: Vec<Meaning>,
+    /// The goal cell the robot holds as its own in a large team (the
+    /// scenario's assignment after target swaps), if its task has one.
+    pub assigned: Option<u32>,
 }
 
 /// What one robot's part of a policy is for (the engine's
@@ -510,6 +513,7 @@ mod tests {
             top: vec![("a".into(), 0.6), ("b".into(), 0.4)],
             goal: Some(24),
             parts: vec![Meaning::Goal { goal: 24, rank: 0, waits: 0, via: None }, Meaning::Wait],
+            assigned: Some(24),
         }
     }
 

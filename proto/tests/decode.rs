@@ -24,6 +24,7 @@ fn samples() -> Vec<Vec<u8>> {
             top: vec![("a".into(), 0.5)],
             goal: Some(24),
             parts: vec![Meaning::Goal { goal: 24, rank: 0, waits: 1, via: Some(3) }, Meaning::Wait],
+            assigned: None,
         }),
         envelope(ActionRequest {
             robot: "r2".into(),

@@ -1072,6 +1072,7 @@ mod tests {
             factors: vec!["r1".into(), "r2".into()],
             steps: vec![vec!["wait".into(), "up".into()]],
             parts: vec![Meaning::Wait, goal(26)],
+            assigned: None,
         };
         assert_eq!(i.own_part().and_then(Meaning::goal), Some(26), "r2's own part, whatever the name says");
         let untold = Intention { parts: vec![], ..i };

@@ -45,6 +45,7 @@ pub fn intention_out(i: &Intention, tick: u64, top: Vec<(String, f64)>, goal: Op
         top,
         goal: goal.map(|g| g as u32),
         parts: i.parts.iter().map(meaning_out).collect(),
+        assigned: i.assigned.map(|g| g as u32),
     }
 }
 
@@ -69,7 +70,16 @@ pub fn intention_in(w: wire::Intention, cells: usize) -> Result<Intention, Misma
         )));
     }
     let parts = w.parts.iter().map(|m| meaning_in(m, cells)).collect::<Result<_, _>>()?;
-    Ok(Intention { robot: w.robot, policy: w.policy, factors: w.factors, steps: w.steps, parts })
+    let assigned = match w.assigned {
+        Some(g) if g as usize >= cells => {
+            return Err(Mismatch(format!(
+                "intention of {}: assigned goal cell {g}, off the map of {cells} cells",
+                w.robot
+            )))
+        }
+        g => g.map(|g| g as usize),
+    };
+    Ok(Intention { robot: w.robot, policy: w.policy, factors: w.factors, steps: w.steps, parts, assigned })
 }
 
 /// What a part is for, for the wire.
@@ -389,9 +399,10 @@ mod tests {
             factors: vec!["r1".into(), "r2".into()],
             steps: vec![vec!["up".into(), "wait".into()]],
             parts: vec![Meaning::Goal { goal: 24, rank: 1, waits: 2, via: Some(3) }, Meaning::Wait],
+            assigned: Some(31),
         };
         let w = intention_out(&i, 3, vec![("p".into(), 0.9)], Some(24));
-        assert_eq!((w.tick, w.goal), (3, Some(24)));
+        assert_eq!((w.tick, w.goal, w.assigned), (3, Some(24), Some(31)));
         assert_eq!(intention_in(w.clone(), 49).unwrap(), i);
         let off = wire::Intention { parts: vec![wire::Meaning::Waypoint(49), wire::Meaning::Wait], ..w.clone() };
         assert!(intention_in(off, 49).unwrap_err().0.contains("cell 49, off the map"));
@@ -468,6 +479,7 @@ mod tests {
             top: vec![],
             goal: None,
             parts: vec![],
+            assigned: None,
         };
         assert!(intention_in(bad, 49).unwrap_err().0.contains("step 0 has 1 actions for 2 factors"));
     }

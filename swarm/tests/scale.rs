@@ -61,6 +61,21 @@ fn sixteen_robots_pass_the_one_cell_doors_of_room_32_32_4() {
 }
 
 #[test]
+fn robots_in_each_others_way_swap_goals() {
+    // room-32-32-4: with 32 robots, seed 18, the last free goal lies
+    // behind a door on which a robot sits on its own goal (it takes the
+    // free goal, the robot behind takes its); with 50, seed 9, two robots
+    // wait each in the other's way, and seed 13 one stands on the goal of
+    // the robot that blocks its way out (both swap, swap.rs). All three
+    // waited until the step limit before.
+    let grid = map("room-32-32-4", MapStyle::Rooms(4), 32);
+    for (robots, seed) in [(32, 18), (50, 9), (50, 13)] {
+        let (success, makespan, violations) = ends("room-32-32-4", &grid, robots, seed, Events::None);
+        assert!(success && violations == 0, "{robots} robots, seed {seed}: {makespan} steps, {violations} violations");
+    }
+}
+
+#[test]
 fn fifty_robots_on_random_32_32_10_finish_with_no_rejected_move() {
     let grid = map("random-32-32-10", MapStyle::Random(0.1), 32);
     let (success, makespan, violations) = ends("random-32-32-10", &grid, 50, 1, Events::None);

@@ -84,6 +84,7 @@ fn intention(task: &TaskModel, robot: &str, p: &Policy) -> Intention {
         factors: (0..m.factor_count()).map(|f| m.factor_name(f).to_string()).collect(),
         steps: p.steps.iter().map(|s| s.iter().enumerate().map(|(f, &a)| m.actions(f)[a].clone()).collect()).collect(),
         parts: p.parts.clone(),
+        assigned: None,
     }
 }
 

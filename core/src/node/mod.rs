@@ -35,6 +35,10 @@ pub struct Intention {
     /// What each factor's part is for (`parts[k]` for `factors[k]`);
     /// empty when the task says nothing.
     pub parts: Vec<Meaning>,
+    /// The goal the announcing robot holds as its own in a large team (the
+    /// scenario's assignment after the target swaps it made or heard of,
+    /// `robot::local::Assignment`); `None` when its task has none.
+    pub assigned: Option<usize>,
 }
 
 impl Intention {

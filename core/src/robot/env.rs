@@ -23,6 +23,7 @@ pub fn shifted(i: &Intention, age: usize, keep: usize) -> Option<Intention> {
         factors: i.factors.clone(),
         steps: i.steps[age..].iter().take(keep).cloned().collect(),
         parts: i.parts.clone(),
+        assigned: i.assigned,
     })
 }
 
@@ -100,6 +101,8 @@ pub struct RobotEnv {
     /// The goal each robot (factor order) is assigned from the scenario's
     /// starts when the model is local (`local::assignment`): its claim
     /// before it announces one, and the one it holds against any other.
+    /// Target swaps change it (swap.rs): its own entry this robot's, each
+    /// peer's as the peer last declared it.
     pub(super) assigned: Vec<Option<usize>>,
     pub(super) settings: Settings,
     pub(super) filters: Vec<Filter>,
@@ -156,6 +159,11 @@ pub struct RobotEnv {
     pub(super) stillness: std::cell::RefCell<navigate::Stillness>,
     /// The goal the traditional tree's SelectGoal chose.
     pub(super) claim: Option<usize>,
+    /// A target swap it proposed that the peer has not answered (swap.rs).
+    pub(super) proposal: Option<super::swap::Proposal>,
+    /// The observations in a row each robot's estimated cell (factor
+    /// order) stayed the same.
+    pub(super) still: Vec<u32>,
     pub(super) out_action: Option<Action>,
     pub(super) out_intention: Option<Intention>,
     /// Its own latest announced plan and its age (as a peer's in
@@ -447,7 +455,14 @@ impl RobotEnv {
         if steps.is_empty() {
             steps.push(vec!["wait".into()]);
         }
-        self.announce(Intention { robot: me.clone(), policy: name, factors: vec![me], steps, parts: vec![meaning] });
+        self.announce(Intention {
+            robot: me.clone(),
+            policy: name,
+            factors: vec![me],
+            steps,
+            parts: vec![meaning],
+            assigned: None,
+        });
     }
 
     /// The objects as last observed.
@@ -505,7 +520,9 @@ impl RobotEnv {
     }
 
     /// Announces a plan to the peers.
-    pub fn announce(&mut self, intention: Intention) {
+    pub fn announce(&mut self, mut intention: Intention) {
+        // in a large team, the goal it holds (swap.rs)
+        intention.assigned = self.assigned.first().copied().flatten().filter(|_| self.local_model);
         self.own_plan = Some((intention.clone(), 0));
         self.out_intention = Some(intention);
     }
@@ -626,6 +643,7 @@ impl IibtEnv for RobotEnv {
                 factors: vec![me],
                 steps: vec![vec![step]],
                 parts: vec![own],
+                assigned: None,
             });
             return;
         }
@@ -643,6 +661,7 @@ impl IibtEnv for RobotEnv {
                 factors: vec![me],
                 steps: vec![vec![m.name().to_string()]],
                 parts: vec![Meaning::Aside { cell, hold: 0 }],
+                assigned: None,
             });
             return;
         }

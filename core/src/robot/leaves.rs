@@ -251,6 +251,7 @@ fn wait(ctx: &mut Ctx<'_>) -> Status {
         factors: vec![me],
         steps: vec![vec!["wait".into()]],
         parts: vec![part],
+        assigned: None,
     });
     Status::Running
 }

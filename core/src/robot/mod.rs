@@ -84,6 +84,7 @@ mod leaves;
 pub mod local;
 mod manipulate;
 mod navigate;
+mod swap;
 
 use std::collections::{BTreeMap, BTreeSet};
 use std::sync::Arc;
@@ -387,6 +388,8 @@ impl Robot {
             made_way_before: None,
             waypoint_prefs,
             claim: None,
+            proposal: None,
+            still: vec![0; scenario.robots.len()],
             out_action: None,
             out_intention: None,
             own_plan: None,
@@ -425,7 +428,9 @@ impl Robot {
         // the filters move on the map without the event obstacles: an
         // obstacle can appear under a robot, which then still stands there
         for (k, seen) in cells_seen(&obs, &env.world_index).into_iter().enumerate() {
+            let before = env.filters[k].best();
             env.filters[k] = env.filters[k].track(&env.base_map, env.sensor(k), env.pending[k], seen);
+            env.still[k] = if env.filters[k].best() == before { env.still[k].saturating_add(1) } else { 0 };
             // until told otherwise: this robot stays, a stopped peer stays,
             // any other peer's move is unknown
             env.pending[k] =
@@ -511,6 +516,9 @@ impl Robot {
                     .and_then(|a| Move::from_name(a));
                 if let Some(m) = first {
                     env.pending[k] = Known::Move(m);
+                }
+                if let Some(g) = intention.assigned {
+                    env.hear_assigned(k, g);
                 }
                 env.intentions.insert(intention.robot.clone(), (Arc::new(intention), 0));
             }
@@ -598,12 +606,14 @@ impl Robot {
         self.env.power.level
     }
 
-    /// Ticks the tree once at `now_ms`.
+    /// Ticks the tree once at `now_ms`; in a large team it first swaps
+    /// goals with a waiting peer in its way if it should (swap.rs).
     pub fn tick(&mut self, now_ms: u64) -> Status {
         if self.done {
             return Status::Success;
         }
         self.env.now_ms = now_ms;
+        self.env.propose_swap();
         self.env.made_way_before = self.env.made_way.take();
         self.env.ticking.set(true);
         self.env.moved.replace(None);

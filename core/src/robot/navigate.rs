@@ -53,7 +53,7 @@ type ViaKey = (usize, usize, usize, Option<usize>, Vec<usize>);
 const CACHE_LIMIT: usize = 4096;
 
 impl PlanCache {
-    fn sync(&mut self, grid: &Map) {
+    pub(super) fn sync(&mut self, grid: &Map) {
         let blocked: Vec<usize> = (0..grid.cells()).filter(|&p| !grid.is_free(p)).collect();
         let full =
             self.dist.len() + self.from.len() + self.cands.len() + self.vias.len() + self.around.len() > CACHE_LIMIT;
@@ -73,7 +73,7 @@ impl PlanCache {
     /// map's moves go both ways, so the search runs from whichever end is
     /// already searched, else from the start (the robots of a joint policy
     /// space ask for their ways to every goal: one search each).
-    fn distance(&mut self, grid: &Map, from: usize, to: usize) -> Option<usize> {
+    pub(super) fn distance(&mut self, grid: &Map, from: usize, to: usize) -> Option<usize> {
         if !reachable_end(grid, to) {
             return None;
         }
