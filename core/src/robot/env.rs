@@ -161,6 +161,8 @@ pub struct RobotEnv {
     pub(super) claim: Option<usize>,
     /// A target swap it proposed that the peer has not answered (swap.rs).
     pub(super) proposal: Option<super::swap::Proposal>,
+    /// Its searches for the swaps.
+    pub(super) swap_distances: super::swap::Distances,
     /// The observations in a row each robot's estimated cell (factor
     /// order) stayed the same.
     pub(super) still: Vec<u32>,

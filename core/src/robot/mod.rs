@@ -389,6 +389,7 @@ impl Robot {
             waypoint_prefs,
             claim: None,
             proposal: None,
+            swap_distances: Default::default(),
             still: vec![0; scenario.robots.len()],
             out_action: None,
             out_intention: None,

@@ -53,7 +53,7 @@ type ViaKey = (usize, usize, usize, Option<usize>, Vec<usize>);
 const CACHE_LIMIT: usize = 4096;
 
 impl PlanCache {
-    pub(super) fn sync(&mut self, grid: &Map) {
+    fn sync(&mut self, grid: &Map) {
         let blocked: Vec<usize> = (0..grid.cells()).filter(|&p| !grid.is_free(p)).collect();
         let full =
             self.dist.len() + self.from.len() + self.cands.len() + self.vias.len() + self.around.len() > CACHE_LIMIT;
@@ -73,7 +73,7 @@ impl PlanCache {
     /// map's moves go both ways, so the search runs from whichever end is
     /// already searched, else from the start (the robots of a joint policy
     /// space ask for their ways to every goal: one search each).
-    pub(super) fn distance(&mut self, grid: &Map, from: usize, to: usize) -> Option<usize> {
+    fn distance(&mut self, grid: &Map, from: usize, to: usize) -> Option<usize> {
         if !reachable_end(grid, to) {
             return None;
         }
@@ -690,11 +690,10 @@ fn around_sitters(
     list
 }
 
-/// The goals the robots hold or head for (local::Claim): this robot's
-/// assigned goal (if it can reach it); a stopped peer's cell if it is a
-/// goal, else the goal the peer's announced plan is for, else (nothing
-/// announced yet, or a plan for no goal: an aside, the way to its
-/// charger) the peer's assigned goal.
+/// The goals the robots hold or head for (local::Claim): each robot's
+/// assigned goal (after the swaps, swap.rs) if it can reach it, and a
+/// stopped peer's cell if it is a goal, else the goal the peer's announced
+/// plan is for when that is another.
 fn claims<'a>(env: &'a RobotEnv, cache: &mut PlanCache, grid: &Map, team_at: &[usize]) -> Vec<local::Claim<'a>> {
     let mut out = Vec::new();
     // its own: the peers' options it weighs are the goals it leaves them
@@ -706,17 +705,22 @@ fn claims<'a>(env: &'a RobotEnv, cache: &mut PlanCache, grid: &Map, team_at: &[u
     }
     for (k, id) in env.team().iter().enumerate().skip(1) {
         let stopped = env.has_stopped(id);
+        let own = env.assigned.get(k).copied().flatten();
+        // its assigned goal holds whatever its plan is for (a plan from
+        // before a swap, say: the goal it gave up would otherwise look
+        // free, the robots near it would turn to it and leave theirs)
+        let holds = own.filter(|&g| !stopped && cache.reachable(grid, team_at[k], g));
+        if let Some(g) = holds {
+            out.push(local::Claim { goal: g, moves: 0, robot: id, assigned: true });
+        }
         let goal = if stopped {
             Some(team_at[k]).filter(|p| env.goals().contains(p))
         } else {
-            env.intention_of(id).and_then(|(i, _)| i.own_part()?.goal()).or(env.assigned.get(k).copied().flatten())
+            env.intention_of(id).and_then(|(i, _)| i.own_part()?.goal()).or(own)
         };
-        if let Some(g) = goal {
-            let mine = env.assigned.get(k).copied().flatten() == Some(g);
+        if let Some(g) = goal.filter(|&g| Some(g) != holds) {
             let (moves, assigned) = if stopped {
-                (0, mine)
-            } else if mine && cache.reachable(grid, team_at[k], g) {
-                (0, true)
+                (0, own == Some(g))
             } else {
                 (cache.distance(grid, team_at[k], g).map_or(u32::MAX, |d| d as u32), false)
             };

@@ -13,7 +13,9 @@
 //!
 //! Every robot declares the goal it holds in each intention it announces
 //! (`Intention::assigned`), and holds for each peer the peer's latest
-//! declaration: a robot's entry is its own to change. The swap is two
+//! declaration: a robot's entry is its own to change (a robot that hears
+//! one peer declare another's goal counts the other as holding the goal
+//! the first gave up, until the other declares). The swap is two
 //! declarations. The sitter proposes by declaring the waiting robot's goal
 //! (and counts the peer as holding its old one from then on); the waiting
 //! robot, hearing a peer declare the goal it holds, takes the goal that
@@ -27,13 +29,47 @@
 //!
 //! [`local::assignment`]: super::local::assignment
 
+use std::collections::HashMap;
+
 use super::env::RobotEnv;
 use crate::node::Meaning;
+use crate::world::Map;
+
+/// Moves (by `Map::heuristic`, a lower bound) within which a waiting peer
+/// counts: the peers further off wait behind others, who are nearer to
+/// the robot in their way (and robot `0` spares the searches).
+pub const REACH: u32 = 8;
 
 /// Observations in a row a robot's estimated cell must stay the same for
 /// it to count as waiting (whatever it announced: an aside it cannot
 /// make, say).
 pub const STILL: u32 = 3;
+
+/// Path lengths to a cell from every cell of the map with its obstacles,
+/// for the swaps: to the goals, and to the cells of waiting peers (at most
+/// [`Distances::LIMIT`] of those before it starts over). The map's moves go
+/// both ways, so a way from a cell is a way to it.
+#[derive(Debug, Default)]
+pub struct Distances {
+    blocked: Vec<usize>,
+    to: HashMap<usize, Vec<u32>>,
+}
+
+impl Distances {
+    /// Searches kept at most.
+    pub const LIMIT: usize = 256;
+
+    fn sync(&mut self, grid: &Map) {
+        let blocked: Vec<usize> = (0..grid.cells()).filter(|&p| !grid.is_free(p)).collect();
+        if blocked != self.blocked || self.to.len() > Self::LIMIT {
+            *self = Distances { blocked, to: HashMap::new() };
+        }
+    }
+
+    fn to(&mut self, grid: &Map, cell: usize) -> &[u32] {
+        self.to.entry(cell).or_insert_with(|| crate::plan::distances(grid, &[cell]))
+    }
+}
 
 /// A swap this robot proposed and the peer has not answered.
 #[derive(Clone, Debug, PartialEq, Eq)]
@@ -57,13 +93,19 @@ pub struct Proposal {
 ///   the swap is shorter than the longer before (TSWAP's deadlock of two,
 ///   each in the other's way: rotating their targets).
 ///
-/// `dist(a, b)`: path length in moves, `None` when there is no way.
+/// `dist(a, b)`: path length in moves, `None` when there is no way; it
+/// is asked only for ways to a goal or to a waiting peer's cell (one
+/// search from each, `Distances`). `bound(a, b)`: a lower bound on it
+/// (`Map::heuristic`): peers more than [`REACH`] from robot `0` by it do
+/// not count, and it spares the searches from the peers too far off for
+/// robot `0` to be on their way.
 pub fn partner(
     at: &[usize],
     held: &[Option<usize>],
     waiting: &[bool],
     ids: &[&str],
     mut dist: impl FnMut(usize, usize) -> Option<u32>,
+    bound: impl Fn(usize, usize) -> u32,
 ) -> Option<usize> {
     let sits = |k: usize| held.get(k).copied().flatten() == Some(at[k]);
     let mine = held.first().copied().flatten()?;
@@ -74,13 +116,17 @@ pub fn partner(
     let mut best: Option<(u32, &str, usize)> = None;
     for w in 1..at.len() {
         let Some(goal) = held.get(w).copied().flatten() else { continue };
-        if !waits(w) || at[1..].contains(&goal) || at[w] == at[0] || goal == mine {
+        if !waits(w) || at[1..].contains(&goal) || at[w] == at[0] || goal == mine || bound(at[0], at[w]) > REACH {
             continue;
         }
         let Some(way) = dist(at[w], goal) else { continue };
+        match dist(at[0], goal) {
+            Some(rest) if rest < way && bound(at[0], at[w]) + rest <= way => {}
+            _ => continue,
+        }
         // robot k's distance from w along a shortest way of w's, if on one
         let mut along = |k: usize| {
-            let (a, b) = (dist(at[w], at[k])?, dist(at[k], goal)?);
+            let (a, b) = (dist(at[k], at[w])?, dist(at[k], goal)?);
             (a + b == way).then_some(a)
         };
         let Some(from_w) = along(0) else { continue };
@@ -90,6 +136,7 @@ pub fn partner(
                 .all(|k| along(k).is_none_or(|a| (from_w, ids[0]) < (a, ids[k])))
         } else {
             let ways = (dist(at[0], mine), dist(at[0], goal), dist(at[w], mine), dist(at[0], at[w]));
+            // (all to a goal or to w's cell)
             let (Some(own), Some(to_goal), Some(to_mine), Some(apart)) = ways else { continue };
             apart + to_mine == own && to_goal.max(to_mine) < own.max(way)
         };
@@ -102,7 +149,8 @@ pub fn partner(
 
 impl RobotEnv {
     /// Before a tick in a large team: a swap with a waiting peer whose way
-    /// this robot blocks on its goal ([`partner`]), if it has none
+    /// this robot blocks, on its goal or waiting in the peer's way as the
+    /// peer waits in its own ([`partner`]), if it has no proposal
     /// unanswered; it declares the peer's goal from this tick on.
     pub(super) fn propose_swap(&mut self) {
         if !self.local_model || self.proposal.is_some() || self.power.charging || self.assigned.is_empty() {
@@ -128,12 +176,12 @@ impl RobotEnv {
             return;
         }
         let ids: Vec<&str> = self.order.iter().map(String::as_str).collect();
-        let mut cache = self.plans.borrow_mut();
         let grid = &self.map;
+        let cache = &mut self.swap_distances;
         cache.sync(grid);
-        let dist = |a: usize, b: usize| cache.distance(grid, a, b).map(|d| d as u32);
-        let Some(w) = partner(&at, &self.assigned, &waiting, &ids, dist) else { return };
-        drop(cache);
+        let dist = |a: usize, b: usize| cache.to(grid, b).get(a).copied().filter(|&d| d != u32::MAX);
+        let bound = |a: usize, b: usize| grid.heuristic(a, b) as u32;
+        let Some(w) = partner(&at, &self.assigned, &waiting, &ids, dist, bound) else { return };
         let (Some(gave), Some(took)) = (self.assigned[0], self.assigned[w]) else { return };
         self.assigned[0] = Some(took);
         self.assigned[w] = Some(gave);
@@ -166,6 +214,10 @@ impl RobotEnv {
         if self.assigned[0] == Some(goal) {
             // its offer: the goal it held is this robot's now
             self.assigned[0] = before;
+        } else if let Some(q) = (1..self.assigned.len()).find(|&q| q != k && self.assigned[q] == Some(goal)) {
+            // a swap between two others: until the other one declares, it
+            // holds the goal this one gave up (which would look free)
+            self.assigned[q] = before;
         }
         self.assigned[k] = Some(goal);
     }
@@ -179,7 +231,6 @@ mod tests {
     use crate::robot::filter::Filter;
     use crate::robot::{Robot, DEFAULT_TREE};
     use crate::scenario::Scenario;
-    use crate::world::Map;
 
     /// Robot `index` of three on a corridor p0..p6 (r1 on p3, r2 on p5, r3
     /// on p6, goals p0, p3 and p6), each reasoning over itself and one
@@ -243,6 +294,15 @@ mod tests {
         // r1 held
         r2.handle_intention(declares("r1", Meaning::Wait, 3));
         assert_eq!(r2.env.assigned, vec![Some(0), Some(3), Some(6)]);
+
+        // r3 hears r1 take p0: until r2 declares, r2 holds p3 (else p3
+        // would look free to r3)
+        let mut r3 = corridor(2);
+        r3.env.assigned = vec![Some(6), Some(3), Some(0)];
+        r3.handle_intention(declares("r1", Meaning::Wait, 0));
+        assert_eq!(r3.env.assigned, vec![Some(6), Some(0), Some(3)]);
+        r3.handle_intention(declares("r2", Meaning::Wait, 3));
+        assert_eq!(r3.env.assigned, vec![Some(6), Some(0), Some(3)]);
     }
 
     #[test]
@@ -272,6 +332,11 @@ mod tests {
         |a, b| crate::plan::shortest_path(map, a, b).map(|p| p.len() as u32 - 1)
     }
 
+    /// The corridors' lower bound: cells apart on the top row.
+    fn far(a: usize, b: usize) -> u32 {
+        (a % 7).abs_diff(b % 7) as u32
+    }
+
     #[test]
     fn the_robot_on_its_goal_in_a_waiting_robots_way_takes_that_goal() {
         // a corridor p0..p6: r1 sits on its goal p3, r2 waits on p5 for
@@ -279,16 +344,16 @@ mod tests {
         let map = Map::from_rows(&[".......", "@@@@@@."]).unwrap();
         let ids = ["r1", "r2"];
         let held = [Some(3), Some(0)];
-        assert_eq!(partner(&[3, 5], &held, &[false, true], &ids, on(&map)), Some(1));
+        assert_eq!(partner(&[3, 5], &held, &[false, true], &ids, on(&map), far), Some(1));
         // not while r2 moves, nor when r1 is off its goal
-        assert_eq!(partner(&[3, 5], &held, &[false, false], &ids, on(&map)), None);
-        assert_eq!(partner(&[2, 5], &held, &[false, true], &ids, on(&map)), None);
+        assert_eq!(partner(&[3, 5], &held, &[false, false], &ids, on(&map), far), None);
+        assert_eq!(partner(&[2, 5], &held, &[false, true], &ids, on(&map), far), None);
         // r2's goal is behind r2, not r1: r1 is not in its way
-        assert_eq!(partner(&[3, 5], &[Some(3), Some(6)], &[false, true], &ids, on(&map)), None);
+        assert_eq!(partner(&[3, 5], &[Some(3), Some(6)], &[false, true], &ids, on(&map), far), None);
         // somebody stands on r2's goal: it is not free to give
         let three = ["r1", "r2", "r3"];
         let held3 = [Some(3), Some(0), Some(1)];
-        assert_eq!(partner(&[3, 5, 0], &held3, &[false, true, false], &three, on(&map)), None);
+        assert_eq!(partner(&[3, 5, 0], &held3, &[false, true, false], &three, on(&map), far), None);
     }
 
     #[test]
@@ -298,13 +363,13 @@ mod tests {
         let map = Map::from_rows(&[".......", "@@@@@@."]).unwrap();
         let held = [Some(3), Some(0), Some(4)];
         let waiting = [false, true, false];
-        assert_eq!(partner(&[3, 6, 4], &held, &waiting, &["r1", "r2", "r3"], on(&map)), None);
+        assert_eq!(partner(&[3, 6, 4], &held, &waiting, &["r1", "r2", "r3"], on(&map), far), None);
         // r3's own view (itself first): it is the one
         let held = [Some(4), Some(0), Some(3)];
-        assert_eq!(partner(&[4, 6, 3], &held, &waiting, &["r3", "r2", "r1"], on(&map)), Some(1));
+        assert_eq!(partner(&[4, 6, 3], &held, &waiting, &["r3", "r2", "r1"], on(&map), far), Some(1));
         // a robot standing on a goal not its own is no sitter
         let held = [Some(3), Some(0), Some(5)];
-        assert_eq!(partner(&[3, 6, 4], &held, &waiting, &["r1", "r2", "r3"], on(&map)), Some(1));
+        assert_eq!(partner(&[3, 6, 4], &held, &waiting, &["r1", "r2", "r3"], on(&map), far), Some(1));
     }
 
     #[test]
@@ -313,15 +378,15 @@ mod tests {
         let map = Map::from_rows(&[".......", "@@@@@@."]).unwrap();
         let ids = ["r1", "r2"];
         let held = [Some(5), Some(1)];
-        assert_eq!(partner(&[2, 3], &held, &[true, true], &ids, on(&map)), Some(1));
+        assert_eq!(partner(&[2, 3], &held, &[true, true], &ids, on(&map), far), Some(1));
         // only if both wait
-        assert_eq!(partner(&[2, 3], &held, &[false, true], &ids, on(&map)), None);
+        assert_eq!(partner(&[2, 3], &held, &[false, true], &ids, on(&map), far), None);
         // each in the other's way: r1 on p2 bound for p1 is in r2's way
         // (p3 to p0), r2 not in r1's
-        assert_eq!(partner(&[2, 3], &[Some(1), Some(0)], &[true, true], &ids, on(&map)), None);
+        assert_eq!(partner(&[2, 3], &[Some(1), Some(0)], &[true, true], &ids, on(&map), far), None);
         // r1 stands on r2's goal, r2 in r1's way out (room-32-32-4, 50
         // robots, seed 13): r1 takes the goal it stands on
-        assert_eq!(partner(&[3, 4], &[Some(6), Some(3)], &[true, true], &ids, on(&map)), Some(1));
+        assert_eq!(partner(&[3, 4], &[Some(6), Some(3)], &[true, true], &ids, on(&map), far), Some(1));
     }
 
     #[test]
@@ -330,7 +395,7 @@ mod tests {
         let map = Map::from_rows(&[".......", "@@@@@@."]).unwrap();
         let held = [Some(3), Some(1), Some(0)];
         let ids = ["r1", "r2", "r3"];
-        assert_eq!(partner(&[3, 5, 6], &held, &[false, true, true], &ids, on(&map)), Some(1));
-        assert_eq!(partner(&[3, 5, 6], &held, &[false, false, true], &ids, on(&map)), Some(2));
+        assert_eq!(partner(&[3, 5, 6], &held, &[false, true, true], &ids, on(&map), far), Some(1));
+        assert_eq!(partner(&[3, 5, 6], &held, &[false, false, true], &ids, on(&map), far), Some(2));
     }
 }
