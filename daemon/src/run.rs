@@ -383,9 +383,13 @@ async fn follow(
         }
     };
     bar.finish();
-    // the summaries of the last step may still be on their way
-    let grace = Instant::now() + Duration::from_millis(200);
-    while let Ok(Ok(s)) = tokio::time::timeout_at(grace, summaries.recv_async()).await {
+    // the summaries of the last step may still be on their way: read on
+    // until none came for 300 ms (a loaded machine delays some by more
+    // than the 200 ms this once waited in all), 3 s at most
+    let grace = Instant::now() + Duration::from_secs(3);
+    loop {
+        let quiet = (Instant::now() + Duration::from_millis(300)).min(grace);
+        let Ok(Ok(s)) = tokio::time::timeout_at(quiet, summaries.recv_async()).await else { break };
         if let Some(e) = open_summary(&mut incoming, &s, scenario) {
             heard.summary(&e, Vec::new());
         }
