@@ -406,6 +406,8 @@ mod tests {
         assert_eq!(intention_in(w.clone(), 49).unwrap(), i);
         let off = wire::Intention { parts: vec![wire::Meaning::Waypoint(49), wire::Meaning::Wait], ..w.clone() };
         assert!(intention_in(off, 49).unwrap_err().0.contains("cell 49, off the map"));
+        let astray = wire::Intention { assigned: Some(49), ..w.clone() };
+        assert!(intention_in(astray, 49).unwrap_err().0.contains("assigned goal cell 49, off the map"));
         let short = wire::Intention { parts: vec![wire::Meaning::Wait], ..w };
         assert!(intention_in(short, 49).unwrap_err().0.contains("1 parts for 2 factors"));
     }

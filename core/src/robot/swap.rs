@@ -188,9 +188,10 @@ impl RobotEnv {
         self.proposal = Some(Proposal { with: w, gave, took });
     }
 
-    /// Peer `k` (factor order) declares that it holds `goal`.
+    /// Peer `k` (factor order) declares that it holds `goal` (a cell that
+    /// is no goal of the scenario is not heard).
     pub(super) fn hear_assigned(&mut self, k: usize, goal: usize) {
-        if !self.local_model || k == 0 || k >= self.assigned.len() {
+        if !self.local_model || k == 0 || k >= self.assigned.len() || !self.goals.contains(&goal) {
             return;
         }
         if let Some(p) = self.proposal.clone().filter(|p| p.with == k) {
@@ -315,6 +316,9 @@ mod tests {
         r1.handle_intention(declares("r2", Meaning::Wait, 0));
         r1.env.propose_swap();
         assert_eq!(r1.env.assigned[0], Some(0));
+        // a declared cell that is no goal is not heard
+        r1.handle_intention(declares("r2", Meaning::Wait, 4));
+        assert_eq!((r1.env.assigned[1], r1.env.proposal.is_some()), (Some(3), true));
         // r2 took r3's offer of p6 instead
         r1.handle_intention(declares("r2", Meaning::Wait, 6));
         assert_eq!((r1.env.assigned[0], r1.env.assigned[1], r1.env.proposal.clone()), (Some(3), Some(6), None));
