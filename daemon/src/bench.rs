@@ -221,11 +221,17 @@ struct Tally {
     successes: u64,
     violations: u64,
     makespans: Vec<u64>,
+    /// The steps until every robot's tree was done (the world's end), of
+    /// the runs that succeeded.
+    dones: Vec<u64>,
 }
 
 impl Tally {
-    fn add(&mut self, o: Score) {
+    fn add(&mut self, o: Score, done: u64) {
         self.runs += 1;
+        if o.success {
+            self.dones.push(done);
+        }
         self.violations += o.violations;
         if o.success {
             self.successes += 1;
@@ -305,10 +311,16 @@ pub fn run(args: &Args) -> Result<ExitCode> {
             "arrival: the centralized controller plans all to arrive at one step; IIBT (arrive = \"any\"), \
              the traditional trees and PIBT may arrive one by one; each succeeds with every robot on a different goal"
         )?;
+        writeln!(
+            out,
+            "makespan: the last robot's arrival on the cell it ends on (the limit for a failed run); \
+             done: the mean step at which every tree had returned SUCCESS, over the solved runs (the trees stop \
+             once they estimate the team home; PIBT and the controller stop at the arrival)"
+        )?;
         writeln!(out)?;
         writeln!(
             out,
-            "| map | robots | method | success | mean makespan | makespan / centralized | makespan / optimal | violations |\n|---|---:|---|---:|---:|---:|---:|---:|"
+            "| map | robots | method | success | mean makespan | done | makespan / centralized | makespan / optimal | violations |\n|---|---:|---|---:|---:|---:|---:|---:|---:|"
         )?;
     }
     for (name, grid) in &maps {
@@ -361,10 +373,10 @@ pub fn run(args: &Args) -> Result<ExitCode> {
                 if od.success && oc.success && oc.makespan > 0 {
                     rd.push(od.makespan as f64 / oc.makespan as f64);
                 }
-                a.add(oa);
-                b.add(ob);
-                c.add(oc);
-                d.add(od);
+                a.add(oa, sa.makespan);
+                b.add(ob, sb.makespan);
+                c.add(oc, oc.makespan);
+                d.add(od, od.makespan);
             }
             let mean = |v: &[f64]| if v.is_empty() { f64::NAN } else { v.iter().sum::<f64>() / v.len() as f64 };
             let mean_u = |v: &[u64]| mean(&v.iter().map(|&x| x as f64).collect::<Vec<_>>());
@@ -384,6 +396,7 @@ pub fn run(args: &Args) -> Result<ExitCode> {
                     let row = json!({
                         "map": name, "robots": n, "method": method, "runs": t.runs, "events": format!("{events:?}"),
                         "success_rate": rate / 100.0, "mean_makespan": mean_u(&t.makespans),
+                        "mean_done": mean_u(&t.dones),
                         "makespan_ratio": ratio, "violations": t.violations, "compared": ra.len(),
                         "makespan_optimal_ratio": if optimal.is_nan() { None } else { Some(optimal) },
                     });
@@ -391,10 +404,11 @@ pub fn run(args: &Args) -> Result<ExitCode> {
                 } else {
                     writeln!(
                         out,
-                        "| {name} | {n} | {method} | {rate:.0}% ({}/{}) | {:.1} | {ratio:.3} | {} | {} |",
+                        "| {name} | {n} | {method} | {rate:.0}% ({}/{}) | {:.1} | {:.1} | {ratio:.3} | {} | {} |",
                         t.successes,
                         t.runs,
                         mean_u(&t.makespans),
+                        mean_u(&t.dones),
                         if optimal.is_nan() { "-".to_string() } else { format!("{optimal:.3}") },
                         t.violations
                     )?;
@@ -408,7 +422,11 @@ pub fn run(args: &Args) -> Result<ExitCode> {
 
 /// Runs the instance with `forest` on every robot (the simulator); the
 /// outcome and the run.
+/// A run that succeeds counts its last arrival as makespan
+/// (`SimResult::arrival`), as PIBT's and the centralized controller's
+/// count; the step at which every tree was done is `SimResult::makespan`.
 fn run_trees(s: &Scenario, forest: &Forest) -> Result<(Score, SimResult), SetupError> {
     let r = iibt_swarm::sim::run(s, forest)?;
-    Ok((Score { success: r.success, makespan: r.makespan, violations: r.violations }, r))
+    let makespan = if r.success { r.arrival() } else { r.makespan };
+    Ok((Score { success: r.success, makespan, violations: r.violations }, r))
 }

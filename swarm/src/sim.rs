@@ -100,6 +100,21 @@ pub struct Record {
     finished: Option<wire::Finished>,
 }
 
+impl SimResult {
+    /// The step from which every robot stays on the cell it ends on: the
+    /// makespan as multi-robot path finding counts it (the last arrival),
+    /// which `makespan` passes by the steps the trees take to be sure the
+    /// team is home (a robot stops once it estimates every robot on a
+    /// different goal, through its noisy sensors).
+    pub fn arrival(&self) -> u64 {
+        let arrived = |p: &Vec<usize>| {
+            let last = p.last().copied();
+            p.iter().rposition(|&c| Some(c) != last).map_or(0, |t| t + 1)
+        };
+        self.paths.iter().map(arrived).max().unwrap_or(0) as u64
+    }
+}
+
 impl Record {
     /// Nothing heard yet of a run of `scenario`.
     pub fn new(scenario: &Scenario) -> Record {

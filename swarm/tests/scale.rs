@@ -119,3 +119,20 @@ fn a_robot_waiting_in_the_way_of_a_peer_going_to_charge_makes_way() {
     assert!(success, "failed in {makespan} steps");
     assert_eq!(violations, 0);
 }
+
+#[test]
+fn the_makespan_of_bench_coord_is_the_last_arrival() {
+    // empty-8-8, 16 robots, seed 16: the last robot arrives after 4
+    // moves; a robot that estimates a peer one cell off stops a step
+    // later, and the world ends when every tree is done
+    let grid = map("empty-8-8", MapStyle::Empty, 8);
+    let s = instance("empty-8-8", &grid, 16, 16, Events::None).expect("the map holds the team");
+    let r = run(&s, &forest()).unwrap();
+    assert!(r.success && r.violations == 0);
+    let t = r.arrival() as usize;
+    assert!(t <= r.makespan as usize && t > 0, "arrival {t}, makespan {}", r.makespan);
+    for p in &r.paths {
+        assert!(p[t..].iter().all(|&c| c == p[p.len() - 1]), "a robot moves after the arrival: {p:?}");
+    }
+    assert!(r.paths.iter().any(|p| p[t - 1] != p[t]), "some robot arrives at step {t}");
+}
