@@ -52,19 +52,42 @@ pub fn k_shortest_paths(grid: &Map, from: usize, to: usize, k: usize) -> Vec<Vec
 /// search over the free cells (`u32::MAX`: unreachable; cells of `from`
 /// that are off the map or blocked are left out).
 pub fn distances(grid: &Map, from: &[usize]) -> Vec<u32> {
-    let mut d = vec![u32::MAX; grid.cells()];
-    let mut queue = std::collections::VecDeque::new();
+    let cells = grid.cells();
+    let mut d = vec![u32::MAX; cells];
+    // the queue: every cell enters once, in order of distance
+    let mut queue: Vec<usize> = Vec::with_capacity(cells);
     for &c in from {
-        if c < d.len() && grid.is_free(c) && d[c] == u32::MAX {
+        if c < cells && grid.is_free(c) && d[c] == u32::MAX {
             d[c] = 0;
-            queue.push_back(c);
+            queue.push(c);
         }
     }
-    while let Some(c) = queue.pop_front() {
+    let mut head = 0;
+    if grid.is_grid() {
+        // a grid's four neighbours by index, as `Map::neighbours` gives
+        // them (the search the large teams make most, several a tick)
+        let (w, h) = (grid.width(), grid.height());
+        while let Some(&c) = queue.get(head) {
+            head += 1;
+            let next = d[c] + 1;
+            let (x, y) = (c % w, c / w);
+            for (ok, n) in
+                [(y > 0, c.wrapping_sub(w)), (y + 1 < h, c + w), (x > 0, c.wrapping_sub(1)), (x + 1 < w, c + 1)]
+            {
+                if ok && d[n] == u32::MAX && grid.is_free(n) {
+                    d[n] = next;
+                    queue.push(n);
+                }
+            }
+        }
+        return d;
+    }
+    while let Some(&c) = queue.get(head) {
+        head += 1;
         for n in grid.neighbours(c) {
             if d[n] == u32::MAX {
                 d[n] = d[c] + 1;
-                queue.push_back(n);
+                queue.push(n);
             }
         }
     }
@@ -261,6 +284,33 @@ pub fn synchronized(
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn the_grid_search_finds_the_distances_of_the_moves_the_map_has() {
+        // against a search over Map::neighbours, on seeded maps of every
+        // style, from one cell and from several (a blocked one among them)
+        use crate::world::{generate, MapStyle};
+        for (k, style) in
+            [MapStyle::Empty, MapStyle::Random(0.2), MapStyle::Random(0.35), MapStyle::Rooms(3)].into_iter().enumerate()
+        {
+            let g = generate(13, 9, style, k as u64);
+            for from in [vec![0], vec![5, 40, 116], (0..g.cells()).step_by(17).collect()] {
+                let mut want = vec![u32::MAX; g.cells()];
+                let mut queue: std::collections::VecDeque<usize> =
+                    from.iter().copied().filter(|&c| g.is_free(c)).collect();
+                queue.iter().for_each(|&c| want[c] = 0);
+                while let Some(c) = queue.pop_front() {
+                    for n in g.neighbours(c) {
+                        if want[n] == u32::MAX {
+                            want[n] = want[c] + 1;
+                            queue.push_back(n);
+                        }
+                    }
+                }
+                assert_eq!(distances(&g, &from), want, "{style:?} from {from:?}");
+            }
+        }
+    }
 
     #[test]
     fn delays_shift_towards_the_teams_arrival_and_keep_their_width() {
