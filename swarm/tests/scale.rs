@@ -121,6 +121,25 @@ fn a_robot_waiting_in_the_way_of_a_peer_going_to_charge_makes_way() {
 }
 
 #[test]
+fn a_robot_in_a_door_goes_on_ahead_of_a_peer_going_to_charge() {
+    // room-32-32-4, 32 robots, seed 3 with events: r32's battery drops at
+    // step 5 above a one-cell door; r30 waits in the door, on r32's way
+    // down to its charger, with no neighbour off that way (walls left and
+    // right, r32 above, the way below). Both waited until the step limit
+    // (249 steps) until RobotEnv::make_way sent r30 on ahead, along the
+    // way, to where it can step off it.
+    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../shared/data/maps/room-32-32-4.map");
+    let Ok(text) = std::fs::read_to_string(&path) else {
+        eprintln!("SKIPPED: {} is not here (the instance is that map's)", path.display());
+        return;
+    };
+    let grid = Map::parse_movingai(&text).unwrap();
+    let (success, makespan, violations) = ends("room-32-32-4", &grid, 32, 3, Events::All);
+    assert!(success, "failed in {makespan} steps");
+    assert_eq!(violations, 0);
+}
+
+#[test]
 fn the_makespan_of_bench_coord_is_the_last_arrival() {
     // empty-8-8, 16 robots, seed 16: the last robot arrives after 4
     // moves; a robot that estimates a peer one cell off stops a step

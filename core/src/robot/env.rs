@@ -411,13 +411,23 @@ impl RobotEnv {
             shortest_path(&self.map, at[k], c).map(|w| w[1..].to_vec()).unwrap_or_else(|| vec![c])
         };
         let ways: Vec<(String, Vec<usize>)> = self.away.iter().map(|p| (p.clone(), way(p))).collect();
-        let (peer, _) = ways.iter().find(|(_, w)| w.contains(&here))?;
+        let (peer, way) = ways.iter().find(|(_, w)| w.contains(&here))?;
         let needed = |c: usize| ways.iter().any(|(_, w)| w.contains(&c));
-        let m = Move::ALL
+        let aside = Move::ALL
             .into_iter()
             .filter(|&m| m != Move::Wait)
-            .find(|&m| self.map.step(here, m).is_some_and(|q| q != here && !needed(q)) && self.free_move(m))?;
-        Some((m, peer.clone()))
+            .find(|&m| self.map.step(here, m).is_some_and(|q| q != here && !needed(q)) && self.free_move(m));
+        // in a door or a corridor every neighbour is on the way: the robot
+        // goes on ahead of the peer, along its way (not onto its charger),
+        // until it can step off (room-32-32-4, 32 robots, seed 3 with
+        // events: a robot in a one-cell door held the one coming to charge
+        // through it, and the team waited for good)
+        let ahead = || {
+            let next = *way.get(way.iter().position(|&c| c == here)? + 1)?;
+            let m = self.map.move_between(here, next)?;
+            (Some(&next) != way.last() && self.free_move(m)).then_some(m)
+        };
+        Some((aside.or_else(ahead)?, peer.clone()))
     }
 
     /// The cells the own filter gives at least [`PLAUSIBLE`].
