@@ -6,6 +6,7 @@ use std::path::Path;
 
 use iibt::bt::Forest;
 use iibt::coord::{instance, Events};
+use iibt::plan::makespan_lower_bound;
 use iibt::world::{generate, Map, MapStyle};
 use iibt_swarm::sim::run;
 
@@ -154,4 +155,26 @@ fn the_makespan_of_bench_coord_is_the_last_arrival() {
         assert!(p[t..].iter().all(|&c| c == p[p.len() - 1]), "a robot moves after the arrival: {p:?}");
     }
     assert!(r.paths.iter().any(|p| p[t - 1] != p[t]), "some robot arrives at step {t}");
+}
+
+#[test]
+fn a_leader_waiting_on_a_goal_in_a_door_is_a_sitter_to_pass_not_a_wall() {
+    // room-32-32-4, 50 robots, seed 17: r49, after a swap, holds a goal 6
+    // moves away through a door where a leader waits on its goal; with
+    // that cell blocked as a wall it went 40 moves round the rooms and
+    // arrived at step 48 (the bound: 15). Planned as a sitter (round, or
+    // through when the way round is longer than an aside), it arrives
+    // within 1.5 times the bound.
+    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../shared/data/maps/room-32-32-4.map");
+    let Ok(text) = std::fs::read_to_string(&path) else {
+        eprintln!("SKIPPED: {} is not here (the instance is that map's)", path.display());
+        return;
+    };
+    let grid = Map::parse_movingai(&text).unwrap();
+    let s = instance("room-32-32-4", &grid, 50, 17, Events::None).expect("the map holds the team");
+    let starts: Vec<usize> = s.robots.iter().map(|r| r.start).collect();
+    let bound = makespan_lower_bound(&s.map, &starts, &s.goals, s.max_steps as usize).expect("a bound");
+    let r = run(&s, &forest()).unwrap();
+    assert!(r.success && r.violations == 0, "{} steps, {} violations", r.makespan, r.violations);
+    assert!(2 * r.arrival() <= 3 * bound as u64, "arrived at {}, the bound {bound}", r.arrival());
 }

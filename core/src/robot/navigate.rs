@@ -364,7 +364,12 @@ pub fn task(env: &RobotEnv) -> TaskModel {
                 let f = i.factors.iter().position(|f| f == id);
                 f.is_some_and(|f| i.steps[age..].iter().all(|s| s.get(f).is_some_and(|a| a == "wait")))
             });
-        if (env.has_stopped(id) || parked) && team_at[k] != team_at[0] {
+        // (in a large team a leader parked on a goal is a sitter, which
+        // around_sitters plans round or through; blocked here, the way
+        // through it was gone: room-32-32-4, 50 robots, seed 17, a robot
+        // went 40 moves round a door for a goal 6 moves away)
+        let sitter = env.local_model && goals.contains(&team_at[k]);
+        if (env.has_stopped(id) || parked && !sitter) && team_at[k] != team_at[0] {
             around.set_blocked(team_at[k], true);
         }
     }
