@@ -229,12 +229,10 @@ struct Tally {
 impl Tally {
     fn add(&mut self, o: Score, done: u64) {
         self.runs += 1;
-        if o.success {
-            self.dones.push(done);
-        }
         self.violations += o.violations;
         if o.success {
             self.successes += 1;
+            self.dones.push(done);
         }
         self.makespans.push(o.makespan);
     }

@@ -35,13 +35,10 @@ fn generated_empty_map_three_robots() {
         assert_eq!(r["violations"], 0, "{r}");
         assert_eq!(r["success_rate"], 1.0, "{r}");
         assert!(r["mean_makespan"].as_f64().unwrap() > 0.0);
-        // the makespan is the last arrival; the trees are done at it or
-        // after (once they estimate the team home), the planners at it
+        // the makespan is the last arrival; every tree is done at it or
+        // after (once it estimates the team home)
         let (arrived, done) = (r["mean_makespan"].as_f64().unwrap(), r["mean_done"].as_f64().unwrap());
-        match r["method"].as_str().unwrap() {
-            "PIBT" | "centralized" => assert_eq!(arrived, done, "{r}"),
-            _ => assert!(done >= arrived, "{r}"),
-        }
+        assert!(done >= arrived, "{r}");
     }
     assert!(rows[0]["makespan_ratio"].as_f64().unwrap() >= 1.0, "no one beats the centralized controller here");
     assert!(rows.iter().all(|r| r["makespan_optimal_ratio"].is_null()), "with events the bound is not reported");

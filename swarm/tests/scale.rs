@@ -150,7 +150,8 @@ fn the_makespan_of_bench_coord_is_the_last_arrival() {
     let r = run(&s, &forest()).unwrap();
     assert!(r.success && r.violations == 0);
     let t = r.arrival() as usize;
-    assert!(t <= r.makespan as usize && t > 0, "arrival {t}, makespan {}", r.makespan);
+    // the world's end comes after the arrival here, which is the point
+    assert!(t > 0 && t < r.makespan as usize, "arrival {t}, makespan {}", r.makespan);
     for p in &r.paths {
         assert!(p[t..].iter().all(|&c| c == p[p.len() - 1]), "a robot moves after the arrival: {p:?}");
     }

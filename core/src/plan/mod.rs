@@ -288,7 +288,7 @@ mod tests {
     #[test]
     fn the_grid_search_finds_the_distances_of_the_moves_the_map_has() {
         // against a search over Map::neighbours, on seeded maps of every
-        // style, from one cell and from several (a blocked one among them)
+        // style, from one cell and from several (blocked ones are left out)
         use crate::world::{generate, MapStyle};
         for (k, style) in
             [MapStyle::Empty, MapStyle::Random(0.2), MapStyle::Random(0.35), MapStyle::Rooms(3)].into_iter().enumerate()

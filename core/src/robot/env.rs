@@ -386,13 +386,17 @@ impl RobotEnv {
     /// The move off the way of a peer away charging that this robot stands
     /// on (its charger, or a cell of its shortest path there from where
     /// this robot believes it is), and the peer: the first free neighbour
-    /// (in the map's order of moves) on no such way. The team waits while
+    /// (in the map's order of moves) on no such way, else, where every
+    /// neighbour is on it (a door, a corridor), the next cell of the way
+    /// ahead of the peer (not its charger). The team waits while
     /// a robot charges (section 6.1's pi_wait), and the charging robot
     /// waits where its way is blocked: a waiting robot on its charger held
     /// both for good (empty-8-8, 16 robots, seed 19 with events), and so
     /// did one in the door on its way (room-32-32-4, 8 robots, seed 18).
     /// As PIBT's push, the robot that must move first makes the other step
-    /// away. `None` when it is on no such way or cannot step off it.
+    /// away. `None` when it is on no such way or can move neither off it
+    /// nor along it (in a dead end whose last cell is the charger it stops
+    /// next to the charger, and the peer waits for it as before).
     pub(super) fn make_way(&self) -> Option<(Move, String)> {
         // (every waiting robot asks: nothing to compute while nobody charges)
         if self.away.is_empty() {
@@ -419,9 +423,9 @@ impl RobotEnv {
             .find(|&m| self.map.step(here, m).is_some_and(|q| q != here && !needed(q)) && self.free_move(m));
         // in a door or a corridor every neighbour is on the way: the robot
         // goes on ahead of the peer, along its way (not onto its charger),
-        // until it can step off (room-32-32-4, 32 robots, seed 3 with
-        // events: a robot in a one-cell door held the one coming to charge
-        // through it, and the team waited for good)
+        // to a cell it can step off from (room-32-32-4, 32 robots, seed 3
+        // with events: a robot in a one-cell door held the one coming to
+        // charge through it, and the team waited for good)
         let ahead = || {
             let next = *way.get(way.iter().position(|&c| c == here)? + 1)?;
             let m = self.map.move_between(here, next)?;
@@ -662,7 +666,8 @@ impl IibtEnv for RobotEnv {
         self.walking = None;
         if let (true, Some((m, peer))) = (action == "wait", self.make_way()) {
             // pi_wait, on the way of a peer away charging: one step
-            // off it, announced as the move it is
+            // off it (or along it, ahead of the peer), announced as the
+            // move it is
             self.act(Action::Move(m));
             self.made_way = Some(m);
             let me = self.order[0].clone();

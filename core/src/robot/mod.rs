@@ -591,7 +591,8 @@ impl Robot {
 
     /// The peers away charging now (out of the team, not in
     /// [`Robot::handle_alive`]'s set): a robot waiting on one's way to its
-    /// charger steps off it (`RobotEnv::make_way`).
+    /// charger steps off it, or along it ahead of the peer where it cannot
+    /// step off (`RobotEnv::make_way`).
     pub fn handle_away(&mut self, peers: &[String]) {
         self.env.away = peers.iter().filter(|p| self.env.is_peer(p)).cloned().collect();
     }
