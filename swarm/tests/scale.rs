@@ -10,14 +10,28 @@ use iibt::plan::makespan_lower_bound;
 use iibt::world::{generate, Map, MapStyle};
 use iibt_swarm::sim::run;
 
+/// The MovingAI map of ../shared/data/maps, if the folder is there.
+fn movingai(name: &str) -> Option<Map> {
+    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join(format!("../../shared/data/maps/{name}.map"));
+    let text = std::fs::read_to_string(&path).ok()?;
+    Some(Map::parse_movingai(&text).unwrap_or_else(|e| panic!("{}: {e}", path.display())))
+}
+
 /// A MovingAI map of ../shared/data/maps, or the generator's map of the
 /// same style where the folder is not there.
 fn map(name: &str, style: MapStyle, side: usize) -> Map {
-    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join(format!("../../shared/data/maps/{name}.map"));
-    match std::fs::read_to_string(&path) {
-        Ok(text) => Map::parse_movingai(&text).unwrap_or_else(|e| panic!("{}: {e}", path.display())),
-        Err(_) => generate(side, side, style, 1),
+    movingai(name).unwrap_or_else(|| generate(side, side, style, 1))
+}
+
+/// room-32-32-4 from ../shared/data/maps, for the instances that are that
+/// map's (the generator's room map makes other ones); `None`, said on
+/// stderr, where the folder is not there.
+fn movingai_room() -> Option<Map> {
+    let grid = movingai("room-32-32-4");
+    if grid.is_none() {
+        eprintln!("SKIPPED: ../shared/data/maps/room-32-32-4.map is not here (the instance is that map's)");
     }
+    grid
 }
 
 /// The tree `iibt bench coord` runs: section 6.1's battery branch, then
@@ -110,12 +124,7 @@ fn a_robot_waiting_in_the_way_of_a_peer_going_to_charge_makes_way() {
     // and r08 waits for r06 (228 steps, failed, until RobotEnv::make_way
     // cleared the way as well as the charger). The instance is the
     // MovingAI map's; the generator's room map makes another one.
-    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../shared/data/maps/room-32-32-4.map");
-    let Ok(text) = std::fs::read_to_string(&path) else {
-        eprintln!("SKIPPED: {} is not here (the instance is that map's)", path.display());
-        return;
-    };
-    let grid = Map::parse_movingai(&text).unwrap();
+    let Some(grid) = movingai_room() else { return };
     let (success, makespan, violations) = ends("room-32-32-4", &grid, 8, 18, Events::All);
     assert!(success, "failed in {makespan} steps");
     assert_eq!(violations, 0);
@@ -129,12 +138,7 @@ fn a_robot_in_a_door_goes_on_ahead_of_a_peer_going_to_charge() {
     // right, r32 above, the way below). Both waited until the step limit
     // (249 steps) until RobotEnv::make_way sent r30 on ahead, along the
     // way, to where it can step off it.
-    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../shared/data/maps/room-32-32-4.map");
-    let Ok(text) = std::fs::read_to_string(&path) else {
-        eprintln!("SKIPPED: {} is not here (the instance is that map's)", path.display());
-        return;
-    };
-    let grid = Map::parse_movingai(&text).unwrap();
+    let Some(grid) = movingai_room() else { return };
     let (success, makespan, violations) = ends("room-32-32-4", &grid, 32, 3, Events::All);
     assert!(success, "failed in {makespan} steps");
     assert_eq!(violations, 0);
@@ -166,12 +170,7 @@ fn a_leader_waiting_on_a_goal_in_a_door_is_a_sitter_to_pass_not_a_wall() {
     // arrived at step 48 (the bound: 15). Planned as a sitter (round, or
     // through when the way round is longer than an aside), it arrives
     // within 1.5 times the bound.
-    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../shared/data/maps/room-32-32-4.map");
-    let Ok(text) = std::fs::read_to_string(&path) else {
-        eprintln!("SKIPPED: {} is not here (the instance is that map's)", path.display());
-        return;
-    };
-    let grid = Map::parse_movingai(&text).unwrap();
+    let Some(grid) = movingai_room() else { return };
     let s = instance("room-32-32-4", &grid, 50, 17, Events::None).expect("the map holds the team");
     let starts: Vec<usize> = s.robots.iter().map(|r| r.start).collect();
     let bound = makespan_lower_bound(&s.map, &starts, &s.goals, s.max_steps as usize).expect("a bound");
