@@ -1,11 +1,14 @@
 //! The makespan-optimal lower bound (`plan::makespan_lower_bound`, max-flow
 //! on the time-expanded network) for the coordination benchmark's
 //! instances: 16 and 50 robots on random-32-32-10 (the generator's map of
-//! that style), 16 on empty-8-8 (docs/COORDINATION.md).
+//! that style), 16 on empty-8-8 (docs/COORDINATION.md); and the team's
+//! plan of that makespan (`plan::makespan_optimal_plan`: the bound, the
+//! flow again at T and its paths), which every robot of a large team
+//! computes once at its start.
 
 use criterion::{criterion_group, criterion_main, Criterion};
 use iibt::coord::{instance, Events};
-use iibt::plan::makespan_lower_bound;
+use iibt::plan::{makespan_lower_bound, makespan_optimal_plan};
 use iibt::world::{generate, Map, MapStyle};
 
 fn bench(c: &mut Criterion) {
@@ -20,6 +23,9 @@ fn bench(c: &mut Criterion) {
             assert!(t.is_some(), "{name} {n}");
             g.bench_function(format!("{name} {n} robots (T = {})", t.unwrap_or(0)), |b| {
                 b.iter(|| makespan_lower_bound(&s.map, &starts, &s.goals, s.max_steps as usize))
+            });
+            g.bench_function(format!("{name} {n} robots, the plan"), |b| {
+                b.iter(|| makespan_optimal_plan(&s.map, &starts, &s.goals, s.max_steps as usize))
             });
         }
     }

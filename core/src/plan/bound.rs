@@ -139,11 +139,19 @@ impl Net {
     }
 }
 
-/// Whether every robot can reach a distinct goal in `t` steps without two
-/// robots on one cell or swapping cells. Only the cells a robot can be on
-/// at a step and still reach a goal by `t` enter the network (`ds`, `dg`:
-/// the distances from the nearest start and to the nearest goal).
-fn feasible(grid: &Map, starts: &[usize], goals: &[usize], t: usize, ds: &[u32], dg: &[u32]) -> bool {
+/// The time-expanded network of `t` steps: its source, its sink, and per
+/// (step, cell) the node where a robot on that cell at that step enters
+/// (`u32::MAX` where none can be: not live). Only the cells a robot can be
+/// on at a step and still reach a goal by `t` enter the network (`ds`,
+/// `dg`: the distances from the nearest start and to the nearest goal).
+struct Expanded {
+    net: Net,
+    source: u32,
+    sink: u32,
+    inn: Vec<u32>,
+}
+
+fn expanded(grid: &Map, starts: &[usize], goals: &[usize], t: usize, ds: &[u32], dg: &[u32]) -> Expanded {
     let cells = grid.cells();
     let live = |step: usize, c: usize| (ds[c] as usize) <= step && (dg[c] as usize).saturating_add(step) <= t;
     let mut b = Builder { nodes: 0, from: Vec::new(), head: Vec::new(), cap: Vec::new() };
@@ -209,7 +217,14 @@ fn feasible(grid: &Map, starts: &[usize], goals: &[usize], t: usize, ds: &[u32],
             b.edge(at(t, g) + 1, sink);
         }
     }
-    b.build().max_flow(s, sink, starts.len()) == starts.len()
+    Expanded { net: b.build(), source: s, sink, inn }
+}
+
+/// Whether every robot can reach a distinct goal in `t` steps without two
+/// robots on one cell or swapping cells.
+fn feasible(grid: &Map, starts: &[usize], goals: &[usize], t: usize, ds: &[u32], dg: &[u32]) -> bool {
+    let mut x = expanded(grid, starts, goals, t, ds, dg);
+    x.net.max_flow(x.source, x.sink, starts.len()) == starts.len()
 }
 
 /// The smallest makespan any plan can have for robots at `starts` to end
@@ -261,6 +276,97 @@ pub fn makespan_lower_bound(grid: &Map, starts: &[usize], goals: &[usize], limit
         }
     }
     Some(good)
+}
+
+/// A plan of the bound's makespan: per robot (in the order of `starts`),
+/// its cell at every step from 0 to T, no two robots on one cell at a step
+/// and none swapping cells; a robot may enter a cell another leaves in the
+/// same step (the world allows it), but no robots move round a cycle of
+/// cells together (the robots of such a cycle wait instead and each takes
+/// over the rest of the path of the one that would have come to its cell:
+/// the cells held at every step stay the same, so the plan stays valid).
+/// The flow of the bound's network at T, decomposed into paths (Yu and
+/// LaValle 2013, section IV). `None` where the bound is.
+pub fn makespan_optimal_plan(grid: &Map, starts: &[usize], goals: &[usize], limit: usize) -> Option<Vec<Vec<usize>>> {
+    let t = makespan_lower_bound(grid, starts, goals, limit)?;
+    let (ds, dg) = (super::distances(grid, starts), super::distances(grid, goals));
+    let mut x = expanded(grid, starts, goals, t, &ds, &dg);
+    if x.net.max_flow(x.source, x.sink, starts.len()) != starts.len() {
+        return None;
+    }
+    let cells = grid.cells();
+    let mut cell_of = vec![u32::MAX; x.net.first.len() - 1];
+    for (k, &i) in x.inn.iter().enumerate() {
+        if i != u32::MAX {
+            cell_of[i as usize] = (k % cells) as u32;
+        }
+    }
+    let net = &x.net;
+    // the edge out of `v` that carries a unit (a forward edge, even, spent)
+    let carried = |v: u32| {
+        (net.first[v as usize]..net.first[v as usize + 1])
+            .map(|k| net.adj[k as usize] as usize)
+            .find(|&e| e % 2 == 0 && net.cap[e] == 0)
+            .map(|e| net.head[e])
+    };
+    let mut paths = Vec::with_capacity(starts.len());
+    for &start in starts {
+        let mut path = vec![start];
+        let mut v = x.inn[start];
+        for _ in 0..t {
+            // in -> out, then a wait, a move or a gadget, to the next in
+            let mut w = carried(v + 1)?;
+            while cell_of[w as usize] == u32::MAX {
+                w = carried(w)?;
+            }
+            path.push(cell_of[w as usize] as usize);
+            v = w;
+        }
+        paths.push(path);
+    }
+    without_rotations(&mut paths);
+    Some(paths)
+}
+
+/// Replaces every cycle of robots moving round cells together by waits,
+/// each robot of a cycle taking over the rest of the path of the robot
+/// that would have entered its cell (see [`makespan_optimal_plan`]).
+fn without_rotations(paths: &mut [Vec<usize>]) {
+    let steps = paths.first().map_or(0, Vec::len);
+    for t in 0..steps.saturating_sub(1) {
+        // who stands on each cell at t
+        let on = |paths: &[Vec<usize>], c: usize| paths.iter().position(|p| p[t] == c);
+        for r in 0..paths.len() {
+            // follow the chain of robots whose cells r's move enters
+            let mut cycle = vec![r];
+            let mut k = r;
+            let closed = loop {
+                let next = paths[k][t + 1];
+                if next == paths[k][t] {
+                    break false;
+                }
+                match on(paths, next) {
+                    Some(j) if j == r => break true,
+                    Some(j) if !cycle.contains(&j) => {
+                        cycle.push(j);
+                        k = j;
+                    }
+                    _ => break false,
+                }
+            };
+            if !closed {
+                continue;
+            }
+            // robot cycle[i] moves onto cycle[i + 1]'s cell: cycle[i + 1]
+            // stays and goes on as cycle[i] would have
+            let tails: Vec<Vec<usize>> = cycle.iter().map(|&j| paths[j][t + 1..].to_vec()).collect();
+            for (i, &j) in cycle.iter().enumerate() {
+                let from = (i + cycle.len() - 1) % cycle.len();
+                paths[j].truncate(t + 1);
+                paths[j].extend_from_slice(&tails[from]);
+            }
+        }
+    }
 }
 
 #[cfg(test)]
@@ -381,5 +487,71 @@ mod tests {
             checked += 1;
         }
         assert!(checked >= 30, "{checked} instances");
+    }
+
+    #[test]
+    fn the_optimal_plan_keeps_the_rules_and_ends_at_the_bound() {
+        // seeded instances of 8x8 with walls, 16 robots: every plan moves
+        // a robot to a neighbour or keeps it, holds one robot per cell,
+        // swaps none, moves no cycle round, and ends on distinct goals at T
+        let mut x: u64 = 0x9E37_79B9_7F4A_7C15;
+        let mut next = |m: u64| {
+            x ^= x << 13;
+            x ^= x >> 7;
+            x ^= x << 17;
+            (x % m) as usize
+        };
+        let mut followed = 0;
+        for _ in 0..20 {
+            let mut g = Map::empty(8, 8);
+            for _ in 0..next(8) {
+                g.set_blocked(next(64), true);
+            }
+            let mut free: Vec<usize> = crate::plan::distances(&g, &[(0..64).find(|&c| g.is_free(c)).unwrap()])
+                .iter()
+                .enumerate()
+                .filter(|(_, d)| **d != u32::MAX)
+                .map(|(c, _)| c)
+                .collect();
+            let mut take = |k: usize| -> Vec<usize> { (0..k).map(|_| free.remove(next(free.len() as u64))).collect() };
+            let (starts, goals) = (take(16), take(16));
+            let t = makespan_lower_bound(&g, &starts, &goals, 60).unwrap();
+            let plan = makespan_optimal_plan(&g, &starts, &goals, 60).unwrap();
+            assert_eq!(plan.len(), 16);
+            for (r, p) in plan.iter().enumerate() {
+                assert_eq!(p.len(), t + 1);
+                assert_eq!(p[0], starts[r]);
+                assert!(p.windows(2).all(|w| w[0] == w[1] || g.neighbours(w[0]).any(|n| n == w[1])), "{p:?}");
+            }
+            let mut ends: Vec<usize> = plan.iter().map(|p| p[t]).collect();
+            ends.sort_unstable();
+            ends.dedup();
+            assert!(ends.len() == 16 && ends.iter().all(|c| goals.contains(c)));
+            for s in 0..t {
+                for a in 0..16 {
+                    for b in 0..16 {
+                        if a == b {
+                            continue;
+                        }
+                        assert_ne!(plan[a][s + 1], plan[b][s + 1], "two on a cell");
+                        assert!(!(plan[a][s + 1] == plan[b][s] && plan[b][s + 1] == plan[a][s]), "a swap");
+                        followed += usize::from(plan[a][s + 1] == plan[b][s] && plan[b][s + 1] != plan[b][s]);
+                    }
+                }
+                // no cycle: from any mover, the chain of cells it enters
+                // ends at a cell nobody stands on
+                for a in 0..16 {
+                    let mut k = a;
+                    for _ in 0..=16 {
+                        match (0..16).find(|&b| plan[b][s] == plan[k][s + 1] && b != k) {
+                            Some(b) if plan[k][s + 1] != plan[k][s] => k = b,
+                            _ => break,
+                        }
+                        assert_ne!(k, a, "a cycle at step {s}");
+                    }
+                }
+            }
+        }
+        assert!(followed > 0, "the plans enter cells being left");
     }
 }

@@ -16,7 +16,7 @@ use crate::meaning::Meaning;
 use crate::world::{Map, Move};
 
 pub use assign::assign_bottleneck;
-pub use bound::makespan_lower_bound;
+pub use bound::{makespan_lower_bound, makespan_optimal_plan};
 pub use central::{assign_min_sum, centralized, centralized_with, CentralPlan, Detour};
 pub use pibt::Pibt;
 
