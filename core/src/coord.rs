@@ -147,6 +147,7 @@ pub fn instance(name: &str, grid: &Map, robots: usize, seed: u64, events_kind: E
         max_delay: 0,
         horizon: None,
         interact: crate::scenario::DEFAULT_INTERACT,
+        team_plan: true,
         gamma: 1.0,
         efe: Efe::Standard,
         task: TaskKind::Navigation,

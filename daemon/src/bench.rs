@@ -336,7 +336,12 @@ pub fn run(args: &Args) -> Result<ExitCode> {
                 let Some(s) = instance(name, grid, n, seed + k, events) else { continue };
                 let setup = |e: SetupError| anyhow::anyhow!("{}: {e}", s.name);
                 let (oa, sa) = run_trees(&s, &iibt).map_err(setup)?;
-                let (ob, sb) = run_trees(&s, &traditional).map_err(setup)?;
+                // the traditional trees without the team's plan: it is the
+                // IIBT node's candidates, which they have none of, and its
+                // order of ticks only changed whose claims they heard first
+                // (empty-8-8, 16 robots: 16/20 solved with it, 19/20 without)
+                let unplanned = Scenario { team_plan: false, ..s.clone() };
+                let (ob, sb) = run_trees(&unplanned, &traditional).map_err(setup)?;
 
                 for (method, o, r) in [("IIBT", oa, &sa), ("traditional", ob, &sb)] {
                     if !o.success {

@@ -48,6 +48,17 @@ fn ends(name: &str, grid: &Map, robots: usize, seed: u64, events: Events) -> (bo
     (r.success, r.makespan, r.violations)
 }
 
+/// [`ends`] without the team's plan (`[planner] team_plan = false`), as a
+/// team too large for one goes (`PLAN_CELL_STEPS`): the instances of the
+/// tests below were found before the plan, with which the team may never
+/// meet the situation they are for (robots off the plan still do).
+fn ends_unplanned(name: &str, grid: &Map, robots: usize, seed: u64, events: Events) -> (bool, u64, u64) {
+    let mut s = instance(name, grid, robots, seed, events).expect("the map holds the team");
+    s.team_plan = false;
+    let r = run(&s, &forest()).unwrap();
+    (r.success, r.makespan, r.violations)
+}
+
 #[test]
 fn sixteen_robots_on_empty_8_8_finish_with_no_rejected_move() {
     let grid = map("empty-8-8", MapStyle::Empty, 8);
@@ -65,12 +76,38 @@ fn sixteen_robots_on_empty_8_8_finish_with_no_rejected_move() {
 }
 
 #[test]
+fn sixteen_robots_on_empty_8_8_keep_the_teams_plan_and_arrive_at_the_bound() {
+    // every robot computes the same makespan-optimal plan from the starts
+    // and ticks after the robot whose cell its path enters (team_plan.rs):
+    // the team arrives at the optimal lower bound, robots entering cells
+    // that others leave in the same step (1.65 times the bound on average
+    // over seeds 0-19 before, each robot waiting for a free cell)
+    let grid = map("empty-8-8", MapStyle::Empty, 8);
+    let mut followed = 0;
+    for seed in 0..5 {
+        let s = instance("empty-8-8", &grid, 16, seed, Events::None).expect("the map holds the team");
+        let r = run(&s, &forest()).unwrap();
+        let starts: Vec<usize> = s.robots.iter().map(|r| r.start).collect();
+        let bound = makespan_lower_bound(&s.map, &starts, &s.goals, s.max_steps as usize).unwrap();
+        assert!(r.success && r.violations == 0, "seed {seed}: {} steps, {} violations", r.makespan, r.violations);
+        assert_eq!(r.arrival(), bound as u64, "seed {seed}: the last arrival");
+        let steps = r.paths[0].len();
+        for t in 0..steps - 1 {
+            for a in &r.paths {
+                followed += r.paths.iter().filter(|b| a[t + 1] != a[t] && a[t + 1] == b[t] && b[t + 1] != b[t]).count();
+            }
+        }
+    }
+    assert!(followed > 0, "no robot entered a cell being left");
+}
+
+#[test]
 fn sixteen_robots_pass_the_one_cell_doors_of_room_32_32_4() {
     // seeds 3 and 4: robots parked on goals in and next to the doors (one
     // cell wide) must step out of the way, two cells, and carry on with it
     let grid = map("room-32-32-4", MapStyle::Rooms(4), 32);
     for seed in [3, 4] {
-        let (success, makespan, violations) = ends("room-32-32-4", &grid, 16, seed, Events::None);
+        let (success, makespan, violations) = ends_unplanned("room-32-32-4", &grid, 16, seed, Events::None);
         assert!(success && violations == 0, "seed {seed}: {makespan} steps, {violations} violations");
     }
 }
@@ -85,7 +122,7 @@ fn robots_in_each_others_way_swap_goals() {
     // waited until the step limit before.
     let grid = map("room-32-32-4", MapStyle::Rooms(4), 32);
     for (robots, seed) in [(32, 18), (50, 9), (50, 13)] {
-        let (success, makespan, violations) = ends("room-32-32-4", &grid, robots, seed, Events::None);
+        let (success, makespan, violations) = ends_unplanned("room-32-32-4", &grid, robots, seed, Events::None);
         assert!(success && violations == 0, "{robots} robots, seed {seed}: {makespan} steps, {violations} violations");
     }
 }
@@ -105,9 +142,12 @@ fn a_robot_waiting_on_the_charger_of_a_peer_away_charging_makes_way() {
     // until r01 stepped off (RobotEnv::make_way); its node's belief then
     // follows the step it took, not the wait it chose
     // (IibtEnv::replaced_action), else it believed itself a cell further
-    // on, at its goal, and waited for good beside it
+    // on, at its goal, and waited for good beside it. Without the team's
+    // plan (`[planner] team_plan = false`): with it the team is home at
+    // step 4, before the battery drops.
     let grid = map("empty-8-8", MapStyle::Empty, 8);
-    let s = instance("empty-8-8", &grid, 16, 19, Events::All).expect("the map holds the team");
+    let mut s = instance("empty-8-8", &grid, 16, 19, Events::All).expect("the map holds the team");
+    s.team_plan = false;
     let r = run(&s, &forest()).unwrap();
     let last = s.robots.len() - 1;
     let full = s.robots[last].battery.capacity;
@@ -125,7 +165,7 @@ fn a_robot_waiting_in_the_way_of_a_peer_going_to_charge_makes_way() {
     // cleared the way as well as the charger). The instance is the
     // MovingAI map's; the generator's room map makes another one.
     let Some(grid) = movingai_room() else { return };
-    let (success, makespan, violations) = ends("room-32-32-4", &grid, 8, 18, Events::All);
+    let (success, makespan, violations) = ends_unplanned("room-32-32-4", &grid, 8, 18, Events::All);
     assert!(success, "failed in {makespan} steps");
     assert_eq!(violations, 0);
 }
@@ -139,18 +179,18 @@ fn a_robot_in_a_door_goes_on_ahead_of_a_peer_going_to_charge() {
     // (249 steps) until RobotEnv::make_way sent r30 on ahead, along the
     // way, to where it can step off it.
     let Some(grid) = movingai_room() else { return };
-    let (success, makespan, violations) = ends("room-32-32-4", &grid, 32, 3, Events::All);
+    let (success, makespan, violations) = ends_unplanned("room-32-32-4", &grid, 32, 3, Events::All);
     assert!(success, "failed in {makespan} steps");
     assert_eq!(violations, 0);
 }
 
 #[test]
 fn the_makespan_of_bench_coord_is_the_last_arrival() {
-    // empty-8-8, 16 robots, seed 16: the last robot arrives after 4
-    // moves; a robot that estimates a peer one cell off stops a step
-    // later, and the world ends when every tree is done
+    // empty-8-8, 16 robots, seed 2: the last robot arrives after 3 moves
+    // (the bound); a robot that estimates a peer a cell off stops later,
+    // and the world ends when every tree is done (step 5)
     let grid = map("empty-8-8", MapStyle::Empty, 8);
-    let s = instance("empty-8-8", &grid, 16, 16, Events::None).expect("the map holds the team");
+    let s = instance("empty-8-8", &grid, 16, 2, Events::None).expect("the map holds the team");
     let r = run(&s, &forest()).unwrap();
     assert!(r.success && r.violations == 0);
     let t = r.arrival() as usize;
@@ -171,7 +211,8 @@ fn a_leader_waiting_on_a_goal_in_a_door_is_a_sitter_to_pass_not_a_wall() {
     // through when the way round is longer than an aside), it arrives
     // within 1.5 times the bound.
     let Some(grid) = movingai_room() else { return };
-    let s = instance("room-32-32-4", &grid, 50, 17, Events::None).expect("the map holds the team");
+    let mut s = instance("room-32-32-4", &grid, 50, 17, Events::None).expect("the map holds the team");
+    s.team_plan = false;
     let starts: Vec<usize> = s.robots.iter().map(|r| r.start).collect();
     let bound = makespan_lower_bound(&s.map, &starts, &s.goals, s.max_steps as usize).expect("a bound");
     let r = run(&s, &forest()).unwrap();

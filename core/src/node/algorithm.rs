@@ -113,11 +113,12 @@ fn as_policy(model: &Model, i: &Intention) -> Option<Policy> {
     (!steps.is_empty()).then(|| Policy { name: format!("{}:{}", i.robot, i.policy), steps, parts })
 }
 
-/// The leaders (peers whose ids sort before this robot's, whose factor is
-/// in the model and whose intention names its actions): each one's factor
-/// and the actions it announced for itself, step by step.
-fn leader_steps(model: &Model, intentions: &[Intention], me: &str) -> Vec<(usize, Vec<usize>)> {
-    let mut leaders: Vec<&Intention> = intentions.iter().filter(|i| i.robot.as_str() < me).collect();
+/// The leaders (peers that tick before this robot, `IibtEnv::leads`, given
+/// per intention in `leads`, whose factor is in the model and whose
+/// intention names its actions): each one's factor and the actions it
+/// announced for itself, step by step.
+fn leader_steps(model: &Model, intentions: &[Intention], leads: &[bool]) -> Vec<(usize, Vec<usize>)> {
+    let mut leaders: Vec<&Intention> = intentions.iter().zip(leads).filter(|(_, &l)| l).map(|(i, _)| i).collect();
     leaders.sort_by(|a, b| a.robot.cmp(&b.robot));
     leaders
         .into_iter()
@@ -250,9 +251,9 @@ impl IibtNode {
         let mut pols = task.policies.clone();
         let mean_e = if task.e.is_empty() { 1.0 } else { task.e.iter().sum::<f64>() / task.e.len() as f64 };
         let mut e = if task.e.is_empty() { vec![1.0; pols.len()] } else { task.e.clone() };
-        let me = env.robot();
         let intentions = env.peer_intentions();
-        let leaders = if task.follow_leader { leader_steps(&task.model, &intentions, &me) } else { Vec::new() };
+        let leads: Vec<bool> = intentions.iter().map(|i| env.leads(&i.robot)).collect();
+        let leaders = if task.follow_leader { leader_steps(&task.model, &intentions, &leads) } else { Vec::new() };
         if !leaders.is_empty() {
             let keep: Vec<usize> = (0..pols.len()).filter(|&k| obeys(&pols[k], &leaders)).collect();
             if !keep.is_empty() {
@@ -263,15 +264,15 @@ impl IibtNode {
         let own = task.own_factor;
         let own_of = |p: &Policy| p.steps.iter().map(|s| s[own]).collect::<Vec<_>>();
         let own_options: Vec<Vec<usize>> = pols.iter().map(own_of).collect();
-        for i in intentions {
+        for (i, leader) in intentions.into_iter().zip(leads) {
             // following leaders, the team acts on the leaders' plans: a
             // follower's proposals (made from its view of us) are not ours,
             // and a leader's proposal counts only if it keeps every leader's
             // announced moves and gives this robot a move of its own task
-            if task.follow_leader && i.robot.as_str() > me.as_str() {
+            if task.follow_leader && !leader {
                 continue;
             }
-            let weight = if i.robot < me { task.intention_prior } else { 1.0 };
+            let weight = if leader { task.intention_prior } else { 1.0 };
             if let Some(p) = as_policy(&task.model, &i) {
                 if task.follow_leader && (!obeys(&p, &leaders) || !own_options.contains(&own_of(&p))) {
                     continue;

@@ -79,6 +79,13 @@ pub trait IibtEnv {
     fn connected_peers(&mut self) -> usize;
     /// N, the team size (this robot included).
     fn team_size(&self) -> usize;
+    /// Whether the peer `robot` is a leader of this robot at this step: it
+    /// ticks before it, and its intention of this step is known when this
+    /// robot decides (Algorithm 1 line 32: the follower keeps the leader's
+    /// moves). By default the peers whose ids sort before this robot's.
+    fn leads(&self, robot: &str) -> bool {
+        robot < self.robot().as_str()
+    }
     /// Execute(pi): start this robot's action of the policy's first step.
     fn execute(&mut self, action: &str, policy: &Intention);
     /// Every decision, for reports and the daemons' state queryable.

@@ -104,6 +104,8 @@ pub struct RobotEnv {
     /// Target swaps change it (swap.rs): its own entry this robot's, each
     /// peer's as the peer last declared it.
     pub(super) assigned: Vec<Option<usize>>,
+    /// The team's makespan-optimal plan, in factor order (team_plan.rs).
+    pub(super) team_plan: Option<super::team_plan::TeamPlan>,
     pub(super) settings: Settings,
     pub(super) filters: Vec<Filter>,
     /// What is known of each robot's move (factor order) since the last
@@ -321,7 +323,7 @@ impl RobotEnv {
         shortest_path(&around, here, to).or_else(|| shortest_path(&self.map, here, to))
     }
 
-    /// Whether a leading peer (id before this robot's) plans to enter
+    /// Whether a leading peer (it ticks before this robot, [`RobotEnv::leads`]) plans to enter
     /// `next` this step, or to swap cells with this robot: its filter moved
     /// by its announced move puts more than [`RISK`] on `next` (or on this
     /// robot's cell while it may stand on `next`). A leader in the team
@@ -329,22 +331,86 @@ impl RobotEnv {
     /// announced was lost) may go anywhere next to it.
     pub fn reserved(&self, next: usize) -> bool {
         let here = self.here();
-        let check = |moved: &[(usize, Filter)]| {
+        self.with_moved(|moved| {
             moved
                 .iter()
                 .any(|(k, after)| after.p(next) > RISK || (after.p(here) > RISK && self.filters[*k].p(next) > RISK))
-        };
+        })
+    }
+
+    /// `f` of the leaders' moved filters (found once per tick).
+    fn with_moved<T>(&self, f: impl FnOnce(&[(usize, Filter)]) -> T) -> T {
         if !self.ticking.get() {
-            return check(&self.leaders_moved());
+            return f(&self.leaders_moved());
         }
         let mut cache = self.moved.borrow_mut();
-        check(cache.get_or_insert_with(|| self.leaders_moved()))
+        f(cache.get_or_insert_with(|| self.leaders_moved()))
+    }
+
+    /// Whether this robot may enter a cell a leader leaves in the same
+    /// step: in a team with a plan (team_plan.rs), whose paths do. The
+    /// paper's teams keep off any cell a peer stands on.
+    pub(super) fn follows_into_cells_left(&self) -> bool {
+        self.team_plan.is_some()
+    }
+
+    /// The probability that a robot's known move was carried out, for the
+    /// position filters ([`filter::MOVE_SUCCEEDS_PLANNED`] in a team with a
+    /// plan).
+    pub(super) fn move_succeeds(&self) -> f64 {
+        if self.follows_into_cells_left() {
+            super::filter::MOVE_SUCCEEDS_PLANNED
+        } else {
+            super::filter::MOVE_SUCCEEDS
+        }
+    }
+
+    /// Robot `k`'s (factor order) path of the team's plan from this step
+    /// on, while it keeps to the plan: the plan's steps are not over, its
+    /// filter finds the plan's cell of this step plausible (one wrong
+    /// reading of a robot's own cell made it believe its move failed and
+    /// wait, off the plan for good; its first move is checked from every
+    /// plausible cell all the same), it has no waypoint to visit and no
+    /// obstacle stands on the path.
+    pub(super) fn planned_path(&self, k: usize) -> Option<&[usize]> {
+        let t = self.step();
+        let plan = self.team_plan.as_ref().filter(|p| t < p.steps())?;
+        let here = plan.cell(k, t)?;
+        let path = plan.path_from(k, t);
+        let on = self.filters.get(k)?.p(here) >= PLAUSIBLE && self.waypoints_of(k).is_empty();
+        (on && path.iter().all(|&c| self.map.is_free(c))).then_some(path)
+    }
+
+    /// The world's step of the last observation (0 before any).
+    pub(super) fn step(&self) -> usize {
+        self.obs.as_ref().map_or(0, |o| usize::try_from(o.step).unwrap_or(usize::MAX))
+    }
+
+    /// Whether peer `k` (factor order) is a leader: it ticks before this
+    /// robot at this step. Algorithm 1's order is by id; in a team with a
+    /// plan, a robot ticks after the robot whose cell its planned path
+    /// enters at this step ([`TeamPlan::depth`](super::team_plan::TeamPlan::depth)),
+    /// by id at the same depth.
+    pub(super) fn leads(&self, k: usize) -> bool {
+        let (Some(id), Some(me)) = (self.order.get(k), self.order.first()) else { return false };
+        match &self.team_plan {
+            Some(plan) => {
+                let t = self.step();
+                (plan.depth(k, t), id) < (plan.depth(0, t), me)
+            }
+            None => id < me,
+        }
+    }
+
+    /// [`RobotEnv::leads`] by the peer's id.
+    pub(super) fn leads_id(&self, id: &str) -> bool {
+        self.slot(id).is_some_and(|k| k > 0 && self.leads(k))
     }
 
     /// Each leader's filter moved by the move it announced for this step
     /// (any move when its plan is missing), with its factor index.
     fn leaders_moved(&self) -> Moved {
-        let leaders = self.order.iter().enumerate().skip(1).filter(|(_, id)| *id < &self.order[0]);
+        let leaders = self.order.iter().enumerate().skip(1).filter(|&(k, _)| self.leads(k));
         leaders
             .filter_map(|(k, id)| {
                 let known = match self.intention_of(id) {
@@ -360,7 +426,13 @@ impl RobotEnv {
                     None if self.alive.contains(id) && !self.stopped.contains(id) => Known::Unknown,
                     None => return None,
                 };
-                Some((k, self.filters[k].track(&self.base_map, self.sensor(k), known, None)))
+                // (the move carried out where the robots follow into cells
+                // left, else perhaps rejected: the leader may still be there)
+                let after = match known {
+                    Known::Move(m) if self.follows_into_cells_left() => self.filters[k].shifted(&self.base_map, m),
+                    _ => self.filters[k].track(&self.base_map, self.sensor(k), known, None),
+                };
+                Some((k, after))
             })
             .collect()
     }
@@ -371,13 +443,35 @@ impl RobotEnv {
         self.filters[1..].iter().any(|b| b.p(cell) > RISK)
     }
 
+    /// Like [`RobotEnv::occupied`], leaving out the leaders whose moves of
+    /// this step are known: where they go is what [`RobotEnv::reserved`]
+    /// checks, and the world lets a robot enter a cell being left. A
+    /// follower has not moved yet, so its cell counts. Only with
+    /// `reserved`.
+    fn held(&self, cell: usize) -> bool {
+        self.with_moved(|moved| {
+            let known = |k: usize| moved.iter().any(|(j, _)| *j == k);
+            self.filters.iter().enumerate().skip(1).any(|(k, b)| b.p(cell) > RISK && !known(k))
+        })
+    }
+
+    /// Whether a move onto `cell` is clear of peers: no leader goes there
+    /// or swaps with this robot ([`RobotEnv::reserved`]), and no peer
+    /// stands there, but in a team with a plan a leader that announced its
+    /// move out of it ([`RobotEnv::held`]: the plan's paths enter cells
+    /// being left, and its order of ticks puts the robot ahead first).
+    pub fn clear(&self, cell: usize) -> bool {
+        let held = if self.follows_into_cells_left() { self.held(cell) } else { self.occupied(cell) };
+        !self.reserved(cell) && !held
+    }
+
     /// Whether the move's target is free of peers and reservations, from
     /// the most probable cell and from every other the own filter finds
     /// plausible ([`RobotEnv::safe_everywhere`]).
     pub fn free_move(&self, m: Move) -> bool {
         let here = self.here();
         let from_here = match self.map.step(here, m) {
-            Some(next) if next != here => !self.occupied(next) && !self.reserved(next),
+            Some(next) if next != here => self.clear(next),
             _ => true,
         };
         from_here && self.safe_everywhere(m)
@@ -451,7 +545,7 @@ impl RobotEnv {
     pub fn safe_everywhere(&self, m: Move) -> bool {
         self.plausible_places().into_iter().all(|p| match self.map.step(p, m) {
             Some(q) if q == p => true,
-            Some(q) => self.map.is_free(q) && !self.reserved(q) && !self.occupied(q),
+            Some(q) => self.map.is_free(q) && self.clear(q),
             None => false,
         })
     }
@@ -547,6 +641,10 @@ impl RobotEnv {
 impl IibtEnv for RobotEnv {
     fn robot(&self) -> String {
         self.id.clone()
+    }
+
+    fn leads(&self, robot: &str) -> bool {
+        self.leads_id(robot)
     }
 
     fn task(&self, name: &str) -> Option<Arc<TaskModel>> {

@@ -7,7 +7,16 @@ use crate::world::{Map, Move};
 
 /// Probability that a robot's move was carried out (the rest: rejected, it
 /// stayed).
-const MOVE_SUCCEEDS: f64 = 0.9;
+pub const MOVE_SUCCEEDS: f64 = 0.9;
+
+/// The same in a team with a plan (team_plan.rs), whose robots enter cells
+/// being left: the world rejects a move only when it breaks its rules,
+/// which the robots' checks keep, so a peer whose announced move the sensor
+/// seems to deny (a wrong reading one time in ten) most likely moved. With
+/// 0.9 one wrong reading of a peer that had moved put 80% on the cell it
+/// left, and the robot behind it waited, off the plan (empty-8-8, 16
+/// robots, seed 13).
+pub const MOVE_SUCCEEDS_PLANNED: f64 = 0.999;
 
 /// Mass of a known move's prediction spread as if the move were unknown:
 /// without it a cell the prediction rules out could never be believed
@@ -37,6 +46,21 @@ pub struct Filter {
     cells: usize,
     held: Vec<(usize, f64)>,
     best: usize,
+}
+
+/// Each cell's shares added up, in the cells' order (a stable sort: a
+/// cell's shares keep their order, so the sums do not depend on how they
+/// came).
+fn summed(mut shares: Vec<(usize, f64)>) -> Vec<(usize, f64)> {
+    shares.sort_by_key(|&(q, _)| q);
+    let mut out: Vec<(usize, f64)> = Vec::with_capacity(shares.len());
+    for (q, x) in shares {
+        match out.last_mut() {
+            Some((last, sum)) if *last == q => *sum += x,
+            _ => out.push((q, 0.0 + x)),
+        }
+    }
+    out
 }
 
 impl Filter {
@@ -100,19 +124,38 @@ impl Filter {
         p
     }
 
+    /// Where the belief puts the robot once `m` is carried out (a move into
+    /// a wall keeps it where it is): the cells a leader's announced move
+    /// leaves and takes, for the moves of a follower in the same step. A
+    /// leader's move is rejected only if it breaks the world's rules, which
+    /// its own checks keep (`RobotEnv::clear`), so a follower may enter the
+    /// cell it leaves; [`Filter::track`] counts the rejections the belief
+    /// update must allow for.
+    pub fn shifted(&self, grid: &Map, m: Move) -> Filter {
+        let moved =
+            self.held.iter().map(|&(s, p)| (grid.step(s, m).filter(|&q| grid.is_free(q)).unwrap_or(s), p)).collect();
+        Filter::sorted(self.cells, summed(moved))
+    }
+
     /// The prediction of the belief after `known`, then the posterior given
     /// the cell the sensor `a` reported (`None`: the prediction alone). The
     /// work is over the cells the belief holds and their neighbours; each
     /// cell's sum adds its shares in the order the held cells give them,
     /// and the sums run in the cells' order, as over the whole map.
     pub fn track(&self, grid: &Map, a: &Tensor, known: Known, observed: Option<usize>) -> Filter {
+        self.track_with(grid, a, known, observed, MOVE_SUCCEEDS)
+    }
+
+    /// [`Filter::track`] with `succeeds` the probability that a known move
+    /// was carried out.
+    pub fn track_with(&self, grid: &Map, a: &Tensor, known: Known, observed: Option<usize>, succeeds: f64) -> Filter {
         let mut shares: Vec<(usize, f64)> = Vec::with_capacity(self.held.len() * 7);
         for &(s, p) in &self.held {
             let spread = match known {
                 Known::Move(m) => {
                     let to = grid.step(s, m).filter(|&q| grid.is_free(q)).unwrap_or(s);
-                    shares.push((to, (1.0 - SLACK) * MOVE_SUCCEEDS * p));
-                    shares.push((s, (1.0 - SLACK) * (1.0 - MOVE_SUCCEEDS) * p));
+                    shares.push((to, (1.0 - SLACK) * succeeds * p));
+                    shares.push((s, (1.0 - SLACK) * (1.0 - succeeds) * p));
                     SLACK * p
                 }
                 Known::Unknown => p,
@@ -121,15 +164,7 @@ impl Filter {
             shares.push((s, share));
             shares.extend(grid.neighbours(s).map(|q| (q, share)));
         }
-        // (a stable sort: a cell's shares keep their order)
-        shares.sort_by_key(|&(q, _)| q);
-        let mut prior: Vec<(usize, f64)> = Vec::with_capacity(shares.len());
-        for (q, x) in shares {
-            match prior.last_mut() {
-                Some((last, sum)) if *last == q => *sum += x,
-                _ => prior.push((q, 0.0 + x)),
-            }
-        }
+        let prior = summed(shares);
         let Some(o) = observed else { return Filter::sorted(grid.cells(), prior) };
         let mut post: Vec<(usize, f64)> = prior.into_iter().map(|(s, x)| (s, x * a.at(o, s))).collect();
         let z: f64 = post.iter().map(|&(_, x)| x).sum();

@@ -85,6 +85,7 @@ pub mod local;
 mod manipulate;
 mod navigate;
 mod swap;
+mod team_plan;
 
 use std::collections::{BTreeMap, BTreeSet};
 use std::sync::Arc;
@@ -171,7 +172,17 @@ fn navigation_model(scenario: &Scenario, slots: usize) -> Result<NavigationModel
     let mut built = nav.build().map_err(SetupError::Model)?;
     if slots < scenario.robots.len() {
         let starts: Vec<usize> = scenario.robots.iter().map(|r| r.start).collect();
-        built.assigned = local::assignment(&scenario.map, &starts, &scenario.goals).into();
+        let plan =
+            scenario.team_plan.then(|| team_plan::plan(&scenario.map, &starts, &scenario.goals, scenario.max_steps));
+        match plan.flatten() {
+            // the plan's goals are the assignment: the claims and the
+            // swaps keep each robot on the goal its path ends on
+            Some(plan) => {
+                built.assigned = plan.iter().map(|p| p.last().copied()).collect();
+                built.plan = plan.into();
+            }
+            None => built.assigned = local::assignment(&scenario.map, &starts, &scenario.goals).into(),
+        }
     }
     Ok(built)
 }
@@ -298,7 +309,7 @@ impl Robot {
         // model's factors are slots f0, f1, ... renamed at each tick
         let slots = order.len().min(scenario.interact.max(1));
         let local_model = slots < order.len();
-        let (model, base_c, manip, likelihoods, assigned) = match scenario.task {
+        let (model, base_c, manip, likelihoods, assigned, plan) = match scenario.task {
             TaskKind::Navigation => {
                 let built = match template.filter(|t| t.model.factor_count() == slots) {
                     Some(t) => t.clone(),
@@ -312,7 +323,10 @@ impl Robot {
                     built.model.renamed(order.clone(), names).map_err(SetupError::Model)?
                 };
                 let assigned = world_index.iter().map(|&j| built.assigned.get(j).copied().flatten()).collect();
-                (Arc::new(model), built.c, None, built.sensors, assigned)
+                // the team's plan in this robot's factor order
+                let plan = (built.plan.len() == scenario.robots.len())
+                    .then(|| team_plan::TeamPlan::new(world_index.iter().map(|&j| built.plan[j].clone()).collect()));
+                (Arc::new(model), built.c, None, built.sensors, assigned, plan)
             }
             TaskKind::Manipulation { rendezvous } => {
                 let m = manipulation(scenario, index, rendezvous)?;
@@ -320,7 +334,7 @@ impl Robot {
                     position_likelihood(&scenario.map, sensors.own),
                     position_likelihood(&scenario.map, sensors.peer),
                 ]);
-                (m.model.clone(), Vec::new(), Some(m), sensors, Vec::new())
+                (m.model.clone(), Vec::new(), Some(m), sensors, Vec::new(), None)
             }
         };
         let filters = world_index.iter().map(|&j| Filter::at(scenario.map.cells(), scenario.robots[j].start)).collect();
@@ -359,6 +373,7 @@ impl Robot {
             local,
             local_model,
             assigned,
+            team_plan: plan,
             settings: Settings {
                 k: scenario.k,
                 max_delay: scenario.max_delay,
@@ -430,7 +445,8 @@ impl Robot {
         // obstacle can appear under a robot, which then still stands there
         for (k, seen) in cells_seen(&obs, &env.world_index).into_iter().enumerate() {
             let before = env.filters[k].best();
-            env.filters[k] = env.filters[k].track(&env.base_map, env.sensor(k), env.pending[k], seen);
+            let succeeds = env.move_succeeds();
+            env.filters[k] = env.filters[k].track_with(&env.base_map, env.sensor(k), env.pending[k], seen, succeeds);
             env.still[k] = if env.filters[k].best() == before { env.still[k].saturating_add(1) } else { 0 };
             // until told otherwise: this robot stays, a stopped peer stays,
             // any other peer's move is unknown
@@ -527,8 +543,9 @@ impl Robot {
     }
 
     /// The peers whose plans of this step it must hear before it ticks
-    /// (the driver waits for them): the peers whose ids sort before its
-    /// own (leaders, Algorithm 1 line 32 on both sides) that are in its
+    /// (the driver waits for them): the peers that tick before it at this
+    /// step (leaders, Algorithm 1 line 32 on both sides: by id, or in a
+    /// team with a plan by the plan's order, `RobotEnv::leads`) that are in its
     /// joint policy space now (local.rs; the whole team in a team of at
     /// most `[planner] interact`) or may be within [`local::MEET`] moves of
     /// it. The others' plans of the last step do (aged by a step), so that
@@ -539,9 +556,8 @@ impl Robot {
         // unsure of its own place (no cell it may be on): every leader is near
         let mine = env.plausible_places();
         let near = (!mine.is_empty()).then(|| crate::plan::distances(&env.base_map, &mine));
-        let me = &env.order[0];
         (1..env.order.len())
-            .filter(|&k| env.order[k] < *me)
+            .filter(|&k| env.leads(k))
             .filter(|&k| {
                 env.local.contains(&k)
                     || near.as_ref().is_none_or(|d| local::within_meet(d, &env.filters[k].cells_from(env::PLAUSIBLE)))

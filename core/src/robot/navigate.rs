@@ -357,9 +357,8 @@ pub fn task(env: &RobotEnv) -> TaskModel {
     // plan around the robots that stay where they are: trees done, or
     // leaders that announced to wait (parked on their goals, say)
     let mut around = env.map().clone();
-    let me = &env.team()[0];
     for (k, id) in env.team().iter().enumerate().skip(1) {
-        let parked = id < me
+        let parked = env.leads(k)
             && env.intention_of(id).is_some_and(|(i, age)| {
                 let f = i.factors.iter().position(|f| f == id);
                 f.is_some_and(|f| i.steps[age..].iter().all(|s| s.get(f).is_some_and(|a| a == "wait")))
@@ -429,6 +428,10 @@ pub fn task(env: &RobotEnv) -> TaskModel {
     // from its goal, behind a parked one, is otherwise not worth letting by
     // (its arrival counts for the last steps of the horizon only)
     let least = if env.local_model { ASIDE_SPAN } else { 1 };
+    // the team's plan (team_plan.rs): a robot of the space that stands
+    // where the plan has it now goes on along its planned path
+    let planned: Vec<Option<&[usize]>> = slots.iter().map(|&k| env.planned_path(k)).collect();
+    let least = planned.iter().flatten().map(|p| p.len() - 1).max().unwrap_or(0).max(least);
     let horizon = env.settings.horizon.unwrap_or(horizon.max(least)).max(1);
     let s = &env.settings;
     // a team that stood still too long arrives one by one (Stillness)
@@ -461,12 +464,24 @@ pub fn task(env: &RobotEnv) -> TaskModel {
     let mut per_robot: Vec<Vec<Candidate>> = Vec::with_capacity(at.len());
     for (r, id) in ids.iter().enumerate() {
         let wait = || plan::wait(at[r], horizon);
-        // a leader (id before this robot's) that announced: its plan
-        let leader = env.intention_of(id).filter(|_| r > 0 && *id < me);
+        // a leader (it ticks before this robot, RobotEnv::leads) that
+        // announced: its plan
+        let leader = env.intention_of(id).filter(|_| r > 0 && env.leads(slots[r]));
         let list = if r > 0 && env.has_stopped(id) {
             vec![wait()]
         } else if let Some((i, age)) = leader {
             announced(grid, at[r], i, age, horizon).into_iter().collect()
+        } else if let Some(path) = planned[r] {
+            // its planned path, or (this robot) a wait; a peer is expected
+            // to keep to the plan while it stands on it
+            let goal = path.last().copied().unwrap_or(at[r]);
+            let waits = path.windows(2).filter(|w| w[0] == w[1]).count();
+            let meaning = Meaning::Goal { goal, rank: 0, waits, via: None };
+            let mut list = vec![padded(grid, format!("plan {}", grid.name(goal)), meaning, path.to_vec(), horizon)];
+            if r == 0 {
+                list.push(wait());
+            }
+            list
         } else if let Some(&(w, _)) = waypoints[r].first() {
             let mut v = cache
                 .vias
@@ -530,8 +545,7 @@ pub fn task(env: &RobotEnv) -> TaskModel {
     // (RobotEnv::safe_everywhere)
     per_robot[0].retain(|cand| {
         let next = cand.cells.get(1).copied().unwrap_or(here);
-        (next == here || !env.reserved(next) && !env.occupied(next))
-            && cand.moves.first().is_none_or(|&m| env.safe_everywhere(m))
+        (next == here || env.clear(next)) && cand.moves.first().is_none_or(|&m| env.safe_everywhere(m))
     });
     if env.local_model {
         // the plans of the peers outside the space are reservations

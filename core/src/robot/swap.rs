@@ -162,14 +162,18 @@ impl RobotEnv {
             .iter()
             .enumerate()
             .map(|(k, id)| {
-                let still = self.still.get(k).is_some_and(|&s| s >= STILL);
+                // (a robot keeping to the team's plan waits as the plan
+                // says, not for good: the plan lets it by in time)
+                let still = self.still.get(k).is_some_and(|&s| s >= STILL) && self.planned_path(k).is_none();
                 if k == 0 {
                     return still;
                 }
                 self.is_alive(id)
                     && !self.has_stopped(id)
                     && !self.away.contains(id)
-                    && (still || self.intention_of(id).is_some_and(|(i, _)| i.own_part() == Some(&Meaning::Wait)))
+                    && (still
+                        || self.planned_path(k).is_none()
+                            && self.intention_of(id).is_some_and(|(i, _)| i.own_part() == Some(&Meaning::Wait)))
             })
             .collect();
         if !waiting.iter().skip(1).any(|&w| w) {
@@ -235,11 +239,12 @@ mod tests {
 
     /// Robot `index` of three on a corridor p0..p6 (r1 on p3, r2 on p5, r3
     /// on p6, goals p0, p3 and p6), each reasoning over itself and one
-    /// peer, so that its model is local.
+    /// peer, so that its model is local; without the team's plan (robots
+    /// keeping to it do not count as waiting).
     fn corridor(index: usize) -> Robot {
         let text = "name = \"t\"\ngoals = [0, 3, 6]\n[map]\nrows = [\".......\"]\n\
                     [[robots]]\nid = \"r1\"\nstart = 3\n[[robots]]\nid = \"r2\"\nstart = 5\n\
-                    [[robots]]\nid = \"r3\"\nstart = 6\n[task]\nkind = \"navigation\"\n[planner]\ninteract = 2\n";
+                    [[robots]]\nid = \"r3\"\nstart = 6\n[task]\nkind = \"navigation\"\n[planner]\ninteract = 2\nteam_plan = false\n";
         let s = Scenario::parse(text, "t.toml", &mut |_| Err("no map".into())).unwrap();
         let forest = Forest::parse(DEFAULT_TREE, "t.xml", &mut |_, _| Err("no include".into())).unwrap();
         let mut r = Robot::new(&s, index, &forest).unwrap();

@@ -70,7 +70,7 @@ const FORMS: &[(&str, &str)] = &[
     ("RobotLevel", "a table { robot, level }"),
     ("RobotCell", "a table { robot, cell }"),
     ("ObjectCell", "a table { object, cell }"),
-    ("PlannerFile", "a [planner] table { k, max_delay, horizon, interact }"),
+    ("PlannerFile", "a [planner] table { k, max_delay, horizon, interact, team_plan }"),
     ("InferenceFile", "an [inference] table { gamma, efe }"),
     ("TaskFile", "a [task] table { kind, rendezvous, arrive, failure }"),
     ("BusFile", "a [bus] table { delay_steps, drop, partitions }"),
@@ -295,6 +295,7 @@ struct PlannerFile {
     max_delay: Option<usize>,
     horizon: Option<usize>,
     interact: Option<Spanned<u64>>,
+    team_plan: Option<bool>,
 }
 
 #[derive(Deserialize, Default)]
@@ -453,6 +454,10 @@ pub struct Scenario {
     /// The robots in one robot's joint policy space, itself included, at
     /// most: its nearest peers (`robot::local`); the others are reservations.
     pub interact: usize,
+    /// In a team larger than `interact`: whether every robot computes the
+    /// team's makespan-optimal plan from the starts and keeps to it while
+    /// it can (`[planner] team_plan`, default true; robot/team_plan.rs).
+    pub team_plan: bool,
     /// gamma.
     pub gamma: f64,
     /// Which G.
@@ -629,6 +634,7 @@ impl Scenario {
             max_delay: f.planner.max_delay.unwrap_or(0),
             horizon: f.planner.horizon,
             interact,
+            team_plan: f.planner.team_plan.unwrap_or(true),
             gamma,
             efe,
             task,

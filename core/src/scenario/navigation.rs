@@ -98,6 +98,10 @@ pub struct NavigationModel {
     /// the starts, in a team that reasons locally (`robot::local`,
     /// `assignment`); empty where the whole team chooses its goals.
     pub assigned: Arc<[Option<usize>]>,
+    /// The team's makespan-optimal plan from the starts (per robot of the
+    /// scenario, its cell at every step; `plan::makespan_optimal_plan`), in
+    /// a team that reasons locally; empty where there is none.
+    pub plan: Arc<[Vec<usize>]>,
 }
 
 /// The position likelihood `A[o, s]`: `accuracy` on the diagonal, the rest
@@ -187,6 +191,7 @@ impl Navigation<'_> {
             c,
             sensors,
             assigned: Arc::from(Vec::new()),
+            plan: Arc::from(Vec::new()),
         })
     }
 
