@@ -456,17 +456,21 @@ mod tests {
         None
     }
 
-    #[test]
-    fn the_bound_is_the_exact_optimum_on_small_maps() {
-        // seeded maps of 4x3 with walls, 2 or 3 robots: the flow's T equals
-        // the optimum found by searching every joint move
-        let mut x: u64 = 0x2545_F491_4F6C_DD1D;
-        let mut next = |m: u64| {
+    /// A seeded xorshift: each call a number below `m`.
+    fn xorshift(mut x: u64) -> impl FnMut(u64) -> usize {
+        move |m: u64| {
             x ^= x << 13;
             x ^= x >> 7;
             x ^= x << 17;
             (x % m) as usize
-        };
+        }
+    }
+
+    #[test]
+    fn the_bound_is_the_exact_optimum_on_small_maps() {
+        // seeded maps of 4x3 with walls, 2 or 3 robots: the flow's T equals
+        // the optimum found by searching every joint move
+        let mut next = xorshift(0x2545_F491_4F6C_DD1D);
         let mut checked = 0;
         for _ in 0..60 {
             let mut g = Map::empty(4, 3);
@@ -494,13 +498,7 @@ mod tests {
         // seeded instances of 8x8 with walls, 16 robots: every plan moves
         // a robot to a neighbour or keeps it, holds one robot per cell,
         // swaps none, moves no cycle round, and ends on distinct goals at T
-        let mut x: u64 = 0x9E37_79B9_7F4A_7C15;
-        let mut next = |m: u64| {
-            x ^= x << 13;
-            x ^= x >> 7;
-            x ^= x << 17;
-            (x % m) as usize
-        };
+        let mut next = xorshift(0x9E37_79B9_7F4A_7C15);
         let mut followed = 0;
         for _ in 0..20 {
             let mut g = Map::empty(8, 8);

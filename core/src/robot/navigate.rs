@@ -431,7 +431,7 @@ pub fn task(env: &RobotEnv) -> TaskModel {
     // the team's plan (team_plan.rs): a robot of the space that stands
     // where the plan has it now goes on along its planned path
     let planned: Vec<Option<&[usize]>> = slots.iter().map(|&k| env.planned_path(k)).collect();
-    let least = planned.iter().flatten().map(|p| p.len() - 1).max().unwrap_or(0).max(least);
+    let least = planned.iter().flatten().map(|p| p.len().saturating_sub(1)).max().unwrap_or(0).max(least);
     let horizon = env.settings.horizon.unwrap_or(horizon.max(least)).max(1);
     let s = &env.settings;
     // a team that stood still too long arrives one by one (Stillness)
