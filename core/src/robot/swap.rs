@@ -162,18 +162,19 @@ impl RobotEnv {
             .iter()
             .enumerate()
             .map(|(k, id)| {
-                // (a robot keeping to the team's plan waits as the plan
-                // says, not for good: the plan lets it by in time)
-                let still = self.still.get(k).is_some_and(|&s| s >= STILL) && self.planned_path(k).is_none();
+                // a robot keeping to the team's plan waits as the plan
+                // says, not for good: the plan lets it by in time
+                if self.planned_path(k).is_some() {
+                    return false;
+                }
+                let still = self.still.get(k).is_some_and(|&s| s >= STILL);
                 if k == 0 {
                     return still;
                 }
                 self.is_alive(id)
                     && !self.has_stopped(id)
                     && !self.away.contains(id)
-                    && (still
-                        || self.planned_path(k).is_none()
-                            && self.intention_of(id).is_some_and(|(i, _)| i.own_part() == Some(&Meaning::Wait)))
+                    && (still || self.intention_of(id).is_some_and(|(i, _)| i.own_part() == Some(&Meaning::Wait)))
             })
             .collect();
         if !waiting.iter().skip(1).any(|&w| w) {
