@@ -83,9 +83,10 @@ pub fn run(args: &Args) -> Result<ExitCode> {
     let loaded = load(args.scenario.as_deref(), TreeKind::Iibt)?;
     let ids: Vec<String> = loaded.scenario.robots.iter().map(|r| r.id.clone()).collect();
     let who = Members { robots: ids, routers: args.routers.clone() };
-    let issued = issue(&args.out, &who, &args.swarm, &args.hosts, args.path_in_config.as_deref(), args.days)?;
+    let issued = issue(&args.out, &who, &args.swarm, &args.hosts, args.path_in_config.as_deref(), args.days, true)?;
     println!(
-        "wrote a CA and certificates for {} into {} (ca.pem, ca.key, <name>.pem, <name>.key, <name>.json5)",
+        "wrote a CA and certificates for {} into {} (ca.pem, ca.key, <name>.pem, <name>.key, <name>.json5); \
+         ca.key signs new members: keep it off the daemons' hosts",
         issued.names.join(", "),
         issued.dir.display()
     );
@@ -107,7 +108,8 @@ pub struct Members {
 
 /// Writes the CA, a certificate and key for every robot and router of
 /// `who`, the world and both ctl, and each one's zenoh configuration, into
-/// `dir`.
+/// `dir`; the CA's key too when `keep_ca_key` (`iibt run --secure` signs
+/// every certificate at once and keeps no CA key).
 pub fn issue(
     dir: &Path,
     who: &Members,
@@ -115,6 +117,7 @@ pub fn issue(
     hosts: &[String],
     in_config: Option<&Path>,
     days: u32,
+    keep_ca_key: bool,
 ) -> Result<Issued> {
     if !iibt_proto::keys::is_valid_chunk(swarm) {
         return Err(BadInput(format!("--swarm {swarm:?}: expected a name without / * $ ? #")).into());
@@ -138,9 +141,9 @@ pub fn issue(
         names.push(fixed.to_string());
     }
     std::fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))?;
-    if dir.join("ca.key").exists() {
+    if dir.join("ca.key").exists() || dir.join("ca.pem").exists() {
         return Err(BadInput(format!(
-            "{} already holds a CA key: remove the folder or give another --out (nothing was overwritten)",
+            "{} already holds a CA: remove the folder or give another --out (nothing was overwritten)",
             dir.display()
         ))
         .into());
@@ -162,16 +165,27 @@ pub fn issue(
     ca.key_usages = vec![KeyUsagePurpose::KeyCertSign, KeyUsagePurpose::CrlSign, KeyUsagePurpose::DigitalSignature];
     let ca_cert = ca.self_signed(&ca_key).context("cannot sign the CA's certificate")?;
     write(&dir.join("ca.pem"), &ca_cert.pem(), false)?;
-    write(&dir.join("ca.key"), &ca_key.serialize_pem(), true)?;
+    if keep_ca_key {
+        write(&dir.join("ca.key"), &ca_key.serialize_pem(), true)?;
+    }
     let issuer = Issuer::new(ca, ca_key);
     let acl = access_control(swarm, who);
     for name in &names {
         let key = KeyPair::generate().with_context(|| format!("cannot make {name}'s key"))?;
-        let mut params = CertificateParams::new(sans.clone()).map_err(|e| BadInput(format!("--host: {e}")))?;
+        // what listens (the world, routers, robots in their full mesh) is a
+        // TLS server for the swarm's hosts; ctl only dials, so its
+        // certificates name no host and cannot serve
+        let listens = name != CTL && name != CTL_ADMIN;
+        let hosts = if listens { sans.clone() } else { Vec::new() };
+        let mut params = CertificateParams::new(hosts).map_err(|e| BadInput(format!("--host: {e}")))?;
         params.distinguished_name = dn(name);
         (params.not_before, params.not_after) = (from, until);
         params.key_usages = vec![KeyUsagePurpose::DigitalSignature, KeyUsagePurpose::KeyEncipherment];
-        params.extended_key_usages = vec![ExtendedKeyUsagePurpose::ServerAuth, ExtendedKeyUsagePurpose::ClientAuth];
+        params.extended_key_usages = if listens {
+            vec![ExtendedKeyUsagePurpose::ServerAuth, ExtendedKeyUsagePurpose::ClientAuth]
+        } else {
+            vec![ExtendedKeyUsagePurpose::ClientAuth]
+        };
         let cert = params.signed_by(&key, &issuer).with_context(|| format!("cannot sign {name}'s certificate"))?;
         write(&dir.join(format!("{name}.pem")), &cert.pem(), false)?;
         write(&dir.join(format!("{name}.key")), &key.serialize_pem(), true)?;
@@ -246,57 +260,82 @@ const ALL: [&str; 9] = [
 ];
 
 /// The access rules, the same in every daemon: each filters what it
-/// receives by the sender's certificate (ingress), and sends to members
-/// only. Whatever a rule does not allow is denied.
+/// receives by the sender's certificate (ingress) and what it sends by the
+/// receiver's (egress). Whatever a rule does not allow is denied. Each
+/// certificate is one subject of its own (so that zenoh decides, and logs,
+/// once per message: `net::AccessLog`):
+/// - robot `rK` publishes only under `robot/rK/**`, declares only the
+///   token `alive/rK`, answers only `robot/rK/state`; it may subscribe to
+///   what it needs and no more: its own observation `world/obs/rK`, the
+///   world's steps and events, the peers' reports (`robot/*/ticked`) and
+///   intentions, the tokens; and what is sent to it is held to the same
+///   keys (no other robot's observation, nobody's summary);
+/// - the world and the per-host routers relay everything;
+/// - `ctl` subscribes to anything and queries the state; `ctl-admin` also
+///   commands the world (`world/cmd`).
 pub fn access_control(swarm: &str, who: &Members) -> Value {
-    let ids = &who.robots;
     let p = format!("iibt/{swarm}");
     let listen = ["declare_subscriber", "declare_liveliness_subscriber", "liveliness_query"];
-    let rule = |id: &str, messages: &[&str], keys: Vec<String>| json!({ "id": id, "permission": "allow", "flows": ["ingress"], "messages": messages, "key_exprs": keys });
+    let rule = |id: &str, flow: &str, messages: &[&str], keys: Vec<String>| json!({ "id": id, "permission": "allow", "flows": [flow], "messages": messages, "key_exprs": keys });
+    let all_but_data: Vec<&str> = ALL.iter().copied().filter(|m| *m != "put" && *m != "delete").collect();
     let mut rules = vec![
-        json!({ "id": "send to members", "permission": "allow", "flows": ["egress"], "messages": ALL,
-                "key_exprs": [format!("{p}/**")] }),
-        // the world's, and the router's: it relays what the others said
-        rule("relay", &ALL, vec![format!("{p}/**")]),
-        rule("listen", &listen, vec![format!("{p}/**")]),
-        rule("read the state", &["query"], vec![format!("{p}/robot/*/state"), format!("{p}/world/state")]),
-        rule("command the world", &["query", "put"], vec![format!("{p}/world/cmd")]),
+        rule("relay", "ingress", &ALL, vec![format!("{p}/**")]),
+        rule("send anything", "egress", &ALL, vec![format!("{p}/**")]),
+        rule("listen to anything", "ingress", &listen, vec![format!("{p}/**")]),
+        rule("read the state", "ingress", &["query"], vec![format!("{p}/robot/*/state"), format!("{p}/world/state")]),
+        rule("command the world", "ingress", &["query", "put"], vec![format!("{p}/world/cmd")]),
+        // to a robot: every declaration, query and reply, data only on what it reads
+        rule("to a robot", "egress", &all_but_data, vec![format!("{p}/**")]),
     ];
-    let relays: Vec<String> = std::iter::once(WORLD.to_string()).chain(who.routers.iter().cloned()).collect();
-    let mut subjects = vec![
-        json!({ "id": "members", "cert_common_names": names(who) }),
-        json!({ "id": "relays", "cert_common_names": relays }),
-        json!({ "id": "readers", "cert_common_names": [CTL, CTL_ADMIN] }),
-        json!({ "id": CTL_ADMIN, "cert_common_names": [CTL_ADMIN] }),
-    ];
-    let mut policies = vec![
-        json!({ "rules": ["send to members"], "subjects": ["members"] }),
-        json!({ "rules": ["relay"], "subjects": ["relays"] }),
-        json!({ "rules": ["listen", "read the state"], "subjects": ["readers"] }),
-        json!({ "rules": ["command the world"], "subjects": [CTL_ADMIN] }),
-    ];
-    for id in ids {
+    let mut subjects = Vec::new();
+    let mut policies = Vec::new();
+    let mut subject = |id: &str, rule_ids: Vec<String>| {
+        subjects.push(json!({ "id": id, "cert_common_names": [id] }));
+        policies.push(json!({ "rules": rule_ids, "subjects": [id] }));
+    };
+    for relay in std::iter::once(WORLD).chain(who.routers.iter().map(String::as_str)) {
+        subject(relay, vec!["relay".into(), "send anything".into()]);
+    }
+    subject(CTL, vec!["listen to anything".into(), "read the state".into(), "send anything".into()]);
+    subject(
+        CTL_ADMIN,
+        vec!["listen to anything".into(), "read the state".into(), "command the world".into(), "send anything".into()],
+    );
+    for id in &who.robots {
         let own = format!("robot {id}");
-        rules.push(rule(&format!("{own} publishes"), &["put"], vec![format!("{p}/robot/{id}/**")]));
-        rules.push(rule(&format!("{own} is alive"), &["liveliness_token"], vec![format!("{p}/alive/{id}")]));
+        let reads = vec![
+            format!("{p}/world/obs/{id}"),
+            format!("{p}/world/step"),
+            format!("{p}/world/event"),
+            format!("{p}/robot/*/ticked"),
+            format!("{p}/robot/*/intention"),
+        ];
+        let tokens = vec![format!("{p}/alive/*"), format!("{p}/world/alive")];
+        let named = |what: &str| format!("{own} {what}");
+        rules.push(rule(&named("publishes"), "ingress", &["put"], vec![format!("{p}/robot/{id}/**")]));
+        rules.push(rule(&named("is alive"), "ingress", &["liveliness_token"], vec![format!("{p}/alive/{id}")]));
         rules.push(rule(
-            &format!("{own} answers"),
+            &named("answers"),
+            "ingress",
             &["declare_queryable", "reply"],
             vec![format!("{p}/robot/{id}/state")],
         ));
+        rules.push(rule(&named("subscribes"), "ingress", &["declare_subscriber"], reads.clone()));
+        rules.push(rule(
+            &named("watches the tokens"),
+            "ingress",
+            &["declare_liveliness_subscriber", "liveliness_query"],
+            tokens,
+        ));
+        rules.push(rule(&named("is sent"), "egress", &["put"], reads));
+        let mut own_rules: Vec<String> =
+            ["publishes", "is alive", "answers", "subscribes", "watches the tokens", "is sent"].map(named).to_vec();
+        own_rules.push("to a robot".into());
+        // its subject is its common name, as every other's
         subjects.push(json!({ "id": own, "cert_common_names": [id] }));
-        policies.push(json!({
-            "rules": [format!("{own} publishes"), format!("{own} is alive"), format!("{own} answers"), "listen"],
-            "subjects": [own],
-        }));
+        policies.push(json!({ "rules": own_rules, "subjects": [own] }));
     }
     json!({ "enabled": true, "default_permission": "deny", "rules": rules, "subjects": subjects, "policies": policies })
-}
-
-fn names(who: &Members) -> Vec<String> {
-    let mut all: Vec<String> = who.robots.iter().chain(&who.routers).cloned().collect();
-    all.extend([WORLD, CTL, CTL_ADMIN].map(String::from));
-    all
 }
 
 #[cfg(test)]
@@ -313,6 +352,17 @@ mod tests {
         let policy = acl["policies"].as_array().unwrap().iter().find(|p| p["subjects"] == json!(["robot r2"])).unwrap();
         assert!(!policy["rules"].as_array().unwrap().iter().any(|r| r.as_str().unwrap().contains("r1")));
         assert_eq!(acl["default_permission"], "deny");
+        // r2 reads its own observation, not r1's
+        let reads = keys("robot r2 subscribes");
+        assert!(reads.as_array().unwrap().contains(&json!("iibt/s/world/obs/r2")));
+        assert!(!reads.to_string().contains("obs/r1") && !reads.to_string().contains("summary"), "{reads}");
+        assert_eq!(keys("robot r2 is sent"), reads);
+        // one subject per certificate: zenoh decides once per message
+        let subjects = acl["subjects"].as_array().unwrap();
+        for cn in ["r1", "r2", "world", "ctl", "ctl-admin"] {
+            let n = subjects.iter().filter(|s| s["cert_common_names"].as_array().unwrap().contains(&json!(cn))).count();
+            assert_eq!(n, 1, "{cn} is in {n} subjects");
+        }
     }
 
     #[test]
@@ -320,7 +370,7 @@ mod tests {
         let dir = std::env::temp_dir().join(format!("iibt-certs-unit-{}", std::process::id()));
         let _ = std::fs::remove_dir_all(&dir);
         let one = Members { robots: vec!["r1".into()], routers: vec![] };
-        let issued = issue(&dir, &one, "s", &[], None, 30).unwrap();
+        let issued = issue(&dir, &one, "s", &[], None, 30, true).unwrap();
         assert_eq!(issued.names, ["r1", "world", "ctl", "ctl-admin"]);
         let config: Value = serde_json::from_str(&std::fs::read_to_string(issued.config("r1")).unwrap()).unwrap();
         assert_eq!(config["transport"]["link"]["tls"]["enable_mtls"], true);
@@ -330,14 +380,14 @@ mod tests {
             let mode = std::fs::metadata(dir.join("r1.key")).unwrap().permissions().mode();
             assert_eq!(mode & 0o077, 0, "r1.key is readable by others");
         }
-        let again = issue(&dir, &one, "s", &[], None, 30).unwrap_err();
-        assert!(again.to_string().contains("already holds a CA key"), "{again}");
+        let again = issue(&dir, &one, "s", &[], None, 30, true).unwrap_err();
+        assert!(again.to_string().contains("already holds a CA"), "{again}");
         assert!(
-            issue(&dir.join("x"), &Members { robots: vec!["world".into()], routers: vec![] }, "s", &[], None, 30)
+            issue(&dir.join("x"), &Members { robots: vec!["world".into()], routers: vec![] }, "s", &[], None, 30, true)
                 .is_err(),
             "a robot called world"
         );
-        let bad_host = issue(&dir.join("y"), &one, "s", &["hôte".into()], None, 30).unwrap_err();
+        let bad_host = issue(&dir.join("y"), &one, "s", &["hôte".into()], None, 30, true).unwrap_err();
         assert!(bad_host.to_string().contains("--host"), "{bad_host}");
         assert!(!dir.join("y/ca.key").exists(), "nothing is written for a bad --host");
         let _ = std::fs::remove_dir_all(&dir);

@@ -15,11 +15,12 @@ use std::time::Duration;
 use anyhow::{anyhow, Result};
 use iibt_proto::keys::{self, RobotTopic};
 use iibt_proto::messages as wire;
+use iibt_proto::trust::Said;
 use serde::de::DeserializeOwned;
 use serde::Serialize;
 use serde_json::{json, Value};
 use tokio::time::Instant;
-use zenoh::query::QueryTarget;
+use zenoh::query::{ConsolidationMode, QueryTarget};
 
 use crate::error::BadInput;
 use crate::net::{self, Incoming, Mode, Outgoing, ZenohArgs};
@@ -151,13 +152,15 @@ pub fn run(args: &Args) -> Result<ExitCode> {
 }
 
 /// Asks `key` and decodes every answer (what does not decode is counted).
-async fn ask<T: DeserializeOwned>(
+async fn ask<T: DeserializeOwned + Said>(
     session: &zenoh::Session,
     key: &str,
     payload: Option<Vec<u8>>,
     timeout: Duration,
 ) -> Result<Vec<T>> {
-    let mut get = session.get(key).target(QueryTarget::All).timeout(timeout);
+    // every answer, not zenoh's latest per key: two daemons answering on
+    // one robot's key (a forger with its certificate, say) are both seen
+    let mut get = session.get(key).target(QueryTarget::All).consolidation(ConsolidationMode::None).timeout(timeout);
     if let Some(p) = payload {
         get = get.payload(p);
     }
@@ -172,7 +175,27 @@ async fn ask<T: DeserializeOwned>(
             }
         }
     }
+    // a reply whose body is not its key's (a robot answering as another)
+    // is not shown, and said
+    let dropped = incoming.dropped().total();
+    if dropped > 0 {
+        let why = incoming.last_drop().unwrap_or_default();
+        eprintln!("iibt ctl: dropped {dropped} answer(s) to {key}, the last: {why}");
+    }
     Ok(out)
+}
+
+/// The robots' answers, one per robot (by id); a robot answered for by
+/// two daemons at once (a second process with its certificate, or one
+/// left over) is said, and its first answer shown.
+fn one_per_robot(mut robots: Vec<wire::RobotState>) -> Vec<wire::RobotState> {
+    robots.sort_by(|a, b| a.robot.cmp(&b.robot));
+    let n = robots.len();
+    robots.dedup_by(|b, a| a.robot == b.robot);
+    if robots.len() < n {
+        eprintln!("iibt ctl: {} answer(s) came from a second daemon answering for the same robot", n - robots.len());
+    }
+    robots
 }
 
 fn no_answer(what: &str, swarm: &str, zenoh: &ZenohArgs, timeout: Duration) -> anyhow::Error {
@@ -195,9 +218,7 @@ async fn command(args: &Args, zenoh: &ZenohArgs, session: &zenoh::Session) -> Re
     match &args.command {
         Ctl::Status => {
             let worlds: Vec<wire::WorldState> = ask(session, &keys::world(swarm, "state"), None, timeout).await?;
-            let mut robots: Vec<wire::RobotState> =
-                ask(session, &keys::robot(swarm, "*", RobotTopic::State), None, timeout).await?;
-            robots.sort_by(|a, b| a.robot.cmp(&b.robot));
+            let robots = one_per_robot(ask(session, &keys::robot(swarm, "*", RobotTopic::State), None, timeout).await?);
             if worlds.is_empty() && robots.is_empty() {
                 return Err(no_answer("the world or any robot", swarm, zenoh, timeout));
             }
@@ -213,7 +234,8 @@ async fn command(args: &Args, zenoh: &ZenohArgs, session: &zenoh::Session) -> Re
                 let robots: Vec<Value> = robots.iter().map(status_json).collect();
                 let world = world.as_ref().map(|w| {
                     json!({"tick": w.tick, "alive": w.alive, "done": w.done, "violations": w.violations,
-                           "paused": w.paused, "finished": w.finished.as_ref().map(|f| json!({"success": f.success, "makespan": f.makespan}))})
+                           "paused": w.paused, "finished": w.finished.as_ref().map(|f| json!({"success": f.success, "makespan": f.makespan})),
+                           "dropped": dropped_json(&w.dropped)})
                 });
                 print_json(&json!({"swarm": swarm, "world": world, "robots": robots, "missing": missing}))?;
                 return Ok(ExitCode::SUCCESS);
@@ -229,20 +251,30 @@ async fn command(args: &Args, zenoh: &ZenohArgs, session: &zenoh::Session) -> Re
                         None if w.paused => ", paused".to_string(),
                         None => String::new(),
                     };
-                    writeln!(out, "swarm {swarm}: world at step {}, {} violations{end}", w.tick, w.violations)?;
+                    writeln!(
+                        out,
+                        "swarm {swarm}: world at step {}, {} violations{end}; dropped {}",
+                        w.tick,
+                        w.violations,
+                        dropped_text(&w.dropped)
+                    )?;
                 }
                 None => writeln!(out, "swarm {swarm}: the world does not answer")?,
             }
             writeln!(
                 out,
-                "{:<8} {:>5} {:>6} {:>8} {:>8} {:<9} policy",
-                "robot", "tick", "goal", "battery", "peers", "tree"
+                "{:<8} {:>5} {:>6} {:>8} {:>8} {:<9} {:>7} policy",
+                "robot", "tick", "goal", "battery", "peers", "tree", "dropped"
             )?;
             // the world's roster: a robot whose daemon is gone is listed too
             if let Some(w) = &world {
                 for (id, cell, battery) in w.robots.iter().filter(|(id, _, _)| !robots.iter().any(|r| &r.robot == id)) {
                     let state = if w.alive.contains(id) { "silent" } else { "GONE" };
-                    writeln!(out, "{id:<8} {:>5} {:>6} {battery:>8.1} {:>8} {state:<9} (at p{cell})", "-", "-", "-")?;
+                    writeln!(
+                        out,
+                        "{id:<8} {:>5} {:>6} {battery:>8.1} {:>8} {state:<9} {:>7} (at p{cell})",
+                        "-", "-", "-", "-"
+                    )?;
                 }
             }
             for r in &robots {
@@ -250,15 +282,19 @@ async fn command(args: &Args, zenoh: &ZenohArgs, session: &zenoh::Session) -> Re
                 let tree = if r.charging { "charging".to_string() } else { format!("{:?}", r.status).to_lowercase() };
                 writeln!(
                     out,
-                    "{:<8} {:>5} {:>6} {:>8.1} {:>8} {:<9} {}",
+                    "{:<8} {:>5} {:>6} {:>8.1} {:>8} {:<9} {:>7} {}",
                     r.robot,
                     r.tick,
                     goal,
                     r.battery,
                     r.alive.len(),
                     tree,
+                    r.dropped.total() + r.dropped.denied,
                     r.policy.as_deref().unwrap_or("-")
                 )?;
+            }
+            for r in robots.iter().filter(|r| r.dropped.total() + r.dropped.denied > 0) {
+                writeln!(out, "{} dropped {}", r.robot, dropped_text(&r.dropped))?;
             }
             Ok(ExitCode::SUCCESS)
         }
@@ -274,8 +310,13 @@ async fn command(args: &Args, zenoh: &ZenohArgs, session: &zenoh::Session) -> Re
             }
             writeln!(
                 out,
-                "robot {} at step {} ({} ticks, {} waits, {} peer timeouts, {} messages dropped)",
-                r.robot, r.tick, r.ticks, r.waits, r.timeouts, r.decode_errors
+                "robot {} at step {} ({} ticks, {} waits, {} peer timeouts; dropped {})",
+                r.robot,
+                r.tick,
+                r.ticks,
+                r.waits,
+                r.timeouts,
+                dropped_text(&r.dropped)
             )?;
             writeln!(
                 out,
@@ -416,9 +457,22 @@ async fn send(
     timeout: Duration,
 ) -> Result<ExitCode> {
     let swarm = zenoh.swarm.as_str();
-    let payload = Outgoing::new("ctl").wrap(c)?;
+    // a sender of its own: the world takes each sender's commands in order
+    // (`trust::Freshness`), and two ctl may command at once
+    let payload = Outgoing::new(&format!("ctl-{}", std::process::id())).wrap(c)?;
     let replies: Vec<wire::CommandReply> = ask(session, &keys::world(swarm, "cmd"), Some(payload), timeout).await?;
     let Some(reply) = replies.into_iter().next() else {
+        // the access rules drop a command silently: a world that answers
+        // this certificate's state query but not its command refused it
+        let state: Vec<wire::WorldState> = ask(session, &keys::world(swarm, "state"), None, timeout).await?;
+        if let (false, Some(config)) = (state.is_empty(), &zenoh.zenoh) {
+            return Err(anyhow!(
+                "refused: the world answers this certificate's state queries but not its commands: its access \
+                 rules let only ctl-admin command the world ({} is not ctl-admin's configuration; iibt certs \
+                 writes ctl-admin.json5 beside it)",
+                config.display()
+            ));
+        }
         return Err(no_answer("the world", swarm, zenoh, timeout));
     };
     match reply {
@@ -531,7 +585,8 @@ fn watch_line(v: &Value) -> String {
 
 fn status_json(r: &wire::RobotState) -> Value {
     json!({"robot": r.robot, "tick": r.tick, "goal": r.goal, "policy": r.policy, "status": format!("{:?}", r.status).to_lowercase(),
-           "battery": r.battery, "charging": r.charging, "done": r.done, "alive": r.alive, "world_alive": r.world_alive})
+           "battery": r.battery, "charging": r.charging, "done": r.done, "alive": r.alive, "world_alive": r.world_alive,
+           "dropped": dropped_json(&r.dropped)})
 }
 
 fn robot_json(r: &wire::RobotState) -> Value {
@@ -543,13 +598,39 @@ fn robot_json(r: &wire::RobotState) -> Value {
     v["ticks"] = json!(r.ticks);
     v["waits"] = json!(r.waits);
     v["timeouts"] = json!(r.timeouts);
-    v["decode_errors"] = json!(r.decode_errors);
     v
+}
+
+fn dropped_json(d: &wire::Dropped) -> Value {
+    json!({"garbage": d.garbage, "misattributed": d.misattributed, "replayed": d.replayed,
+           "mismatched": d.mismatched, "false_ends": d.false_ends, "denied": d.denied, "total": d.total()})
+}
+
+/// `none`, or each nonzero count with its reason.
+fn dropped_text(d: &wire::Dropped) -> String {
+    let parts: Vec<String> = [
+        (d.garbage, "garbage"),
+        (d.misattributed, "misattributed"),
+        (d.replayed, "replayed"),
+        (d.mismatched, "not of this swarm"),
+        (d.false_ends, "false ends"),
+        (d.denied, "denied by the access rules"),
+    ]
+    .iter()
+    .filter(|(n, _)| *n > 0)
+    .map(|(n, what)| format!("{n} {what}"))
+    .collect();
+    if parts.is_empty() {
+        "none".into()
+    } else {
+        parts.join(", ")
+    }
 }
 
 fn world_json(w: &wire::WorldState) -> Value {
     json!({"tick": w.tick, "width": w.width, "height": w.height, "rows": w.rows,
            "robots": w.robots.iter().map(|(id, c, b)| json!({"robot": id, "cell": c, "battery": b})).collect::<Vec<_>>(),
            "goals": w.goals, "violations": w.violations, "paused": w.paused, "alive": w.alive, "done": w.done,
-           "finished": w.finished.as_ref().map(|f| json!({"success": f.success, "makespan": f.makespan}))})
+           "finished": w.finished.as_ref().map(|f| json!({"success": f.success, "makespan": f.makespan})),
+           "dropped": dropped_json(&w.dropped)})
 }

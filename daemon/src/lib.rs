@@ -53,7 +53,8 @@ enum Command {
     /// Run a scenario's world and robots in one process, deterministically.
     Sim(sim::Args),
     /// Run a scenario's swarm on this machine: the world daemon and one
-    /// robot daemon per robot, over Zenoh on loopback.
+    /// robot daemon per robot, over Zenoh on loopback. Plain TCP unless
+    /// --secure: whoever reaches its port can command the swarm.
     Run(run::Args),
     /// Query and steer a running swarm: status, robot, world, obstacle,
     /// battery, waypoint, pause, resume, watch.

@@ -6,7 +6,11 @@
 use std::path::PathBuf;
 use std::time::{Duration, Instant, SystemTime, UNIX_EPOCH};
 
+use std::sync::atomic::{AtomicU64, Ordering};
+
 use anyhow::{anyhow, Context, Result};
+use iibt_proto::messages as wire;
+use iibt_proto::trust::{check_speaker, Freshness, Said};
 use iibt_proto::{decode, encode, Envelope, PROTOCOL_VERSION};
 use serde::{de::DeserializeOwned, Serialize};
 
@@ -118,6 +122,20 @@ impl ZenohArgs {
         if !iibt_proto::keys::is_valid_chunk(&self.swarm) {
             return Err(BadInput(format!("--swarm {:?}: expected a name without / * $ ? #", self.swarm)).into());
         }
+        let listen: Vec<String> =
+            config.get_json("listen/endpoints").ok().and_then(|j| serde_json::from_str(&j).ok()).unwrap_or_default();
+        if let Some(open) = listen.iter().find(|e| plain_beyond_loopback(e)) {
+            static SAID: std::sync::Once = std::sync::Once::new();
+            SAID.call_once(|| {
+                tracing::warn!(
+                    "plain mode: listening on {open} without TLS: anyone who reaches it can join swarm {}, command \
+                     the world and forge any robot's messages. Plain mode is for a network you trust (one host, a \
+                     private container network); elsewhere use mutual TLS (iibt certs, iibt run --secure; \
+                     docs/SECURITY.md)",
+                    self.swarm
+                )
+            });
+        }
         Ok(config)
     }
 
@@ -126,6 +144,21 @@ impl ZenohArgs {
         let config = self.config(default_mode)?;
         zenoh::open(config).await.map_err(|e| anyhow!("cannot open the zenoh session: {}", brief(&e)))
     }
+}
+
+/// Whether `endpoint` (`tcp/0.0.0.0:7447`) listens without TLS on an
+/// address other hosts can reach: not `tls/` or `quic/`, not loopback.
+pub fn plain_beyond_loopback(endpoint: &str) -> bool {
+    let Some((proto, rest)) = endpoint.split_once('/') else { return false };
+    if matches!(proto, "tls" | "quic" | "unixsock-stream" | "unixpipe" | "vsock") {
+        return false;
+    }
+    let addr = rest.split(['#', '?']).next().unwrap_or("");
+    let host = match addr.rsplit_once(':') {
+        Some((h, _)) => h.trim_start_matches('[').trim_end_matches(']'),
+        None => addr,
+    };
+    !(host == "localhost" || host == "::1" || host.starts_with("127."))
 }
 
 /// A zenoh error without the source locations zenoh appends.
@@ -147,15 +180,19 @@ pub fn runtime() -> Result<tokio::runtime::Runtime> {
 }
 
 /// Logs to stderr, filtered by RUST_LOG, else by `default` (the daemons:
-/// `warn,iibt=info`).
+/// `warn,iibt=info`), and counts and says the access rules' denials
+/// ([`AccessLog`]) whatever the filter.
 pub fn init_tracing(default: &str) {
+    use tracing_subscriber::layer::SubscriberExt;
+    use tracing_subscriber::util::SubscriberInitExt;
+    use tracing_subscriber::Layer;
     let filter = tracing_subscriber::EnvFilter::try_from_default_env()
         .unwrap_or_else(|_| tracing_subscriber::EnvFilter::new(default));
-    let _ = tracing_subscriber::fmt()
-        .with_env_filter(filter)
+    let fmt = tracing_subscriber::fmt::layer()
         .with_ansi(std::io::IsTerminal::is_terminal(&std::io::stderr()))
         .with_writer(std::io::stderr)
-        .try_init();
+        .with_filter(filter);
+    let _ = tracing_subscriber::registry().with(fmt).with(AccessLog.with_filter(access_log_filter())).try_init();
 }
 
 /// Resolves on SIGINT or SIGTERM.
@@ -191,16 +228,23 @@ pub fn now_ms() -> u64 {
     SystemTime::now().duration_since(UNIX_EPOCH).map_or(0, |d| d.as_millis() as u64)
 }
 
-/// The envelopes of one sender: its id and its sequence numbers.
+/// Microseconds since the Unix epoch.
+pub fn now_us() -> u64 {
+    SystemTime::now().duration_since(UNIX_EPOCH).map_or(0, |d| d.as_micros() as u64)
+}
+
+/// The envelopes of one sender: its id, its session (when it started) and
+/// its sequence numbers.
 pub struct Outgoing {
     sender: String,
+    session: u64,
     seq: u64,
 }
 
 impl Outgoing {
-    /// For the sender `id`.
+    /// For the sender `id`, in a session that starts now.
     pub fn new(id: &str) -> Outgoing {
-        Outgoing { sender: id.to_string(), seq: 0 }
+        Outgoing { sender: id.to_string(), session: now_us(), seq: 0 }
     }
 
     /// `body` in the next envelope, encoded.
@@ -209,6 +253,7 @@ impl Outgoing {
         let e = Envelope {
             version: PROTOCOL_VERSION,
             sender: self.sender.clone(),
+            session: self.session,
             seq: self.seq,
             timestamp_ms: now_ms(),
             body,
@@ -217,49 +262,211 @@ impl Outgoing {
     }
 }
 
-/// Counts what could not be decoded and logs it, at most once a second.
+/// Why a message was dropped.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Why {
+    /// It did not decode.
+    Garbage,
+    /// Its sender may not speak on its key (`trust::check_speaker`).
+    Misattributed,
+    /// Not newer than what its sender said there (`trust::Freshness`).
+    Replayed,
+    /// Not of this swarm.
+    Mismatched,
+    /// A step whose end is not the world's verdict (`iibt_swarm::end`).
+    FalseEnd,
+}
+
+/// What arrives, checked before anyone acts on it: decoded, said by the
+/// sender its key belongs to, newer than what that sender said there
+/// before. What is dropped is counted by why and logged, at most once a
+/// second.
 #[derive(Default)]
 pub struct Incoming {
-    /// Messages dropped since the start.
-    pub errors: u64,
+    dropped: wire::Dropped,
+    last_drop: Option<String>,
+    fresh: Freshness,
     last_log: Option<Instant>,
     unlogged: u64,
 }
 
 impl Incoming {
-    /// The message in `bytes`, or `None` (counted, logged) when it is not one.
-    pub fn open<T: DeserializeOwned>(&mut self, key: &str, bytes: &[u8]) -> Option<Envelope<T>> {
-        match decode::<T>(bytes) {
-            Ok(e) => Some(e),
+    /// The message in `bytes` that arrived on `key` (a sample's or a
+    /// reply's), or `None` (counted, logged) when it does not decode, its
+    /// sender may not speak there, or it is not newer than the last one
+    /// from that sender's session.
+    pub fn open<T: DeserializeOwned + Said>(&mut self, key: &str, bytes: &[u8]) -> Option<Envelope<T>> {
+        let e = match decode::<T>(bytes) {
+            Ok(e) => e,
             Err(e) => {
-                self.drop_message(key, &e.to_string());
-                None
+                self.drop_message(Why::Garbage, key, &e.to_string());
+                return None;
             }
-        }
-    }
-
-    /// A robot's message from its own key (`.../robot/<id>/<topic>`):
-    /// one that names another robot than its key is counted and dropped.
-    pub fn open_own<T: DeserializeOwned>(&mut self, key: &str, bytes: &[u8], robot: impl Fn(&T) -> &str) -> Option<T> {
-        let e = self.open::<T>(key, bytes)?;
-        let named = robot(&e.body);
-        if key.rsplit('/').nth(1) != Some(named) {
-            let why = format!("a message of {named:?} on another robot's key");
-            self.drop_message(key, &why);
+        };
+        if let Err(why) = check_speaker(key, &e.sender, &e.body) {
+            self.drop_message(Why::Misattributed, key, &why);
             return None;
         }
-        Some(e.body)
+        if let Err(why) = self.fresh.check(key, &e.sender, e.session, e.seq, now_us()) {
+            self.drop_message(Why::Replayed, key, &why);
+            return None;
+        }
+        Some(e)
+    }
+
+    /// What was dropped so far, with the access rules' denials in this
+    /// process ([`denied`]).
+    pub fn dropped(&self) -> wire::Dropped {
+        wire::Dropped { denied: denied(), ..self.dropped.clone() }
+    }
+
+    /// Why the last message dropped was, with its key.
+    pub fn last_drop(&self) -> Option<String> {
+        self.last_drop.clone()
     }
 
     /// Counts and logs (rate-limited) a message that was dropped.
-    pub fn drop_message(&mut self, key: &str, why: &str) {
-        self.errors += 1;
+    pub fn drop_message(&mut self, why: Why, key: &str, text: &str) {
+        self.last_drop = Some(format!("{key}: {text}"));
+        let d = &mut self.dropped;
+        *match why {
+            Why::Garbage => &mut d.garbage,
+            Why::Misattributed => &mut d.misattributed,
+            Why::Replayed => &mut d.replayed,
+            Why::Mismatched => &mut d.mismatched,
+            Why::FalseEnd => &mut d.false_ends,
+        } += 1;
         self.unlogged += 1;
         let now = Instant::now();
         if self.last_log.is_none_or(|t| now.duration_since(t) >= Duration::from_secs(1)) {
-            tracing::warn!("dropped {} message(s) that did not decode, the last on {key}: {why}", self.unlogged);
+            tracing::warn!("dropped {} message(s), the last on {key}: {text}", self.unlogged);
             self.unlogged = 0;
             self.last_log = Some(now);
+        }
+    }
+}
+
+/// Messages zenoh's access control denied in this process.
+static DENIED: AtomicU64 = AtomicU64::new(0);
+
+/// How many messages the access rules denied in this process so far, as
+/// zenoh reported them to [`AccessLog`].
+pub fn denied() -> u64 {
+    DENIED.load(Ordering::Relaxed)
+}
+
+/// Where zenoh's access control says what it decided (at trace level).
+const ACL_TARGET: &str = "zenoh::net::routing::interceptor::access_control";
+
+/// A tracing layer that hears zenoh's access control decide: it counts
+/// each message denied ([`denied`]) and says so on stderr, at most once a
+/// second with the number since, so that a forger's attempts are seen
+/// where they were stopped. Zenoh says a decision once per message and
+/// subject (every certificate is one subject of its own:
+/// `certs::access_control`), and also when it works out the permissions
+/// of a key ahead of any message ("caching permissions"), which are not
+/// denials and are skipped.
+pub struct AccessLog;
+
+struct Text(String);
+
+impl tracing::field::Visit for Text {
+    fn record_debug(&mut self, field: &tracing::field::Field, value: &dyn std::fmt::Debug) {
+        if field.name() == "message" {
+            self.0 = format!("{value:?}");
+        }
+    }
+}
+
+thread_local! {
+    /// The key whose permissions zenoh is working out on this thread, and
+    /// how many of its decisions are still to come.
+    static CACHING: std::cell::RefCell<(String, u32)> = const { std::cell::RefCell::new((String::new(), 0)) };
+}
+
+/// The decisions zenoh makes when it caches a key's permissions: one per
+/// message kind (`ALL` in certs.rs).
+const CACHED_DECISIONS: u32 = 9;
+
+static LAST_SAID: std::sync::Mutex<Option<(Instant, u64)>> = std::sync::Mutex::new(None);
+
+impl<S: tracing::Subscriber> tracing_subscriber::Layer<S> for AccessLog {
+    fn on_event(&self, event: &tracing::Event<'_>, _ctx: tracing_subscriber::layer::Context<'_, S>) {
+        let mut text = Text(String::new());
+        event.record(&mut text);
+        let t = text.0;
+        if let Some(rest) = t
+            .strip_prefix("ACL (ingress): caching permissions for `")
+            .or_else(|| t.strip_prefix("ACL (egress): caching permissions for `"))
+        {
+            let key = rest.split('`').next().unwrap_or("").to_string();
+            CACHING.with(|c| *c.borrow_mut() = (key, CACHED_DECISIONS));
+            return;
+        }
+        let Some((who, what)) = t.split_once(" is unauthorized to ").or_else(|| t.split_once(" is authorized to "))
+        else {
+            return;
+        };
+        let denial = t.contains(" is unauthorized to ");
+        let key = what.rsplit(" on ").next().unwrap_or("");
+        let cached = t.starts_with("Using cached result: ");
+        if !cached {
+            let in_cache = CACHING.with(|c| {
+                let mut c = c.borrow_mut();
+                if c.1 > 0 && c.0 == key {
+                    c.1 -= 1;
+                    true
+                } else {
+                    c.1 = 0;
+                    false
+                }
+            });
+            if in_cache {
+                return;
+            }
+        }
+        if !denial {
+            return;
+        }
+        let n = DENIED.fetch_add(1, Ordering::Relaxed) + 1;
+        let now = Instant::now();
+        let Ok(mut last) = LAST_SAID.lock() else { return };
+        let since = match *last {
+            Some((at, _)) if now.duration_since(at) < Duration::from_secs(1) => return,
+            Some((_, then)) => n - then,
+            None => n,
+        };
+        *last = Some((now, n));
+        let who = who.trim_start_matches("Using cached result: ");
+        let mut stamp = String::new();
+        let _ = tracing_subscriber::fmt::time::FormatTime::format_time(
+            &tracing_subscriber::fmt::time::SystemTime,
+            &mut tracing_subscriber::fmt::format::Writer::new(&mut stamp),
+        );
+        // written here: an event sent from inside a layer would be dropped
+        eprintln!(
+            "{stamp}  WARN iibt::access: the access rules denied {since} message(s) ({n} in all), the last: {who} may not {what}"
+        );
+    }
+}
+
+/// The filter of [`AccessLog`]: zenoh's access control at trace level,
+/// nothing else.
+pub fn access_log_filter() -> tracing_subscriber::filter::Targets {
+    tracing_subscriber::filter::Targets::new().with_target(ACL_TARGET, tracing::Level::TRACE)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn plain_listening_beyond_loopback_is_told_apart() {
+        for open in ["tcp/0.0.0.0:7447", "tcp/[::]:7447", "tcp/10.0.0.5:7447", "udp/0.0.0.0:7447"] {
+            assert!(plain_beyond_loopback(open), "{open}");
+        }
+        for closed in ["tcp/127.0.0.1:7447", "tcp/[::1]:7447", "tcp/localhost:7447", "tls/0.0.0.0:7447"] {
+            assert!(!plain_beyond_loopback(closed), "{closed}");
         }
     }
 }

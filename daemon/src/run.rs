@@ -27,7 +27,7 @@ use tokio::time::Instant;
 use crate::error::BadInput;
 use crate::launch::{launch, Children, Launch, Plan};
 use crate::load::{load, setup_error, TreeKind};
-use crate::net::{self, Incoming, Mode, ZenohArgs};
+use crate::net::{self, Incoming, Mode, Why, ZenohArgs};
 use crate::progress::Progress;
 
 /// Arguments of `iibt run`.
@@ -70,8 +70,10 @@ pub struct Args {
     no_restart: bool,
     /// Over mutual TLS with access control: a CA and a certificate per
     /// daemon are made for this run in the logs folder (as `iibt certs`
-    /// makes them), each daemon runs with its own, and a robot may publish
-    /// only under its own keys (docs/SECURITY.md).
+    /// makes them, without the CA's key), each daemon runs with its own,
+    /// and a robot may publish only under its own keys (docs/SECURITY.md).
+    /// Without it the swarm is plain TCP on 127.0.0.1: anyone on this
+    /// machine who reaches the port can command it.
     #[arg(long)]
     secure: bool,
     /// The robots as Zenoh clients of the world, which routes their
@@ -126,7 +128,7 @@ pub fn run(args: &Args, ext: &Extensions) -> Result<ExitCode> {
             };
             let dir = logs.join("certs");
             let _ = std::fs::remove_dir_all(&dir);
-            Some(crate::certs::issue(&dir, &who, &args.swarm, &[], None, 30)?)
+            Some(crate::certs::issue(&dir, &who, &args.swarm, &[], None, 30, false)?)
         }
         false => None,
     };
@@ -279,13 +281,17 @@ fn by_hand(args: &Args, world_ep: &str, certs: Option<&crate::certs::Issued>) ->
 /// team (anything else is counted and dropped).
 fn open_summary(incoming: &mut Incoming, s: &zenoh::sample::Sample, scenario: &Scenario) -> Option<wire::Summary> {
     let key = s.key_expr().as_str();
-    let summary = incoming.open_own::<wire::Summary>(key, &s.payload().to_bytes(), |x| &x.robot)?;
+    let summary = incoming.open::<wire::Summary>(key, &s.payload().to_bytes())?.body;
     if !scenario.robots.iter().any(|r| r.id == summary.robot) {
-        incoming.drop_message(key, &format!("a summary of {:?}, not of the team", summary.robot));
+        incoming.drop_message(Why::Mismatched, key, &format!("a summary of {:?}, not of the team", summary.robot));
         return None;
     }
     Some(summary)
 }
+
+/// How long a step that says the run ended waits for the robots' reports
+/// to bear it out before it is refused (`Record::check_end`).
+const END_GRACE: Duration = Duration::from_secs(3);
 
 /// Waits for the world's port, then follows the run to its end, restarting
 /// robot daemons that die when `supervise` says so.
@@ -318,6 +324,8 @@ async fn follow(
     let mut heard = Record::new(scenario);
     let mut incoming = Incoming::default();
     let mut last_step = Instant::now();
+    // a step that says the run ended and waits for the reports that bear it out
+    let mut ending: Option<(wire::Step, Instant)> = None;
     let mut paused = false;
     let mut check = tokio::time::interval(Duration::from_millis(100));
     let shutdown = net::shutdown_signal();
@@ -329,10 +337,17 @@ async fn follow(
                 let Ok(s) = s else { break Err(anyhow!("the session closed")) };
                 if let Some(e) = incoming.open::<wire::Step>(s.key_expr().as_str(), &s.payload().to_bytes()) {
                     last_step = Instant::now();
-                    bar.step(e.body.tick, e.body.robots.iter().map(|(_, c, _)| *c as usize));
-                    heard.step(&e.body);
                     if e.body.finished.is_some() {
-                        break Ok(());
+                        // believed once it agrees with what was heard; the
+                        // robots' last reports may still be on their way
+                        if heard.check_end(&e.body).is_ok() {
+                            heard.step(&e.body);
+                            break Ok(());
+                        }
+                        ending = Some((e.body, Instant::now() + END_GRACE));
+                    } else {
+                        bar.step(e.body.tick, e.body.robots.iter().map(|(_, c, _)| *c as usize));
+                        heard.step(&e.body);
                     }
                 }
             }
@@ -356,8 +371,18 @@ async fn follow(
                 if let Some(e) = open_summary(&mut incoming, &s, scenario) {
                     heard.summary(&e, Vec::new());
                 }
+                if let Some((end, _)) = ending.as_ref().filter(|(end, _)| heard.check_end(end).is_ok()) {
+                    heard.step(end);
+                    break Ok(());
+                }
             }
             _ = check.tick() => {
+                if let Some((end, _)) = ending.take_if(|(_, by)| Instant::now() >= *by) {
+                    let why = heard.check_end(&end).err().unwrap_or_default();
+                    let key = keys::world(swarm, "step");
+                    incoming.drop_message(Why::FalseEnd, &key, &why);
+                    bar.suspend(|| eprintln!("refused a step that says the run ended, not the world's verdict: {why}; following on"));
+                }
                 if let Some((name, status)) = children.exited() {
                     if name == "world" {
                         break Err(anyhow!("the world daemon exited ({status}) during the run"));

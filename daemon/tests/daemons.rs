@@ -285,7 +285,10 @@ async fn garbage_on_the_swarms_keys_is_counted_and_dropped() {
         charging: false,
         intention: Some(plan),
     };
-    s.put(keys::robot(name, "r9", RobotTopic::Ticked), envelope(stranger)).congestion_control(block).await.unwrap();
+    s.put(keys::robot(name, "r9", RobotTopic::Ticked), envelope_from("r9", stranger))
+        .congestion_control(block)
+        .await
+        .unwrap();
     // each state query can take up to 1.5 s on a loaded machine: 15 s is
     // ten rounds (a 5 s limit once ran out with the counters unread)
     let last = std::sync::Mutex::new(String::from("no state read"));
@@ -294,18 +297,18 @@ async fn garbage_on_the_swarms_keys_is_counted_and_dropped() {
             (robot_state(&s, name, "r1").await, robot_state(&s, name, "r2").await, world_state(&s, name).await);
         let n = |e: Option<u64>| e.map_or("?".to_string(), |e| e.to_string());
         *last.lock().unwrap() = format!(
-            "decode errors: r1 {}, r2 {}, world {}",
-            n(r1.as_ref().map(|r| r.decode_errors)),
-            n(r2.as_ref().map(|r| r.decode_errors)),
-            n(w.as_ref().map(|w| w.decode_errors))
+            "dropped: r1 {}, r2 {}, world {}",
+            n(r1.as_ref().map(|r| r.dropped.total())),
+            n(r2.as_ref().map(|r| r.dropped.total())),
+            n(w.as_ref().map(|w| w.dropped.total()))
         );
         let (r1, r2, w) = (r1?, r2?, w?);
-        (r1.decode_errors >= 16 && r2.decode_errors >= 11 && w.decode_errors >= 10).then_some((r1, r2, w))
+        (r1.dropped.total() >= 16 && r2.dropped.total() >= 11 && w.dropped.total() >= 10).then_some((r1, r2, w))
     })
     .await;
     let (r1, r2, w) =
         counted.unwrap_or_else(|| panic!("the garbage was not counted ({})\n{}", last.lock().unwrap(), sw.logs()));
-    eprintln!("dropped: r1 {}, r2 {}, world {}", r1.decode_errors, r2.decode_errors, w.decode_errors);
+    eprintln!("dropped: r1 {}, r2 {}, world {}", r1.dropped.total(), r2.dropped.total(), w.dropped.total());
     succeeded(&s, &sw, Duration::from_secs(30)).await;
     s.close().await.unwrap();
 }

@@ -25,10 +25,15 @@ fn json(out: &std::process::Output) -> Value {
 
 /// Counts what a session hears from the others on the whole swarm.
 async fn listener(s: &zenoh::Session, swarm: &str) -> (zenoh::pubsub::Subscriber<()>, Arc<AtomicU64>) {
+    listen_on(s, &format!("iibt/{swarm}/**")).await
+}
+
+/// Counts what a session hears from the others on `key`.
+async fn listen_on(s: &zenoh::Session, key: &str) -> (zenoh::pubsub::Subscriber<()>, Arc<AtomicU64>) {
     let heard = Arc::new(AtomicU64::new(0));
     let h = heard.clone();
     let sub = s
-        .declare_subscriber(format!("iibt/{swarm}/**"))
+        .declare_subscriber(key.to_string())
         .allowed_origin(zenoh::sample::Locality::Remote)
         .callback(move |_| {
             h.fetch_add(1, Ordering::Relaxed);
@@ -63,19 +68,20 @@ async fn outsiders_and_forgers_are_shut_out_and_the_run_goes_on() {
     burst(&outsider, &keys::world(&name, "step")).await;
 
     // r2's own certificate, on r1's key and on the world's: denied
+    // (it may subscribe to the world's steps, not to the whole swarm)
     let insider = sw.session_with(&certs.join("r2.json5")).await;
-    let (_i, insider_heard) = listener(&insider, &name).await;
+    let (_i, insider_heard) = listen_on(&insider, &keys::world(&name, "step")).await;
     burst(&insider, &keys::robot(&name, "r1", RobotTopic::Intention)).await;
     burst(&insider, &keys::robot(&name, "r1", RobotTopic::Ticked)).await;
     burst(&insider, &keys::world(&name, "step")).await;
     burst(&insider, &keys::world(&name, "event")).await;
     burst(&insider, &keys::world_observation(&name, "r3")).await;
     tokio::time::sleep(Duration::from_millis(1500)).await;
-    let counts = |s: Option<wire::RobotState>| s.map(|s| s.decode_errors);
+    let counts = |s: Option<wire::RobotState>| s.map(|s| s.dropped.total());
     let before = (
         counts(robot_state(&admin, &name, "r1").await),
         counts(robot_state(&admin, &name, "r3").await),
-        world_state(&admin, &name).await.map(|w| w.decode_errors),
+        world_state(&admin, &name).await.map(|w| w.dropped.total()),
     );
     assert_eq!(before, (Some(0), Some(0), Some(0)), "a forged message got through\n{}", sw.logs());
     assert_eq!(outsider_heard.load(Ordering::Relaxed), 0, "the outsider heard the swarm");
@@ -85,7 +91,7 @@ async fn outsiders_and_forgers_are_shut_out_and_the_run_goes_on() {
     // garbage by the robots that decode it): the denial above is the rule's
     burst(&insider, &keys::robot(&name, "r2", RobotTopic::Ticked)).await;
     let through = wait_for(Duration::from_secs(5), || async {
-        robot_state(&admin, &name, "r3").await.filter(|s| s.decode_errors > 0)
+        robot_state(&admin, &name, "r3").await.filter(|s| s.dropped.total() > 0)
     })
     .await;
     assert!(through.is_some(), "r2's messages on its own key did not arrive\n{}", sw.logs());

@@ -4,7 +4,7 @@ use serde::{de::DeserializeOwned, Deserialize, Serialize};
 use std::fmt;
 
 /// Version of this wire protocol; a message with another is rejected.
-pub const PROTOCOL_VERSION: u16 = 4;
+pub const PROTOCOL_VERSION: u16 = 5;
 
 /// Largest encoded message accepted (64 KiB).
 pub const MAX_MESSAGE_BYTES: usize = 64 * 1024;
@@ -16,7 +16,13 @@ pub struct Envelope<T> {
     pub version: u16,
     /// Sender id (a robot id or `world`).
     pub sender: String,
-    /// Sender's sequence number, increasing by one per message.
+    /// The sender's session: when its process started, microseconds since
+    /// the Unix epoch, so that a restarted sender's session is newer than
+    /// the one it had before (what a receiver drops as replayed depends on
+    /// it: `trust::Freshness`).
+    pub session: u64,
+    /// Sender's sequence number, increasing by one per message within its
+    /// session.
     pub seq: u64,
     /// Sender's timestamp, milliseconds.
     pub timestamp_ms: u64,
@@ -111,7 +117,14 @@ mod tests {
     use super::*;
 
     fn sample() -> Envelope<Vec<u32>> {
-        Envelope { version: PROTOCOL_VERSION, sender: "r1".into(), seq: 7, timestamp_ms: 1234, body: vec![1, 2, 3] }
+        Envelope {
+            version: PROTOCOL_VERSION,
+            sender: "r1".into(),
+            session: 5,
+            seq: 7,
+            timestamp_ms: 1234,
+            body: vec![1, 2, 3],
+        }
     }
 
     #[test]

@@ -391,8 +391,8 @@ pub struct RobotState {
     pub waits: u64,
     /// Steps on which it stopped waiting for a silent peer.
     pub timeouts: u64,
-    /// Messages it could not decode (and dropped).
-    pub decode_errors: u64,
+    /// What it dropped of what reached it, by why.
+    pub dropped: Dropped,
     /// Its goal, if its plan has one.
     pub goal: Option<u32>,
     /// Battery level.
@@ -434,8 +434,42 @@ pub struct WorldState {
     pub done: Vec<String>,
     /// How the run ended, once it has.
     pub finished: Option<Finished>,
-    /// Messages it dropped: undecodable, or not fitting the swarm.
-    pub decode_errors: u64,
+    /// What it dropped of what reached it, by why.
+    pub dropped: Dropped,
+}
+
+/// What a daemon dropped, by why (in `RobotState` and `WorldState`, and
+/// `iibt ctl status`): nothing that a daemon refuses goes unsaid.
+#[derive(Clone, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+pub struct Dropped {
+    /// Not a message of this protocol: undecodable, too large, or of
+    /// another version.
+    pub garbage: u64,
+    /// Said by another sender than its key's: a body naming another robot
+    /// than its key, an envelope naming another sender, a world's message
+    /// on a robot's key (forged or misrouted; `trust::check_speaker`).
+    pub misattributed: u64,
+    /// Not newer than the last message accepted from its sender's session
+    /// on that key, or of an older session: replayed or duplicated
+    /// (`trust::Freshness`).
+    pub replayed: u64,
+    /// Well formed but not of this swarm: a robot it does not know, a cell
+    /// off the map.
+    pub mismatched: u64,
+    /// Steps saying the run finished that disagree with what it saw (not
+    /// the world's verdict; `iibt_swarm::end`).
+    pub false_ends: u64,
+    /// Messages the access rules denied (mutual TLS), as zenoh reported
+    /// them to this daemon. Counted apart: they never reached it.
+    pub denied: u64,
+}
+
+impl Dropped {
+    /// Every message that reached the daemon and was dropped (the denied
+    /// ones never reached it).
+    pub fn total(&self) -> u64 {
+        self.garbage + self.misattributed + self.replayed + self.mismatched + self.false_ends
+    }
 }
 
 /// How a run ended.
@@ -490,7 +524,7 @@ mod tests {
     use crate::{decode, encode, Envelope, ErrorKind, PROTOCOL_VERSION};
 
     fn envelope<T>(body: T) -> Envelope<T> {
-        Envelope { version: PROTOCOL_VERSION, sender: "r1".into(), seq: 7, timestamp_ms: 1_000, body }
+        Envelope { version: PROTOCOL_VERSION, sender: "r1".into(), session: 1, seq: 7, timestamp_ms: 1_000, body }
     }
 
     fn roundtrip<T: Serialize + serde::de::DeserializeOwned + PartialEq + std::fmt::Debug + Clone>(body: T) {
@@ -590,7 +624,7 @@ mod tests {
             ticks: 9,
             waits: 2,
             timeouts: 0,
-            decode_errors: 1,
+            dropped: Dropped { garbage: 1, ..Dropped::default() },
             goal: Some(24),
             battery: 92.0,
             charging: false,
@@ -611,7 +645,7 @@ mod tests {
             alive: vec!["r1".into()],
             done: vec![],
             finished: None,
-            decode_errors: 0,
+            dropped: Dropped::default(),
         });
     }
 

@@ -9,7 +9,8 @@ use iibt_proto::{decode, encode, Envelope, PROTOCOL_VERSION};
 use proptest::prelude::*;
 
 fn envelope<T: serde::Serialize>(body: T) -> Vec<u8> {
-    encode(&Envelope { version: PROTOCOL_VERSION, sender: "r1".into(), seq: 3, timestamp_ms: 9, body }).unwrap()
+    encode(&Envelope { version: PROTOCOL_VERSION, sender: "r1".into(), session: 1, seq: 3, timestamp_ms: 9, body })
+        .unwrap()
 }
 
 /// One well-formed message of each kind, as the daemons send them.

@@ -14,10 +14,12 @@
 //!   kills and restarts.
 //! - [`sim`]: `iibt sim`, a scenario run as such a team, and the record of
 //!   a run that `iibt sim` and `iibt run` both report.
+//! - [`end`]: the world's verdict as those who act on it check it.
 //! - [`wire`]: the conversions between the engine's types (`iibt`) and the
 //!   wire's (`iibt_proto`), checked: nothing from the wire is trusted.
 #![deny(missing_docs)]
 
+pub mod end;
 pub mod robot;
 pub mod sim;
 pub mod team;

@@ -204,6 +204,10 @@ pub struct Driver {
     /// Messages that did not fit the swarm (a robot it does not know, a
     /// cell off the map), dropped.
     pub mismatches: u64,
+    /// The scenario's step limit (0: unknown), for [`Driver::on_step`].
+    step_limit: u64,
+    /// Steps saying the run finished that it did not believe.
+    pub false_ends: u64,
     /// The full traces of the decisions since the last
     /// [`Driver::take_traces`], when asked to keep them.
     kept: Option<Vec<DecisionTrace>>,
@@ -237,6 +241,8 @@ impl Driver {
             waits: 0,
             timeouts: 0,
             mismatches: 0,
+            step_limit: 0,
+            false_ends: 0,
             heard: 0,
             observed: 0,
             given_up: BTreeSet::new(),
@@ -460,6 +466,25 @@ impl Driver {
     /// How long a wait for silent peers lasts (at least 1 ms).
     pub fn set_peer_timeout(&mut self, ms: u64) {
         self.peer_timeout_ms = ms.max(1);
+    }
+
+    /// The scenario's step limit, which [`Driver::on_step`] holds a failed
+    /// end to (by default unknown: any failed end is believed).
+    pub fn set_step_limit(&mut self, steps: u64) {
+        self.step_limit = steps;
+    }
+
+    /// A step of the world (`world/step`): how the run ended, when the
+    /// step says it did and that agrees with what this robot saw
+    /// ([`crate::end::by_robot`]: its tree done for a success, the step
+    /// limit reached for a failure, no step back); an end it does not
+    /// believe is counted and said.
+    pub fn on_step(&mut self, step: &wire::Step) -> Result<Option<wire::Finished>, String> {
+        let end = crate::end::by_robot(step, self.step_limit, self.last_tick, self.robot.is_done());
+        if end.is_err() {
+            self.false_ends += 1;
+        }
+        end
     }
 
     /// When to call [`Driver::handle_timeout`] next, on the caller's clock
@@ -771,8 +796,9 @@ impl Driver {
         self.robot.beliefs(3).into_iter().map(|(id, b)| (id, wire(b))).collect()
     }
 
-    /// The reply of the state queryable; `decode_errors` from the loop.
-    pub fn state(&self, decode_errors: u64) -> wire::RobotState {
+    /// The reply of the state queryable; `dropped` what the loop dropped
+    /// (the driver adds what it dropped itself).
+    pub fn state(&self, dropped: &wire::Dropped) -> wire::RobotState {
         let trace = self.last_trace.as_ref();
         let mut posterior: Vec<(String, f64)> =
             trace.map(|t| t.candidates.iter().cloned().zip(t.q.iter().copied()).collect()).unwrap_or_default();
@@ -789,7 +815,11 @@ impl Driver {
             ticks: self.ticks,
             waits: self.waits,
             timeouts: self.timeouts,
-            decode_errors: decode_errors + self.mismatches,
+            dropped: wire::Dropped {
+                mismatched: dropped.mismatched + self.mismatches,
+                false_ends: dropped.false_ends + self.false_ends,
+                ..dropped.clone()
+            },
             goal: self.goal,
             battery: self.robot.battery(),
             charging: !self.robot.is_engaged(),
@@ -840,7 +870,7 @@ mod tests {
         let out2 = r2.on_intention(i);
         assert_eq!(out2.action.map(|a| a.tick), Some(0));
         assert!(!r2.is_waiting());
-        assert_eq!(r2.state(0).alive, vec!["r1".to_string()]);
+        assert_eq!(r2.state(&wire::Dropped::default()).alive, vec!["r1".to_string()]);
     }
 
     #[test]
@@ -875,7 +905,7 @@ mod tests {
         assert!(r2.on_observation(obs[1].clone()).is_empty());
         let forced = r2.on_timeout();
         assert_eq!(forced.action.as_ref().map(|a| a.tick), Some(0));
-        assert_eq!((r2.timeouts, r2.state(0).timeouts), (1, 1));
+        assert_eq!((r2.timeouts, r2.state(&wire::Dropped::default()).timeouts), (1, 1));
         // the world asks again (it restarted): the same request, no new tick
         let again = r2.on_observation(obs[1].clone());
         assert_eq!(again.action, forced.action);
@@ -894,7 +924,7 @@ mod tests {
         let mut far = obs[1].clone();
         far.tick = 1 << 40;
         assert!(r2.on_observation(far).is_empty());
-        assert_eq!(r2.state(0).decode_errors, 1);
+        assert_eq!(r2.state(&wire::Dropped::default()).dropped.total(), 1);
         // r1's token vanishes: r2 ticks without it, and its node waits (pi_wait)
         let out = r2.on_alive("r1", false);
         assert_eq!(out.action.as_ref().map(|a| a.tick), Some(1));
@@ -1051,14 +1081,14 @@ mod tests {
             intention: None,
         };
         assert!(r1.on_ticked(stranger).is_empty());
-        assert_eq!(r1.state(3).decode_errors, 5);
+        assert_eq!(r1.state(&wire::Dropped { garbage: 3, ..wire::Dropped::default() }).dropped.total(), 5);
         // r2's report carrying a plan in r1's name: the plan is not believed
         let (mut other, obs_other) = setup("r1");
         other.on_alive("r2", true);
         let mut forged = other.on_observation(obs_other[0].clone()).ticked().expect("r1 ticks at once");
         forged.robot = "r2".into();
         r1.on_ticked(forged);
-        assert_eq!(r1.state(3).decode_errors, 6);
+        assert_eq!(r1.state(&wire::Dropped { garbage: 3, ..wire::Dropped::default() }).dropped.total(), 6);
         assert!(r1.peers["r2"].intentions.is_empty());
     }
 

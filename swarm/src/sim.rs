@@ -14,7 +14,7 @@ use std::collections::BTreeMap;
 use iibt::bt::Forest;
 use iibt::node::{DecisionTrace, Meaning};
 use iibt::robot::{Extensions, SetupError};
-use iibt::scenario::Scenario;
+use iibt::scenario::{Scenario, TaskKind};
 use iibt::world::WorldEvent;
 use iibt_proto::messages as wire;
 
@@ -84,6 +84,9 @@ pub struct Record {
     tick_ms: u64,
     starts: Vec<(usize, f64)>,
     goals: Vec<usize>,
+    /// The task ends with every robot on a goal of its own.
+    navigation: bool,
+    max_steps: u64,
     steps: BTreeMap<u64, wire::Step>,
     events: Vec<(u64, WorldEvent)>,
     texts: Vec<(u64, String)>,
@@ -124,6 +127,8 @@ impl Record {
             tick_ms: scenario.tick_ms,
             starts: scenario.robots.iter().map(|r| (r.start, r.battery.level)).collect(),
             goals: scenario.goals.clone(),
+            navigation: matches!(scenario.task, TaskKind::Navigation),
+            max_steps: scenario.max_steps,
             steps: BTreeMap::new(),
             events: Vec::new(),
             texts: Vec::new(),
@@ -141,6 +146,21 @@ impl Record {
     /// Whether the world has published a step yet.
     pub fn has_steps(&self) -> bool {
         !self.steps.is_empty()
+    }
+
+    /// Whether the end a step says agrees with what was heard so far
+    /// ([`crate::end::by_record`]): a step that ends nothing does; why not,
+    /// in words. Take the step ([`Record::step`]) only once it does.
+    pub fn check_end(&self, s: &wire::Step) -> Result<(), String> {
+        let not_done =
+            self.ids.iter().filter(|id| self.done.get(*id) != Some(&true)).map(String::as_str).collect::<Vec<_>>();
+        let heard = crate::end::Heard {
+            limit: self.max_steps,
+            last: self.steps.values().next_back(),
+            not_done,
+            goals: self.navigation.then_some(self.goals.as_slice()),
+        };
+        crate::end::by_record(s, &heard)
     }
 
     /// A step the world published; the end of the run when it says so.

@@ -550,8 +550,9 @@ impl Driver {
         Ok(happened.iter().map(|e| self.event(t, e)).collect())
     }
 
-    /// The reply of `world/state`; `decode_errors` from the loop.
-    pub fn state(&self, decode_errors: u64) -> wire::WorldState {
+    /// The reply of `world/state`; `dropped` what the loop dropped (the
+    /// driver adds the requests it refused as not fitting).
+    pub fn state(&self, dropped: &wire::Dropped) -> wire::WorldState {
         let g = self.world.map();
         let rows = g.to_rows();
         wire::WorldState {
@@ -566,7 +567,7 @@ impl Driver {
             alive: self.alive.iter().cloned().collect(),
             done: self.done.iter().cloned().collect(),
             finished: self.finished.clone(),
-            decode_errors: decode_errors + self.rejected_requests,
+            dropped: wire::Dropped { mismatched: dropped.mismatched + self.rejected_requests, ..dropped.clone() },
         }
     }
 }
@@ -681,7 +682,7 @@ mod tests {
             low.iter().map(|e| e.text.as_str()).collect::<Vec<_>>(),
             ["r2's battery set to 5", "r2's battery is low"]
         );
-        assert!(w.state(0).rows[6].ends_with('@'));
+        assert!(w.state(&wire::Dropped::default()).rows[6].ends_with('@'));
         w.on_command(wire::Command::Pause).unwrap();
         for r in ["r1", "r2", "r3"] {
             w.on_alive(r, true);
@@ -711,7 +712,7 @@ mod tests {
         let saved: Saved = serde_json::from_str(&serde_json::to_string(&w.saved()).unwrap()).unwrap();
         let again = Driver::new(factory(), Some(saved.clone())).unwrap();
         assert_eq!(again.tick(), 1);
-        assert_eq!(again.state(0).robots, w.state(0).robots);
+        assert_eq!(again.state(&wire::Dropped::default()).robots, w.state(&wire::Dropped::default()).robots);
         let mut off = saved.clone();
         off.world.robots[0].at = 4900;
         let Err(e) = Driver::new(factory(), Some(off)) else { panic!("a cell off the map was taken") };

@@ -70,7 +70,8 @@ pub fn run(args: &Args, ext: &Extensions) -> Result<ExitCode> {
     }
     let robot = Robot::with(&scenario, index, &loaded.forest, ext, None).map_err(|e| setup_error(&loaded.name, e))?;
     let ids = scenario.robots.iter().map(|r| r.id.clone()).collect();
-    let driver = Driver::new(robot, ids, scenario.map.cells(), scenario.tick_ms);
+    let mut driver = Driver::new(robot, ids, scenario.map.cells(), scenario.tick_ms);
+    driver.set_step_limit(scenario.max_steps);
     // the config is checked before anything starts
     args.zenoh.config(Mode::Peer)?;
     net::runtime()?.block_on(serve(args, driver))?;
@@ -200,16 +201,15 @@ async fn serve(args: &Args, mut driver: Driver) -> Result<()> {
                         let Ok(s) = s else { break false };
                         let key = s.key_expr().as_str().to_string();
                         match incoming.open::<wire::Observation>(&key, &s.payload().to_bytes()) {
-                            Some(e) if e.sender == "world" => driver.on_observation(e.body),
-                            Some(e) => { incoming.drop_message(&key, &format!("an observation from {:?}, not the world", e.sender)); Outputs::default() }
+                            Some(e) => driver.on_observation(e.body),
                             None => Outputs::default(),
                         }
                     }
                     s = ticks.recv_async() => {
                         let Ok(s) = s else { break false };
                         let key = s.key_expr().as_str();
-                        match incoming.open_own::<wire::Ticked>(key, &s.payload().to_bytes(), |x| &x.robot) {
-                            Some(x) => driver.on_ticked(x),
+                        match incoming.open::<wire::Ticked>(key, &s.payload().to_bytes()) {
+                            Some(e) => driver.on_ticked(e.body),
                             None => Outputs::default(),
                         }
                     }
@@ -242,12 +242,9 @@ async fn serve(args: &Args, mut driver: Driver) -> Result<()> {
                     s = steps.recv_async() => {
                         let Ok(s) = s else { break false };
                         let key = s.key_expr().as_str().to_string();
-                        match incoming.open::<wire::Step>(&key, &s.payload().to_bytes()) {
-                            Some(e) if e.sender != "world" => {
-                                incoming.drop_message(&key, &format!("a step from {:?}, not the world", e.sender));
-                            }
-                            Some(e) => {
-                                if let Some(f) = e.body.finished {
+                        if let Some(e) = incoming.open::<wire::Step>(&key, &s.payload().to_bytes()) {
+                            match driver.on_step(&e.body) {
+                                Ok(Some(f)) => {
                                     let how = if f.success { "success" } else { "failed" };
                                     let (m, then) = (f.makespan, if args.stay { "staying (--stay)" } else { "exiting" });
                                     tracing::info!("{id}: the world ended the run ({how}, makespan {m}); {then}");
@@ -255,14 +252,18 @@ async fn serve(args: &Args, mut driver: Driver) -> Result<()> {
                                         break false;
                                     }
                                 }
+                                Ok(None) => {}
+                                Err(why) => tracing::warn!(
+                                    "{id}: a step on {key} says the run ended, which is not the world's verdict \
+                                     ({why}); going on"
+                                ),
                             }
-                            None => {}
                         }
                         Outputs::default()
                     }
                     q = queries.recv_async() => {
                         let Ok(q) = q else { break false };
-                        match out.wrap(driver.state(incoming.errors)) {
+                        match out.wrap(driver.state(&incoming.dropped())) {
                             Ok(bytes) => {
                                 if let Err(e) = q.reply(&state_key, bytes).await {
                                     tracing::warn!("{id}: cannot answer a state query: {e}");
@@ -323,7 +324,7 @@ async fn serve(args: &Args, mut driver: Driver) -> Result<()> {
         // tokens arrive, nobody is counted alive (a peer gone meanwhile sends
         // no goodbye to the new session)
         net::close(session, Duration::from_millis(1500)).await;
-        for peer in driver.state(incoming.errors).alive {
+        for peer in driver.state(&incoming.dropped()).alive {
             carried.push(driver.on_alive(&peer, false));
         }
         driver.on_world_alive(false);

@@ -198,8 +198,8 @@ async fn serve(args: &Args, mut driver: Driver, period: Duration) -> Result<Opti
             s = actions.recv_async() => {
                 let Ok(s) = s else { break };
                 let key = s.key_expr().as_str();
-                if let Some(r) = incoming.open_own::<wire::ActionRequest>(key, &s.payload().to_bytes(), |r| &r.robot) {
-                    driver.on_request(r);
+                if let Some(e) = incoming.open::<wire::ActionRequest>(key, &s.payload().to_bytes()) {
+                    driver.on_request(e.body);
                 }
             }
             s = commands.recv_async() => {
@@ -237,7 +237,7 @@ async fn serve(args: &Args, mut driver: Driver, period: Duration) -> Result<Opti
             }
             q = state_queries.recv_async() => {
                 let Ok(q) = q else { break };
-                let mut state = driver.state(incoming.errors);
+                let mut state = driver.state(&incoming.dropped());
                 let bytes = out.wrap(state.clone()).or_else(|_| {
                     // a map too large for one message goes without its rows
                     state.rows.clear();

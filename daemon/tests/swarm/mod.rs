@@ -334,6 +334,14 @@ pub async fn succeeded(s: &zenoh::Session, sw: &Swarm, limit: Duration) -> wire:
     end
 }
 
+/// `body` in an envelope from `test`.
 pub fn envelope<T: serde::Serialize>(body: T) -> Vec<u8> {
-    encode(&Envelope { version: PROTOCOL_VERSION, sender: "test".into(), seq: 1, timestamp_ms: 0, body }).unwrap()
+    envelope_from("test", body)
+}
+
+/// `body` in an envelope from `sender`, in a session that starts now.
+pub fn envelope_from<T: serde::Serialize>(sender: &str, body: T) -> Vec<u8> {
+    let session = std::time::SystemTime::now().duration_since(std::time::UNIX_EPOCH).unwrap().as_micros() as u64;
+    let sender = sender.to_string();
+    encode(&Envelope { version: PROTOCOL_VERSION, sender, session, seq: 1, timestamp_ms: 0, body }).unwrap()
 }
