@@ -1,4 +1,4 @@
-//! Trust what arrives (docs/SECURITY.md, "What was tried"): an attacker's
+//! Trust what arrives (docs/SECURITY.md, "What was tried, and what holds"): an attacker's
 //! session, in Rust over the same Zenoh, against `iibt run` and the daemons,
 //! plain and over mutual TLS. A forged end of the run is not believed by
 //! the robots nor by `iibt run`; a reply naming another robot than its key
@@ -247,6 +247,22 @@ async fn a_forged_state_reply_and_a_refused_command_are_said() {
     assert_eq!(robots, ["r1", "r2", "r3"], "{v}");
     assert!(!v.to_string().contains("FORGED"), "ctl showed the forged reply: {v}");
     assert!(stderr.contains("dropped 1 answer(s)") && stderr.contains("on robot \"r2\"'s key"), "{stderr}");
+
+    // r2's certificate says the run ended, as the world: denied at every
+    // daemon it reaches, counted there, and the run goes on
+    let mut rx = steps(&admin, &name).await;
+    let seen = step_at(&mut rx, 3).await;
+    let block = zenoh::qos::CongestionControl::Block;
+    let before = robot_state(&admin, &name, "r1").await.unwrap().dropped.denied;
+    let forged = envelope_from("world", forged_end(&seen));
+    insider.put(keys::world(&name, "step"), forged).congestion_control(block).await.unwrap();
+    let counted = wait_for(Duration::from_secs(10), || async {
+        let r1 = robot_state(&admin, &name, "r1").await?;
+        (r1.dropped.denied > before).then_some(r1)
+    })
+    .await;
+    let r1 = counted.unwrap_or_else(|| panic!("r1 did not count the denied end\n{}", sw.logs()));
+    assert_eq!(r1.dropped.false_ends, 0, "the forged end reached r1");
 
     // a robot's certificate reads its own observation, not another's
     let counter = |n: &Arc<AtomicU64>| {
