@@ -1,13 +1,14 @@
 #!/usr/bin/env bash
 # Builds the image iibt:local (FROM scratch, nothing pulled), runs
 # deploy/compose.yaml (the factory: the world and three robots, each its
-# own container) and, mid-run, cuts robot r2 off the network for 2.5 s
+# own container, over mutual TLS with access control, certificates from
+# `iibt certs`) and, mid-run, cuts robot r2 off the network for 2.5 s
 # (`docker network disconnect`, then connect again). Exits 0 when the run
 # succeeded with no rejected action, non-zero otherwise. Every container
 # and the network are removed afterwards.
 #
-# IIBT_SECURE=1: over mutual TLS with access control
-# (deploy/compose.secure.yaml, certificates from `iibt certs`).
+# IIBT_PLAIN=1: the same over plain TCP (deploy/compose.plain.yaml, for a
+# network you trust); the world's log must say that it is plain.
 #
 # The binary: by default the statically linked one, built here
 # (IIBT_PROFILE=release for an image to deploy; quick by default, the
@@ -45,14 +46,17 @@ if command -v docker-compose >/dev/null 2>&1; then
 else
     compose=(docker compose)
 fi
-files=(-f deploy/compose.yaml)
-if [ "${IIBT_SECURE:-0}" = 1 ]; then
+plain=${IIBT_PLAIN:-0}
+if [ "$plain" = 1 ]; then
+    files=(-f deploy/compose.plain.yaml)
+else
     # mutual TLS and access control: a CA and a certificate per daemon,
-    # read by the containers' user
-    files+=(-f deploy/compose.secure.yaml)
+    # read by the containers' user; the CA's key stays out of their reach
+    files=(-f deploy/compose.yaml)
     export IIBT_CERTS="$ctx-certs"
     "$bin" certs --out "$IIBT_CERTS" --path-in-config /certs \
         --host 172.30.0.10 --host 172.30.0.11 --host 172.30.0.12 --host 172.30.0.13 >/dev/null
+    mv "$IIBT_CERTS/ca.key" "$ctx/ca.key"
     chown -R 1000:1000 "$IIBT_CERTS"
 fi
 dc() { "${compose[@]}" -p "$project" "${files[@]}" "$@"; }
@@ -72,7 +76,7 @@ dc up --detach
 world=$(dc ps -q world)
 r2=$(dc ps -q r2)
 net="${project}_swarm"
-if [ "${IIBT_SECURE:-0}" = 1 ]; then
+if [ "$plain" != 1 ]; then
     # ctl with its read-only certificate, in a container on the network
     # (the configuration names the files at /certs)
     ctl() {
@@ -105,4 +109,8 @@ else
     echo "smoke: FAILED (world exit $rc)" >&2
 fi
 dc logs --no-color world | tail -8 >&2 || true
+if [ "$plain" = 1 ] && ! dc logs --no-color world 2>&1 | grep -q "plain mode: listening on tcp/0.0.0.0:7447 without TLS"; then
+    echo "smoke: FAILED: the plain world did not say in its log that it is plain" >&2
+    rc=1
+fi
 exit "$rc"
