@@ -119,28 +119,44 @@ async fn outsiders_and_forgers_are_shut_out_and_the_run_goes_on() {
 }
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
-async fn iibt_run_secure_ends_as_the_simulator_says() {
+async fn iibt_run_secure_ends_every_paper_scenario_as_the_simulator_says() {
     let _one = ONE_AT_A_TIME.lock().await;
-    let file = scenario("two-robot-goals.toml");
-    let sim = Command::new(bin()).arg("sim").arg(&file).arg("--json").output().unwrap();
-    let run = Command::new(bin())
-        .arg("run")
-        .arg(&file)
-        .args([
-            "--json",
-            "--secure",
-            "--port",
-            "0",
-            "--period-ms",
-            "30",
-            "--swarm",
-            &format!("tls{}", std::process::id()),
-        ])
-        .output()
-        .unwrap();
-    assert!(run.status.success(), "iibt run --secure: {}", String::from_utf8_lossy(&run.stderr));
-    let (sim, run) = (json(&sim), json(&run));
-    for k in ["success", "makespan", "violations", "robots", "decisions", "messages"] {
-        assert_eq!(run[k], sim[k], "{k} differs between iibt run --secure and iibt sim");
+    for name in ["two-robot-goals.toml", "conflict-obstacle.toml", "factory.toml", "manipulation.toml"] {
+        let file = scenario(name);
+        let sim = Command::new(bin()).arg("sim").arg(&file).arg("--json").output().unwrap();
+        let logs = std::env::temp_dir().join(format!("iibt-secure-{}-{name}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&logs);
+        let run = Command::new(bin())
+            .arg("run")
+            .arg(&file)
+            .arg("--logs")
+            .arg(&logs)
+            .args([
+                "--json",
+                "--secure",
+                "--port",
+                "0",
+                "--period-ms",
+                "30",
+                "--swarm",
+                &format!("tls{}", std::process::id()),
+            ])
+            .output()
+            .unwrap();
+        let stderr = String::from_utf8_lossy(&run.stderr);
+        assert!(run.status.success(), "iibt run --secure {name}: {stderr}");
+        // a run of honest daemons refuses nothing and is denied nothing
+        assert!(!stderr.contains("refused") && !stderr.contains("denied"), "{name}: {stderr}");
+        for log in
+            std::fs::read_dir(&logs).unwrap().flatten().filter(|f| f.path().extension().is_some_and(|e| e == "log"))
+        {
+            let text = std::fs::read_to_string(log.path()).unwrap();
+            assert!(!text.contains("denied") && !text.contains("dropped"), "{name}: {}: {text}", log.path().display());
+        }
+        let _ = std::fs::remove_dir_all(&logs);
+        let (sim, run) = (json(&sim), json(&run));
+        for k in ["success", "makespan", "violations", "robots", "decisions", "messages"] {
+            assert_eq!(run[k], sim[k], "{name}: {k} differs between iibt run --secure and iibt sim");
+        }
     }
 }
