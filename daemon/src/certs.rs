@@ -97,6 +97,18 @@ pub fn run(args: &Args) -> Result<ExitCode> {
     Ok(ExitCode::SUCCESS)
 }
 
+/// The common name of the certificate a zenoh configuration dials with
+/// (`transport/link/tls/connect_certificate`), if it names one that reads.
+pub fn common_name(config: &Path) -> Option<String> {
+    let config = zenoh::Config::from_file(config).ok()?;
+    let file: String = serde_json::from_str(&config.get_json("transport/link/tls/connect_certificate").ok()?).ok()?;
+    let pem = std::fs::read(file).ok()?;
+    let (_, pem) = x509_parser::pem::parse_x509_pem(&pem).ok()?;
+    let cert = pem.parse_x509().ok()?;
+    let name = cert.subject().iter_common_name().next()?.as_str().ok()?.to_string();
+    Some(name)
+}
+
 /// Who gets a certificate besides the world and both ctl.
 #[derive(Clone, Debug, Default)]
 pub struct Members {
@@ -380,6 +392,8 @@ mod tests {
             let mode = std::fs::metadata(dir.join("r1.key")).unwrap().permissions().mode();
             assert_eq!(mode & 0o077, 0, "r1.key is readable by others");
         }
+        assert_eq!(common_name(&issued.config("ctl")).as_deref(), Some("ctl"));
+        assert_eq!(common_name(&issued.config("r1")).as_deref(), Some("r1"));
         let again = issue(&dir, &one, "s", &[], None, 30, true).unwrap_err();
         assert!(again.to_string().contains("already holds a CA"), "{again}");
         assert!(

@@ -143,7 +143,11 @@ pub fn run(args: &Args) -> Result<ExitCode> {
     zenoh.config(mode)?;
     net::runtime()?.block_on(async move {
         let session = zenoh.open(mode).await.map_err(|e| {
-            anyhow!("no swarm reachable at {}: is one running (iibt run)? ({e:#})", zenoh.connect.join(", "))
+            anyhow!(
+                "no swarm reachable at {}: is one running (iibt run)?{} ({e:#})",
+                zenoh.connect.join(", "),
+                tls_hint(&zenoh)
+            )
         })?;
         let code = command(args, &zenoh, &session).await;
         net::close(session, Duration::from_millis(500)).await;
@@ -201,9 +205,21 @@ fn one_per_robot(mut robots: Vec<wire::RobotState>) -> Vec<wire::RobotState> {
 fn no_answer(what: &str, swarm: &str, zenoh: &ZenohArgs, timeout: Duration) -> anyhow::Error {
     let at = if zenoh.connect.is_empty() { "the network".to_string() } else { zenoh.connect.join(", ") };
     anyhow!(
-        "no answer from {what} of swarm {swarm:?} via {at} within {} ms: is it running, with this --swarm?",
-        timeout.as_millis()
+        "no answer from {what} of swarm {swarm:?} via {at} within {} ms: is it running, with this --swarm?{}",
+        timeout.as_millis(),
+        tls_hint(zenoh)
     )
+}
+
+/// What to try when a swarm does not answer and it may be over TLS:
+/// a `tls/` endpoint without a certificate, or a plain one at all.
+fn tls_hint(zenoh: &ZenohArgs) -> &'static str {
+    let tls = zenoh.connect.iter().any(|e| e.starts_with("tls/"));
+    match (tls, zenoh.zenoh.is_some()) {
+        (true, false) => " A tls/ endpoint needs this ctl's certificate: --zenoh DIR/ctl.json5 (iibt certs, iibt run --secure print it).",
+        (false, false) => " A swarm over mutual TLS answers only a ctl with its certificate: --zenoh DIR/ctl.json5 and a tls/ endpoint.",
+        _ => "",
+    }
 }
 
 fn print_json<T: Serialize>(v: &T) -> Result<()> {
@@ -462,15 +478,23 @@ async fn send(
     let payload = Outgoing::new(&format!("ctl-{}", std::process::id())).wrap(c)?;
     let replies: Vec<wire::CommandReply> = ask(session, &keys::world(swarm, "cmd"), Some(payload), timeout).await?;
     let Some(reply) = replies.into_iter().next() else {
-        // the access rules drop a command silently: a world that answers
-        // this certificate's state query but not its command refused it
-        let state: Vec<wire::WorldState> = ask(session, &keys::world(swarm, "state"), None, timeout).await?;
-        if let (false, Some(config)) = (state.is_empty(), &zenoh.zenoh) {
-            return Err(anyhow!(
-                "refused: the world answers this certificate's state queries but not its commands: its access \
-                 rules let only ctl-admin command the world ({} is not ctl-admin's configuration; iibt certs \
-                 writes ctl-admin.json5 beside it)",
+        // the access rules drop a command without a word: say so when this
+        // certificate is not one that may command
+        let name = zenoh.zenoh.as_deref().and_then(crate::certs::common_name);
+        if let (Some(name), Some(config)) = (name.filter(|n| n != crate::certs::CTL_ADMIN), &zenoh.zenoh) {
+            return Err(BadInput(format!(
+                "refused: this certificate ({name}, {}) may not command the world: the swarm's access rules let \
+                 only ctl-admin do that (iibt certs writes ctl-admin.json5 beside it)",
                 config.display()
+            ))
+            .into());
+        }
+        let state: Vec<wire::WorldState> = ask(session, &keys::world(swarm, "state"), None, timeout).await?;
+        if !state.is_empty() {
+            return Err(anyhow!(
+                "the world answers state queries but did not answer the command within {} ms: refused by its \
+                 access rules, or busy (--timeout-ms)",
+                timeout.as_millis()
             ));
         }
         return Err(no_answer("the world", swarm, zenoh, timeout));
