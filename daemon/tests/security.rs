@@ -53,11 +53,9 @@ async fn burst(s: &zenoh::Session, key: &str) {
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn outsiders_and_forgers_are_shut_out_and_the_run_goes_on() {
     let _one = ONE_AT_A_TIME.lock().await;
-    let sw = Swarm::start_secure("factory.toml", &["r1", "r2", "r3"], 300);
+    let (sw, admin) = Swarm::start_secure_watched("factory.toml", &["r1", "r2", "r3"], 300).await;
     let certs = sw.certs.clone().unwrap();
     let name = sw.name.clone();
-    let admin = sw.session_with(&certs.join("ctl-admin.json5")).await;
-    assert!(at_tick(&admin, &name, 2, Duration::from_secs(30)).await.is_some(), "{}", sw.logs());
 
     // another CA's certificate, even under a member's name: nothing either way
     let foreign = sw.dir.join("foreign");

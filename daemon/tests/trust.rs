@@ -215,11 +215,9 @@ async fn replayed_messages_are_dropped_and_the_record_is_the_simulators() {
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn a_forged_state_reply_and_a_refused_command_are_said() {
     let _one = ONE_AT_A_TIME.lock().await;
-    let sw = Swarm::start_secure("factory.toml", &["r1", "r2", "r3"], 300);
+    let (sw, admin) = Swarm::start_secure_watched("factory.toml", &["r1", "r2", "r3"], 300).await;
     let certs = sw.certs.clone().unwrap();
     let name = sw.name.clone();
-    let admin = sw.session_with(&certs.join("ctl-admin.json5")).await;
-    assert!(at_tick(&admin, &name, 2, Duration::from_secs(30)).await.is_some(), "{}", sw.logs());
 
     // r2's certificate answers its own state query with a body that names r1
     let insider = sw.session_with(&certs.join("r2.json5")).await;

@@ -79,6 +79,15 @@ impl Swarm {
         Swarm::start_full(scenario_file, ids, period_ms, true, true, true)
     }
 
+    /// Like [`Swarm::start_secure`], with a `ctl-admin` session (which may
+    /// read everything) once the world stepped twice.
+    pub async fn start_secure_watched(scenario_file: &str, ids: &[&str], period_ms: u64) -> (Swarm, zenoh::Session) {
+        let sw = Swarm::start_secure(scenario_file, ids, period_ms);
+        let admin = sw.session_with(&sw.certs.as_ref().unwrap().join("ctl-admin.json5")).await;
+        assert!(at_tick(&admin, &sw.name, 2, Duration::from_secs(30)).await.is_some(), "{}", sw.logs());
+        (sw, admin)
+    }
+
     fn start_full(scenario_file: &str, ids: &[&str], period_ms: u64, mesh: bool, stay: bool, secure: bool) -> Swarm {
         let n = NEXT.fetch_add(1, Ordering::Relaxed);
         let name = format!("test{}x{n}", std::process::id());
