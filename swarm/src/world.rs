@@ -453,7 +453,17 @@ impl Driver {
         self.observations = obs;
         self.requests.clear();
         self.published = false;
-        let mut events: Vec<wire::WorldEvent> = evs.iter().map(|e| self.event(t, e)).collect();
+        // a refused request is of the step it asked for; a waypoint reached
+        // or a battery run low by the move is of the step it ends in, where
+        // the robot's path puts it on that cell
+        let after = self.world.steps();
+        let mut events: Vec<wire::WorldEvent> = evs
+            .iter()
+            .map(|e| match e {
+                WorldEvent::Waypoint(..) | WorldEvent::BatteryLow(_) => self.event(after, e),
+                _ => self.event(t, e),
+            })
+            .collect();
         let steps = self.world.steps();
         let limit = self.scenario.max_steps;
         if steps - self.short.min(steps) >= limit || steps >= limit.saturating_mul(OUTAGE_ALLOWANCE) {

@@ -118,6 +118,20 @@ fn factory() {
     let (w, charger) = (at(r1, 4).unwrap(), at(r1, 13).unwrap());
     assert!(w < charger, "r1 visits its waypoint p4, then its charger p13");
     assert!(at(&r.paths[2], 35).is_some(), "r3 visits its waypoint p35");
+    // a waypoint is reported at the step the path puts its robot on it
+    let reached: Vec<(u64, usize, usize)> = r
+        .events
+        .iter()
+        .filter_map(|(t, e)| match e {
+            iibt::world::WorldEvent::Waypoint(i, c) => Some((*t, *i, *c)),
+            _ => None,
+        })
+        .collect();
+    assert_eq!(reached.len(), 2, "{:?}", r.events);
+    for (t, i, c) in reached {
+        assert_eq!(r.paths[i][t as usize], c, "robot {i} reported on p{c} at step {t}: {:?}", r.paths[i]);
+        assert_ne!(r.paths[i][t as usize - 1], c, "robot {i} was on p{c} a step before it was reported");
+    }
     assert!(at(&r.paths[2], 41).is_some(), "r3 goes to its charger p41");
     // while r1 charges (on p13, its battery rising), r2 and r3 do not move
     let level = &r.batteries[0];
