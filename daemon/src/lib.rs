@@ -71,7 +71,8 @@ enum Command {
     Certs(certs::Args),
     /// Benchmarks: `coord` (coordination quality against a centralized
     /// controller), `latency`, `kill` and `cpu` (the swarm over Zenoh),
-    /// `faults` (the protocol under seeded faults, in process).
+    /// `faults` (the protocol under seeded faults, in process), `scale`
+    /// (a robot's tick against the team's size).
     Bench(bench::Args),
     /// The seeded fault suite over real daemons (kills, stops, world
     /// restarts, partitions, a partial mesh, packet loss) and the
