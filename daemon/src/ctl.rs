@@ -36,8 +36,14 @@ pub struct Args {
     /// How long to wait for answers, milliseconds.
     #[arg(long, default_value_t = 1000, global = true, value_name = "MS", value_parser = clap::value_parser!(u64).range(1..))]
     timeout_ms: u64,
-    /// The world's port on 127.0.0.1, as `iibt run --port` printed it
-    /// (default 7447; the same as `--connect tcp/127.0.0.1:PORT`).
+    /// The run of `iibt run` to reach, by the name it printed (its
+    /// swarm's); by default the newest of this user's runs that is still
+    /// running, found by its run file, when no --connect, --port or
+    /// --zenoh says where the swarm is.
+    #[arg(long, global = true, value_name = "NAME")]
+    run: Option<String>,
+    /// The world's port on 127.0.0.1 (the same as `--connect
+    /// tcp/127.0.0.1:PORT`); with no run file and no endpoint, 7447.
     #[arg(long, global = true, value_name = "PORT")]
     port: Option<u16>,
     #[command(flatten)]
@@ -134,9 +140,22 @@ pub fn run(args: &Args) -> Result<ExitCode> {
         }
     }
     let mut zenoh = args.zenoh.clone();
-    if let Some(port) = args.port {
+    let told = args.port.is_some() || zenoh.zenoh.is_some() || !zenoh.connect.is_empty() || !zenoh.listen.is_empty();
+    let run = if args.run.is_some() || !(told || zenoh.multicast) {
+        crate::runfile::find(args.run.as_deref())?
+    } else {
+        None
+    };
+    if let Some(r) = &run {
+        // the run's own swarm, endpoint and, over TLS, ctl's configuration
+        zenoh.connect = vec![r.endpoint.clone()];
+        zenoh.swarm = r.swarm.clone();
+        if zenoh.zenoh.is_none() {
+            zenoh.zenoh = r.zenoh.clone();
+        }
+    } else if let Some(port) = args.port {
         zenoh.connect.push(format!("tcp/127.0.0.1:{port}"));
-    } else if zenoh.zenoh.is_none() && zenoh.connect.is_empty() && zenoh.listen.is_empty() && !zenoh.multicast {
+    } else if !(told || zenoh.multicast) {
         zenoh.connect.push("tcp/127.0.0.1:7447".into());
     }
     let mode = if zenoh.listen.is_empty() { Mode::Client } else { Mode::Peer };
@@ -149,7 +168,7 @@ pub fn run(args: &Args) -> Result<ExitCode> {
                 tls_hint(&zenoh)
             )
         })?;
-        let code = command(args, &zenoh, &session).await;
+        let code = command(args, &zenoh, &session, run.as_ref()).await;
         net::close(session, Duration::from_millis(500)).await;
         code
     })
@@ -227,7 +246,12 @@ fn print_json<T: Serialize>(v: &T) -> Result<()> {
     Ok(())
 }
 
-async fn command(args: &Args, zenoh: &ZenohArgs, session: &zenoh::Session) -> Result<ExitCode> {
+async fn command(
+    args: &Args,
+    zenoh: &ZenohArgs,
+    session: &zenoh::Session,
+    run: Option<&crate::runfile::Run>,
+) -> Result<ExitCode> {
     let swarm = zenoh.swarm.as_str();
     let timeout = Duration::from_millis(args.timeout_ms.max(1));
     let mut out = std::io::stdout().lock();
@@ -249,11 +273,13 @@ async fn command(args: &Args, zenoh: &ZenohArgs, session: &zenoh::Session) -> Re
                     .collect();
                 let robots: Vec<Value> = robots.iter().map(status_json).collect();
                 let world = world.as_ref().map(|w| {
-                    json!({"tick": w.tick, "alive": w.alive, "done": w.done, "violations": w.violations,
+                    json!({"scenario": w.scenario, "tick": w.tick, "alive": w.alive, "done": w.done, "violations": w.violations,
                            "paused": w.paused, "finished": w.finished.as_ref().map(|f| json!({"success": f.success, "makespan": f.makespan})),
                            "dropped": dropped_json(&w.dropped)})
                 });
-                print_json(&json!({"swarm": swarm, "world": world, "robots": robots, "missing": missing}))?;
+                let run = run
+                    .map(|r| json!({"name": r.swarm, "scenario": r.scenario, "endpoint": r.endpoint, "pids": r.pids}));
+                print_json(&json!({"swarm": swarm, "run": run, "world": world, "robots": robots, "missing": missing}))?;
                 return Ok(ExitCode::SUCCESS);
             }
             match &world {
@@ -267,9 +293,14 @@ async fn command(args: &Args, zenoh: &ZenohArgs, session: &zenoh::Session) -> Re
                         None if w.paused => ", paused".to_string(),
                         None => String::new(),
                     };
+                    let of = match run {
+                        Some(r) => format!("run {swarm} of iibt run (pid {})", r.launcher),
+                        None => format!("swarm {swarm}"),
+                    };
                     writeln!(
                         out,
-                        "swarm {swarm}: world at step {}, {} violations{end}; dropped {}",
+                        "{of}, scenario {}: world at step {}, {} violations{end}; dropped {}",
+                        w.scenario,
                         w.tick,
                         w.violations,
                         dropped_text(&w.dropped)
@@ -652,7 +683,7 @@ fn dropped_text(d: &wire::Dropped) -> String {
 }
 
 fn world_json(w: &wire::WorldState) -> Value {
-    json!({"tick": w.tick, "width": w.width, "height": w.height, "rows": w.rows,
+    json!({"scenario": w.scenario, "tick": w.tick, "width": w.width, "height": w.height, "rows": w.rows,
            "robots": w.robots.iter().map(|(id, c, b)| json!({"robot": id, "cell": c, "battery": b})).collect::<Vec<_>>(),
            "goals": w.goals, "violations": w.violations, "paused": w.paused, "alive": w.alive, "done": w.done,
            "finished": w.finished.as_ref().map(|f| json!({"success": f.success, "makespan": f.makespan})),

@@ -64,6 +64,12 @@ pub fn command_name() -> String {
         .unwrap_or_else(|| "iibt".to_string())
 }
 
+/// This command's binary, as a path a user can paste into a shell (after
+/// `cargo run` the binary is not on PATH).
+pub fn command_path() -> String {
+    std::env::current_exe().map(|p| p.display().to_string()).unwrap_or_else(|_| command_name())
+}
+
 /// A free TCP port on 127.0.0.1 (see `crate::ports`).
 pub fn free_port() -> Result<u16> {
     crate::ports::free_port().context("cannot find a free port on 127.0.0.1")

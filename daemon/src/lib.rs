@@ -25,6 +25,7 @@ mod report;
 mod robotd;
 mod router;
 mod run;
+mod runfile;
 mod scalebench;
 mod sim;
 mod swarmbench;

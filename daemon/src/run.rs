@@ -29,6 +29,7 @@ use crate::launch::{launch, Children, Launch, Plan};
 use crate::load::{load, setup_error, TreeKind};
 use crate::net::{self, Incoming, Mode, Why, ZenohArgs};
 use crate::progress::Progress;
+use crate::runfile::{Run, RunFile};
 
 /// Arguments of `iibt run`.
 #[derive(clap::Args, Debug)]
@@ -49,13 +50,15 @@ pub struct Args {
     /// (each decision's chart shows its 24 most probable candidates).
     #[arg(long, value_name = "DIR")]
     report: Option<PathBuf>,
-    /// The world's port on 127.0.0.1, where `iibt ctl` finds the swarm
-    /// (its default is 7447); 0: any free port.
-    #[arg(long, default_value_t = 7447)]
-    port: u16,
-    /// The swarm's name (the key prefix `iibt/<swarm>/`).
-    #[arg(long, default_value = "default")]
-    swarm: String,
+    /// The world's port on 127.0.0.1 (default: a free one; 0 too). `iibt
+    /// ctl` finds the run without it, by its run file.
+    #[arg(long)]
+    port: Option<u16>,
+    /// The swarm's name, the key prefix `iibt/<swarm>/` (default: one of
+    /// its own, `<scenario>-<pid>`, so that two runs on one host never
+    /// hear each other); `iibt ctl --run NAME` reaches it by that name.
+    #[arg(long)]
+    swarm: Option<String>,
     /// Shortest time between two world steps, milliseconds (default: the
     /// scenario's `tick_ms`).
     #[arg(long, value_name = "MS", value_parser = clap::value_parser!(u64).range(1..))]
@@ -94,8 +97,9 @@ pub fn run(args: &Args, ext: &Extensions) -> Result<ExitCode> {
     if let Some(seed) = args.seed {
         scenario.seed = seed;
     }
-    if !keys::is_valid_chunk(&args.swarm) {
-        return Err(BadInput(format!("--swarm {:?}: expected a name without / * $ ? #", args.swarm)).into());
+    let swarm = args.swarm.clone().unwrap_or_else(|| own_swarm(&scenario.name));
+    if !keys::is_valid_chunk(&swarm) {
+        return Err(BadInput(format!("--swarm {swarm:?}: expected a name without / * $ ? #")).into());
     }
     if args.via_world && args.secure {
         // docs/DEPLOY.md: over TLS, robots linked to the world's router
@@ -128,15 +132,15 @@ pub fn run(args: &Args, ext: &Extensions) -> Result<ExitCode> {
             };
             let dir = logs.join("certs");
             let _ = std::fs::remove_dir_all(&dir);
-            Some(crate::certs::issue(&dir, &who, &args.swarm, &[], None, 30, false)?)
+            Some(crate::certs::issue(&dir, &who, &swarm, &[], None, 30, false)?)
         }
         false => None,
     };
     let plan = Plan {
         scenario: args.scenario.as_deref(),
         ids: scenario.robots.iter().map(|r| r.id.clone()).collect(),
-        swarm: &args.swarm,
-        port: args.port,
+        swarm: &swarm,
+        port: args.port.unwrap_or(0),
         seed: args.seed,
         period_ms: args.period_ms,
         tree: args.tree,
@@ -145,24 +149,36 @@ pub fn run(args: &Args, ext: &Extensions) -> Result<ExitCode> {
         via_world: args.via_world,
     };
     let Launch { mut children, port, world_endpoint: world_ep, .. } = launch(&plan)?;
-    let mut ctl = format!("{} ctl", crate::launch::command_name());
-    if let Some(c) = &certs {
-        ctl.push_str(&format!(" --zenoh {} --connect {world_ep}", c.config(crate::certs::CTL).display()));
-    } else if port != 7447 {
-        ctl.push_str(&format!(" --port {port}"));
-    }
-    if args.swarm != "default" {
-        ctl.push_str(&format!(" --swarm {}", args.swarm));
-    }
-    eprintln!("world on {world_ep}, logs in {}; watch with: {ctl} status", logs.display());
+    let pids: BTreeMap<String, u32> = children.pids().into_iter().collect();
+    let mut runfile = RunFile::create(Run {
+        swarm: swarm.clone(),
+        endpoint: world_ep.clone(),
+        scenario: scenario.name.clone(),
+        file: args.scenario.clone(),
+        zenoh: certs.as_ref().map(|c| c.config(crate::certs::CTL)),
+        launcher: std::process::id(),
+        started_ms: net::now_ms(),
+        pids: pids.clone(),
+    })?;
+    // what another terminal needs: which run this is, its processes, and
+    // the ctl that reaches it (the newest run's, by its run file)
+    let procs: Vec<String> = pids.iter().map(|(name, pid)| format!("{name} {pid}")).collect();
+    eprintln!(
+        "run {swarm} ({}): world on {world_ep}; pids {}; logs in {}{}",
+        scenario.name,
+        procs.join(", "),
+        logs.display(),
+        if args.logs.is_some() { "" } else { " (removed if the run succeeds)" }
+    );
+    eprintln!("watch with: {} ctl --run {swarm} status", crate::launch::command_path());
     let mut supervise = Supervise {
         restart: !args.no_restart,
-        by_hand: by_hand(args, &world_ep, certs.as_ref()),
+        by_hand: by_hand(args, &swarm, &world_ep, certs.as_ref()),
         stall: args.stall_timeout,
         robots: BTreeMap::new(),
     };
     let zenoh = ZenohArgs {
-        swarm: args.swarm.clone(),
+        swarm: swarm.clone(),
         zenoh: certs.as_ref().map(|c| c.config(crate::certs::CTL)),
         mode: Some(Mode::Client),
         listen: Vec::new(),
@@ -170,8 +186,9 @@ pub fn run(args: &Args, ext: &Extensions) -> Result<ExitCode> {
         lease_ms: None,
         multicast: false,
     };
-    let heard = net::runtime()?.block_on(follow(&zenoh, &scenario, port, &mut children, &mut supervise));
+    let heard = net::runtime()?.block_on(follow(&zenoh, &scenario, port, &mut children, &mut supervise, &mut runfile));
     children.stop();
+    drop(runfile);
     let heard = match heard {
         Ok(h) => h,
         Err(e) => return Err(anyhow!("{e:#} (the daemons' logs are in {})", logs.display())),
@@ -191,6 +208,14 @@ pub fn run(args: &Args, ext: &Extensions) -> Result<ExitCode> {
         }
     }
     Ok(if r.success { ExitCode::SUCCESS } else { ExitCode::from(1) })
+}
+
+/// A swarm name of the run's own: the scenario's name (what a key chunk
+/// may hold of it) and this process's id.
+fn own_swarm(scenario: &str) -> String {
+    let name: String =
+        scenario.chars().map(|c| if c.is_ascii_alphanumeric() || c == '-' || c == '_' { c } else { '_' }).collect();
+    format!("{}-{}", if name.is_empty() { "run" } else { &name }, std::process::id())
 }
 
 /// How `follow` treats the children.
@@ -226,9 +251,9 @@ impl Supervise {
         }
     }
 
-    /// Starts the robot daemons whose backoff is over; a line to report
-    /// for each.
-    fn start_due(&mut self, children: &mut Children) -> Vec<String> {
+    /// Starts the robot daemons whose backoff is over, with their new
+    /// process ids in the run file; a line to report for each.
+    fn start_due(&mut self, children: &mut Children, runfile: &mut RunFile) -> Vec<String> {
         let now = Instant::now();
         let mut lines = Vec::new();
         for (name, (count, due)) in &mut self.robots {
@@ -237,12 +262,14 @@ impl Supervise {
             }
             *due = None;
             *count += 1;
-            lines.push(match children.restart(name) {
+            let line = match children.restart(name) {
                 Ok(pid) => {
-                    format!("the {name} daemon restarted (pid {pid}, restart {count} of at most {MAX_RESTARTS})")
+                    let noted = runfile.set_pid(name, pid).err().map(|e| format!("; {e:#}")).unwrap_or_default();
+                    format!("the {name} daemon restarted (pid {pid}, restart {count} of at most {MAX_RESTARTS}){noted}")
                 }
                 Err(e) => format!("the {name} daemon could not be restarted: {e:#}"),
-            });
+            };
+            lines.push(line);
         }
         lines
     }
@@ -259,16 +286,16 @@ fn backoff(n: u32) -> Duration {
 /// The command line that restarts a robot of this run by hand (`{id}`
 /// stands for its id): linked to the world's router only, which relays
 /// between it and its peers.
-fn by_hand(args: &Args, world_ep: &str, certs: Option<&crate::certs::Issued>) -> String {
-    let mut cmd = format!("{} robot --id {{id}}", crate::launch::command_name());
+fn by_hand(args: &Args, swarm: &str, world_ep: &str, certs: Option<&crate::certs::Issued>) -> String {
+    let mut cmd = format!("{} robot --id {{id}}", crate::launch::command_path());
     if let Some(s) = &args.scenario {
         cmd.push_str(&format!(" --scenario {}", s.display()));
     }
     if args.tree != TreeKind::Iibt {
         cmd.push_str(&format!(" --tree {}", args.tree.as_str()));
     }
-    if args.swarm != "default" {
-        cmd.push_str(&format!(" --swarm {}", args.swarm));
+    if swarm != "default" {
+        cmd.push_str(&format!(" --swarm {swarm}"));
     }
     cmd.push_str(&format!(" --connect {world_ep}"));
     if let Some(c) = certs {
@@ -301,6 +328,7 @@ async fn follow(
     port: u16,
     children: &mut Children,
     supervise: &mut Supervise,
+    runfile: &mut RunFile,
 ) -> Result<Record> {
     let stall = supervise.stall;
     let addr = SocketAddr::from(([127, 0, 0, 1], port));
@@ -395,7 +423,7 @@ async fn follow(
                     let then = supervise.exited(&name, status);
                     bar.suspend(|| eprintln!("the {name} daemon exited ({status}); the others wait for it; {then}"));
                 }
-                for line in supervise.start_due(children) {
+                for line in supervise.start_due(children, runfile) {
                     bar.suspend(|| eprintln!("{line}"));
                 }
                 if paused {

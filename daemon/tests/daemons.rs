@@ -370,7 +370,9 @@ async fn iibt_run_stops_every_daemon_on_ctrl_c_and_goes_on_when_a_robot_dies() {
     let up = Instant::now();
     let stepped = || {
         let text = said_now();
-        let Some(port) = text.split("tcp/127.0.0.1:").nth(1).and_then(|r| r.split(',').next()) else { return false };
+        let Some(port) = text.split("tcp/127.0.0.1:").nth(1).and_then(|r| r.split([',', ';']).next()) else {
+            return false;
+        };
         let out = Command::new(bin())
             .args(["ctl", "status", "--json", "--swarm", &swarm, "--port", port, "--timeout-ms", "500"])
             .output()
@@ -538,11 +540,21 @@ async fn iibt_run_restarts_a_killed_robot_prints_where_ctl_finds_it_and_cleans_u
     assert!(err.contains("the others wait for it; restarting it in 0.5 s"), "{err}");
     assert!(err.contains("the r2 daemon restarted (pid"), "{err}");
     assert!(!err.contains("error:"), "{err}");
-    // where ctl finds the swarm, and the logs folder, gone after a success
-    let line = err.lines().find(|l| l.starts_with("world on tcp/127.0.0.1:")).expect("the endpoint line");
-    let port: u16 = line["world on tcp/127.0.0.1:".len()..].split(',').next().unwrap().parse().unwrap();
-    assert!(line.contains(&format!("watch with: iibt ctl --port {port} --swarm {swarm} status")), "{line}");
-    let logs = line.split("logs in ").nth(1).unwrap().split(';').next().unwrap();
+    // the run's name, every daemon's pid, where ctl finds it, and the logs
+    // folder, gone after a success
+    let line = err.lines().find(|l| l.starts_with(&format!("run {swarm} (factory): world on tcp/127.0.0.1:")));
+    let line = line.unwrap_or_else(|| {
+        panic!(
+            "no line naming the run:
+{err}"
+        )
+    });
+    for name in ["world", "r1", "r2", "r3"] {
+        assert!(line.contains(&format!("{name} ")), "no pid of {name}: {line}");
+    }
+    let watch = err.lines().find(|l| l.starts_with("watch with: ")).expect("the ctl line");
+    assert!(watch.ends_with(&format!("/iibt ctl --run {swarm} status")), "{watch}");
+    let logs = line.split("logs in ").nth(1).unwrap().split(" (").next().unwrap();
     assert!(!std::path::Path::new(logs).exists(), "{logs} left behind after a success");
     assert!(String::from_utf8_lossy(&out.stdout).starts_with("factory (seed 1): success"));
 }
@@ -683,4 +695,71 @@ async fn a_swarm_whose_only_links_go_through_iibt_router_finishes() {
         let _ = r.wait();
     }
     assert_eq!(code, Some(0), "the world's verdict through the router");
+}
+
+/// The run files in `dir`, by name.
+fn run_files(dir: &std::path::Path) -> Vec<String> {
+    let mut names: Vec<String> = std::fs::read_dir(dir)
+        .map(|d| d.flatten().filter_map(|e| e.file_name().to_str()?.strip_suffix(".json").map(String::from)).collect())
+        .unwrap_or_default();
+    names.sort();
+    names
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn two_runs_on_one_host_each_have_a_ctl_that_reaches_only_their_own() {
+    let _one = ONE_AT_A_TIME.lock().await;
+    let runs = std::env::temp_dir().join(format!("iibt-runs-test-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&runs);
+    // neither names a port nor a swarm: each gets its own
+    let start = |file: &str| {
+        Command::new(bin())
+            .arg("run")
+            .arg(scenario(file))
+            .args(["--json", "--period-ms", "250"])
+            .env("IIBT_RUNS_DIR", &runs)
+            .stdout(std::process::Stdio::piped())
+            .stderr(std::process::Stdio::piped())
+            .spawn()
+            .unwrap()
+    };
+    let first = start("factory.toml");
+    let a = wait_for(Duration::from_secs(30), || async { run_files(&runs).pop() }).await.expect("no run file");
+    let second = start("two-robot-goals.toml");
+    let both = wait_for(Duration::from_secs(30), || async { Some(run_files(&runs)).filter(|f| f.len() == 2) }).await;
+    let b = both.expect("no second run file").into_iter().find(|n| *n != a).unwrap();
+    // the status once the run's world answers (its file comes first)
+    let ctl = |args: &[&str]| {
+        let until = Instant::now() + Duration::from_secs(30);
+        loop {
+            let out = Command::new(bin()).arg("ctl").args(args).env("IIBT_RUNS_DIR", &runs).output().unwrap();
+            let v = serde_json::from_slice::<serde_json::Value>(&out.stdout).unwrap_or_default();
+            if !v["world"].is_null() || Instant::now() > until {
+                assert!(out.status.success(), "ctl {args:?}: {}", String::from_utf8_lossy(&out.stderr));
+                return v;
+            }
+            std::thread::sleep(Duration::from_millis(200));
+        }
+    };
+    let robots = |v: &serde_json::Value| -> Vec<String> {
+        v["robots"].as_array().unwrap().iter().map(|r| r["robot"].as_str().unwrap().to_string()).collect()
+    };
+    let of_a = ctl(&["--run", &a, "status", "--json"]);
+    assert_eq!((of_a["swarm"].as_str(), of_a["world"]["scenario"].as_str()), (Some(a.as_str()), Some("factory")));
+    assert_eq!(robots(&of_a), ["r1", "r2", "r3"]);
+    let of_b = ctl(&["--run", &b, "status", "--json"]);
+    assert_eq!(
+        (of_b["swarm"].as_str(), of_b["world"]["scenario"].as_str()),
+        (Some(b.as_str()), Some("two-robot-goals"))
+    );
+    assert_eq!(robots(&of_b), ["r1", "r2"]);
+    // without --run: the newest of this user's runs, and said which
+    let newest = ctl(&["status", "--json"]);
+    assert_eq!(newest["run"]["name"].as_str(), Some(b.as_str()), "{newest}");
+    for run in [first, second] {
+        let out = run.wait_with_output().unwrap();
+        assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    }
+    assert!(run_files(&runs).is_empty(), "run files left: {:?}", run_files(&runs));
+    let _ = std::fs::remove_dir_all(&runs);
 }

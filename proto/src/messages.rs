@@ -412,6 +412,8 @@ pub struct RobotState {
 /// The reply of `world/state`.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct WorldState {
+    /// The scenario's name.
+    pub scenario: String,
     /// Steps done.
     pub tick: u64,
     /// Map width.
@@ -634,6 +636,7 @@ mod tests {
             world_alive: true,
         });
         roundtrip(WorldState {
+            scenario: "factory".into(),
             tick: 9,
             width: 2,
             height: 1,

@@ -566,6 +566,7 @@ impl Driver {
         let g = self.world.map();
         let rows = g.to_rows();
         wire::WorldState {
+            scenario: self.scenario.name.clone(),
             tick: self.world.steps(),
             width: g.width() as u32,
             height: g.height() as u32,

@@ -1,0 +1,132 @@
+//! The run files of `iibt run`: one small JSON file per swarm it runs
+//! (the swarm's name, the world's endpoint, the scenario, the daemons'
+//! process ids and, over TLS, the configuration `ctl` needs), in a folder
+//! of this user's, so that `iibt ctl` reaches the swarm of a run by itself
+//! (the newest that is still running, or `--run NAME`) and never another
+//! run's that happens to hold a well-known port. The file goes when the
+//! run ends.
+
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+
+use anyhow::{Context, Result};
+use serde::{Deserialize, Serialize};
+
+use crate::error::BadInput;
+
+/// What a run file says.
+#[derive(Clone, Debug, Serialize, Deserialize)]
+pub struct Run {
+    /// The swarm's name (`--swarm`, `iibt/<swarm>/`), which is the run's.
+    pub swarm: String,
+    /// The world's endpoint (`tcp/127.0.0.1:PORT`, `tls/...` over TLS).
+    pub endpoint: String,
+    /// The scenario's name.
+    pub scenario: String,
+    /// The scenario file, if not the built-in one.
+    pub file: Option<PathBuf>,
+    /// `ctl`'s zenoh configuration over TLS.
+    pub zenoh: Option<PathBuf>,
+    /// The process id of `iibt run`.
+    pub launcher: u32,
+    /// When it started, milliseconds since the Unix epoch.
+    pub started_ms: u64,
+    /// Each daemon's process id, by name (`world`, the robots' ids).
+    pub pids: BTreeMap<String, u32>,
+}
+
+/// The folder of this user's run files: `$IIBT_RUNS_DIR`, else
+/// `$XDG_RUNTIME_DIR/iibt-runs`, else `iibt-runs-<uid>` in the temporary
+/// folder.
+pub fn dir() -> PathBuf {
+    if let Some(d) = std::env::var_os("IIBT_RUNS_DIR") {
+        return PathBuf::from(d);
+    }
+    if let Some(d) = std::env::var_os("XDG_RUNTIME_DIR") {
+        return PathBuf::from(d).join("iibt-runs");
+    }
+    // SAFETY: getuid(2) cannot fail and touches no memory
+    let uid = unsafe { libc::getuid() };
+    std::env::temp_dir().join(format!("iibt-runs-{uid}"))
+}
+
+/// A run file while its run lasts: removed when dropped.
+pub struct RunFile {
+    path: PathBuf,
+    /// What it says.
+    pub run: Run,
+}
+
+impl RunFile {
+    /// Writes the file of `run` into [`dir`].
+    pub fn create(run: Run) -> Result<RunFile> {
+        let d = dir();
+        std::fs::create_dir_all(&d).with_context(|| format!("cannot create {}", d.display()))?;
+        let f = RunFile { path: d.join(format!("{}.json", run.swarm)), run };
+        f.write()?;
+        Ok(f)
+    }
+
+    /// The daemon `name` runs as process `pid` now (restarted).
+    pub fn set_pid(&mut self, name: &str, pid: u32) -> Result<()> {
+        self.run.pids.insert(name.to_string(), pid);
+        self.write()
+    }
+
+    fn write(&self) -> Result<()> {
+        let text = serde_json::to_string_pretty(&self.run).context("the run file")?;
+        let tmp = self.path.with_extension("tmp");
+        std::fs::write(&tmp, text).with_context(|| format!("cannot write {}", tmp.display()))?;
+        std::fs::rename(&tmp, &self.path).with_context(|| format!("cannot write {}", self.path.display()))
+    }
+}
+
+impl Drop for RunFile {
+    fn drop(&mut self) {
+        let _ = std::fs::remove_file(&self.path);
+    }
+}
+
+fn alive(pid: u32) -> bool {
+    Path::new(&format!("/proc/{pid}")).exists()
+}
+
+/// Every run file whose `iibt run` still runs, newest first; the files of
+/// runs that died without removing theirs are removed.
+pub fn running() -> Vec<Run> {
+    let Ok(entries) = std::fs::read_dir(dir()) else { return Vec::new() };
+    let mut runs: Vec<Run> = Vec::new();
+    for e in entries.flatten() {
+        let path = e.path();
+        if path.extension().is_none_or(|x| x != "json") {
+            continue;
+        }
+        let Some(run) = std::fs::read_to_string(&path).ok().and_then(|t| serde_json::from_str::<Run>(&t).ok()) else {
+            continue;
+        };
+        if alive(run.launcher) {
+            runs.push(run);
+        } else {
+            let _ = std::fs::remove_file(&path);
+        }
+    }
+    runs.sort_by(|a, b| b.started_ms.cmp(&a.started_ms).then_with(|| a.swarm.cmp(&b.swarm)));
+    runs
+}
+
+/// The run named `name`, or the newest running one when `None`: an
+/// unknown name is an error that lists the runs there are.
+pub fn find(name: Option<&str>) -> Result<Option<Run>> {
+    let runs = running();
+    match name {
+        None => Ok(runs.into_iter().next()),
+        Some(n) => match runs.iter().position(|r| r.swarm == n) {
+            Some(k) => Ok(Some(runs[k].clone())),
+            None => {
+                let known: Vec<&str> = runs.iter().map(|r| r.swarm.as_str()).collect();
+                let there = if known.is_empty() { "none is running".to_string() } else { known.join(", ") };
+                Err(BadInput(format!("--run {n}: no such run of this user ({there}; {})", dir().display())).into())
+            }
+        },
+    }
+}
