@@ -110,6 +110,7 @@ pub fn run(args: &Args, ext: &Extensions) -> Result<ExitCode> {
 /// `iibt sim` and `iibt run` end with.
 pub fn print(scenario: &Scenario, r: &SimResult, json: bool) -> Result<()> {
     let events = &r.event_texts;
+    let why = iibt_swarm::why::failed(scenario, r);
     let args_json = json;
     let replans = replans(r);
     let mut out = std::io::stdout().lock();
@@ -137,6 +138,7 @@ pub fn print(scenario: &Scenario, r: &SimResult, json: bool) -> Result<()> {
             "replans": replans,
             "events": events.iter().map(|(step, e)| json!({"step": step, "event": e})).collect::<Vec<_>>(),
             "log": r.log,
+            "why": why,
         });
         writeln!(out, "{v}")?;
     } else {
@@ -157,6 +159,9 @@ pub fn print(scenario: &Scenario, r: &SimResult, json: bool) -> Result<()> {
         }
         for line in &r.log {
             writeln!(out, "  log: {line}")?;
+        }
+        for line in &why {
+            writeln!(out, "  why: {line}")?;
         }
     }
     Ok(())

@@ -269,3 +269,43 @@ fn robot_leaves_in_tree_run_say_they_need_a_robot() {
         "{err}"
     );
 }
+
+#[test]
+fn a_failed_run_says_a_goal_walled_off_and_since_when() {
+    // two-robot-goals with p26 walled in at step 1: nobody can reach it
+    let dir = std::env::temp_dir().join(format!("iibt-walled-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let text = std::fs::read_to_string(scenario("two-robot-goals.toml")).unwrap();
+    let trees = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../scenarios/trees");
+    let text = text.replace("\"trees/", &format!("\"{}/", trees.display()));
+    let walls: String =
+        [19, 25, 27, 33].iter().map(|c| format!("\n[[events]]\nat_step = 1\nadd_obstacle = {c}\n")).collect();
+    let file = dir.join("walled.toml");
+    std::fs::write(&file, format!("{text}{walls}")).unwrap();
+    let out = iibt(&["sim", file.to_str().unwrap(), "--json"]);
+    assert_eq!(out.status.code(), Some(1), "{}", String::from_utf8_lossy(&out.stderr));
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    let why: Vec<&str> = v["why"].as_array().unwrap().iter().map(|w| w.as_str().unwrap()).collect();
+    assert!(why.iter().any(|w| w.contains("cannot reach a goal left (p26) since step 1")), "{why:?}");
+    assert!(why.iter().any(|w| w.contains("step limit (30 steps")), "{why:?}");
+    let text = String::from_utf8_lossy(&iibt(&["sim", file.to_str().unwrap()]).stdout).to_string();
+    assert!(text.contains("  why: ") && text.contains("cannot reach a goal left (p26)"), "{text}");
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn a_failed_run_says_who_waits_for_whom_since_when() {
+    // the traditional tree on the stations: r3 stops behind r2
+    let out = iibt(&["sim", &scenario("stations.toml"), "--tree", "traditional", "--json"]);
+    assert_eq!(out.status.code(), Some(1));
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    let why = v["why"].to_string();
+    assert!(
+        why.contains("r3 stood still at aisle_3 from step 3 to the end") && why.contains("waiting for r2"),
+        "{why}"
+    );
+    // a run that succeeds says no why
+    let ok = iibt(&["sim", &scenario("stations.toml"), "--json"]);
+    let v: serde_json::Value = serde_json::from_slice(&ok.stdout).unwrap();
+    assert_eq!(v["why"], serde_json::json!([]));
+}

@@ -15,6 +15,7 @@
 //! - [`sim`]: `iibt sim`, a scenario run as such a team, and the record of
 //!   a run that `iibt sim` and `iibt run` both report.
 //! - [`end`]: the world's verdict as those who act on it check it.
+//! - [`why`]: what stopped a run that failed, in words.
 //! - [`wire`]: the conversions between the engine's types (`iibt`) and the
 //!   wire's (`iibt_proto`), checked: nothing from the wire is trusted.
 #![deny(missing_docs)]
@@ -23,6 +24,7 @@ pub mod end;
 pub mod robot;
 pub mod sim;
 pub mod team;
+pub mod why;
 pub mod wire;
 pub mod world;
 

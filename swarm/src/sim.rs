@@ -74,6 +74,9 @@ pub struct SimResult {
     pub event_texts: Vec<(u64, String)>,
     /// Why nodes failed.
     pub log: Vec<String>,
+    /// Per robot, the last step it reported and whether its tree was done
+    /// then.
+    pub reports: Vec<(u64, bool)>,
 }
 
 /// What a run published, gathered: the world's steps and events, the
@@ -230,6 +233,11 @@ impl Record {
         // by step, then robot, as in-process and over the network alike
         self.log.sort_by(|a, b| (a.0, &a.1).cmp(&(b.0, &b.1)));
         let log = self.log.into_iter().map(|(t, r, m)| format!("{r} step {t}: {m}")).collect();
+        let reports = self
+            .ids
+            .iter()
+            .map(|id| (self.last.get(id).copied().unwrap_or(0), self.done.get(id).copied().unwrap_or(false)))
+            .collect();
         let last = self.steps.values().next_back();
         let finished = self.finished.unwrap_or(wire::Finished { success: false, makespan: last.map_or(0, |s| s.tick) });
         SimResult {
@@ -247,6 +255,7 @@ impl Record {
             events: self.events,
             event_texts: self.texts,
             log,
+            reports,
         }
     }
 }

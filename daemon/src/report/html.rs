@@ -55,6 +55,14 @@ pub(super) fn page(scenario: &Scenario, r: &SimResult, q_names: &[String]) -> St
         crate::sim::replans(r),
         r.messages
     );
+    let why = iibt_swarm::why::failed(scenario, r);
+    if !why.is_empty() {
+        h.push_str("<h2>Why it failed</h2>\n<ul>\n");
+        for line in &why {
+            let _ = writeln!(h, "<li>{}</li>", e(line));
+        }
+        h.push_str("</ul>\n");
+    }
     h.push_str("<h2>Robots</h2>\n<table><tr><th>robot</th><th>goal</th><th>steps</th><th>path</th></tr>\n");
     for (i, id) in r.robots.iter().enumerate() {
         let goal = r.goals.get(i).copied().flatten().map_or("none".to_string(), |g| scenario.map.name(g));

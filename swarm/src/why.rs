@@ -1,0 +1,185 @@
+//! Why a run failed, in words, from what it recorded: the same for
+//! `iibt sim`, `iibt run` and the report. For a navigation task, each
+//! robot that did not end on a goal: whether a goal left is still within
+//! its reach on the map as the obstacles left it (and since which event it
+//! is not), or whose cells stand on its way while it stood still; a robot
+//! whose daemon stopped reporting; the step limit; refused actions.
+
+use std::collections::VecDeque;
+
+use iibt::scenario::{Scenario, TaskKind};
+use iibt::world::{Event, Map, WorldEvent};
+
+use crate::sim::SimResult;
+
+/// The shortest way from `from` to the nearest of `to` on `map`, cells in
+/// order (`from` first); `None` when none is reachable.
+fn way(map: &Map, from: usize, to: &[usize]) -> Option<Vec<usize>> {
+    let mut back = vec![usize::MAX; map.cells()];
+    let mut queue = VecDeque::from([from]);
+    back[from] = from;
+    while let Some(c) = queue.pop_front() {
+        if to.contains(&c) {
+            let mut path = vec![c];
+            while *path.last()? != from {
+                path.push(back[*path.last()?]);
+            }
+            path.reverse();
+            return Some(path);
+        }
+        for n in map.neighbours(c) {
+            if back[n] == usize::MAX && map.is_free(n) {
+                back[n] = c;
+                queue.push_back(n);
+            }
+        }
+    }
+    None
+}
+
+/// The map after the obstacle events up to and including step `upto`
+/// (every one with `None`).
+fn map_at(s: &Scenario, r: &SimResult, upto: Option<u64>) -> Map {
+    let mut map = s.map.clone();
+    for (t, e) in &r.events {
+        if upto.is_some_and(|u| *t > u) {
+            break;
+        }
+        match e {
+            WorldEvent::Applied(Event::AddObstacle(p)) => map.set_blocked(*p, true),
+            WorldEvent::Applied(Event::RemoveObstacle(p)) => map.set_blocked(*p, false),
+            _ => {}
+        }
+    }
+    map
+}
+
+/// The step from which robot `i` stood on its last cell.
+fn still_since(path: &[usize]) -> usize {
+    let last = path.last().copied();
+    path.iter().rposition(|&c| Some(c) != last).map_or(0, |t| t + 1)
+}
+
+/// What stopped a run that failed, one sentence each (empty for a run
+/// that succeeded).
+pub fn failed(s: &Scenario, r: &SimResult) -> Vec<String> {
+    if r.success {
+        return Vec::new();
+    }
+    let name = |c: usize| s.map.name(c);
+    let mut why = Vec::new();
+    let end = r.paths.iter().map(Vec::len).max().unwrap_or(1).saturating_sub(1);
+    let ends: Vec<usize> = r.paths.iter().map(|p| p.last().copied().unwrap_or(0)).collect();
+    // robots whose daemon stopped reporting before the end, not done
+    for (i, id) in r.robots.iter().enumerate() {
+        if let Some(&(last, done)) = r.reports.get(i) {
+            if !done && (last as usize) + 2 < end {
+                why.push(format!("{id} reported last at step {last} and did not come back (its daemon stopped)"));
+            }
+        }
+    }
+    if matches!(s.task, TaskKind::Navigation) {
+        let final_map = map_at(s, r, None);
+        let left: Vec<usize> = s.goals.iter().copied().filter(|g| !ends.contains(g)).collect();
+        for (i, id) in r.robots.iter().enumerate() {
+            let at = ends[i];
+            if s.goals.contains(&at) && ends.iter().filter(|&&c| c == at).count() == 1 {
+                continue;
+            }
+            let since = still_since(&r.paths[i]);
+            match way(&final_map, at, &left) {
+                None => {
+                    // the obstacle event after which no goal left was in reach
+                    let cut = r.events.iter().find_map(|(t, e)| match e {
+                        WorldEvent::Applied(Event::AddObstacle(p))
+                            if way(&map_at(s, r, Some(*t)), at, &left).is_none() =>
+                        {
+                            Some((*t, *p))
+                        }
+                        _ => None,
+                    });
+                    let goals: Vec<String> = left.iter().map(|&g| name(g)).collect();
+                    why.push(match cut {
+                        Some((t, _)) => {
+                            // every obstacle of that step
+                            let closed: Vec<String> = r
+                                .events
+                                .iter()
+                                .filter_map(|(u, e)| match e {
+                                    WorldEvent::Applied(Event::AddObstacle(p)) if *u == t => Some(name(*p)),
+                                    _ => None,
+                                })
+                                .collect();
+                            let what = if closed.len() == 1 { "an obstacle" } else { "obstacles" };
+                            format!(
+                                "{id} (at {}) cannot reach a goal left ({}) since step {t}, when {what} closed {}",
+                                name(at),
+                                goals.join(", "),
+                                closed.join(", ")
+                            )
+                        }
+                        None => format!("{id} (at {}) cannot reach a goal left ({})", name(at), goals.join(", ")),
+                    });
+                }
+                Some(path) => {
+                    let goal = path.last().copied().unwrap_or(at);
+                    let blockers: Vec<String> = r
+                        .robots
+                        .iter()
+                        .enumerate()
+                        .filter(|&(j, _)| j != i && path.contains(&ends[j]))
+                        .map(|(j, other)| format!("{other} (at {})", name(ends[j])))
+                        .collect();
+                    let waits = if blockers.is_empty() {
+                        String::new()
+                    } else {
+                        format!(", waiting for {} on its way", blockers.join(" and "))
+                    };
+                    why.push(format!(
+                        "{id} stood still at {} from step {since} to the end, {} moves from the goal {}{waits}",
+                        name(at),
+                        path.len() - 1,
+                        name(goal)
+                    ));
+                }
+            }
+        }
+    }
+    if r.makespan >= s.max_steps {
+        why.push(format!("the run reached its step limit ({} steps, max_steps)", s.max_steps));
+    }
+    if r.violations > 0 {
+        why.push(format!("the world refused {} action(s) (a success has none)", r.violations));
+    }
+    if why.is_empty() {
+        why.push("the task is not done".into());
+    }
+    why
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_robot_that_stopped_reporting_and_the_limit_are_said() {
+        let (s, forest) = crate::scenarios::load("two-robot-goals.toml");
+        let mut r = crate::sim::run(&s, &forest).unwrap();
+        assert_eq!(failed(&s, &r), Vec::<String>::new(), "a success says nothing");
+        // as iibt run records a run whose r2 daemon died at step 2 for good
+        r.success = false;
+        r.makespan = s.max_steps;
+        r.reports[1] = (2, false);
+        let stuck = r.paths[1][2];
+        r.paths[1] = [&r.paths[1][..=2], &vec![stuck; s.max_steps as usize - 2]].concat();
+        let home = *r.paths[0].last().unwrap();
+        r.paths[0].resize(s.max_steps as usize + 1, home);
+        let why = failed(&s, &r);
+        assert!(why[0].starts_with("r2 reported last at step 2 and did not come back"), "{why:?}");
+        assert!(
+            why.iter().any(|w| w.starts_with("r2 stood still at p2") && w.contains("moves from the goal")),
+            "{why:?}"
+        );
+        assert!(why.iter().any(|w| w.contains("step limit (30 steps")), "{why:?}");
+    }
+}
