@@ -82,6 +82,23 @@ impl Source<'_> {
     }
 }
 
+/// Where `key` of table `[table]` is written in a TOML `text`: line and
+/// column, 1-based.
+fn key_line(text: &str, table: &str, key: &str) -> Option<(usize, usize)> {
+    let mut inside = false;
+    for (n, line) in text.lines().enumerate() {
+        let t = line.trim_start();
+        if t.starts_with('[') {
+            inside = t.trim_end().trim_end_matches(|c: char| c != ']') == format!("[{table}]");
+            continue;
+        }
+        if inside && t.strip_prefix(key).is_some_and(|rest| rest.trim_start().starts_with('=')) {
+            return Some((n + 1, line.len() - t.len() + 1));
+        }
+    }
+    None
+}
+
 /// Reads a file named relative to the scenario's folder.
 fn beside(scenario: &Path, name: &str) -> PathBuf {
     scenario.parent().unwrap_or(Path::new(".")).join(name)
@@ -102,10 +119,22 @@ pub fn load(path: Option<&Path>, tree: TreeKind) -> Result<Loaded> {
         TreeKind::Traditional => &scenario.trees.traditional,
     };
     let (tree_name, tree_text) = match (chosen, tree) {
-        (Some(t), _) => source.named(t).map_err(|e| BadInput(format!("{name}: trees.{}: {e}", tree.as_str())))?,
+        (Some(t), _) => source.named(t).map_err(|e| {
+            let at = key_line(&text, "trees", tree.as_str()).map(|(l, c)| format!(":{l}:{c}")).unwrap_or_default();
+            BadInput(format!("{name}{at}: trees.{}: {e}", tree.as_str()))
+        })?,
         (None, TreeKind::Iibt) => ("the built-in navigation tree".to_string(), DEFAULT_TREE.to_string()),
         (None, TreeKind::Traditional) => {
-            return Err(BadInput(format!("{name}: [trees] names no traditional tree for --tree traditional")).into())
+            let hint = match scenario.task {
+                iibt::scenario::TaskKind::Navigation => {
+                    "; for a navigation task the shipped one serves: traditional = \"trees/navigation-traditional.xml\" \
+                     under [trees] (scenarios/trees/navigation-traditional.xml, beside your scenario)"
+                }
+                _ => "",
+            };
+            return Err(
+                BadInput(format!("{name}: [trees] names no traditional tree for --tree traditional{hint}")).into()
+            );
         }
     };
     let mut include = |path: &str, from: &str| -> Result<(String, String), String> {

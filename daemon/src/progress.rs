@@ -50,8 +50,13 @@ impl Progress {
         self.bar.suspend(f)
     }
 
-    /// The run ended: the line stays with its last step.
+    /// The run ended: the line stays with its last step, and what is
+    /// printed next starts on a line of its own (the summary goes to
+    /// stdout, which does not know where stderr's cursor is).
     pub fn finish(&self) {
         self.bar.finish();
+        if !self.bar.is_hidden() {
+            eprintln!();
+        }
     }
 }

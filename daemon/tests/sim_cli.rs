@@ -309,3 +309,34 @@ fn a_failed_run_says_who_waits_for_whom_since_when() {
     let v: serde_json::Value = serde_json::from_slice(&ok.stdout).unwrap();
     assert_eq!(v["why"], serde_json::json!([]));
 }
+
+#[test]
+fn mistakes_point_at_where_to_look() {
+    let dir = std::env::temp_dir().join(format!("iibt-mistakes-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let base = std::fs::read_to_string(scenario("two-robot-goals.toml")).unwrap();
+    let trees = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../scenarios/trees");
+    let base = base.replace("\"trees/", &format!("\"{}/", trees.display()));
+    let battery = "start = 2\nbattery = { capacity = 100.0, drain = 2.0, low = 20.0, charge = 40.0, level = -5.0 }";
+    let cases = [
+        ("dup", base.replace("id = \"r2\"", "id = \"r1\""), "robot \"r1\" is defined twice (first at line "),
+        ("battery", base.replace("start = 2\n", &format!("{battery}\n")), "robots[1].battery.level: is -5, expected"),
+        ("tree", base.replace("navigation-iibt.xml", "nothere.xml"), ".toml:"),
+        ("key", base.replace("max_steps = 30", "max_step = 30"), "; did you mean `max_steps`?"),
+    ];
+    for (name, text, said) in cases {
+        let file = dir.join(format!("{name}.toml"));
+        std::fs::write(&file, text).unwrap();
+        let out = iibt(&["sim", file.to_str().unwrap()]);
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(2), "{name}: {err}");
+        assert!(err.contains(said), "{name}: {err}");
+    }
+    // the missing tree's line in the scenario
+    let line = base.lines().position(|l| l.starts_with("iibt = ")).unwrap() + 1;
+    let err = String::from_utf8_lossy(&iibt(&["sim", dir.join("tree.toml").to_str().unwrap()]).stderr).to_string();
+    assert!(err.contains(&format!("tree.toml:{line}:1: trees.iibt: cannot read")), "{err}");
+    let out = iibt(&["sim", &scenario("crowd-16.toml"), "--tree", "traditional"]);
+    assert!(String::from_utf8_lossy(&out.stderr).contains("trees/navigation-traditional.xml"));
+    let _ = std::fs::remove_dir_all(&dir);
+}

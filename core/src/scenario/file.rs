@@ -788,7 +788,9 @@ fn robots(
             ));
         }
         if !ids.insert(rf.id.clone()) {
-            return Err(cx.at(r.span(), format!("{key}.id"), format!("robot {:?} is defined twice", rf.id)));
+            let first = robots_file.get_ref().iter().find(|o| o.get_ref().id == rf.id).map(|o| cx.at(o.span(), "", ""));
+            let first = first.map(|f| format!(" (first at line {})", f.line)).unwrap_or_default();
+            return Err(cx.at(r.span(), format!("{key}.id"), format!("robot {:?} is defined twice{first}", rf.id)));
         }
         let start = cx.cell(grid, &rf.start, &format!("{key}.start"))?;
         if !starts.insert(start) {
@@ -804,12 +806,26 @@ fn robots(
             Some(b) => {
                 let v = b.get_ref();
                 let level = v.level.unwrap_or(v.capacity);
-                let all = [v.capacity, level, v.drain, v.low, v.charge];
-                if all.iter().any(|x| !x.is_finite() || *x < 0.0) || level > v.capacity || v.low > v.capacity {
+                let all = [
+                    ("capacity", v.capacity),
+                    ("level", level),
+                    ("drain", v.drain),
+                    ("low", v.low),
+                    ("charge", v.charge),
+                ];
+                if let Some((field, x)) = all.iter().find(|(_, x)| !x.is_finite() || *x < 0.0) {
                     return Err(cx.at(
                         b.span(),
-                        format!("{key}.battery"),
-                        "expected finite numbers >= 0 with level and low at most capacity",
+                        format!("{key}.battery.{field}"),
+                        format!("is {x}, expected a finite number >= 0"),
+                    ));
+                }
+                if let Some((field, x)) = [("level", level), ("low", v.low)].into_iter().find(|(_, x)| *x > v.capacity)
+                {
+                    return Err(cx.at(
+                        b.span(),
+                        format!("{key}.battery.{field}"),
+                        format!("is {x}, more than the capacity {}", v.capacity),
                     ));
                 }
                 Battery { capacity: v.capacity, level, drain_per_move: v.drain, low: v.low, charge_per_step: v.charge }
