@@ -424,7 +424,7 @@ async fn command(
                 writeln!(out, "{line}")?;
             }
             for (k, (id, c, b)) in w.robots.iter().enumerate() {
-                writeln!(out, "  {} = {id} at p{c}, battery {b:.1}", label(k))?;
+                writeln!(out, "  {} = {id} at {}, battery {b:.1}", label(k), cell_text(*c, w.width))?;
             }
             writeln!(out, "  G = goal, @ = wall or obstacle")?;
             Ok(ExitCode::SUCCESS)
@@ -473,7 +473,31 @@ fn draw(w: &wire::WorldState) -> Vec<String> {
     for (k, (_, c, _)) in w.robots.iter().enumerate() {
         put(*c, label(k));
     }
-    grid.into_iter().map(|r| r.into_iter().collect()).collect()
+    if grid.is_empty() {
+        return Vec::new();
+    }
+    // the axes: x across (its tens above its units when the map is wider
+    // than ten), y down, as cells are written [x, y]
+    let mut lines = Vec::new();
+    if width > 10 {
+        let tens: String =
+            (0..width).map(|x| if x % 10 == 0 { char::from(b'0' + (x / 10 % 10) as u8) } else { ' ' }).collect();
+        lines.push(format!("     {tens}"));
+    }
+    let units: String = (0..width).map(|x| char::from(b'0' + (x % 10) as u8)).collect();
+    lines.push(format!("   x {units}"));
+    for (y, row) in grid.into_iter().enumerate() {
+        let row: String = row.into_iter().collect();
+        lines.push(format!("{:>4} {row}", if y == 0 { format!("y {y}") } else { y.to_string() }));
+    }
+    lines
+}
+
+/// `p24 [3, 3]`: a cell as the wire names it, with its coordinates on a
+/// grid of `width` columns.
+fn cell_text(c: u32, width: u32) -> String {
+    let w = width.max(1);
+    format!("p{c} [{}, {}]", c % w, c / w)
 }
 
 async fn resolve(

@@ -153,7 +153,13 @@ pub fn print(scenario: &Scenario, r: &SimResult, json: bool) -> Result<()> {
             r.messages
         )?;
         for (i, id) in r.robots.iter().enumerate() {
-            let goal = r.goals[i].map_or("none".to_string(), |g| scenario.map.name(g));
+            let goal = r.goals[i].map_or("none".to_string(), |g| match scenario.map.is_grid() {
+                true => {
+                    let (x, y) = scenario.map.coords(g);
+                    format!("{} [{x}, {y}]", scenario.map.name(g))
+                }
+                false => scenario.map.name(g),
+            });
             let path: Vec<String> = r.paths[i].iter().map(|&c| scenario.map.name(c)).collect();
             writeln!(out, "  {id}: goal {goal}, path {}", path.join(" "))?;
         }

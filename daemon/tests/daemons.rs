@@ -115,7 +115,10 @@ async fn ctl_answers_with_the_swarms_real_state_and_steers_the_world() {
 
     let world = sw.ctl(&["world"]);
     let drawn = String::from_utf8_lossy(&world.stdout);
-    assert!(drawn.lines().filter(|l| l.len() == 7).count() >= 7, "{drawn}");
+    // the 7 x 7 map under its x axis, each row after its y
+    assert!(drawn.contains("   x 0123456\n y 0 "), "{drawn}");
+    assert!(drawn.lines().filter(|l| l.len() == 12).count() >= 8, "{drawn}");
+    assert!(drawn.lines().any(|l| l.contains("= r1 at p") && l.contains("], battery")), "{drawn}");
 
     // commands: checked by the world, answered, visible in its state
     let add = json(&sw.ctl(&["obstacle", "add", "p48", "--json"]));
