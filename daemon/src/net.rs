@@ -161,6 +161,36 @@ pub fn plain_beyond_loopback(endpoint: &str) -> bool {
     !(host == "localhost" || host == "::1" || host.starts_with("127."))
 }
 
+/// Tries at opening a daemon's session before it gives up (20 s).
+const OPEN_TRIES: u32 = 100;
+
+/// A daemon's session (`who` names it in the log), with tries 200 ms apart
+/// for up to [`OPEN_TRIES`]: a daemon that is a client of another (a robot
+/// of the world with `iibt run --via-world`, the world or a robot of `iibt
+/// router`) fails to open while that one is not listening yet (zenoh's
+/// client gives up at once), which a daemon started beside it does on a
+/// loaded machine; and a robot's session opened again after a relink may
+/// find its listening port not free yet for a moment. A configuration that
+/// is wrong is said at once, not tried again; a failing try is logged
+/// every 5 s.
+pub async fn open_patiently(zenoh: &ZenohArgs, default_mode: Mode, who: &str) -> Result<zenoh::Session> {
+    let config = zenoh.config(default_mode)?;
+    let mut tries = 0;
+    loop {
+        match zenoh::open(config.clone()).await {
+            Ok(s) => return Ok(s),
+            Err(e) if tries < OPEN_TRIES => {
+                if tries % 25 == 0 {
+                    tracing::warn!("{who}: cannot open the zenoh session: {}; trying again", brief(&e));
+                }
+                tries += 1;
+                tokio::time::sleep(Duration::from_millis(200)).await;
+            }
+            Err(e) => return Err(anyhow!("cannot open the zenoh session: {}", brief(&e))),
+        }
+    }
+}
+
 /// A zenoh error without the source locations zenoh appends.
 pub fn brief(e: &zenoh::Error) -> String {
     let text = e.to_string();

@@ -671,19 +671,21 @@ async fn the_world_with_exit_ends_with_the_runs_verdict() {
 }
 
 /// A swarm with no direct link between any two daemons: the world and the
-/// robots are clients of `iibt router`, which carries everything. Passed
-/// in two fresh-clone CI runs and failed in a third (the world's verdict
-/// was a failure; its log was not kept): left out of CI until that is
-/// understood (`cargo test -p iibt-daemon --test daemons -- --ignored`).
-#[ignore = "failed once in three CI runs, cause not found yet"]
+/// robots are clients of `iibt router`, which carries everything, all
+/// started at once. (It failed now and then while the world, unlike the
+/// robots, gave up at once when the router did not listen yet: exit 1.)
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn a_swarm_whose_only_links_go_through_iibt_router_finishes() {
     let _one = ONE_AT_A_TIME.lock().await;
     let ep = format!("tcp/127.0.0.1:{}", iibt_daemon::ports::free_port().unwrap());
     let swarm = format!("hub{}", std::process::id());
     let file = scenario("two-robot-goals.toml");
+    let logs = std::env::temp_dir().join(format!("iibt-{swarm}"));
+    std::fs::create_dir_all(&logs).unwrap();
     let daemon = |args: &[&str]| {
-        Command::new(bin()).args(args).args(["--swarm", &swarm]).stderr(std::process::Stdio::null()).spawn().unwrap()
+        let id = args.iter().position(|a| *a == "--id").map_or(args[0], |k| args[k + 1]);
+        let log = std::fs::File::create(logs.join(format!("{id}.log"))).unwrap();
+        Command::new(bin()).args(args).args(["--swarm", &swarm]).stderr(log).spawn().unwrap()
     };
     let mut router = daemon(&["router", "--listen", &ep]);
     let file_arg = file.display().to_string();
@@ -697,7 +699,13 @@ async fn a_swarm_whose_only_links_go_through_iibt_router_finishes() {
         let _ = r.kill();
         let _ = r.wait();
     }
-    assert_eq!(code, Some(0), "the world's verdict through the router");
+    let said: String = std::fs::read_dir(&logs)
+        .unwrap()
+        .flatten()
+        .map(|f| format!("== {}\n{}", f.path().display(), std::fs::read_to_string(f.path()).unwrap_or_default()))
+        .collect();
+    assert_eq!(code, Some(0), "the world's verdict through the router\n{said}");
+    let _ = std::fs::remove_dir_all(&logs);
 }
 
 /// The run files in `dir`, by name.

@@ -101,35 +101,6 @@ fn wrap_summary(out: &mut Outgoing, mut s: wire::Summary) -> Result<Vec<u8>> {
     out.wrap(s)
 }
 
-/// Tries at opening the session before a robot daemon gives up (20 s).
-const OPEN_TRIES: u32 = 100;
-
-/// The session, with tries 200 ms apart for up to [`OPEN_TRIES`]: opened
-/// again after a relink, its listening port may take a moment to be free
-/// after the old session closed; and a robot that is a client of the world
-/// (`iibt run --via-world`) fails to open while the world is not listening
-/// yet (zenoh's client gives up at once), which a robot started beside its
-/// world would otherwise do on a loaded machine. A configuration that is
-/// wrong is said at once, not tried again; a failing try is logged every
-/// 5 s.
-async fn open_patiently(args: &Args) -> Result<zenoh::Session> {
-    let config = args.zenoh.config(Mode::Peer)?;
-    let mut tries = 0;
-    loop {
-        match zenoh::open(config.clone()).await {
-            Ok(s) => return Ok(s),
-            Err(e) if tries < OPEN_TRIES => {
-                if tries % 25 == 0 {
-                    tracing::warn!("{}: cannot open the zenoh session: {}; trying again", args.id, net::brief(&e));
-                }
-                tries += 1;
-                tokio::time::sleep(Duration::from_millis(200)).await;
-            }
-            Err(e) => return Err(anyhow!("cannot open the zenoh session: {}", net::brief(&e))),
-        }
-    }
-}
-
 fn robot_of<'a>(key: &'a str, prefix: &str) -> Option<&'a str> {
     key.strip_prefix(prefix)?.split('/').next()
 }
@@ -150,7 +121,7 @@ async fn serve(args: &Args, mut driver: Driver) -> Result<()> {
     let mut carried: Vec<Outputs> = Vec::new();
     let z = |e: zenoh::Error| anyhow!("zenoh: {}", net::brief(&e));
     loop {
-        let session = open_patiently(args).await?;
+        let session = net::open_patiently(&args.zenoh, Mode::Peer, &args.id).await?;
         // subscribers first, so that whoever sees the token can reach them
         let observations = session.declare_subscriber(keys::world_observation(swarm, &id)).await.map_err(z)?;
         // the peers' reports of their ticks, their intentions in them; their

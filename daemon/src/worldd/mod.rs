@@ -122,7 +122,8 @@ pub fn run(args: &Args) -> Result<ExitCode> {
 /// whether the run succeeded, if it ended.
 async fn serve(args: &Args, mut driver: Driver, period: Duration) -> Result<Option<bool>> {
     let swarm = args.zenoh.swarm.as_str();
-    let session = args.zenoh.open(Mode::Peer).await?;
+    // a world that is a client of a router started beside it tries again
+    let session = net::open_patiently(&args.zenoh, Mode::Peer, "world").await?;
     let z = |e: zenoh::Error| anyhow!("zenoh: {}", net::brief(&e));
     let actions = session.declare_subscriber(keys::robot(swarm, "*", RobotTopic::Action)).await.map_err(z)?;
     let cmd_key = keys::world(swarm, "cmd");
