@@ -368,9 +368,12 @@ pub fn print_cpu(scenario: &Path, tree: TreeKind, seconds: u64, via_world: bool,
         // the time between consecutive steps, milliseconds
         let mut gaps: Vec<f64> = Vec::new();
         loop {
-            let limit = match &first {
-                Some((_, t0, _)) => *t0 + Duration::from_secs(seconds),
-                None => started + Duration::from_secs(60),
+            // the window lasts `seconds`, and until a second step came
+            // (a loaded machine may step slower than the window): 60 s at most
+            let limit = match (&first, &last) {
+                (Some((_, t0, _)), Some(_)) => *t0 + Duration::from_secs(seconds),
+                (Some((_, t0, _)), None) => *t0 + Duration::from_secs(seconds.max(60)),
+                (None, _) => started + Duration::from_secs(60),
             };
             let Ok(Ok(sample)) = tokio::time::timeout_at(limit, steps.recv_async()).await else { break };
             let key = sample.key_expr().as_str().to_string();
