@@ -159,7 +159,7 @@ pub fn run(args: &Args, ext: &Extensions) -> Result<ExitCode> {
         launcher: std::process::id(),
         started_ms: net::now_ms(),
         pids: pids.clone(),
-    })?;
+    });
     // what another terminal needs: which run this is, its processes, and
     // the ctl that reaches it (the newest run's, by its run file)
     let procs: Vec<String> = pids.iter().map(|(name, pid)| format!("{name} {pid}")).collect();

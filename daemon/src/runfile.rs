@@ -50,21 +50,31 @@ pub fn dir() -> PathBuf {
     std::env::temp_dir().join(format!("iibt-runs-{uid}"))
 }
 
-/// A run file while its run lasts: removed when dropped.
+/// A run file while its run lasts: removed when dropped. A run whose file
+/// cannot be written goes on without one (said once): `ctl` then needs
+/// the endpoint and swarm that `iibt run` printed.
 pub struct RunFile {
-    path: PathBuf,
+    path: Option<PathBuf>,
     /// What it says.
     pub run: Run,
 }
 
 impl RunFile {
     /// Writes the file of `run` into [`dir`].
-    pub fn create(run: Run) -> Result<RunFile> {
+    pub fn create(run: Run) -> RunFile {
         let d = dir();
-        std::fs::create_dir_all(&d).with_context(|| format!("cannot create {}", d.display()))?;
-        let f = RunFile { path: d.join(format!("{}.json", run.swarm)), run };
-        f.write()?;
-        Ok(f)
+        let mut f = RunFile { path: Some(d.join(format!("{}.json", run.swarm))), run };
+        if let Err(e) = std::fs::create_dir_all(&d)
+            .with_context(|| format!("cannot create {}", d.display()))
+            .and_then(|()| f.write())
+        {
+            eprintln!(
+                "no run file ({e:#}): iibt ctl reaches this run with --connect {} --swarm {}",
+                f.run.endpoint, f.run.swarm
+            );
+            f.path = None;
+        }
+        f
     }
 
     /// The daemon `name` runs as process `pid` now (restarted).
@@ -74,16 +84,19 @@ impl RunFile {
     }
 
     fn write(&self) -> Result<()> {
+        let Some(path) = &self.path else { return Ok(()) };
         let text = serde_json::to_string_pretty(&self.run).context("the run file")?;
-        let tmp = self.path.with_extension("tmp");
+        let tmp = path.with_extension("tmp");
         std::fs::write(&tmp, text).with_context(|| format!("cannot write {}", tmp.display()))?;
-        std::fs::rename(&tmp, &self.path).with_context(|| format!("cannot write {}", self.path.display()))
+        std::fs::rename(&tmp, path).with_context(|| format!("cannot write {}", path.display()))
     }
 }
 
 impl Drop for RunFile {
     fn drop(&mut self) {
-        let _ = std::fs::remove_file(&self.path);
+        if let Some(p) = &self.path {
+            let _ = std::fs::remove_file(p);
+        }
     }
 }
 
