@@ -310,7 +310,7 @@ async fn command(
             }
             writeln!(
                 out,
-                "{:<8} {:>5} {:>6} {:>8} {:>8} {:<9} {:>7} policy",
+                "{:<8} {:>5} {:>12} {:>8} {:>8} {:<9} {:>7} policy",
                 "robot", "tick", "goal", "battery", "peers", "tree", "dropped"
             )?;
             // the world's roster: a robot whose daemon is gone is listed too
@@ -319,17 +319,25 @@ async fn command(
                     let state = if w.alive.contains(id) { "silent" } else { "GONE" };
                     writeln!(
                         out,
-                        "{id:<8} {:>5} {:>6} {battery:>8.1} {:>8} {state:<9} {:>7} (at p{cell})",
-                        "-", "-", "-", "-"
+                        "{id:<8} {:>5} {:>12} {battery:>8.1} {:>8} {state:<9} {:>7} (at {})",
+                        "-",
+                        "-",
+                        "-",
+                        "-",
+                        cell_text(*cell, w)
                     )?;
                 }
             }
             for r in &robots {
-                let goal = r.goal.map_or("-".to_string(), |g| format!("p{g}"));
+                let goal = match (r.goal, &world) {
+                    (Some(g), Some(w)) => cell_text(g, w),
+                    (Some(g), None) => format!("p{g}"),
+                    (None, _) => "-".to_string(),
+                };
                 let tree = if r.charging { "charging".to_string() } else { format!("{:?}", r.status).to_lowercase() };
                 writeln!(
                     out,
-                    "{:<8} {:>5} {:>6} {:>8.1} {:>8} {:<9} {:>7} {}",
+                    "{:<8} {:>5} {:>12} {:>8.1} {:>8} {:<9} {:>7} {}",
                     r.robot,
                     r.tick,
                     goal,
@@ -424,7 +432,7 @@ async fn command(
                 writeln!(out, "{line}")?;
             }
             for (k, (id, c, b)) in w.robots.iter().enumerate() {
-                writeln!(out, "  {} = {id} at {}, battery {b:.1}", label(k), cell_text(*c, w.width))?;
+                writeln!(out, "  {} = {id} at {}, battery {b:.1}", label(k), cell_text(*c, &w))?;
             }
             writeln!(out, "  G = goal, @ = wall or obstacle")?;
             Ok(ExitCode::SUCCESS)
@@ -493,11 +501,15 @@ fn draw(w: &wire::WorldState) -> Vec<String> {
     lines
 }
 
-/// `p24 [3, 3]`: a cell as the wire names it, with its coordinates on a
-/// grid of `width` columns.
-fn cell_text(c: u32, width: u32) -> String {
-    let w = width.max(1);
-    format!("p{c} [{}, {}]", c % w, c / w)
+/// `p24 [3, 3]`: a cell as the wire names it, with its coordinates on the
+/// world's grid (a roadmap's stations, or a grid too large to send, have
+/// none here).
+fn cell_text(c: u32, w: &wire::WorldState) -> String {
+    if w.rows.is_empty() {
+        return format!("p{c}");
+    }
+    let width = w.width.max(1);
+    format!("p{c} [{}, {}]", c % width, c / width)
 }
 
 async fn resolve(

@@ -146,7 +146,16 @@ pub fn failed(s: &Scenario, r: &SimResult) -> Vec<String> {
         }
     }
     if r.makespan >= s.max_steps {
-        why.push(format!("the run reached its step limit ({} steps, max_steps)", s.max_steps));
+        // the steps a robot that stopped reporting was away (the world
+        // allows some more than max_steps for them)
+        let away = r
+            .reports
+            .iter()
+            .filter(|(last, done)| !done && (*last as usize) + 2 < end)
+            .map(|(last, _)| end - *last as usize)
+            .max();
+        let lost = away.map(|n| format!(", {n} of them with a robot gone")).unwrap_or_default();
+        why.push(format!("the run reached its step limit ({} steps, max_steps){lost}", s.max_steps));
     }
     if r.violations > 0 {
         why.push(format!("the world refused {} action(s) (a success has none)", r.violations));
@@ -180,6 +189,9 @@ mod tests {
             why.iter().any(|w| w.starts_with("r2 stood still at p2") && w.contains("moves from the goal")),
             "{why:?}"
         );
-        assert!(why.iter().any(|w| w.contains("step limit (30 steps")), "{why:?}");
+        assert!(
+            why.iter().any(|w| w.contains("step limit (30 steps, max_steps), 28 of them with a robot gone")),
+            "{why:?}"
+        );
     }
 }
