@@ -270,14 +270,20 @@ fn robot_leaves_in_tree_run_say_they_need_a_robot() {
     );
 }
 
-#[test]
-fn a_failed_run_says_a_goal_walled_off_and_since_when() {
-    // two-robot-goals with p26 walled in at step 1: nobody can reach it
-    let dir = std::env::temp_dir().join(format!("iibt-walled-{}", std::process::id()));
+/// A new folder of this test's, and the text of two-robot-goals.toml with
+/// its trees named where they are, to be changed and written there.
+fn two_robot_goals_elsewhere(name: &str) -> (PathBuf, String) {
+    let dir = std::env::temp_dir().join(format!("iibt-{name}-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
     let text = std::fs::read_to_string(scenario("two-robot-goals.toml")).unwrap();
     let trees = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../scenarios/trees");
-    let text = text.replace("\"trees/", &format!("\"{}/", trees.display()));
+    (dir, text.replace("\"trees/", &format!("\"{}/", trees.display())))
+}
+
+#[test]
+fn a_failed_run_says_a_goal_walled_off_and_since_when() {
+    // two-robot-goals with p26 walled in at step 1: nobody can reach it
+    let (dir, text) = two_robot_goals_elsewhere("walled");
     let walls: String =
         [19, 25, 27, 33].iter().map(|c| format!("\n[[events]]\nat_step = 1\nadd_obstacle = {c}\n")).collect();
     let file = dir.join("walled.toml");
@@ -312,11 +318,7 @@ fn a_failed_run_says_who_waits_for_whom_since_when() {
 
 #[test]
 fn mistakes_point_at_where_to_look() {
-    let dir = std::env::temp_dir().join(format!("iibt-mistakes-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
-    let base = std::fs::read_to_string(scenario("two-robot-goals.toml")).unwrap();
-    let trees = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../scenarios/trees");
-    let base = base.replace("\"trees/", &format!("\"{}/", trees.display()));
+    let (dir, base) = two_robot_goals_elsewhere("mistakes");
     let battery = "start = 2\nbattery = { capacity = 100.0, drain = 2.0, low = 20.0, charge = 40.0, level = -5.0 }";
     let cases = [
         ("dup", base.replace("id = \"r2\"", "id = \"r1\""), "robot \"r1\" is defined twice (first at line "),
