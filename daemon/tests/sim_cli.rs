@@ -199,11 +199,13 @@ fn what_the_trees_cannot_do_is_refused_before_the_run() {
     assert!(err.contains("typo.xml:3:1: <IIBT task=\"navigat\">"), "{err}");
     assert!(err.contains("its tasks are \"navigate\""), "{err}");
     assert_eq!(err.lines().count(), 1, "one line, not one per tick: {err}");
-    // a tree file that is not there names the scenario and its key
+    // a tree file that is not there names the scenario, its line and its key
     let missing = write_scenario(&dir, "missing.toml", &TWO.replace("factory-iibt.xml", "nope.xml"));
     let out = iibt(&["sim", &missing]);
     assert_eq!(out.status.code(), Some(2));
-    assert!(stderr(&out).contains("missing.toml: trees.iibt: cannot read"), "{}", stderr(&out));
+    let line = TWO.lines().position(|l| l.starts_with("iibt = ")).unwrap() + 1;
+    let want = format!("missing.toml:{line}:1: trees.iibt: cannot read");
+    assert!(stderr(&out).contains(&want), "{}", stderr(&out));
     // the scenario's own checks, through the command
     let few = write_scenario(&dir, "few.toml", &TWO.replace("goals = [24, 26]", "goals = [24]"));
     let out = iibt(&["sim", &few]);
