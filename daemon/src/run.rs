@@ -352,8 +352,10 @@ async fn follow(
     let mut heard = Record::new(scenario);
     let mut incoming = Incoming::default();
     let mut last_step = Instant::now();
-    // a step that says the run ended and waits for the reports that bear it out
-    let mut ending: Option<(wire::Step, Instant)> = None;
+    // a step that says the run ended and waits for the reports that bear it
+    // out; when it is to be said refused (once; a late report may still
+    // bear it out)
+    let mut ending: Option<(wire::Step, Option<Instant>)> = None;
     let mut paused = false;
     let mut check = tokio::time::interval(Duration::from_millis(100));
     let shutdown = net::shutdown_signal();
@@ -372,7 +374,7 @@ async fn follow(
                             heard.step(&e.body);
                             break Ok(());
                         }
-                        ending = Some((e.body, Instant::now() + END_GRACE));
+                        ending = Some((e.body, Some(Instant::now() + END_GRACE)));
                     } else {
                         bar.step(e.body.tick, e.body.robots.iter().map(|(_, c, _)| *c as usize));
                         heard.step(&e.body);
@@ -405,8 +407,9 @@ async fn follow(
                 }
             }
             _ = check.tick() => {
-                if let Some((end, _)) = ending.take_if(|(_, by)| Instant::now() >= *by) {
-                    let why = heard.check_end(&end).err().unwrap_or_default();
+                if let Some((end, say)) = ending.as_mut().filter(|(_, by)| by.is_some_and(|by| Instant::now() >= by)) {
+                    *say = None;
+                    let why = heard.check_end(end).err().unwrap_or_default();
                     let key = keys::world(swarm, "step");
                     incoming.drop_message(Why::FalseEnd, &key, &why);
                     bar.suspend(|| eprintln!("refused a step that says the run ended, not the world's verdict: {why}; following on"));
@@ -430,6 +433,12 @@ async fn follow(
                     last_step = Instant::now();
                 }
                 if last_step.elapsed() > Duration::from_secs(stall) {
+                    if let Some(why) = ending.as_ref().and_then(|(end, _)| heard.check_end(end).err()) {
+                        break Err(anyhow!(
+                            "the world has not stepped for {stall} s since a step that says the run ended, which \
+                             what the robots reported does not bear out: {why}"
+                        ));
+                    }
                     break Err(anyhow!("the world has not stepped for {stall} s"));
                 }
             }
