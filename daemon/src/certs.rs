@@ -301,15 +301,17 @@ pub fn access_control(swarm: &str, who: &Members) -> Value {
     ];
     let mut subjects = Vec::new();
     let mut policies = Vec::new();
-    let mut subject = |id: &str, rule_ids: Vec<String>| {
-        subjects.push(json!({ "id": id, "cert_common_names": [id] }));
+    // one subject per certificate, named `id`, with its policy's rules
+    let mut subject = |id: &str, cn: &str, rule_ids: Vec<String>| {
+        subjects.push(json!({ "id": id, "cert_common_names": [cn] }));
         policies.push(json!({ "rules": rule_ids, "subjects": [id] }));
     };
     for relay in std::iter::once(WORLD).chain(who.routers.iter().map(String::as_str)) {
-        subject(relay, vec!["relay".into(), "send anything".into()]);
+        subject(relay, relay, vec!["relay".into(), "send anything".into()]);
     }
-    subject(CTL, vec!["listen to anything".into(), "read the state".into(), "send anything".into()]);
+    subject(CTL, CTL, vec!["listen to anything".into(), "read the state".into(), "send anything".into()]);
     subject(
+        CTL_ADMIN,
         CTL_ADMIN,
         vec!["listen to anything".into(), "read the state".into(), "command the world".into(), "send anything".into()],
     );
@@ -343,9 +345,7 @@ pub fn access_control(swarm: &str, who: &Members) -> Value {
         let mut own_rules: Vec<String> =
             ["publishes", "is alive", "answers", "subscribes", "watches the tokens", "is sent"].map(named).to_vec();
         own_rules.push("to a robot".into());
-        // its subject is its common name, as every other's
-        subjects.push(json!({ "id": own, "cert_common_names": [id] }));
-        policies.push(json!({ "rules": own_rules, "subjects": [own] }));
+        subject(&own, id, own_rules);
     }
     json!({ "enabled": true, "default_permission": "deny", "rules": rules, "subjects": subjects, "policies": policies })
 }

@@ -53,22 +53,6 @@ pub struct Args {
     report: Option<PathBuf>,
 }
 
-/// How many times a robot's decision changed its own goal (its own part
-/// of the chosen policy, typed).
-pub fn replans(r: &SimResult) -> usize {
-    let mut last: std::collections::BTreeMap<&str, usize> = Default::default();
-    let mut n = 0;
-    for d in &r.decisions {
-        if let Some(g) = d.own.goal() {
-            if last.get(d.robot.as_str()).is_some_and(|prev| *prev != g) {
-                n += 1;
-            }
-            last.insert(&d.robot, g);
-        }
-    }
-    n
-}
-
 /// Runs `iibt sim`.
 pub fn run(args: &Args, ext: &Extensions) -> Result<ExitCode> {
     let Loaded { mut scenario, forest, name } = load(args.scenario.as_deref(), args.tree)?;
@@ -112,7 +96,7 @@ pub fn print(scenario: &Scenario, r: &SimResult, json: bool) -> Result<()> {
     let events = &r.event_texts;
     let why = iibt_swarm::why::failed(scenario, r);
     let args_json = json;
-    let replans = replans(r);
+    let replans = r.replans();
     let mut out = std::io::stdout().lock();
     if args_json {
         let robots: Map<String, Value> = r

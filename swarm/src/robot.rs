@@ -206,8 +206,6 @@ pub struct Driver {
     pub mismatches: u64,
     /// The scenario's step limit (0: unknown), for [`Driver::on_step`].
     step_limit: u64,
-    /// Steps saying the run finished that it did not believe.
-    pub false_ends: u64,
     /// The full traces of the decisions since the last
     /// [`Driver::take_traces`], when asked to keep them.
     kept: Option<Vec<DecisionTrace>>,
@@ -242,7 +240,6 @@ impl Driver {
             timeouts: 0,
             mismatches: 0,
             step_limit: 0,
-            false_ends: 0,
             heard: 0,
             observed: 0,
             given_up: BTreeSet::new(),
@@ -477,14 +474,10 @@ impl Driver {
     /// A step of the world (`world/step`): how the run ended, when the
     /// step says it did and that agrees with what this robot saw
     /// ([`crate::end::by_robot`]: its tree done for a success, the step
-    /// limit reached for a failure, no step back); an end it does not
-    /// believe is counted and said.
-    pub fn on_step(&mut self, step: &wire::Step) -> Result<Option<wire::Finished>, String> {
-        let end = crate::end::by_robot(step, self.step_limit, self.last_tick, self.robot.is_done());
-        if end.is_err() {
-            self.false_ends += 1;
-        }
-        end
+    /// limit reached for a failure, no step back); why not, for the caller
+    /// to count and say (`Dropped::false_ends`).
+    pub fn on_step(&self, step: &wire::Step) -> Result<Option<wire::Finished>, String> {
+        crate::end::by_robot(step, self.step_limit, self.last_tick, self.robot.is_done())
     }
 
     /// When to call [`Driver::handle_timeout`] next, on the caller's clock
@@ -815,11 +808,7 @@ impl Driver {
             ticks: self.ticks,
             waits: self.waits,
             timeouts: self.timeouts,
-            dropped: wire::Dropped {
-                mismatched: dropped.mismatched + self.mismatches,
-                false_ends: dropped.false_ends + self.false_ends,
-                ..dropped.clone()
-            },
+            dropped: wire::Dropped { mismatched: dropped.mismatched + self.mismatches, ..dropped.clone() },
             goal: self.goal,
             battery: self.robot.battery(),
             charging: !self.robot.is_engaged(),

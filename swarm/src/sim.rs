@@ -113,12 +113,31 @@ impl SimResult {
     /// team is home (a robot stops once it estimates every robot on a
     /// different goal, through its noisy sensors).
     pub fn arrival(&self) -> u64 {
-        let arrived = |p: &Vec<usize>| {
-            let last = p.last().copied();
-            p.iter().rposition(|&c| Some(c) != last).map_or(0, |t| t + 1)
-        };
-        self.paths.iter().map(arrived).max().unwrap_or(0) as u64
+        self.paths.iter().map(|p| arrived(p)).max().unwrap_or(0) as u64
     }
+
+    /// How many times a robot's decision changed its own goal (its own
+    /// part of the chosen policy, typed): the summary's replans.
+    pub fn replans(&self) -> usize {
+        let mut last: BTreeMap<&str, usize> = BTreeMap::new();
+        let mut n = 0;
+        for d in &self.decisions {
+            if let Some(g) = d.own.goal() {
+                if last.get(d.robot.as_str()).is_some_and(|prev| *prev != g) {
+                    n += 1;
+                }
+                last.insert(&d.robot, g);
+            }
+        }
+        n
+    }
+}
+
+/// The step from which a robot whose cells per step are `path` stands on
+/// its last cell.
+pub(crate) fn arrived(path: &[usize]) -> usize {
+    let last = path.last().copied();
+    path.iter().rposition(|&c| Some(c) != last).map_or(0, |t| t + 1)
 }
 
 impl Record {

@@ -5,36 +5,17 @@
 //! is not), or whose cells stand on its way while it stood still; a robot
 //! whose daemon stopped reporting; the step limit; refused actions.
 
-use std::collections::VecDeque;
-
+use iibt::plan::shortest_path;
 use iibt::scenario::{Scenario, TaskKind};
 use iibt::world::{Event, Map, WorldEvent};
 
-use crate::sim::SimResult;
+use crate::sim::{arrived, SimResult};
 
-/// The shortest way from `from` to the nearest of `to` on `map`, cells in
-/// order (`from` first); `None` when none is reachable.
+/// The shortest way from `from` to the nearest of `to` on `map`
+/// (`plan::shortest_path`, obstacles as walls, robots ignored), cells in
+/// order; `None` when none is reachable.
 fn way(map: &Map, from: usize, to: &[usize]) -> Option<Vec<usize>> {
-    let mut back = vec![usize::MAX; map.cells()];
-    let mut queue = VecDeque::from([from]);
-    back[from] = from;
-    while let Some(c) = queue.pop_front() {
-        if to.contains(&c) {
-            let mut path = vec![c];
-            while *path.last()? != from {
-                path.push(back[*path.last()?]);
-            }
-            path.reverse();
-            return Some(path);
-        }
-        for n in map.neighbours(c) {
-            if back[n] == usize::MAX && map.is_free(n) {
-                back[n] = c;
-                queue.push_back(n);
-            }
-        }
-    }
-    None
+    to.iter().filter_map(|&g| shortest_path(map, from, g)).min_by_key(Vec::len)
 }
 
 /// The map after the obstacle events up to and including step `upto`
@@ -52,12 +33,6 @@ fn map_at(s: &Scenario, r: &SimResult, upto: Option<u64>) -> Map {
         }
     }
     map
-}
-
-/// The step from which robot `i` stood on its last cell.
-fn still_since(path: &[usize]) -> usize {
-    let last = path.last().copied();
-    path.iter().rposition(|&c| Some(c) != last).map_or(0, |t| t + 1)
 }
 
 /// What stopped a run that failed, one sentence each (empty for a run
@@ -86,7 +61,7 @@ pub fn failed(s: &Scenario, r: &SimResult) -> Vec<String> {
             if s.goals.contains(&at) && ends.iter().filter(|&&c| c == at).count() == 1 {
                 continue;
             }
-            let since = still_since(&r.paths[i]);
+            let since = arrived(&r.paths[i]);
             match way(&final_map, at, &left) {
                 None => {
                     // the obstacle event after which no goal left was in reach

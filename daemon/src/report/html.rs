@@ -52,7 +52,7 @@ pub(super) fn page(scenario: &Scenario, r: &SimResult, q_names: &[String]) -> St
         r.makespan,
         r.violations,
         r.decisions.len(),
-        crate::sim::replans(r),
+        r.replans(),
         r.messages
     );
     let why = iibt_swarm::why::failed(scenario, r);

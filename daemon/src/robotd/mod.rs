@@ -23,7 +23,7 @@ use zenoh::sample::SampleKind;
 
 use crate::error::BadInput;
 use crate::load::{load, setup_error, TreeKind};
-use crate::net::{self, Incoming, Mode, Outgoing, ZenohArgs};
+use crate::net::{self, Incoming, Mode, Outgoing, Why, ZenohArgs};
 use iibt_swarm::robot::{Driver, Outputs};
 
 /// Arguments of `iibt robot`.
@@ -224,9 +224,10 @@ async fn serve(args: &Args, mut driver: Driver) -> Result<()> {
                                     }
                                 }
                                 Ok(None) => {}
-                                Err(why) => tracing::warn!(
-                                    "{id}: a step on {key} says the run ended, which is not the world's verdict \
-                                     ({why}); going on"
+                                Err(why) => incoming.drop_message(
+                                    Why::FalseEnd,
+                                    &key,
+                                    &format!("a step that says the run ended, not the world's verdict: {why}; going on"),
                                 ),
                             }
                         }
