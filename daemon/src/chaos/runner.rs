@@ -163,15 +163,21 @@ impl Daemons<'_> {
         Ok(())
     }
 
-    /// `iibt ctl watch --json` on the world's host, a peer linked to every
-    /// daemon (it links again after a restart); its lines, timed.
+    /// `iibt ctl watch --json` on the world's host, a peer that dials the
+    /// world and listens: the robots find it through the world (gossip)
+    /// and link to it, as to any peer; its lines, timed. It dialled every
+    /// daemon once, and its late dial to a restarted robot (its retries
+    /// back off while the robot is down) landed as a second link on the
+    /// transport the robot had opened to it: when a cut of that robot's
+    /// link to a peer came then, the robot's Zenoh heard nothing from
+    /// anyone for 2-3 s, until the cut healed (chaos run 102, about one
+    /// time in two on 2026-12-22). The observer must not disturb the
+    /// swarm it checks.
     fn start_watcher(&mut self, start: Instant) -> Result<Receiver<(String, u64)>> {
         let mut a = vec!["ctl".to_string(), "watch".to_string(), "--json".to_string()];
         a.extend(["--swarm".to_string(), self.swarm.clone(), "--listen".to_string()]);
         a.push(self.lab.endpoint(0).replace(":7447", ":0"));
-        for k in 0..=self.setup.ids.len() {
-            a.extend(["--connect".to_string(), self.lab.endpoint(k)]);
-        }
+        a.extend(["--connect".to_string(), self.lab.endpoint(0)]);
         let log = std::fs::File::create(self.dir.join("watch.log"))?;
         // what it saw, kept with the run's logs
         let mut seen = std::fs::File::create(self.dir.join("watch.jsonl"))?;
@@ -190,8 +196,14 @@ impl Daemons<'_> {
         std::thread::spawn(move || {
             for line in BufReader::new(out).lines() {
                 let Ok(line) = line else { break };
-                let _ = writeln!(seen, "{line}");
-                if tx.send((line, start.elapsed().as_millis() as u64)).is_err() {
+                let at = start.elapsed().as_millis() as u64;
+                // kept with the time it came, from the run's start
+                match line.strip_prefix('{') {
+                    Some(rest) => writeln!(seen, "{{\"at_ms\":{at},{rest}"),
+                    None => writeln!(seen, "{line}"),
+                }
+                .ok();
+                if tx.send((line, at)).is_err() {
                     break;
                 }
             }
@@ -370,6 +382,9 @@ fn drive(setup: &Setup, lab: &Lab, run: u64, out: &mut Outcome) -> Result<()> {
         }
     }
     events.sort();
+    // when each fault began and healed, on the clock of watch.jsonl's at_ms
+    let mut timeline = std::fs::File::create(d.dir.join("faults.log"))?;
+    writeln!(timeline, "{t0} ms: the first step").ok();
     for &(at, k, begin) in &events {
         while ms() < at {
             drain(&mut rec);
@@ -377,6 +392,8 @@ fn drive(setup: &Setup, lab: &Lab, run: u64, out: &mut Outcome) -> Result<()> {
         }
         let f = out.faults[k].0.clone();
         apply(&mut d, &f, begin).with_context(|| f.describe(&setup.ids))?;
+        let what = if begin { "began" } else { "healed" };
+        writeln!(timeline, "{} ms: {} {what}", ms(), f.describe(&setup.ids)).ok();
     }
     let last_heal = events.iter().map(|e| e.0).max().unwrap_or(t0);
     while rec.finished.is_none() && ms() < last_heal + setup.bound_ms {

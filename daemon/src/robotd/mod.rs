@@ -172,7 +172,10 @@ async fn serve(args: &Args, mut driver: Driver) -> Result<()> {
                         let Ok(s) = s else { break false };
                         let key = s.key_expr().as_str().to_string();
                         match incoming.open::<wire::Observation>(&key, &s.payload().to_bytes()) {
-                            Some(e) => driver.on_observation(e.body),
+                            Some(e) => {
+                                tracing::debug!("{id}: observation of step {}", e.body.tick);
+                                driver.on_observation(e.body)
+                            }
                             None => Outputs::default(),
                         }
                     }
@@ -180,7 +183,10 @@ async fn serve(args: &Args, mut driver: Driver) -> Result<()> {
                         let Ok(s) = s else { break false };
                         let key = s.key_expr().as_str();
                         match incoming.open::<wire::Ticked>(key, &s.payload().to_bytes()) {
-                            Some(e) => driver.on_ticked(e.body),
+                            Some(e) => {
+                                tracing::debug!("{id}: {}'s report of step {}", e.body.robot, e.body.tick);
+                                driver.on_ticked(e.body)
+                            }
                             None => Outputs::default(),
                         }
                     }
@@ -273,6 +279,11 @@ async fn serve(args: &Args, mut driver: Driver) -> Result<()> {
                 }
             }
             if let Some(a) = outputs.action {
+                tracing::debug!(
+                    "{id}: request of step {} after {} ms of publishing",
+                    a.tick,
+                    sent.elapsed().as_millis()
+                );
                 match out.wrap(a) {
                     Ok(bytes) => pub_action.put(bytes).await.map_err(z)?,
                     Err(e) => tracing::error!("{id}: action request not sent: {e}"),

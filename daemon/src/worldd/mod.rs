@@ -165,7 +165,10 @@ async fn serve(args: &Args, mut driver: Driver, period: Duration) -> Result<Opti
     loop {
         for t in driver.poll(now()) {
             match t {
-                Transmit::Observation(i, o) => send(&pub_obs[i], &mut out, o).await?,
+                Transmit::Observation(i, o) => {
+                    tracing::debug!("world: observation of step {} to robot {i}", o.tick);
+                    send(&pub_obs[i], &mut out, o).await?
+                }
                 Transmit::Event(e) => send(&pub_event, &mut out, e).await?,
                 Transmit::Step(step) => {
                     if let Some(f) = &step.finished {
@@ -200,6 +203,7 @@ async fn serve(args: &Args, mut driver: Driver, period: Duration) -> Result<Opti
                 let Ok(s) = s else { break };
                 let key = s.key_expr().as_str();
                 if let Some(e) = incoming.open::<wire::ActionRequest>(key, &s.payload().to_bytes()) {
+                    tracing::debug!("world: {}'s request of step {}", e.body.robot, e.body.tick);
                     driver.on_request(e.body);
                 }
             }
