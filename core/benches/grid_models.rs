@@ -101,14 +101,14 @@ impl Bench {
             .zip(&d.beliefs)
             .map(|(f, b)| {
                 let bs: serde_json::Map<String, serde_json::Value> =
-                    f.b.iter().map(|(a, t)| (a.clone(), serde_json::to_value(t).unwrap())).collect();
+                    f.b.iter().map(|(a, t)| (a.clone(), serde_json::to_value(t.to_tensor()).unwrap())).collect();
                 serde_json::json!({"name": f.name, "states": f.states, "belief": b, "B": bs})
             })
             .collect();
         let modalities: Vec<_> = modalities
             .iter()
             .zip(&d.c)
-            .map(|(m, c)| serde_json::json!({"name": m.name, "factors": m.factors, "A": m.a, "C": c}))
+            .map(|(m, c)| serde_json::json!({"name": m.name, "factors": m.factors, "A": m.a.to_tensor(), "C": c}))
             .collect();
         let policies: Vec<_> = d
             .policies

@@ -4,7 +4,7 @@
 //! B, zero beliefs and shared policy prefixes.
 
 use iibt::infer::maths::{entropy, ln_clip, log_softmax, softmax};
-use iibt::infer::{Efe, FactorSpec, Inputs, ModalitySpec, Model, Normalize, Policy, Tensor};
+use iibt::infer::{Columns, Efe, FactorSpec, Inputs, ModalitySpec, Model, Normalize, Policy, Table, Tensor};
 use proptest::prelude::*;
 
 struct Rng(u64);
@@ -69,7 +69,7 @@ fn case(seed: u64) -> Case {
     for f in 0..nf {
         let n = 2 + rng.below(5);
         let na = 1 + rng.below(3);
-        let b = (0..na).map(|a| (format!("a{a}"), columns_tensor(&mut rng, n, &[n], false))).collect();
+        let b = (0..na).map(|a| (format!("a{a}"), columns_tensor(&mut rng, n, &[n], false).into())).collect();
         factors.push(FactorSpec {
             name: format!("f{f}"),
             states: (0..n).map(|s| format!("s{s}")).collect(),
@@ -93,12 +93,12 @@ fn case(seed: u64) -> Case {
         modalities.push(ModalitySpec {
             name: format!("m{m}"),
             factors: fs.iter().map(|&f| format!("f{f}")).collect(),
-            a,
+            a: a.into(),
         });
     }
     let beliefs = factors.iter().map(|f| rng.dist(f.states.len())).collect();
-    let c = modalities.iter().map(|m| (0..m.a.shape[0]).map(|_| rng.unit() * 4.0 - 2.0).collect()).collect();
-    let observations = modalities.iter().map(|m| (rng.below(2) == 0).then(|| rng.below(m.a.shape[0]))).collect();
+    let c = modalities.iter().map(|m| (0..m.a.shape()[0]).map(|_| rng.unit() * 4.0 - 2.0).collect()).collect();
+    let observations = modalities.iter().map(|m| (rng.below(2) == 0).then(|| rng.below(m.a.shape()[0]))).collect();
     let np = 1 + rng.below(6);
     let steps = 1 + rng.below(4);
     let mut policies: Vec<Policy> = Vec::new();
@@ -143,12 +143,12 @@ fn dense_g(c: &Case) -> Vec<f64> {
                 for (f, &a) in step.iter().enumerate() {
                     let t = &c.factors[f].b[a].1;
                     let n = b[f].len();
-                    b[f] = (0..n).map(|i| (0..n).map(|j| t.data[i * n + j] * b[f][j]).sum()).collect();
+                    b[f] = (0..n).map(|i| (0..n).map(|j| t.at(i, j) * b[f][j]).sum()).collect();
                 }
                 for (m, spec) in c.modalities.iter().enumerate() {
                     let fs: Vec<usize> = spec.factors.iter().map(|n| factor_index(c, n)).collect();
                     let w = joint(&b, &fs);
-                    let (rows, cols) = (spec.a.shape[0], spec.a.columns());
+                    let (rows, cols) = (spec.a.shape()[0], spec.a.columns());
                     let q: Vec<f64> = (0..rows).map(|o| (0..cols).map(|s| spec.a.at(o, s) * w[s]).sum()).collect();
                     let lp = log_softmax(&d.c[m]);
                     g += q.iter().zip(&lp).map(|(&x, &l)| x * (ln_clip(x) - l)).sum::<f64>();
@@ -203,13 +203,29 @@ proptest! {
     }
 
     #[test]
+    fn a_model_given_by_columns_decides_as_the_dense_one(seed in any::<u64>()) {
+        let c = case(seed);
+        let by_columns = |t: &Table| Table::Columns(Columns::from_tensor(&t.to_tensor()));
+        let factors: Vec<FactorSpec> = c.factors.iter().map(|f| FactorSpec {
+            b: f.b.iter().map(|(a, t)| (a.clone(), by_columns(t))).collect(),
+            ..f.clone()
+        }).collect();
+        let modalities: Vec<ModalitySpec> =
+            c.modalities.iter().map(|m| ModalitySpec { a: by_columns(&m.a), ..m.clone() }).collect();
+        let dense = Model::new(c.factors.clone(), c.modalities.clone(), Normalize::Reject).unwrap();
+        let sparse = Model::new(factors, modalities, Normalize::Reject).unwrap();
+        let (x, y) = (dense.infer_policies(&c.inputs).unwrap(), sparse.infer_policies(&c.inputs).unwrap());
+        prop_assert_eq!((x.g, x.f, x.q), (y.g, y.f, y.q));
+    }
+
+    #[test]
     fn exact_bayes_matches_normalised_product(seed in any::<u64>()) {
         let c = case(seed);
         // keep single-factor modalities only, every one observed
         let modalities: Vec<ModalitySpec> = c.modalities.iter().filter(|m| m.factors.len() == 1).cloned().collect();
         prop_assume!(!modalities.is_empty());
         let model = Model::new(c.factors.clone(), modalities.clone(), Normalize::Reject).unwrap();
-        let obs: Vec<Option<usize>> = modalities.iter().enumerate().map(|(i, m)| Some(i % m.a.shape[0])).collect();
+        let obs: Vec<Option<usize>> = modalities.iter().enumerate().map(|(i, m)| Some(i % m.a.shape()[0])).collect();
         let post = model.infer_states(&c.inputs.beliefs, &obs).unwrap();
         prop_assert_eq!(post.iterations, 1);
         // the plain product, or through the logs' floor (1e-16) where an
@@ -247,7 +263,7 @@ fn mean_field_recovers_a_coupled_state() {
     // Two binary factors seen only through their XOR-like joint outcome plus
     // a weak direct view of the first: mean field must settle on the
     // consistent corner, within the iteration cap.
-    let b = vec![("stay".to_string(), Tensor::identity(2))];
+    let b = vec![("stay".to_string(), Tensor::identity(2).into())];
     let factors = vec![
         FactorSpec { name: "x".into(), states: vec!["0".into(), "1".into()], d: None, b: b.clone() },
         FactorSpec { name: "y".into(), states: vec!["0".into(), "1".into()], d: None, b },
@@ -257,8 +273,8 @@ fn mean_field_recovers_a_coupled_state() {
     let model = Model::new(
         factors,
         vec![
-            ModalitySpec { name: "same".into(), factors: vec!["x".into(), "y".into()], a: same },
-            ModalitySpec { name: "vx".into(), factors: vec!["x".into()], a: view },
+            ModalitySpec { name: "same".into(), factors: vec!["x".into(), "y".into()], a: same.into() },
+            ModalitySpec { name: "vx".into(), factors: vec!["x".into()], a: view.into() },
         ],
         Normalize::Reject,
     )

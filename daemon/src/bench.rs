@@ -123,10 +123,15 @@ enum Command {
         /// Steps each team runs.
         #[arg(long, default_value_t = 3, value_parser = clap::value_parser!(u64).range(1..))]
         steps: u64,
-        /// Folder with random-32-32-10.map (default ../shared/data/maps when
-        /// it exists, else the generator's map of that style).
+        /// Folder of MovingAI maps (default ../shared/data/maps when it
+        /// exists; without it, random-32-32-10 is the generator's map of
+        /// that style).
         #[arg(long)]
         maps: Option<PathBuf>,
+        /// The map, by its MovingAI name: random-32-32-10,
+        /// warehouse-20-40-10-2-2, ...
+        #[arg(long, default_value = "random-32-32-10")]
+        map: String,
         /// Print one JSON object per team size.
         #[arg(long)]
         json: bool,
@@ -263,12 +268,12 @@ pub fn run(args: &Args) -> Result<ExitCode> {
             crate::faultbench::print(scenarios, *seeds, *json)?;
             return Ok(ExitCode::SUCCESS);
         }
-        Command::Scale { robots, steps, maps, json } => {
+        Command::Scale { robots, steps, maps, map, json } => {
             if robots.contains(&0) {
                 return Err(BadInput("--robots must be at least 1".into()).into());
             }
             let iibt = forest(IIBT_TREE, "factory-iibt.xml")?;
-            crate::scalebench::print(&iibt, robots, *steps, maps.as_deref(), *json)?;
+            crate::scalebench::print(&iibt, robots, *steps, maps.as_deref(), map, *json)?;
             return Ok(ExitCode::SUCCESS);
         }
     };

@@ -1,8 +1,8 @@
 //! `iibt bench scale`: how an IIBT robot's tick grows with the team, in
-//! process. Teams of N robots on random-32-32-10 (from the MovingAI
-//! folder, else the generator's map of that style; the warehouse map of
-//! 170 x 84 cells does not fit: the navigation model's pairwise result
-//! modalities are quadratic in the cells, docs/BENCHMARKS.md),
+//! process. Teams of N robots on a MovingAI map (random-32-32-10 unless
+//! told, from the MovingAI folder, else the generator's map of that style;
+//! warehouse-20-40-10-2-2 from the folder), with the process's peak
+//! resident memory while each team is built and runs,
 //! goals at random (`coord::instance`, no events), run as `iibt sim` runs
 //! them (the protocol's state machines, `iibt_swarm::team`) for a few
 //! steps. A robot's tick is timed over the call in which it ticks (the
@@ -59,32 +59,62 @@ fn quantile(sorted: &[f64], q: f64) -> f64 {
     sorted[((sorted.len() - 1) as f64 * q).round() as usize]
 }
 
-/// The map: random-32-32-10 when `dir` (default ../shared/data/maps) has
-/// it, else the generator's map of that style; and its name.
-fn map(dir: Option<&Path>) -> Result<(Map, String)> {
+/// The map `name` when `dir` (default ../shared/data/maps) has it, else
+/// the generator's map of that style for random-32-32-10; and its name.
+fn map(dir: Option<&Path>, name: &str) -> Result<(Map, String)> {
     let default = Path::new("../shared/data/maps");
     let dir = dir.unwrap_or(default);
-    let path = dir.join("random-32-32-10.map");
+    let path = dir.join(format!("{name}.map"));
     if path.exists() {
         let text = read_input(&path)?;
         let g = Map::parse_movingai(&text).map_err(|e| BadInput(format!("{}: {e}", path.display())))?;
-        return Ok((g, "random-32-32-10".into()));
+        return Ok((g, name.into()));
     }
-    Ok((generate(32, 32, MapStyle::Random(0.1), 1), "random-32-32-10 (generated)".into()))
+    if name == "random-32-32-10" {
+        return Ok((generate(32, 32, MapStyle::Random(0.1), 1), "random-32-32-10 (generated)".into()));
+    }
+    Err(BadInput(format!(
+        "--map {name}: no {} (give the folder of MovingAI maps with --maps; the generator makes only random-32-32-10)",
+        path.display()
+    ))
+    .into())
+}
+
+/// The process's peak resident memory since the last [`reset_peak`], in
+/// MB (`VmHWM` of /proc/self/status); `None` where there is no such file.
+fn peak_mb() -> Option<f64> {
+    let status = std::fs::read_to_string("/proc/self/status").ok()?;
+    let line = status.lines().find(|l| l.starts_with("VmHWM:"))?;
+    let kb: f64 = line.split_whitespace().nth(1)?.parse().ok()?;
+    Some(kb / 1024.0)
+}
+
+/// Starts the peak of [`peak_mb`] again from the memory held now (Linux:
+/// 5 written to /proc/self/clear_refs).
+fn reset_peak() {
+    let _ = std::fs::write("/proc/self/clear_refs", "5");
 }
 
 /// Runs the scale benchmark and prints its table (or one JSON object per
 /// team size).
-pub fn print(forest: &Forest, robots: &[usize], steps: u64, maps: Option<&Path>, json: bool) -> Result<()> {
-    let (grid, name) = map(maps)?;
+pub fn print(
+    forest: &Forest,
+    robots: &[usize],
+    steps: u64,
+    maps: Option<&Path>,
+    map_name: &str,
+    json: bool,
+) -> Result<()> {
+    let (grid, name) = map(maps, map_name)?;
     let mut out = std::io::stdout().lock();
     if !json {
         writeln!(out, "IIBT robots on {name}, {steps} steps each, in process (iibt_swarm::team)")?;
         writeln!(out)?;
-        writeln!(out, "| robots | robot ticks | mean tick | p50 | p99 | robot ticks per second |")?;
-        writeln!(out, "|---:|---:|---:|---:|---:|---:|")?;
+        writeln!(out, "| robots | robot ticks | mean tick | p50 | p99 | robot ticks per second | peak memory |")?;
+        writeln!(out, "|---:|---:|---:|---:|---:|---:|---:|")?;
     }
     for &n in robots {
+        reset_peak();
         let Some(mut s) = instance(&name, &grid, n, 0, Events::None) else {
             return Err(BadInput(format!("--robots {n}: {name} has too few free cells")).into());
         };
@@ -103,14 +133,17 @@ pub fn print(forest: &Forest, robots: &[usize], steps: u64, maps: Option<&Path>,
         let mean = t.iter().sum::<f64>() / t.len().max(1) as f64;
         let (p50, p99) = (quantile(&t, 0.5), quantile(&t, 0.99));
         let rate = t.len() as f64 / wall;
+        let peak = peak_mb();
         if json {
             let row = json!({"map": name, "robots": n, "steps": steps, "ticks": t.len(),
-                "mean_ms": mean * 1e3, "p50_ms": p50 * 1e3, "p99_ms": p99 * 1e3, "ticks_per_s": rate});
+                "mean_ms": mean * 1e3, "p50_ms": p50 * 1e3, "p99_ms": p99 * 1e3, "ticks_per_s": rate,
+                "peak_mb": peak});
             writeln!(out, "{row}")?;
         } else {
+            let peak = peak.map_or("-".to_string(), |mb| format!("{mb:.0} MB"));
             writeln!(
                 out,
-                "| {n} | {} | {:.2} ms | {:.2} ms | {:.2} ms | {rate:.0} |",
+                "| {n} | {} | {:.2} ms | {:.2} ms | {:.2} ms | {rate:.0} | {peak} |",
                 t.len(),
                 mean * 1e3,
                 p50 * 1e3,

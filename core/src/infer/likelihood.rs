@@ -8,13 +8,17 @@
 //! state of the modality's j-th factor; a joint column `c` is the row-major
 //! flattening of `(s_1, ..., s_k)`.
 
-use std::collections::HashMap;
-
 use super::belief::{Accumulator, Belief};
-use super::maths::{entropy, ln_clip};
+use super::columns::Columns;
+use super::maths::ln_clip;
+#[cfg(test)]
 use super::tensor::Tensor;
 
 const NOT_EXCEPTIONAL: u32 = u32::MAX;
+
+/// Up to this many joint columns, a column's exceptional id is found in a
+/// table of one entry per column (16 MB at most); above, by binary search.
+const DIRECT_LOOKUP_MAX: usize = 1 << 22;
 
 /// Scratch memory for predicted outcomes `q(o)`, reused across steps.
 #[derive(Debug, Default)]
@@ -33,7 +37,7 @@ pub(crate) struct Likelihood {
     base: Vec<f64>,
     base_is_zero: bool,
     base_entropy: f64,
-    /// Joint column index of each exceptional column.
+    /// Joint column index of each exceptional column, ascending.
     exc_col: Vec<u32>,
     /// Per-factor coordinates of each exceptional column, `dims.len()` each.
     exc_coords: Vec<u32>,
@@ -43,37 +47,30 @@ pub(crate) struct Likelihood {
     exc_delta: Vec<f64>,
     /// `H(A[:, c]) - H(base)` per exceptional column.
     exc_dentropy: Vec<f64>,
-    /// Exceptional column id of each joint column (or `NOT_EXCEPTIONAL`).
+    /// Exceptional column id of each joint column (or `NOT_EXCEPTIONAL`);
+    /// empty above `DIRECT_LOOKUP_MAX` columns.
     exc_of_col: Vec<u32>,
-}
-
-/// The most frequent value of a row, the earliest one on ties.
-fn row_mode(row: &[f64]) -> f64 {
-    let mut count: HashMap<u64, (usize, usize)> = HashMap::new();
-    for (i, &x) in row.iter().enumerate() {
-        count.entry(x.to_bits()).or_insert((0, i)).0 += 1;
-    }
-    let mut best = (0usize, usize::MAX);
-    for &(c, first) in count.values() {
-        if c > best.0 || (c == best.0 && first < best.1) {
-            best = (c, first);
-        }
-    }
-    row.get(best.1).copied().unwrap_or(0.0)
 }
 
 impl Likelihood {
     /// Compiles a validated tensor `[outcomes, dims...]`.
+    #[cfg(test)]
     pub(crate) fn from_tensor(t: &Tensor) -> Likelihood {
-        let outcomes = t.shape[0];
+        Likelihood::from_columns(&Columns::from_tensor(t))
+    }
+
+    /// Compiles a validated table given by columns: its background is the
+    /// base, its listed columns the exceptional ones.
+    pub(crate) fn from_columns(t: &Columns) -> Likelihood {
+        let outcomes = t.rows();
         let dims: Vec<usize> = t.shape[1..].to_vec();
         let columns = t.columns();
         let mut strides = vec![1; dims.len()];
         for k in (0..dims.len().saturating_sub(1)).rev() {
             strides[k] = strides[k + 1] * dims[k + 1];
         }
-        let base: Vec<f64> = (0..outcomes).map(|o| row_mode(&t.data[o * columns..(o + 1) * columns])).collect();
-        let base_entropy = entropy(&base);
+        let base = t.base.clone();
+        let base_entropy = t.entropy_of(None);
         let mut l = Likelihood {
             outcomes,
             base_is_zero: base.iter().all(|&x| x == 0.0),
@@ -85,35 +82,44 @@ impl Likelihood {
             exc_row: Vec::new(),
             exc_delta: Vec::new(),
             exc_dentropy: Vec::new(),
-            exc_of_col: vec![NOT_EXCEPTIONAL; columns],
+            exc_of_col: if columns <= DIRECT_LOOKUP_MAX { vec![NOT_EXCEPTIONAL; columns] } else { Vec::new() },
             dims,
             strides,
         };
-        let mut column = vec![0.0; outcomes];
-        for c in 0..columns {
-            let mut differs = false;
-            for (o, x) in column.iter_mut().enumerate() {
-                *x = t.data[o * columns + c];
-                differs |= *x != l.base[o];
-            }
-            if !differs {
+        for (c, entries) in &t.listed {
+            let c = *c;
+            let differs: Vec<(usize, f64)> = entries.iter().copied().filter(|&(o, x)| x != l.base[o]).collect();
+            if differs.is_empty() {
                 continue;
             }
-            l.exc_of_col[c] = l.exc_col.len() as u32;
+            if let Some(e) = l.exc_of_col.get_mut(c) {
+                *e = l.exc_col.len() as u32;
+            }
             l.exc_col.push(c as u32);
             for (k, &s) in l.strides.iter().enumerate() {
                 l.exc_coords.push(((c / s) % l.dims[k]) as u32);
             }
-            for (o, &x) in column.iter().enumerate() {
-                if x != l.base[o] {
-                    l.exc_row.push(o as u32);
-                    l.exc_delta.push(x - l.base[o]);
-                }
+            for (o, x) in differs {
+                l.exc_row.push(o as u32);
+                l.exc_delta.push(x - l.base[o]);
             }
             l.exc_ptr.push(l.exc_row.len() as u32);
-            l.exc_dentropy.push(entropy(&column) - base_entropy);
+            l.exc_dentropy.push(t.entropy_of(Some(c)) - base_entropy);
         }
         l
+    }
+
+    /// The exceptional column id of joint column `c`, if it is one: a
+    /// table lookup up to [`DIRECT_LOOKUP_MAX`] columns, a binary search in
+    /// the (ascending) exceptional columns above (a result modality over
+    /// two robots on a warehouse has 1.5e9 columns).
+    #[inline]
+    fn exceptional_of(&self, c: usize) -> Option<usize> {
+        if self.exc_of_col.is_empty() {
+            return self.exc_col.binary_search(&(c as u32)).ok();
+        }
+        let e = self.exc_of_col[c];
+        (e != NOT_EXCEPTIONAL).then_some(e as usize)
     }
 
     /// Number of outcomes.
@@ -133,9 +139,8 @@ impl Likelihood {
         if beliefs.len() == 1 {
             if support <= n_exc {
                 beliefs[0].for_each(|s, w| {
-                    let e = self.exc_of_col[s];
-                    if e != NOT_EXCEPTIONAL {
-                        f(e as usize, w);
+                    if let Some(e) = self.exceptional_of(s) {
+                        f(e, w);
                     }
                 });
             } else {
@@ -168,9 +173,8 @@ impl Likelihood {
 
     fn walk_support(&self, beliefs: &[&Belief], k: usize, col: usize, w: f64, f: &mut impl FnMut(usize, f64)) {
         if k == beliefs.len() {
-            let e = self.exc_of_col[col];
-            if e != NOT_EXCEPTIONAL {
-                f(e as usize, w);
+            if let Some(e) = self.exceptional_of(col) {
+                f(e, w);
             }
             return;
         }
@@ -286,7 +290,7 @@ impl Likelihood {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::infer::maths::log_softmax;
+    use crate::infer::maths::{entropy, log_softmax};
 
     fn dense_cost(t: &Tensor, b: &[Vec<f64>], c: &[f64]) -> f64 {
         let outcomes = t.shape[0];

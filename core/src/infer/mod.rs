@@ -3,6 +3,7 @@
 //! model file that `iibt infer` reads.
 
 mod belief;
+mod columns;
 mod efe;
 mod error;
 mod likelihood;
@@ -13,6 +14,7 @@ mod states;
 mod tensor;
 mod transition;
 
+pub use columns::{Columns, Table};
 pub use efe::{PolicyPosterior, Workspace};
 pub use error::{Error, ErrorKind};
 pub use model::{Efe, FactorSpec, Inputs, ModalitySpec, Model, Normalize, Policy, SUM_TOLERANCE};

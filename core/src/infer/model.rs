@@ -4,6 +4,7 @@
 
 use std::sync::Arc;
 
+use super::columns::{Columns, Table};
 use super::error::{Error, ErrorKind};
 use super::likelihood::Likelihood;
 use super::tensor::Tensor;
@@ -34,7 +35,7 @@ pub struct FactorSpec {
     /// Prior over states; uniform when `None`.
     pub d: Option<Vec<f64>>,
     /// `(action, B_action)` in action index order.
-    pub b: Vec<(String, Tensor)>,
+    pub b: Vec<(String, Table)>,
 }
 
 /// One observation modality as given: the factors it depends on and
@@ -45,8 +46,8 @@ pub struct ModalitySpec {
     pub name: String,
     /// Names of the factors A depends on, in axis order.
     pub factors: Vec<String>,
-    /// The likelihood tensor.
-    pub a: Tensor,
+    /// The likelihood.
+    pub a: Table,
 }
 
 /// A compiled factor.
@@ -261,11 +262,20 @@ impl Model {
             };
             let mut actions = Vec::with_capacity(f.b.len());
             let mut b = Vec::with_capacity(f.b.len());
-            for (a, mut t) in f.b {
+            for (a, t) in f.b {
                 let bpath = format!("{path}.B.{a}");
-                check_shape(&t, &[n, n], &bpath, "[next, current] over the factor's states")?;
-                check_columns(&mut t, &bpath, normalize)?;
-                b.push(Transition::from_tensor(&t));
+                let what = "[next, current] over the factor's states";
+                b.push(match t {
+                    Table::Dense(mut t) => {
+                        check_shape(&t, &[n, n], &bpath, what)?;
+                        check_columns(&mut t, &bpath, normalize)?;
+                        Transition::from_tensor(&t)
+                    }
+                    Table::Columns(t) => {
+                        t.check(&[n, n], &bpath, what)?;
+                        Transition::from_columns(&t)
+                    }
+                });
                 actions.push(a);
             }
             compiled.push(Factor {
@@ -302,19 +312,28 @@ impl Model {
                 }
                 idx.push(f);
             }
-            let mut a = m.a;
-            let outcomes = a.shape.first().copied().unwrap_or(0);
+            let outcomes = m.a.shape().first().copied().unwrap_or(0);
             if outcomes == 0 {
                 return Err(Error::invalid(
                     format!("{path}.A.shape"),
-                    format!("is {:?}, expected [outcomes, states...] with outcomes >= 1", a.shape),
+                    format!("is {:?}, expected [outcomes, states...] with outcomes >= 1", m.a.shape()),
                 ));
             }
             let mut expected = vec![outcomes];
             expected.extend(idx.iter().map(|&f| compiled[f].states.len()));
-            check_shape(&a, &expected, &format!("{path}.A"), "[outcomes, states of each listed factor]")?;
-            check_columns(&mut a, &format!("{path}.A"), normalize)?;
-            mods.push(Modality { name: m.name, factors: idx, a: Arc::new(Likelihood::from_tensor(&a)) });
+            let (apath, what) = (format!("{path}.A"), "[outcomes, states of each listed factor]");
+            let a = match m.a {
+                Table::Dense(mut a) => {
+                    check_shape(&a, &expected, &apath, what)?;
+                    check_columns(&mut a, &apath, normalize)?;
+                    Likelihood::from_columns(&Columns::from_tensor(&a))
+                }
+                Table::Columns(a) => {
+                    a.check(&expected, &apath, what)?;
+                    Likelihood::from_columns(&a)
+                }
+            };
+            mods.push(Modality { name: m.name, factors: idx, a: Arc::new(a) });
         }
         Ok(Model { factors: compiled, modalities: mods })
     }
@@ -523,12 +542,12 @@ mod tests {
             name: name.into(),
             states: vec!["x".into(), "y".into()],
             d: None,
-            b: vec![("stay".into(), Tensor::identity(2))],
+            b: vec![("stay".into(), Tensor::identity(2).into())],
         };
         let a = Tensor { shape: vec![2, 2], data: vec![0.9, 0.1, 0.1, 0.9] };
         let m = Model::new(
             vec![spec("f0")],
-            vec![ModalitySpec { name: "o".into(), factors: vec!["f0".into()], a }],
+            vec![ModalitySpec { name: "o".into(), factors: vec!["f0".into()], a: a.into() }],
             Normalize::Reject,
         )
         .unwrap();

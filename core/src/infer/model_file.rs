@@ -148,13 +148,13 @@ impl ModelFile {
                 name: f.name.clone(),
                 states: f.states.clone(),
                 d: f.d.clone(),
-                b: f.b.iter().map(|(a, t)| (a.clone(), t.clone())).collect(),
+                b: f.b.iter().map(|(a, t)| (a.clone(), t.clone().into())).collect(),
             })
             .collect();
         let modalities = file
             .modalities
             .iter()
-            .map(|m| ModalitySpec { name: m.name.clone(), factors: m.factors.clone(), a: m.a.clone() })
+            .map(|m| ModalitySpec { name: m.name.clone(), factors: m.factors.clone(), a: m.a.clone().into() })
             .collect();
         let model = Model::new(factors, modalities, normalize)?;
 

@@ -2,6 +2,7 @@
 //! entry per column, so `b' = B_a b` costs what b holds, not `n x n`.
 
 use super::belief::{Accumulator, Belief};
+use super::columns::Columns;
 use super::tensor::Tensor;
 
 /// `B_a[next, current]` stored column by column, zeros dropped.
@@ -33,6 +34,22 @@ impl Transition {
         Transition { n, col_ptr, row, val }
     }
 
+    /// Compiles a validated `[n, n]` table given by columns.
+    pub(crate) fn from_columns(t: &Columns) -> Transition {
+        let n = t.rows();
+        let mut col_ptr = Vec::with_capacity(n + 1);
+        let (mut row, mut val) = (Vec::new(), Vec::new());
+        col_ptr.push(0);
+        for j in 0..n {
+            t.for_each_in_column(j, |i, x| {
+                row.push(i as u32);
+                val.push(x);
+            });
+            col_ptr.push(row.len() as u32);
+        }
+        Transition { n, col_ptr, row, val }
+    }
+
     /// `b' = B_a b`: one step of the rollout in Algorithm 2 (line 3,
     /// "next-belief"), `b'(s') = sum_s B_a(s', s) b(s)`.
     pub(crate) fn apply(&self, b: &Belief, acc: &mut Accumulator) -> Belief {
@@ -59,5 +76,7 @@ mod tests {
         let mut acc = Accumulator::default();
         let out = Transition::from_tensor(&t).apply(&b, &mut acc).to_dense();
         assert!((out[0] - 0.55).abs() < 1e-12 && (out[1] - 0.45).abs() < 1e-12);
+        let by_columns = Transition::from_columns(&Columns::from_tensor(&t)).apply(&b, &mut acc).to_dense();
+        assert_eq!(by_columns, out);
     }
 }

@@ -9,7 +9,7 @@ use super::extend::Extensions;
 use super::filter::{Filter, Known};
 use super::manipulate::{holds, lying, Manip};
 use super::navigate;
-use crate::infer::{Efe, Model, Tensor};
+use crate::infer::{Columns, Efe, Model};
 use crate::node::{DecisionTrace, IibtEnv, Intention, Meaning, TaskModel};
 use crate::plan::shortest_path;
 use crate::world::{Action, Map, Move, Observation};
@@ -91,7 +91,7 @@ pub struct RobotEnv {
     /// C without this robot's waypoints (added while they remain).
     pub(super) base_c: Vec<Vec<f64>>,
     /// The sensor's likelihoods of its own cell and of a peer's, shared.
-    pub(super) likelihoods: Arc<[Tensor; 2]>,
+    pub(super) likelihoods: Arc<[Columns; 2]>,
     /// The team indexes of the robots in its joint policy space now
     /// (`local::nearest`, after each observation), itself first.
     pub(super) local: Vec<usize>,
@@ -185,7 +185,7 @@ pub struct RobotEnv {
 impl RobotEnv {
     /// The sensor's likelihood of robot `k`'s cell (factor order): its own
     /// for 0, a peer's else.
-    pub(super) fn sensor(&self, k: usize) -> &Tensor {
+    pub(super) fn sensor(&self, k: usize) -> &Columns {
         &self.likelihoods[usize::from(k > 0)]
     }
 

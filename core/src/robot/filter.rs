@@ -2,7 +2,7 @@
 //! last move (or spreads when the move is not known), then weighs the
 //! sensor's observation (section 5.1's A: 0.9952 own, 0.904 peer).
 
-use crate::infer::Tensor;
+use crate::infer::Columns;
 use crate::world::{Map, Move};
 
 /// Probability that a robot's move was carried out (the rest: rejected, it
@@ -142,13 +142,13 @@ impl Filter {
     /// work is over the cells the belief holds and their neighbours; each
     /// cell's sum adds its shares in the order the held cells give them,
     /// and the sums run in the cells' order, as over the whole map.
-    pub fn track(&self, grid: &Map, a: &Tensor, known: Known, observed: Option<usize>) -> Filter {
+    pub fn track(&self, grid: &Map, a: &Columns, known: Known, observed: Option<usize>) -> Filter {
         self.track_with(grid, a, known, observed, MOVE_SUCCEEDS)
     }
 
     /// [`Filter::track`] with `succeeds` the probability that a known move
     /// was carried out.
-    pub fn track_with(&self, grid: &Map, a: &Tensor, known: Known, observed: Option<usize>, succeeds: f64) -> Filter {
+    pub fn track_with(&self, grid: &Map, a: &Columns, known: Known, observed: Option<usize>, succeeds: f64) -> Filter {
         let mut shares: Vec<(usize, f64)> = Vec::with_capacity(self.held.len() * 7);
         for &(s, p) in &self.held {
             let spread = match known {

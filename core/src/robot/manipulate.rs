@@ -17,7 +17,7 @@
 
 use std::sync::Arc;
 
-use crate::infer::{Efe, Error, FactorSpec, ModalitySpec, Model, Normalize, Policy, Tensor};
+use crate::infer::{Efe, Error, FactorSpec, ModalitySpec, Model, Normalize, Policy, Table, Tensor};
 use crate::node::{Amount, Literal, Predicate, Rule, TaskModel};
 use crate::world::{Object, Place};
 
@@ -62,7 +62,7 @@ pub struct Manip {
 /// on free would keep the belief there against any observation).
 pub fn model(ids: &[String; 2]) -> Result<Model, Error> {
     let states: Vec<String> = ["loc", "hold", "place", "free"].iter().map(|s| s.to_string()).collect();
-    let b: Vec<(String, Tensor)> = ACTIONS
+    let b: Vec<(String, Table)> = ACTIONS
         .iter()
         .enumerate()
         .map(|(a, name)| {
@@ -75,7 +75,7 @@ pub fn model(ids: &[String; 2]) -> Result<Model, Error> {
                     t.set(s, s, 1.0 - SUCCESS);
                 }
             }
-            (name.to_string(), t)
+            (name.to_string(), t.into())
         })
         .collect();
     let mut a = Tensor::filled(vec![4, 4], 0.025 / 0.975);
@@ -93,7 +93,7 @@ pub fn model(ids: &[String; 2]) -> Result<Model, Error> {
         .collect();
     let modalities = ids
         .iter()
-        .map(|id| ModalitySpec { name: format!("o_{id}"), factors: vec![id.clone()], a: a.clone() })
+        .map(|id| ModalitySpec { name: format!("o_{id}"), factors: vec![id.clone()], a: a.clone().into() })
         .collect();
     Model::new(factors, modalities, Normalize::Reject)
 }

@@ -17,7 +17,7 @@
 
 use std::sync::Arc;
 
-use crate::infer::{Error, FactorSpec, ModalitySpec, Model, Normalize, Policy, Tensor};
+use crate::infer::{Columns, Error, FactorSpec, ModalitySpec, Model, Normalize, Policy, Table};
 use crate::plan::Candidate;
 use crate::world::{Map, Sensors};
 
@@ -93,7 +93,7 @@ pub struct NavigationModel {
     /// The sensors' likelihoods of a robot's own cell and a peer's
     /// ([`position_likelihood`]), shared by every robot built from this
     /// model (their position filters read them).
-    pub sensors: Arc<[Tensor; 2]>,
+    pub sensors: Arc<[Columns; 2]>,
     /// The goal each robot of the scenario (its index) is assigned from
     /// the starts, in a team that reasons locally (`robot::local`,
     /// `assignment`); empty where the whole team chooses its goals.
@@ -106,22 +106,23 @@ pub struct NavigationModel {
 
 /// The position likelihood `A[o, s]`: `accuracy` on the diagonal, the rest
 /// spread over the free neighbours (all of it on the diagonal where a cell
-/// has none).
-pub fn position_likelihood(grid: &Map, accuracy: f64) -> Tensor {
+/// has none). Given by columns: a column is a cell and its neighbours.
+pub fn position_likelihood(grid: &Map, accuracy: f64) -> Columns {
     let n = grid.cells();
-    let mut a = Tensor::filled(vec![n, n], 0.0);
-    for s in 0..n {
-        let near: Vec<usize> = grid.neighbours(s).collect();
-        if near.is_empty() || !grid.is_free(s) {
-            a.set(s, s, 1.0);
-            continue;
-        }
-        a.set(s, s, accuracy);
-        for &o in &near {
-            a.set(o, s, (1.0 - accuracy) / near.len() as f64);
-        }
-    }
-    a
+    let listed = (0..n)
+        .map(|s| {
+            let near: Vec<usize> = grid.neighbours(s).collect();
+            if near.is_empty() || !grid.is_free(s) {
+                return (s, vec![(s, 1.0)]);
+            }
+            let mut column: Vec<(usize, f64)> =
+                near.iter().map(|&o| (o, (1.0 - accuracy) / near.len() as f64)).collect();
+            column.push((s, accuracy));
+            column.sort_by_key(|&(o, _)| o);
+            (s, column)
+        })
+        .collect();
+    Columns { shape: vec![n, n], base: vec![0.0; n], listed }
 }
 
 /// Index of the action `any` (a move not known: the spread of
@@ -131,50 +132,74 @@ pub fn any_move(map: &Map) -> usize {
     map.moves().len()
 }
 
+/// `B[next, current]` with one column per place, from what `column` says
+/// of each (its entries added up per place, in the order given).
+fn by_place(n: usize, column: impl Fn(usize) -> Vec<(usize, f64)>) -> Table {
+    let listed = (0..n)
+        .map(|s| {
+            let mut entries: Vec<(usize, f64)> = Vec::new();
+            for (to, x) in column(s) {
+                match entries.iter_mut().find(|(t, _)| *t == to) {
+                    Some((_, sum)) => *sum += x,
+                    None => entries.push((to, 0.0 + x)),
+                }
+            }
+            entries.sort_by_key(|&(to, _)| to);
+            (s, entries)
+        })
+        .collect();
+    Table::Columns(Columns { shape: vec![n, n], base: vec![0.0; n], listed })
+}
+
 /// B of one robot's position factor: each of the map's moves (a move that
 /// is not possible, or into a blocked place, stays) and `any`.
-fn moves_b(grid: &Map) -> Vec<(String, Tensor)> {
+fn moves_b(grid: &Map) -> Vec<(String, Table)> {
     let n = grid.cells();
-    let mut b: Vec<(String, Tensor)> = grid
+    let mut b: Vec<(String, Table)> = grid
         .moves()
         .into_iter()
         .map(|m| {
-            let mut t = Tensor::filled(vec![n, n], 0.0);
-            for s in 0..n {
-                let to = grid.step(s, m).filter(|&q| grid.is_free(q)).unwrap_or(s);
-                t.set(to, s, 1.0);
-            }
+            let t = by_place(n, |s| vec![(grid.step(s, m).filter(|&q| grid.is_free(q)).unwrap_or(s), 1.0)]);
             (m.name().to_string(), t)
         })
         .collect();
-    let mut any = Tensor::filled(vec![n, n], 0.0);
-    for s in 0..n {
+    let any = by_place(n, |s| {
         let reach = grid.reach(s);
-        for &to in &reach {
-            let v = any.at(to, s) + 1.0 / reach.len() as f64;
-            any.set(to, s, v);
-        }
-    }
+        reach.iter().map(|&to| (to, 1.0 / reach.len() as f64)).collect()
+    });
     b.push(("any".to_string(), any));
     b
 }
 
-/// `A_result[o, (s_own, s_peer)]`, one-hot (section 5.1).
-fn result_likelihood(grid: &Map, goals: &[usize], arrival: Arrival) -> Tensor {
+/// `A_result[o, (s_own, s_peer)]`, one-hot (section 5.1): "null" but where
+/// one of the two stands on a goal, so given by those columns only.
+fn result_likelihood(grid: &Map, goals: &[usize], arrival: Arrival) -> Columns {
     let n = grid.cells();
-    let mut a = Tensor::filled(vec![3, n, n], 0.0);
+    let mut goals: Vec<usize> = goals.iter().copied().filter(|&g| g < n).collect();
+    goals.sort_unstable();
+    goals.dedup();
+    let on_goal = |s: usize| goals.binary_search(&s).is_ok();
+    let outcome = |s1: usize, s2: usize| match (on_goal(s1), on_goal(s2)) {
+        (true, true) if s1 == s2 => 1,
+        (true, true) => 0,
+        (true, false) | (false, true) if arrival != Arrival::Any => 1,
+        _ => 2,
+    };
+    let mut listed = Vec::new();
     for s1 in 0..n {
-        for s2 in 0..n {
-            let o = match (goals.contains(&s1), goals.contains(&s2)) {
-                (true, true) if s1 == s2 => 1,
-                (true, true) => 0,
-                (true, false) | (false, true) if arrival != Arrival::Any => 1,
-                _ => 2,
-            };
-            a.set(o, s1 * n + s2, 1.0);
+        let mut exceptional = |s2: usize| {
+            let o = outcome(s1, s2);
+            if o != 2 {
+                listed.push((s1 * n + s2, vec![(o, 1.0), (2, 0.0)]));
+            }
+        };
+        if on_goal(s1) && arrival != Arrival::Any {
+            (0..n).for_each(&mut exceptional);
+        } else {
+            goals.iter().for_each(|&s2| exceptional(s2));
         }
     }
-    a
+    Columns { shape: vec![3, n, n], base: vec![0.0, 0.0, 1.0], listed }
 }
 
 impl Navigation<'_> {
@@ -230,7 +255,7 @@ impl Navigation<'_> {
             modalities.push(ModalitySpec {
                 name: format!("pos_{r}"),
                 factors: vec![r.clone()],
-                a: position_likelihood(self.map, acc),
+                a: position_likelihood(self.map, acc).into(),
             });
             c.push(position_c(k == 0));
         }
@@ -239,7 +264,7 @@ impl Navigation<'_> {
             modalities.push(ModalitySpec {
                 name: format!("result_{}_{peer}", self.robots[0]),
                 factors: vec![self.robots[0].clone(), peer.clone()],
-                a: result.clone(),
+                a: result.clone().into(),
             });
             c.push(vec![1.0, self.arrival.failure_preference(), 0.0]);
         }
