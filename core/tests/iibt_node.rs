@@ -158,8 +158,8 @@ fn precondition_loop_adds_l_then_rolls_it_back() {
     assert_eq!(t.tick_exactly_once(0, &mut env), Status::Running);
     let d = &env.traces[0];
     assert_eq!(d.rounds, 1);
-    assert_eq!(d.l[0], vec![2.0, 0.0, 0.0, 0.0]);
-    assert_eq!(d.c[0], vec![2.0, 1.0, 0.0, 0.0]);
+    assert_eq!(d.l[0].to_dense(), vec![2.0, 0.0, 0.0, 0.0]);
+    assert_eq!(d.c[0].to_dense(), vec![2.0, 1.0, 0.0, 0.0]);
     assert_eq!(d.chosen, "pi3", "paper: pi3 = (moveTo, idle)");
     assert!((d.q[3] - 0.255).abs() < 0.005, "paper: 0.255, got {}", d.q[3]);
     assert_eq!(d.outcome, Outcome::Execute);
@@ -168,7 +168,7 @@ fn precondition_loop_adds_l_then_rolls_it_back() {
     assert_eq!(t.tick_exactly_once(100, &mut env), Status::Running);
     let d = &env.traces[1];
     assert_eq!(d.rounds, 0);
-    assert_eq!(d.c[0], vec![0.0, 1.0, 0.0, 0.0], "C -= L after the execution");
+    assert_eq!(d.c[0].to_dense(), vec![0.0, 1.0, 0.0, 0.0], "C -= L after the execution");
     assert_eq!(d.chosen, "pi7", "paper: pi7 = (pick, idle)");
     assert!((d.q[7] - 0.205).abs() < 0.005, "paper: 0.205, got {}", d.q[7]);
     assert!(d.holds.contains(&"IsReached".to_string()));

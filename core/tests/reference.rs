@@ -205,7 +205,7 @@ proptest! {
     #[test]
     fn a_model_given_by_columns_decides_as_the_dense_one(seed in any::<u64>()) {
         let c = case(seed);
-        let by_columns = |t: &Table| Table::Columns(Columns::from_tensor(&t.to_tensor()));
+        let by_columns = |t: &Table| Table::from(Columns::from_tensor(&t.to_tensor()));
         let factors: Vec<FactorSpec> = c.factors.iter().map(|f| FactorSpec {
             b: f.b.iter().map(|(a, t)| (a.clone(), by_columns(t))).collect(),
             ..f.clone()

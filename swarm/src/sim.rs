@@ -40,6 +40,12 @@ pub struct Decision {
     pub own: Meaning,
 }
 
+/// Entries of C and L (other than 0) the traces of a run keep at most
+/// (about 128 MB): a robot on a map of 38,756 places prefers a pull
+/// towards its goals on every place, 155,024 entries a decision, and ten
+/// robots' 113 steps held 3 GB of them.
+pub const TRACE_PREFERENCES: usize = 1 << 23;
+
 /// What a run did.
 #[derive(Clone, Debug, PartialEq)]
 pub struct SimResult {
@@ -61,8 +67,12 @@ pub struct SimResult {
     pub goals: Vec<Option<usize>>,
     /// Every decision, by step then robot.
     pub decisions: Vec<Decision>,
-    /// The traces of every decision, with the robot and step.
+    /// The traces of every decision, with the robot and step; past
+    /// [`TRACE_PREFERENCES`] entries of C and L kept, the later traces
+    /// without them.
     pub traces: Vec<(String, u64, DecisionTrace)>,
+    /// How many traces were kept without their C and L.
+    pub traces_without_c: usize,
     /// Peers' intentions delivered.
     pub messages: u64,
     /// Robot ticks (one per robot per step until its tree is done).
@@ -95,6 +105,9 @@ pub struct Record {
     texts: Vec<(u64, String)>,
     decisions: Vec<Decision>,
     traces: Vec<(String, u64, DecisionTrace)>,
+    /// Entries of C and L the traces hold, and the traces kept without.
+    preferences: usize,
+    without_c: usize,
     /// (step, robot, line).
     log: Vec<(u64, String, String)>,
     delivered: u64,
@@ -156,6 +169,8 @@ impl Record {
             texts: Vec::new(),
             decisions: Vec::new(),
             traces: Vec::new(),
+            preferences: 0,
+            without_c: 0,
             log: Vec::new(),
             delivered: 0,
             ticks: 0,
@@ -213,8 +228,16 @@ impl Record {
         self.ticks += 1;
         let mut full = traces.into_iter();
         for d in &s.decisions {
-            let t =
+            let mut t =
                 full.next().unwrap_or_else(|| decision_in(d, s.tick.saturating_mul(self.tick_ms), self.cells.max(2)));
+            let entries: usize = t.c.iter().chain(&t.l).map(|v| v.entries.len()).sum();
+            if self.preferences + entries > TRACE_PREFERENCES {
+                t.c.clear();
+                t.l.clear();
+                self.without_c += 1;
+            } else {
+                self.preferences += entries;
+            }
             let own = t.own.clone();
             self.traces.push((s.robot.clone(), s.tick, t));
             self.decisions.push(Decision {
@@ -269,6 +292,7 @@ impl Record {
             goals,
             decisions: self.decisions,
             traces: self.traces,
+            traces_without_c: self.without_c,
             messages: self.delivered,
             ticks: self.ticks,
             events: self.events,

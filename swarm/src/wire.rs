@@ -4,7 +4,7 @@
 //! the map, a robot that is not in the team, an unknown action) and say
 //! so; nothing from the network can panic here.
 
-use iibt::node::{DecisionTrace, Intention, Meaning, Outcome};
+use iibt::node::{DecisionTrace, Intention, Meaning, Outcome, Sparse};
 use iibt::world::{Action, Event, Map, Move, Object, Observation, Place, Violation, WorldEvent};
 use iibt_proto::messages as wire;
 
@@ -275,22 +275,15 @@ pub fn event_in(w: &wire::WorldEvent, ids: &[String], cells: usize) -> Result<Op
     }))
 }
 
-fn sparse(v: &[f64]) -> wire::Sparse {
-    wire::Sparse {
-        len: v.len() as u32,
-        entries: v.iter().enumerate().filter(|(_, x)| **x != 0.0).map(|(k, x)| (k as u32, *x)).collect(),
-    }
+fn sparse(v: &Sparse) -> wire::Sparse {
+    wire::Sparse { len: v.len as u32, entries: v.entries.iter().map(|&(k, x)| (k as u32, x)).collect() }
 }
 
-fn dense(s: &wire::Sparse, max_len: usize) -> Vec<f64> {
+fn sparse_in(s: &wire::Sparse, max_len: usize) -> Sparse {
     // no longer than a modality can be: a bad message gets no more
-    let mut v = vec![0.0; (s.len as usize).min(max_len)];
-    for &(k, x) in &s.entries {
-        if let Some(slot) = v.get_mut(k as usize) {
-            *slot = x;
-        }
-    }
-    v
+    let len = (s.len as usize).min(max_len);
+    let entries = s.entries.iter().map(|&(k, x)| (k as usize, x)).filter(|&(k, x)| k < len && x != 0.0).collect();
+    Sparse { len, entries }
 }
 
 /// A decision trace for the wire: the `TOP` most probable candidates (the
@@ -324,8 +317,8 @@ pub fn decision_out(t: &DecisionTrace) -> wire::Decision {
         candidates: t.candidates.len() as u32,
         rounds: t.rounds as u32,
         holds: t.holds.clone(),
-        c: t.c.iter().map(|v| sparse(v)).collect(),
-        l: t.l.iter().map(|v| sparse(v)).collect(),
+        c: t.c.iter().map(sparse).collect(),
+        l: t.l.iter().map(sparse).collect(),
         f: t.f,
         own: meaning_out(&t.own),
     }
@@ -335,10 +328,7 @@ pub fn decision_out(t: &DecisionTrace) -> wire::Decision {
 /// ones the wire carries; C and L of at most `max_len` outcomes per
 /// modality (a modality of a map has at most its cells).
 pub fn decision_in(d: &wire::Decision, at_ms: u64, max_len: usize) -> DecisionTrace {
-    // and at most a million outcomes in all: beyond that C and L are left out
-    let total: u64 = d.c.iter().chain(&d.l).map(|s| u64::from(s.len).min(max_len as u64)).sum();
-    let fits = total <= 1 << 20;
-    let expand = |v: &[wire::Sparse]| if fits { v.iter().map(|s| dense(s, max_len)).collect() } else { Vec::new() };
+    let expand = |v: &[wire::Sparse]| v.iter().map(|s| sparse_in(s, max_len)).collect();
     DecisionTrace {
         task: d.node.clone(),
         at_ms,
@@ -429,8 +419,8 @@ mod tests {
         let t = DecisionTrace {
             task: "navigate".into(),
             at_ms: 300,
-            c: vec![vec![0.0, 1.0, 0.0]],
-            l: vec![vec![0.0; 3]],
+            c: vec![Sparse::from_dense(&[0.0, 1.0, 0.0])],
+            l: vec![Sparse::from_dense(&[0.0; 3])],
             holds: vec!["at_goal".into()],
             candidates: (0..30).map(|k| format!("pi{k}")).collect(),
             q: (0..30).map(|k| if k == 29 { 0.0001 } else { 1.0 / 30.0 }).collect(),

@@ -28,7 +28,7 @@ pub(crate) struct Prediction {
 }
 
 /// `A[o, c] = base[o] + delta(o, c)`, `delta` non-zero only on exceptional
-/// columns.
+/// columns, each one of a few patterns of deltas.
 #[derive(Clone, Debug)]
 pub(crate) struct Likelihood {
     outcomes: usize,
@@ -37,16 +37,17 @@ pub(crate) struct Likelihood {
     base: Vec<f64>,
     base_is_zero: bool,
     base_entropy: f64,
-    /// Joint column index of each exceptional column, ascending.
-    exc_col: Vec<u32>,
-    /// Per-factor coordinates of each exceptional column, `dims.len()` each.
-    exc_coords: Vec<u32>,
-    /// Compressed deltas: exceptional column `e` owns `exc_ptr[e]..exc_ptr[e+1]`.
-    exc_ptr: Vec<u32>,
-    exc_row: Vec<u32>,
-    exc_delta: Vec<f64>,
-    /// `H(A[:, c]) - H(base)` per exceptional column.
-    exc_dentropy: Vec<f64>,
+    /// Joint column index of each exceptional column, ascending (64 bits:
+    /// a modality over two robots on a map of 70,000 places has 4.9e9).
+    exc_col: Vec<u64>,
+    /// The pattern of each exceptional column.
+    exc_pat: Vec<u32>,
+    /// Compressed deltas: pattern `p` owns `pat_ptr[p]..pat_ptr[p+1]`.
+    pat_ptr: Vec<u32>,
+    pat_row: Vec<u32>,
+    pat_delta: Vec<f64>,
+    /// `H(A[:, c]) - H(base)` per pattern.
+    pat_dentropy: Vec<f64>,
     /// Exceptional column id of each joint column (or `NOT_EXCEPTIONAL`);
     /// empty above `DIRECT_LOOKUP_MAX` columns.
     exc_of_col: Vec<u32>,
@@ -60,7 +61,8 @@ impl Likelihood {
     }
 
     /// Compiles a validated table given by columns: its background is the
-    /// base, its listed columns the exceptional ones.
+    /// base, its listed columns the exceptional ones (those whose pattern
+    /// differs from the background at all).
     pub(crate) fn from_columns(t: &Columns) -> Likelihood {
         let outcomes = t.rows();
         let dims: Vec<usize> = t.shape[1..].to_vec();
@@ -70,41 +72,46 @@ impl Likelihood {
             strides[k] = strides[k + 1] * dims[k + 1];
         }
         let base = t.base.clone();
-        let base_entropy = t.entropy_of(None);
+        let base_is_zero = t.base_is_zero();
+        let base_entropy = t.entropy_of(None, base_is_zero);
         let mut l = Likelihood {
             outcomes,
-            base_is_zero: base.iter().all(|&x| x == 0.0),
+            base_is_zero,
             base,
             base_entropy,
             exc_col: Vec::new(),
-            exc_coords: Vec::new(),
-            exc_ptr: vec![0],
-            exc_row: Vec::new(),
-            exc_delta: Vec::new(),
-            exc_dentropy: Vec::new(),
+            exc_pat: Vec::new(),
+            pat_ptr: vec![0],
+            pat_row: Vec::new(),
+            pat_delta: Vec::new(),
+            pat_dentropy: Vec::new(),
             exc_of_col: if columns <= DIRECT_LOOKUP_MAX { vec![NOT_EXCEPTIONAL; columns] } else { Vec::new() },
             dims,
             strides,
         };
-        for (c, entries) in &t.listed {
-            let c = *c;
+        // the compiled pattern of each given one (None: no delta at all)
+        let mut compiled: Vec<Option<u32>> = Vec::with_capacity(t.patterns.len());
+        for (p, entries) in t.patterns.iter().enumerate() {
             let differs: Vec<(usize, f64)> = entries.iter().copied().filter(|&(o, x)| x != l.base[o]).collect();
             if differs.is_empty() {
+                compiled.push(None);
                 continue;
             }
-            if let Some(e) = l.exc_of_col.get_mut(c) {
+            compiled.push(Some(l.pat_dentropy.len() as u32));
+            for (o, x) in differs {
+                l.pat_row.push(o as u32);
+                l.pat_delta.push(x - l.base[o]);
+            }
+            l.pat_ptr.push(l.pat_row.len() as u32);
+            l.pat_dentropy.push(t.entropy_of(Some(p), base_is_zero) - base_entropy);
+        }
+        for &(c, p) in &t.listed {
+            let Some(Some(cp)) = compiled.get(p as usize).copied() else { continue };
+            if let Some(e) = l.exc_of_col.get_mut(c as usize) {
                 *e = l.exc_col.len() as u32;
             }
-            l.exc_col.push(c as u32);
-            for (k, &s) in l.strides.iter().enumerate() {
-                l.exc_coords.push(((c / s) % l.dims[k]) as u32);
-            }
-            for (o, x) in differs {
-                l.exc_row.push(o as u32);
-                l.exc_delta.push(x - l.base[o]);
-            }
-            l.exc_ptr.push(l.exc_row.len() as u32);
-            l.exc_dentropy.push(t.entropy_of(Some(c)) - base_entropy);
+            l.exc_col.push(c);
+            l.exc_pat.push(cp);
         }
         l
     }
@@ -116,10 +123,23 @@ impl Likelihood {
     #[inline]
     fn exceptional_of(&self, c: usize) -> Option<usize> {
         if self.exc_of_col.is_empty() {
-            return self.exc_col.binary_search(&(c as u32)).ok();
+            return self.exc_col.binary_search(&(c as u64)).ok();
         }
         let e = self.exc_of_col[c];
         (e != NOT_EXCEPTIONAL).then_some(e as usize)
+    }
+
+    /// The state of factor `k` (of the modality's) in exceptional column `e`.
+    #[inline]
+    fn coord(&self, e: usize, k: usize) -> usize {
+        (self.exc_col[e] as usize / self.strides[k]) % self.dims[k]
+    }
+
+    /// The deltas of pattern `p`: (row, delta) pairs.
+    #[inline]
+    fn deltas(&self, p: usize) -> impl Iterator<Item = (usize, f64)> + '_ {
+        let (lo, hi) = (self.pat_ptr[p] as usize, self.pat_ptr[p + 1] as usize);
+        self.pat_row[lo..hi].iter().zip(&self.pat_delta[lo..hi]).map(|(&o, &d)| (o as usize, d))
     }
 
     /// Number of outcomes.
@@ -154,12 +174,10 @@ impl Likelihood {
         } else if support <= n_exc {
             self.walk_support(beliefs, 0, 0, 1.0, &mut f);
         } else {
-            let k = self.dims.len();
             for e in 0..n_exc {
-                let coords = &self.exc_coords[e * k..(e + 1) * k];
                 let mut w = 1.0;
-                for (b, &s) in beliefs.iter().zip(coords) {
-                    w *= b.get(s as usize);
+                for (k, b) in beliefs.iter().enumerate() {
+                    w *= b.get(self.coord(e, k));
                     if w == 0.0 {
                         break;
                     }
@@ -202,9 +220,10 @@ impl Likelihood {
             let acc = &mut scratch.sparse;
             acc.reserve(self.outcomes);
             self.for_each_exceptional(beliefs, |e, w| {
-                ambiguity += w * self.exc_dentropy[e];
-                for k in self.exc_ptr[e] as usize..self.exc_ptr[e + 1] as usize {
-                    acc.add(self.exc_row[k] as usize, w * self.exc_delta[k]);
+                let p = self.exc_pat[e] as usize;
+                ambiguity += w * self.pat_dentropy[p];
+                for (o, d) in self.deltas(p) {
+                    acc.add(o, w * d);
                 }
             });
             acc.drain(|o, x| {
@@ -217,9 +236,10 @@ impl Likelihood {
             q.clear();
             q.extend(self.base.iter().map(|&x| x * mass));
             self.for_each_exceptional(beliefs, |e, w| {
-                ambiguity += w * self.exc_dentropy[e];
-                for k in self.exc_ptr[e] as usize..self.exc_ptr[e + 1] as usize {
-                    q[self.exc_row[k] as usize] += w * self.exc_delta[k];
+                let p = self.exc_pat[e] as usize;
+                ambiguity += w * self.pat_dentropy[p];
+                for (o, d) in self.deltas(p) {
+                    q[o] += w * d;
                 }
             });
             risk = q.iter().zip(ln_p).map(|(&x, &lp)| if x == 0.0 { 0.0 } else { x * (ln_clip(x) - lp) }).sum();
@@ -233,9 +253,10 @@ impl Likelihood {
 
     /// `A(o, c)` for exceptional column `e`.
     fn exceptional_entry(&self, e: usize, o: usize) -> f64 {
-        let (lo, hi) = (self.exc_ptr[e] as usize, self.exc_ptr[e + 1] as usize);
-        match self.exc_row[lo..hi].binary_search(&(o as u32)) {
-            Ok(k) => self.base[o] + self.exc_delta[lo + k],
+        let p = self.exc_pat[e] as usize;
+        let (lo, hi) = (self.pat_ptr[p] as usize, self.pat_ptr[p + 1] as usize);
+        match self.pat_row[lo..hi].binary_search(&(o as u32)) {
+            Ok(k) => self.base[o] + self.pat_delta[lo + k],
             Err(_) => self.base[o],
         }
     }
@@ -270,17 +291,15 @@ impl Likelihood {
         let others: f64 = beliefs.iter().enumerate().filter(|&(k, _)| k != j).map(|(_, b)| b.total()).product();
         let ln_base = ln_clip(self.base[o]);
         let mut out = vec![ln_base * others; self.dims[j]];
-        let k = self.dims.len();
         for e in 0..self.exc_col.len() {
-            let coords = &self.exc_coords[e * k..(e + 1) * k];
             let mut w = 1.0;
-            for (i, (b, &s)) in beliefs.iter().zip(coords).enumerate() {
+            for (i, b) in beliefs.iter().enumerate() {
                 if i != j {
-                    w *= b.get(s as usize);
+                    w *= b.get(self.coord(e, i));
                 }
             }
             if w != 0.0 {
-                out[coords[j] as usize] += w * (ln_clip(self.exceptional_entry(e, o)) - ln_base);
+                out[self.coord(e, j)] += w * (ln_clip(self.exceptional_entry(e, o)) - ln_base);
             }
         }
         out
@@ -342,7 +361,7 @@ mod tests {
         let l = Likelihood::from_tensor(&t);
         assert_eq!(l.base, vec![0.1; 4]);
         assert_eq!(l.exc_col.len(), 4);
-        assert_eq!(l.exc_row.len(), 4);
+        assert_eq!(l.pat_row.len(), 4);
         let b = Belief::from_dense(&[0.0, 1.0, 0.0, 0.0]);
         assert!((l.expected_ln_row(1, &[&b]) - 0.7f64.ln()).abs() < 1e-12);
         let m = l.ln_row_message(0, &[&b], 0);

@@ -2,6 +2,7 @@
 //! compiled once; C, beliefs and policies change per decision and travel in
 //! a [`Inputs`].
 
+use std::collections::HashMap;
 use std::sync::Arc;
 
 use super::columns::{Columns, Table};
@@ -49,6 +50,10 @@ pub struct ModalitySpec {
     /// The likelihood.
     pub a: Table,
 }
+
+/// B of a factor compiled from tables given by columns, and those tables
+/// (kept, so that their addresses stay theirs while a model is compiled).
+type SharedB = (Vec<Arc<Columns>>, Arc<Vec<Transition>>);
 
 /// A compiled factor.
 #[derive(Clone, Debug)]
@@ -236,6 +241,10 @@ impl Model {
         check_unique(factors.iter().map(|f| f.name.as_str()), |i| format!("factors[{i}].name"), "factor")?;
         check_unique(modalities.iter().map(|m| m.name.as_str()), |i| format!("modalities[{i}].name"), "modality")?;
         let mut compiled = Vec::with_capacity(factors.len());
+        // tables given by columns are compiled once however many factors
+        // or modalities share them (kept here, so that no address is reused)
+        let mut shared_b: HashMap<Vec<usize>, SharedB> = HashMap::new();
+        let mut shared_a: HashMap<usize, (Arc<Columns>, Arc<Likelihood>)> = HashMap::new();
         for (i, f) in factors.into_iter().enumerate() {
             let path = format!("factors[{i}]");
             let n = f.states.len();
@@ -261,6 +270,27 @@ impl Model {
                 None => vec![1.0 / n as f64; n],
             };
             let mut actions = Vec::with_capacity(f.b.len());
+            let columns: Option<Vec<Arc<Columns>>> =
+                f.b.iter()
+                    .map(|(_, t)| match t {
+                        Table::Columns(c) => Some(c.clone()),
+                        Table::Dense(_) => None,
+                    })
+                    .collect();
+            let key = columns.as_ref().map(|cs| cs.iter().map(|c| Arc::as_ptr(c) as usize).collect::<Vec<_>>());
+            if let Some((_, b)) = key.as_ref().and_then(|k| shared_b.get(k)) {
+                if f.b.iter().all(|(_, t)| t.shape() == [n, n]) {
+                    let b = b.clone();
+                    compiled.push(Factor {
+                        name: f.name,
+                        states: Arc::new(f.states),
+                        d,
+                        actions: Arc::new(f.b.into_iter().map(|(a, _)| a).collect()),
+                        b,
+                    });
+                    continue;
+                }
+            }
             let mut b = Vec::with_capacity(f.b.len());
             for (a, t) in f.b {
                 let bpath = format!("{path}.B.{a}");
@@ -278,13 +308,11 @@ impl Model {
                 });
                 actions.push(a);
             }
-            compiled.push(Factor {
-                name: f.name,
-                states: Arc::new(f.states),
-                d,
-                actions: Arc::new(actions),
-                b: Arc::new(b),
-            });
+            let b = Arc::new(b);
+            if let (Some(k), Some(cs)) = (key, columns) {
+                shared_b.insert(k, (cs, b.clone()));
+            }
+            compiled.push(Factor { name: f.name, states: Arc::new(f.states), d, actions: Arc::new(actions), b });
         }
         let mut mods = Vec::with_capacity(modalities.len());
         for (i, m) in modalities.into_iter().enumerate() {
@@ -326,14 +354,19 @@ impl Model {
                 Table::Dense(mut a) => {
                     check_shape(&a, &expected, &apath, what)?;
                     check_columns(&mut a, &apath, normalize)?;
-                    Likelihood::from_columns(&Columns::from_tensor(&a))
+                    Arc::new(Likelihood::from_columns(&Columns::from_tensor(&a)))
                 }
-                Table::Columns(a) => {
-                    a.check(&expected, &apath, what)?;
-                    Likelihood::from_columns(&a)
-                }
+                Table::Columns(a) => match shared_a.get(&(Arc::as_ptr(&a) as usize)) {
+                    Some((_, l)) if a.shape == expected => l.clone(),
+                    _ => {
+                        a.check(&expected, &apath, what)?;
+                        let l = Arc::new(Likelihood::from_columns(&a));
+                        shared_a.insert(Arc::as_ptr(&a) as usize, (a, l.clone()));
+                        l
+                    }
+                },
             };
-            mods.push(Modality { name: m.name, factors: idx, a: Arc::new(a) });
+            mods.push(Modality { name: m.name, factors: idx, a });
         }
         Ok(Model { factors: compiled, modalities: mods })
     }

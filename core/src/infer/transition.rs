@@ -40,8 +40,9 @@ impl Transition {
         let mut col_ptr = Vec::with_capacity(n + 1);
         let (mut row, mut val) = (Vec::new(), Vec::new());
         col_ptr.push(0);
+        let base_is_zero = t.base_is_zero();
         for j in 0..n {
-            t.for_each_in_column(j, |i, x| {
+            t.walk_pattern(t.pattern_of(j), base_is_zero, |i, x| {
                 row.push(i as u32);
                 val.push(x);
             });

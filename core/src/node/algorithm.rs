@@ -26,6 +26,36 @@ pub enum Outcome {
     Timeout,
 }
 
+/// A vector given by its entries other than 0.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct Sparse {
+    /// Its length.
+    pub len: usize,
+    /// (index, value) of the entries other than 0, ascending.
+    pub entries: Vec<(usize, f64)>,
+}
+
+impl Sparse {
+    /// The entries of `v` other than 0.
+    pub fn from_dense(v: &[f64]) -> Sparse {
+        Sparse {
+            len: v.len(),
+            entries: v.iter().enumerate().filter(|(_, x)| **x != 0.0).map(|(k, x)| (k, *x)).collect(),
+        }
+    }
+
+    /// Every entry.
+    pub fn to_dense(&self) -> Vec<f64> {
+        let mut v = vec![0.0; self.len];
+        for &(k, x) in &self.entries {
+            if let Some(slot) = v.get_mut(k) {
+                *slot = x;
+            }
+        }
+        v
+    }
+}
+
 /// One decision of an IIBT node: the raw material of the paper's figures.
 #[derive(Clone, Debug, PartialEq)]
 pub struct DecisionTrace {
@@ -33,10 +63,12 @@ pub struct DecisionTrace {
     pub task: String,
     /// The clock at the decision.
     pub at_ms: u64,
-    /// C^i used for the final inference (baseline plus L).
-    pub c: Vec<Vec<f64>>,
-    /// L^i added by f_L, per modality and outcome.
-    pub l: Vec<Vec<f64>>,
+    /// C^i used for the final inference (baseline plus L), per modality:
+    /// its outcomes other than 0 (a modality of a map's places has one
+    /// outcome a place, and a run keeps every decision's trace).
+    pub c: Vec<Sparse>,
+    /// L^i added by f_L, per modality and outcome, as `c`.
+    pub l: Vec<Sparse>,
     /// The logical variables that held.
     pub holds: Vec<String>,
     /// Names of the candidate set Pi^i.
@@ -375,8 +407,8 @@ impl IibtNode {
             env.trace(DecisionTrace {
                 task: name,
                 at_ms: now,
-                c: task.c.clone(),
-                l: task.c.iter().map(|r| vec![0.0; r.len()]).collect(),
+                c: task.c.iter().map(|r| Sparse::from_dense(r)).collect(),
+                l: task.c.iter().map(|r| Sparse { len: r.len(), entries: Vec::new() }).collect(),
                 holds: Vec::new(),
                 candidates: Vec::new(),
                 q: Vec::new(),
@@ -412,8 +444,8 @@ impl IibtNode {
             env.trace(DecisionTrace {
                 task: name.clone(),
                 at_ms,
-                c: c.to_vec(),
-                l: l.to_vec(),
+                c: c.iter().map(|r| Sparse::from_dense(r)).collect(),
+                l: l.iter().map(|r| Sparse::from_dense(r)).collect(),
                 holds: holds.iter().cloned().collect(),
                 candidates: pols.iter().map(|p| p.name.clone()).collect(),
                 q: q.to_vec(),

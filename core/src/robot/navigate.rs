@@ -52,11 +52,18 @@ type ViaKey = (usize, usize, usize, Option<usize>, Vec<usize>);
 /// Entries kept at most before the cache starts over.
 const CACHE_LIMIT: usize = 4096;
 
+/// Path lengths kept at most before the cache starts over, in places (4 MB
+/// a robot): on a warehouse of 55,760 places 18 tables, on 32x32 1,024. A
+/// robot that kept 4,096 tables of a warehouse held 900 MB; the team's
+/// memory grew with its steps.
+pub(super) const CACHE_CELLS: usize = 1 << 20;
+
 impl PlanCache {
     fn sync(&mut self, grid: &Map) {
         let blocked: Vec<usize> = (0..grid.cells()).filter(|&p| !grid.is_free(p)).collect();
-        let full =
-            self.dist.len() + self.from.len() + self.cands.len() + self.vias.len() + self.around.len() > CACHE_LIMIT;
+        let tables = self.dist.len() + self.from.len() + self.around.len();
+        let full = tables + self.cands.len() + self.vias.len() > CACHE_LIMIT
+            || tables.saturating_mul(grid.cells()) > CACHE_CELLS;
         if blocked != self.blocked || full {
             *self = PlanCache { blocked, ..PlanCache::default() };
         }

@@ -61,7 +61,8 @@ impl Distances {
 
     fn sync(&mut self, grid: &Map) {
         let blocked: Vec<usize> = (0..grid.cells()).filter(|&p| !grid.is_free(p)).collect();
-        if blocked != self.blocked || self.to.len() > Self::LIMIT {
+        let cells = self.to.len().saturating_mul(grid.cells());
+        if blocked != self.blocked || self.to.len() > Self::LIMIT || cells > super::navigate::CACHE_CELLS {
             *self = Distances { blocked, to: HashMap::new() };
         }
     }

@@ -109,20 +109,15 @@ pub struct NavigationModel {
 /// has none). Given by columns: a column is a cell and its neighbours.
 pub fn position_likelihood(grid: &Map, accuracy: f64) -> Columns {
     let n = grid.cells();
-    let listed = (0..n)
-        .map(|s| {
-            let near: Vec<usize> = grid.neighbours(s).collect();
-            if near.is_empty() || !grid.is_free(s) {
-                return (s, vec![(s, 1.0)]);
-            }
-            let mut column: Vec<(usize, f64)> =
-                near.iter().map(|&o| (o, (1.0 - accuracy) / near.len() as f64)).collect();
-            column.push((s, accuracy));
-            column.sort_by_key(|&(o, _)| o);
-            (s, column)
-        })
-        .collect();
-    Columns { shape: vec![n, n], base: vec![0.0; n], listed }
+    Columns::by_column(vec![n, n], |s| {
+        let near: Vec<usize> = grid.neighbours(s).collect();
+        if near.is_empty() || !grid.is_free(s) {
+            return vec![(s, 1.0)];
+        }
+        let mut column: Vec<(usize, f64)> = near.iter().map(|&o| (o, (1.0 - accuracy) / near.len() as f64)).collect();
+        column.push((s, accuracy));
+        column
+    })
 }
 
 /// Index of the action `any` (a move not known: the spread of
@@ -130,25 +125,6 @@ pub fn position_likelihood(grid: &Map, accuracy: f64) -> Columns {
 /// peer whose move is not known: after the map's moves.
 pub fn any_move(map: &Map) -> usize {
     map.moves().len()
-}
-
-/// `B[next, current]` with one column per place, from what `column` says
-/// of each (its entries added up per place, in the order given).
-fn by_place(n: usize, column: impl Fn(usize) -> Vec<(usize, f64)>) -> Table {
-    let listed = (0..n)
-        .map(|s| {
-            let mut entries: Vec<(usize, f64)> = Vec::new();
-            for (to, x) in column(s) {
-                match entries.iter_mut().find(|(t, _)| *t == to) {
-                    Some((_, sum)) => *sum += x,
-                    None => entries.push((to, 0.0 + x)),
-                }
-            }
-            entries.sort_by_key(|&(to, _)| to);
-            (s, entries)
-        })
-        .collect();
-    Table::Columns(Columns { shape: vec![n, n], base: vec![0.0; n], listed })
 }
 
 /// B of one robot's position factor: each of the map's moves (a move that
@@ -159,15 +135,17 @@ fn moves_b(grid: &Map) -> Vec<(String, Table)> {
         .moves()
         .into_iter()
         .map(|m| {
-            let t = by_place(n, |s| vec![(grid.step(s, m).filter(|&q| grid.is_free(q)).unwrap_or(s), 1.0)]);
-            (m.name().to_string(), t)
+            let t = Columns::by_column(vec![n, n], |s| {
+                vec![(grid.step(s, m).filter(|&q| grid.is_free(q)).unwrap_or(s), 1.0)]
+            });
+            (m.name().to_string(), t.into())
         })
         .collect();
-    let any = by_place(n, |s| {
+    let any = Columns::by_column(vec![n, n], |s| {
         let reach = grid.reach(s);
         reach.iter().map(|&to| (to, 1.0 / reach.len() as f64)).collect()
     });
-    b.push(("any".to_string(), any));
+    b.push(("any".to_string(), any.into()));
     b
 }
 
@@ -185,12 +163,14 @@ fn result_likelihood(grid: &Map, goals: &[usize], arrival: Arrival) -> Columns {
         (true, false) | (false, true) if arrival != Arrival::Any => 1,
         _ => 2,
     };
+    // two patterns: success (0) and failure (1), each "null" no more
+    let patterns = vec![vec![(0, 1.0), (2, 0.0)], vec![(1, 1.0), (2, 0.0)]];
     let mut listed = Vec::new();
     for s1 in 0..n {
         let mut exceptional = |s2: usize| {
             let o = outcome(s1, s2);
             if o != 2 {
-                listed.push((s1 * n + s2, vec![(o, 1.0), (2, 0.0)]));
+                listed.push(((s1 * n + s2) as u64, o as u32));
             }
         };
         if on_goal(s1) && arrival != Arrival::Any {
@@ -199,7 +179,7 @@ fn result_likelihood(grid: &Map, goals: &[usize], arrival: Arrival) -> Columns {
             goals.iter().for_each(|&s2| exceptional(s2));
         }
     }
-    Columns { shape: vec![3, n, n], base: vec![0.0, 0.0, 1.0], listed }
+    Columns { shape: vec![3, n, n], base: vec![0.0, 0.0, 1.0], patterns, listed }
 }
 
 impl Navigation<'_> {
@@ -259,12 +239,13 @@ impl Navigation<'_> {
             });
             c.push(position_c(k == 0));
         }
-        let result = result_likelihood(self.map, &self.goals, self.arrival);
+        // one table for every peer, compiled once (Model::new)
+        let result: Table = result_likelihood(self.map, &self.goals, self.arrival).into();
         for peer in self.robots.iter().skip(1) {
             modalities.push(ModalitySpec {
                 name: format!("result_{}_{peer}", self.robots[0]),
                 factors: vec![self.robots[0].clone(), peer.clone()],
-                a: result.clone().into(),
+                a: result.clone(),
             });
             c.push(vec![1.0, self.arrival.failure_preference(), 0.0]);
         }

@@ -11,7 +11,7 @@ use std::fmt::Write as _;
 use std::path::Path;
 
 use anyhow::{anyhow, Context, Result};
-use iibt::node::{DecisionTrace, Outcome};
+use iibt::node::{DecisionTrace, Outcome, Sparse};
 use iibt::scenario::Scenario;
 use iibt_swarm::sim::SimResult;
 use plotters::coord::Shift;
@@ -99,8 +99,8 @@ fn trace_jsonl(traces: &[(String, u64, DecisionTrace)]) -> String {
             "f": t.f,
             "outcome": outcome_name(t.outcome),
             "holds": t.holds,
-            "c": t.c,
-            "l": t.l,
+            "c": t.c.iter().map(Sparse::to_dense).collect::<Vec<_>>(),
+            "l": t.l.iter().map(Sparse::to_dense).collect::<Vec<_>>(),
         });
         let _ = writeln!(out, "{v}");
     }
