@@ -164,7 +164,14 @@ fn scale_times_the_robots_ticks_per_team_size() {
         assert_eq!(r["ticks"].as_u64().unwrap(), 2 * r["robots"].as_u64().unwrap(), "{r}");
         let (p50, p99) = (r["p50_ms"].as_f64().unwrap(), r["p99_ms"].as_f64().unwrap());
         assert!(p50 > 0.0 && p99 >= p50, "{r}");
+        // the process's peak memory while the team ran (Linux)
+        let peak = r["peak_mb"].as_f64().unwrap_or_else(|| panic!("no peak memory: {r}"));
+        assert!(peak > 1.0 && peak < 4096.0, "{r}");
     }
     let bad = iibt(&["bench", "scale", "--robots", "0"]);
     assert_eq!(bad.status.code(), Some(2));
+    let bad = iibt(&["bench", "scale", "--maps", "/nonexistent", "--map", "warehouse-20-40-10-2-2"]);
+    assert_eq!(bad.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&bad.stderr);
+    assert!(err.contains("--map warehouse-20-40-10-2-2: no /nonexistent/warehouse-20-40-10-2-2.map"), "{err}");
 }
