@@ -62,9 +62,28 @@ fn largest_component(grid: &Map) -> Vec<usize> {
     best
 }
 
-/// Whether every cell of `cells` reaches every other on `grid`.
+/// Whether every cell of `cells` reaches every other on `grid` (one
+/// search from the first: the map's moves go both ways).
 fn connected(grid: &Map, cells: &[usize]) -> bool {
-    cells.iter().skip(1).all(|&c| shortest_path(grid, cells[0], c).is_some())
+    let Some(&first) = cells.first() else { return true };
+    let d = crate::plan::distances(grid, &[first]);
+    cells.iter().all(|&c| c == first || d.get(c).is_some_and(|&x| x != u32::MAX))
+}
+
+/// The most places on a shortest way from a start to a goal (both ends
+/// counted, as `shortest_path` gives them), 1 where none: one search from
+/// each goal, not one per start and goal (a million searches of a
+/// warehouse for 1000 robots).
+fn longest_way(grid: &Map, starts: &[usize], goals: &[usize]) -> u64 {
+    goals
+        .iter()
+        .flat_map(|&g| {
+            let d = crate::plan::distances(grid, &[g]);
+            starts.iter().filter_map(move |&s| d.get(s).copied().filter(|&x| x != u32::MAX)).collect::<Vec<_>>()
+        })
+        .map(|x| u64::from(x) + 1)
+        .max()
+        .unwrap_or(1)
 }
 
 /// What happens during an instance.
@@ -116,12 +135,7 @@ pub fn instance(name: &str, grid: &Map, robots: usize, seed: u64, events_kind: E
     if events_kind == Events::All {
         events.push((Trigger::AtStep(BATTERY_STEP), Event::SetBattery(robots - 1, 15.0)));
     }
-    let longest = starts
-        .iter()
-        .flat_map(|&s| goals.iter().filter_map(move |&g| shortest_path(grid, s, g)))
-        .map(|p| p.len())
-        .max()
-        .unwrap_or(1) as u64;
+    let longest = longest_way(grid, &starts, &goals);
     let battery = fitted_battery(longest);
     Some(Scenario {
         name: format!("{name} {robots} robots seed {seed}"),
@@ -324,6 +338,22 @@ fn assign(grid: &Map, starts: &[usize], goals: &[usize]) -> Option<Vec<usize>> {
 mod tests {
     use super::*;
     use crate::world::{generate, MapStyle};
+
+    #[test]
+    fn the_longest_way_is_the_longest_shortest_path() {
+        let g = generate(16, 16, MapStyle::Random(0.2), 5);
+        let free: Vec<usize> = largest_component(&g);
+        let (starts, goals) = (&free[..6], &free[free.len() - 5..]);
+        let grid = &g;
+        let by_paths = starts
+            .iter()
+            .flat_map(|&s| goals.iter().filter_map(move |&t| shortest_path(grid, s, t)))
+            .map(|p| p.len() as u64)
+            .max()
+            .unwrap();
+        assert_eq!(longest_way(&g, starts, goals), by_paths);
+        assert!(connected(&g, &free[..10]));
+    }
 
     #[test]
     fn instances_are_seeded_and_the_centralized_controller_solves_them() {

@@ -52,11 +52,11 @@ type ViaKey = (usize, usize, usize, Option<usize>, Vec<usize>);
 /// Entries kept at most before the cache starts over.
 const CACHE_LIMIT: usize = 4096;
 
-/// Path lengths kept at most before the cache starts over, in places (4 MB
-/// a robot): on a warehouse of 55,760 places 18 tables, on 32x32 1,024. A
-/// robot that kept 4,096 tables of a warehouse held 900 MB; the team's
-/// memory grew with its steps.
-pub(super) const CACHE_CELLS: usize = 1 << 20;
+/// Path lengths kept at most from one decision to the next, in places (1
+/// MB a robot): on a warehouse of 55,760 places 4 tables, on 32x32 256. A
+/// robot may keep 4,096 tables of a warehouse otherwise: 900 MB. (With 4
+/// MB the ticks of 100 robots on random-32-32-10 were no faster.)
+pub(super) const CACHE_CELLS: usize = 1 << 18;
 
 impl PlanCache {
     fn sync(&mut self, grid: &Map) {
