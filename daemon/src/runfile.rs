@@ -3,8 +3,9 @@
 //! process ids and, over TLS, the configuration `ctl` needs), in a folder
 //! of this user's, so that `iibt ctl` reaches the swarm of a run by itself
 //! (the newest that is still running, or `--run NAME`) and never another
-//! run's that happens to hold a well-known port. The file goes when the
-//! run ends.
+//! run's that happens to hold a well-known port. The file
+//! (`<swarm>-<pid of iibt run>.json`) goes when the run ends: two runs
+//! given the same `--swarm` keep a file each.
 
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
@@ -62,9 +63,13 @@ pub struct RunFile {
 impl RunFile {
     /// Writes the file of `run` into [`dir`].
     pub fn create(run: Run) -> RunFile {
-        let d = dir();
-        let mut f = RunFile { path: Some(d.join(format!("{}.json", run.swarm))), run };
-        if let Err(e) = std::fs::create_dir_all(&d)
+        RunFile::create_in(&dir(), run)
+    }
+
+    /// Writes the file of `run` into `d`.
+    fn create_in(d: &Path, run: Run) -> RunFile {
+        let mut f = RunFile { path: Some(d.join(format!("{}-{}.json", run.swarm, run.launcher))), run };
+        if let Err(e) = std::fs::create_dir_all(d)
             .with_context(|| format!("cannot create {}", d.display()))
             .and_then(|()| f.write())
         {
@@ -107,7 +112,11 @@ fn alive(pid: u32) -> bool {
 /// Every run file whose `iibt run` still runs, newest first; the files of
 /// runs that died without removing theirs are removed.
 pub fn running() -> Vec<Run> {
-    let Ok(entries) = std::fs::read_dir(dir()) else { return Vec::new() };
+    running_in(&dir())
+}
+
+fn running_in(d: &Path) -> Vec<Run> {
+    let Ok(entries) = std::fs::read_dir(d) else { return Vec::new() };
     let mut runs: Vec<Run> = Vec::new();
     for e in entries.flatten() {
         let path = e.path();
@@ -141,5 +150,41 @@ pub fn find(name: Option<&str>) -> Result<Option<Run>> {
                 Err(BadInput(format!("--run {n}: no such run of this user ({there}; {})", dir().display())).into())
             }
         },
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn run(swarm: &str, launcher: u32, started_ms: u64) -> Run {
+        Run {
+            swarm: swarm.into(),
+            endpoint: "tcp/127.0.0.1:1".into(),
+            scenario: "factory".into(),
+            file: None,
+            zenoh: None,
+            launcher,
+            started_ms,
+            pids: BTreeMap::new(),
+        }
+    }
+
+    #[test]
+    fn two_runs_of_one_swarm_name_keep_a_file_each() {
+        let d = std::env::temp_dir().join(format!("iibt-runfile-test-{}", std::process::id()));
+        std::fs::create_dir_all(&d).unwrap();
+        // both launchers alive: this process, and its parent
+        let (me, parent) = (std::process::id(), std::os::unix::process::parent_id());
+        let first = RunFile::create_in(&d, run("same", me, 1));
+        let second = RunFile::create_in(&d, run("same", parent, 2));
+        let newest: Vec<u64> = running_in(&d).iter().map(|r| r.started_ms).collect();
+        assert_eq!(newest, [2, 1]);
+        drop(first);
+        let left: Vec<u32> = running_in(&d).iter().map(|r| r.launcher).collect();
+        assert_eq!(left, [parent], "the first run's end leaves the second's file");
+        drop(second);
+        assert!(running_in(&d).is_empty());
+        let _ = std::fs::remove_dir_all(&d);
     }
 }

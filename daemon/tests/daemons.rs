@@ -708,10 +708,20 @@ async fn a_swarm_whose_only_links_go_through_iibt_router_finishes() {
     let _ = std::fs::remove_dir_all(&logs);
 }
 
-/// The run files in `dir`, by name.
+/// The runs whose files are in `dir`, by name (the swarm each names).
 fn run_files(dir: &std::path::Path) -> Vec<String> {
+    let swarm = |p: std::path::PathBuf| -> Option<String> {
+        let v: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(p).ok()?).ok()?;
+        v["swarm"].as_str().map(String::from)
+    };
     let mut names: Vec<String> = std::fs::read_dir(dir)
-        .map(|d| d.flatten().filter_map(|e| e.file_name().to_str()?.strip_suffix(".json").map(String::from)).collect())
+        .map(|d| {
+            d.flatten()
+                .map(|e| e.path())
+                .filter(|p| p.extension().is_some_and(|x| x == "json"))
+                .filter_map(swarm)
+                .collect()
+        })
         .unwrap_or_default();
     names.sort();
     names
@@ -722,30 +732,34 @@ async fn two_runs_on_one_host_each_have_a_ctl_that_reaches_only_their_own() {
     let _one = ONE_AT_A_TIME.lock().await;
     let runs = std::env::temp_dir().join(format!("iibt-runs-test-{}", std::process::id()));
     let _ = std::fs::remove_dir_all(&runs);
-    // neither names a port nor a swarm: each gets its own
-    let start = |file: &str| {
+    // neither names a port nor a swarm: each gets its own. Each lasts
+    // 10 s or more (the factory's 28 steps, two-robot-goals' 6 at 2 s),
+    // so that both still run while ctl asks, however loaded the machine
+    let start = |file: &str, period_ms: &str| {
         Command::new(bin())
             .arg("run")
             .arg(scenario(file))
-            .args(["--json", "--period-ms", "250"])
+            .args(["--json", "--period-ms", period_ms])
             .env("IIBT_RUNS_DIR", &runs)
             .stdout(std::process::Stdio::piped())
             .stderr(std::process::Stdio::piped())
             .spawn()
             .unwrap()
     };
-    let first = start("factory.toml");
+    let first = start("factory.toml", "400");
     let a = wait_for(Duration::from_secs(30), || async { run_files(&runs).pop() }).await.expect("no run file");
-    let second = start("two-robot-goals.toml");
+    let second = start("two-robot-goals.toml", "2000");
     let both = wait_for(Duration::from_secs(30), || async { Some(run_files(&runs)).filter(|f| f.len() == 2) }).await;
     let b = both.expect("no second run file").into_iter().find(|n| *n != a).unwrap();
-    // the status once the run's world answers (its file comes first)
-    let ctl = |args: &[&str]| {
+    // the status once the run's world and its `robots` answer (its file
+    // comes first, and a robot's answer may come after the world's)
+    let ctl = |args: &[&str], robots: usize| {
         let until = Instant::now() + Duration::from_secs(30);
         loop {
             let out = Command::new(bin()).arg("ctl").args(args).env("IIBT_RUNS_DIR", &runs).output().unwrap();
             let v = serde_json::from_slice::<serde_json::Value>(&out.stdout).unwrap_or_default();
-            if !v["world"].is_null() || Instant::now() > until {
+            let answered = v["robots"].as_array().map_or(0, Vec::len);
+            if (!v["world"].is_null() && answered >= robots) || Instant::now() > until {
                 assert!(out.status.success(), "ctl {args:?}: {}", String::from_utf8_lossy(&out.stderr));
                 return v;
             }
@@ -755,17 +769,17 @@ async fn two_runs_on_one_host_each_have_a_ctl_that_reaches_only_their_own() {
     let robots = |v: &serde_json::Value| -> Vec<String> {
         v["robots"].as_array().unwrap().iter().map(|r| r["robot"].as_str().unwrap().to_string()).collect()
     };
-    let of_a = ctl(&["--run", &a, "status", "--json"]);
-    assert_eq!((of_a["swarm"].as_str(), of_a["world"]["scenario"].as_str()), (Some(a.as_str()), Some("factory")));
-    assert_eq!(robots(&of_a), ["r1", "r2", "r3"]);
-    let of_b = ctl(&["--run", &b, "status", "--json"]);
+    let of_b = ctl(&["--run", &b, "status", "--json"], 2);
     assert_eq!(
         (of_b["swarm"].as_str(), of_b["world"]["scenario"].as_str()),
         (Some(b.as_str()), Some("two-robot-goals"))
     );
     assert_eq!(robots(&of_b), ["r1", "r2"]);
+    let of_a = ctl(&["--run", &a, "status", "--json"], 3);
+    assert_eq!((of_a["swarm"].as_str(), of_a["world"]["scenario"].as_str()), (Some(a.as_str()), Some("factory")));
+    assert_eq!(robots(&of_a), ["r1", "r2", "r3"]);
     // without --run: the newest of this user's runs, and said which
-    let newest = ctl(&["status", "--json"]);
+    let newest = ctl(&["status", "--json"], 0);
     assert_eq!(newest["run"]["name"].as_str(), Some(b.as_str()), "{newest}");
     for run in [first, second] {
         let out = run.wait_with_output().unwrap();
