@@ -570,6 +570,31 @@ mod tests {
     use super::*;
 
     #[test]
+    fn tables_given_once_are_compiled_once() {
+        let b: Table = Columns::from_tensor(&Tensor::identity(2)).into();
+        let a: Table = Columns::from_tensor(&Tensor { shape: vec![2, 2], data: vec![0.9, 0.1, 0.1, 0.9] }).into();
+        let spec = |name: &str| FactorSpec {
+            name: name.into(),
+            states: vec!["x".into(), "y".into()],
+            d: None,
+            b: vec![("stay".into(), b.clone())],
+        };
+        let modality = |name: &str, f: &str| ModalitySpec { name: name.into(), factors: vec![f.into()], a: a.clone() };
+        let m = Model::new(
+            vec![spec("f0"), spec("f1")],
+            vec![modality("o0", "f0"), modality("o1", "f1")],
+            Normalize::Reject,
+        )
+        .unwrap();
+        assert!(Arc::ptr_eq(&m.factors[0].b, &m.factors[1].b));
+        assert!(Arc::ptr_eq(&m.modalities[0].a, &m.modalities[1].a));
+        // a shared table of the wrong shape is still an error
+        let three = FactorSpec { states: vec!["x".into(), "y".into(), "z".into()], ..spec("f2") };
+        let e = Model::new(vec![spec("f0"), three], vec![modality("o0", "f0")], Normalize::Reject).unwrap_err();
+        assert!(e.to_string().contains("factors[1].B.stay.shape"), "{e}");
+    }
+
+    #[test]
     fn a_renamed_model_shares_a_and_b() {
         let spec = |name: &str| FactorSpec {
             name: name.into(),

@@ -230,13 +230,12 @@ impl Navigation<'_> {
                 })
                 .collect()
         };
+        // the peers' sensor is one table, compiled once (Model::new)
+        let own: Table = position_likelihood(self.map, self.sensors.own).into();
+        let peer: Table = position_likelihood(self.map, self.sensors.peer).into();
         for (k, r) in self.robots.iter().enumerate() {
-            let acc = if k == 0 { self.sensors.own } else { self.sensors.peer };
-            modalities.push(ModalitySpec {
-                name: format!("pos_{r}"),
-                factors: vec![r.clone()],
-                a: position_likelihood(self.map, acc).into(),
-            });
+            let a = if k == 0 { own.clone() } else { peer.clone() };
+            modalities.push(ModalitySpec { name: format!("pos_{r}"), factors: vec![r.clone()], a });
             c.push(position_c(k == 0));
         }
         // one table for every peer, compiled once (Model::new)
