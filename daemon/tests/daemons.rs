@@ -93,6 +93,9 @@ async fn ctl_answers_with_the_swarms_real_state_and_steers_the_world() {
         assert_eq!(r["alive"].as_array().unwrap().len(), 2, "{r}");
     }
     assert!(status["world"]["tick"].as_u64().unwrap() >= 2);
+    // a joint policy's parts are labelled with their robots, in id order
+    let policies: Vec<&str> = robots.iter().filter_map(|r| r["policy"].as_str()).collect();
+    assert!(policies.iter().any(|p| p.starts_with("r1: ") && p.contains(" | r2: ")), "{policies:?}");
     assert_eq!(status["missing"].as_array().unwrap().len(), 0);
     let text = sw.ctl(&["status"]);
     assert!(text.status.success());

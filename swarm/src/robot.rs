@@ -746,7 +746,7 @@ impl Driver {
         }
         let log = self.robot.take_log();
         let intention = self.robot.poll_intention().map(|i| {
-            self.policy = Some(i.policy.clone());
+            self.policy = Some(iibt::scenario::navigation::labelled(&i.policy, &i.factors));
             self.goal = i.own_part().and_then(|m| m.goal()).map(|g| g as u32).or(self.goal);
             intention_out(&i, tick, top, self.goal.map(|g| g as usize))
         });

@@ -303,7 +303,7 @@ pub(super) fn announced(grid: &Map, at: usize, intention: &Intention, age: usize
     }
     // its own part of its joint policy's name comes first (the name is for
     // people; what the part is for travels typed, in `parts`)
-    let own = intention.policy.split(" | ").next().unwrap_or(&intention.policy);
+    let own = intention.policy.split(crate::scenario::navigation::PART_SEPARATOR).next().unwrap_or(&intention.policy);
     let meaning = intention.parts.get(k).cloned().unwrap_or_default();
     Some(padded(grid, format!("{own} (announced)"), meaning, cells, horizon))
 }

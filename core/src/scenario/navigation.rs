@@ -252,13 +252,30 @@ impl Navigation<'_> {
     }
 }
 
+/// What joins the robots' parts in a joint policy's name.
+pub const PART_SEPARATOR: &str = " | ";
+
+/// A joint policy's name with each robot's part labelled by its robot
+/// (`r1: goal p24 path 0 | r2: wait`), for people reading a robot's state;
+/// a name without one part per robot stays as it is (the manipulation
+/// task's pi1..pi16).
+pub fn labelled(policy: &str, robots: &[String]) -> String {
+    let parts: Vec<&str> = policy.split(PART_SEPARATOR).collect();
+    if parts.len() != robots.len() || robots.len() < 2 {
+        return policy.to_string();
+    }
+    robots.iter().zip(parts).map(|(r, p)| format!("{r}: {p}")).collect::<Vec<_>>().join(PART_SEPARATOR)
+}
+
 /// The joint policy of one candidate per robot (`idx[r]` of robot r) over
-/// `horizon` steps, named by the candidates' names joined by " | ".
+/// `horizon` steps, named by the candidates' names joined by
+/// [`PART_SEPARATOR`].
 fn joint(map: &Map, per_robot: &[Vec<Candidate>], idx: &[usize], horizon: usize) -> Policy {
     let steps = (0..horizon)
         .map(|t| idx.iter().enumerate().map(|(r, &k)| map.action_index(per_robot[r][k].moves[t])).collect())
         .collect();
-    let name = idx.iter().enumerate().map(|(r, &k)| per_robot[r][k].name.as_str()).collect::<Vec<_>>().join(" | ");
+    let name =
+        idx.iter().enumerate().map(|(r, &k)| per_robot[r][k].name.as_str()).collect::<Vec<_>>().join(PART_SEPARATOR);
     let parts = idx.iter().enumerate().map(|(r, &k)| per_robot[r][k].meaning.clone()).collect();
     Policy { name, steps, parts }
 }
@@ -343,4 +360,17 @@ pub fn at(grid: &Map, cell: usize) -> Vec<f64> {
     let mut b = vec![0.0; grid.cells()];
     b[cell] = 1.0;
     b
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_joint_policys_parts_are_labelled_with_their_robots() {
+        let robots: Vec<String> = vec!["r1".into(), "r2".into()];
+        assert_eq!(labelled("goal p24 path 0 | wait", &robots), "r1: goal p24 path 0 | r2: wait");
+        assert_eq!(labelled("pi3 (moveTo,idle)", &robots), "pi3 (moveTo,idle)", "not one part a robot");
+        assert_eq!(labelled("wait", &robots[..1]), "wait", "a robot alone needs no label");
+    }
 }
