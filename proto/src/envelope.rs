@@ -4,7 +4,7 @@ use serde::{de::DeserializeOwned, Deserialize, Serialize};
 use std::fmt;
 
 /// Version of this wire protocol; a message with another is rejected.
-pub const PROTOCOL_VERSION: u16 = 5;
+pub const PROTOCOL_VERSION: u16 = 6;
 
 /// Largest encoded message accepted (64 KiB).
 pub const MAX_MESSAGE_BYTES: usize = 64 * 1024;

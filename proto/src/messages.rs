@@ -110,6 +110,9 @@ pub struct Summary {
     pub log: Vec<String>,
     /// Peers' intentions it received since its last summary.
     pub heard: u64,
+    /// The goal its announced policies head for, the last one named (its
+    /// claim), if any: what a failed run's reason reads.
+    pub goal: Option<u32>,
 }
 
 /// What a robot's peers need of its tick, published on `robot/<id>/ticked`
@@ -565,6 +568,7 @@ mod tests {
             charging: false,
             status: NodeStatus::Running,
             announced: true,
+            goal: Some(24),
             decisions: vec![Decision {
                 node: "navigate".into(),
                 policy: "wait".into(),

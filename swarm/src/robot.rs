@@ -781,6 +781,7 @@ impl Driver {
             decisions,
             log,
             heard: std::mem::take(&mut self.heard),
+            goal: self.goal,
         }
     }
 

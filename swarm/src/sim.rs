@@ -87,6 +87,9 @@ pub struct SimResult {
     /// Per robot, the last step it reported and whether its tree was done
     /// then.
     pub reports: Vec<(u64, bool)>,
+    /// Per robot, the goal its last announced policy headed for (its
+    /// claim), if it named one.
+    pub heading: Vec<Option<usize>>,
 }
 
 /// What a run published, gathered: the world's steps and events, the
@@ -116,6 +119,8 @@ pub struct Record {
     /// Each robot's last summary's tick: a summary sent again (to a peer
     /// that rejoined) is not a new tick.
     last: BTreeMap<String, u64>,
+    /// Each robot's claimed goal, as its last summary said.
+    heading: BTreeMap<String, usize>,
     finished: Option<wire::Finished>,
 }
 
@@ -176,6 +181,7 @@ impl Record {
             ticks: 0,
             done: BTreeMap::new(),
             last: BTreeMap::new(),
+            heading: BTreeMap::new(),
             finished: None,
         }
     }
@@ -250,6 +256,9 @@ impl Record {
             });
         }
         self.log.extend(s.log.iter().map(|m| (s.tick, s.robot.clone(), m.clone())));
+        if let Some(g) = s.goal.filter(|&g| (g as usize) < self.cells) {
+            self.heading.insert(s.robot.clone(), g as usize);
+        }
         self.done.insert(s.robot.clone(), s.status == wire::NodeStatus::Success);
     }
 
@@ -280,6 +289,7 @@ impl Record {
             .iter()
             .map(|id| (self.last.get(id).copied().unwrap_or(0), self.done.get(id).copied().unwrap_or(false)))
             .collect();
+        let heading = self.ids.iter().map(|id| self.heading.get(id).copied()).collect();
         let last = self.steps.values().next_back();
         let finished = self.finished.unwrap_or(wire::Finished { success: false, makespan: last.map_or(0, |s| s.tick) });
         SimResult {
@@ -299,6 +309,7 @@ impl Record {
             event_texts: self.texts,
             log,
             reports,
+            heading,
         }
     }
 }

@@ -2,12 +2,15 @@
 //! `iibt sim`, `iibt run` and the report. For a navigation task, each
 //! robot that did not end on a goal: whether a goal left is still within
 //! its reach on the map as the obstacles left it (and since which event it
-//! is not), or whose cells stand on its way while it stood still; a robot
-//! whose daemon stopped reporting; the step limit; refused actions.
+//! is not), or whose cells stand on its way while it stood still, and the
+//! robots that wait for each other (a circle of such waits, found as the
+//! strongly connected components of who waits for whom); a robot whose
+//! daemon stopped reporting; the step limit; refused actions.
 
 use iibt::plan::shortest_path;
 use iibt::scenario::{Scenario, TaskKind};
 use iibt::world::{Event, Map, WorldEvent};
+use pathfinding::directed::strongly_connected_components::strongly_connected_components;
 
 use crate::sim::{arrived, SimResult};
 
@@ -56,6 +59,10 @@ pub fn failed(s: &Scenario, r: &SimResult) -> Vec<String> {
     if matches!(s.task, TaskKind::Navigation) {
         let final_map = map_at(s, r, None);
         let left: Vec<usize> = s.goals.iter().copied().filter(|g| !ends.contains(g)).collect();
+        // who stood still waiting for whom (robots whose last cell is on
+        // its way), and since which step
+        let mut waits_for: Vec<Vec<usize>> = vec![Vec::new(); r.robots.len()];
+        let mut still_since = vec![0usize; r.robots.len()];
         for (i, id) in r.robots.iter().enumerate() {
             let at = ends[i];
             if s.goals.contains(&at) && ends.iter().filter(|&&c| c == at).count() == 1 {
@@ -96,15 +103,23 @@ pub fn failed(s: &Scenario, r: &SimResult) -> Vec<String> {
                         None => format!("{id} (at {}) cannot reach a goal left ({})", name(at), goals.join(", ")),
                     });
                 }
-                Some(path) => {
+                Some(nearest) => {
+                    // the way to the goal it headed for, where it named one
+                    // it can reach (a peer may stand on it), else to the
+                    // nearest goal left
+                    let path = r
+                        .heading
+                        .get(i)
+                        .copied()
+                        .flatten()
+                        .filter(|g| s.goals.contains(g))
+                        .and_then(|g| shortest_path(&final_map, at, g))
+                        .unwrap_or(nearest);
                     let goal = path.last().copied().unwrap_or(at);
-                    let blockers: Vec<String> = r
-                        .robots
-                        .iter()
-                        .enumerate()
-                        .filter(|&(j, _)| j != i && path.contains(&ends[j]))
-                        .map(|(j, other)| format!("{other} (at {})", name(ends[j])))
-                        .collect();
+                    waits_for[i] = (0..r.robots.len()).filter(|&j| j != i && path.contains(&ends[j])).collect();
+                    still_since[i] = since;
+                    let blockers: Vec<String> =
+                        waits_for[i].iter().map(|&j| format!("{} (at {})", r.robots[j], name(ends[j]))).collect();
                     let waits = if blockers.is_empty() {
                         String::new()
                     } else {
@@ -119,6 +134,7 @@ pub fn failed(s: &Scenario, r: &SimResult) -> Vec<String> {
                 }
             }
         }
+        why.extend(circles(&r.robots, &waits_for, &still_since));
     }
     if r.makespan >= s.max_steps {
         // the steps a robot that stopped reporting was away (the world
@@ -139,6 +155,38 @@ pub fn failed(s: &Scenario, r: &SimResult) -> Vec<String> {
         why.push("the task is not done".into());
     }
     why
+}
+
+/// The robots that wait for each other: every circle of waits (a
+/// strongly connected component of two or more robots of `waits_for`), as
+/// "r1 and r2 wait for each other from step 3: r1 for r2, r2 for r1", the
+/// step being the last of theirs to stand still.
+fn circles(robots: &[String], waits_for: &[Vec<usize>], since: &[usize]) -> Vec<String> {
+    let all: Vec<usize> = (0..robots.len()).collect();
+    let mut out = Vec::new();
+    for mut c in strongly_connected_components(&all, |&i| waits_for[i].clone()) {
+        if c.len() < 2 {
+            continue;
+        }
+        c.sort_unstable();
+        let names: Vec<&str> = c.iter().map(|&i| robots[i].as_str()).collect();
+        let who = match names.split_last() {
+            Some((last, rest)) if rest.len() > 1 => format!("{}, and {last}", rest.join(", ")),
+            Some((last, rest)) => format!("{} and {last}", rest.join(", ")),
+            None => continue,
+        };
+        let from = c.iter().map(|&i| since[i]).max().unwrap_or(0);
+        let each: Vec<String> = c
+            .iter()
+            .map(|&i| {
+                let on: Vec<&str> =
+                    waits_for[i].iter().filter(|j| c.contains(j)).map(|&j| robots[j].as_str()).collect();
+                format!("{} for {}", robots[i], on.join(" and "))
+            })
+            .collect();
+        out.push(format!("{who} wait for each other from step {from}: {}", each.join(", ")));
+    }
+    out
 }
 
 #[cfg(test)]
@@ -167,6 +215,62 @@ mod tests {
         assert!(
             why.iter().any(|w| w.contains("step limit (30 steps, max_steps), 28 of them with a robot gone")),
             "{why:?}"
+        );
+    }
+
+    /// Two robots of the traditional tree, each standing on the other's
+    /// only way (r1 in the corridor's mouth heads for the pocket at
+    /// [0, 1] behind r2, r2 for the corridor's far end behind r1): each
+    /// waits for the other until the step limit, and the run says so.
+    #[test]
+    fn robots_waiting_for_each_other_are_said() {
+        let text = r#"
+name = "mouth"
+seed = 1
+max_steps = 12
+goals = [[5, 0], [0, 1]]
+[map]
+rows = ["......", ".@@@@@"]
+[[robots]]
+id = "r1"
+start = [1, 0]
+[[robots]]
+id = "r2"
+start = [0, 0]
+[task]
+kind = "navigation"
+"#;
+        let s = Scenario::parse(text, "mouth.toml", &mut |m| Err(format!("no {m}"))).unwrap();
+        let tree =
+            std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../scenarios/trees/navigation-traditional.xml");
+        let xml = std::fs::read_to_string(&tree).unwrap();
+        let forest =
+            iibt::bt::Forest::parse(&xml, "navigation-traditional.xml", &mut |p, _| Err(format!("no {p}"))).unwrap();
+        let r = crate::sim::run(&s, &forest).unwrap();
+        assert!(!r.success, "the traditional tree has no way out of this");
+        let why = failed(&s, &r);
+        assert!(why.iter().any(|w| w == "r1 and r2 wait for each other from step 0: r1 for r2, r2 for r1"), "{why:?}");
+        assert!(
+            why.iter()
+                .any(|w| w.starts_with("r1 stood still at p1 from step 0") && w.contains("waiting for r2 (at p0)")),
+            "{why:?}"
+        );
+        assert!(why.iter().any(|w| w.contains("step limit (12 steps")), "{why:?}");
+    }
+
+    #[test]
+    fn a_circle_of_three_and_a_robot_waiting_on_it() {
+        let robots: Vec<String> = ["r1", "r2", "r3", "r4"].map(String::from).to_vec();
+        // r1 -> r2 -> r3 -> r1, and r4 waits for r1 alone
+        let waits = vec![vec![1], vec![2], vec![0], vec![0]];
+        let said = circles(&robots, &waits, &[2, 5, 3, 9]);
+        assert_eq!(
+            said,
+            vec!["r1, r2, and r3 wait for each other from step 5: r1 for r2, r2 for r3, r3 for r1".to_string()]
+        );
+        assert!(
+            circles(&robots, &[vec![1], vec![], vec![], vec![]], &[0; 4]).is_empty(),
+            "a wait one way is no circle"
         );
     }
 }
