@@ -406,7 +406,7 @@ async fn command(
             }
             for (m, c) in r.c.iter().enumerate() {
                 let nonzero: Vec<String> =
-                    c.iter().enumerate().filter(|(_, v)| **v != 0.0).map(|(o, v)| format!("{o}:{v}")).collect();
+                    c.entries.iter().filter(|(_, v)| *v != 0.0).map(|(o, v)| format!("{o}:{v}")).collect();
                 writeln!(out, "  C[{m}]: {}", if nonzero.is_empty() { "0".to_string() } else { nonzero.join(" ") })?;
             }
             Ok(ExitCode::SUCCESS)

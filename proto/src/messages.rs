@@ -177,9 +177,11 @@ pub struct Decision {
     pub rounds: u32,
     /// The logical variables that held.
     pub holds: Vec<String>,
-    /// C of the final inference, per modality, sparse.
+    /// C of the final inference, per modality, sparse: at most
+    /// [`Decision::ENTRIES`] of each, the largest (a map's modality has an
+    /// outcome per cell: all of them would not fit a message).
     pub c: Vec<Sparse>,
-    /// L added by f_L, per modality, sparse.
+    /// L added by f_L, per modality, sparse (as `c`).
     pub l: Vec<Sparse>,
     /// F of the final inference (Algorithm 2 line 8).
     pub f: f64,
@@ -190,6 +192,10 @@ pub struct Decision {
 impl Decision {
     /// Most candidates a decision carries.
     pub const TOP: usize = 24;
+    /// Most entries of C (and of L) a decision or a robot's state carries
+    /// per modality: every cell of a 32x32 map; on a larger one the most
+    /// preferred. 1024 entries are about 13 KB.
+    pub const ENTRIES: usize = 1024;
 }
 
 /// A vector of mostly zeros: its length and its other entries.
@@ -380,8 +386,9 @@ pub struct RobotState {
     pub tick: u64,
     /// Every node of its tree: path and last status.
     pub nodes: Vec<(String, NodeStatus)>,
-    /// The preferences C of its last decision, per modality.
-    pub c: Vec<Vec<f64>>,
+    /// The preferences C of its last decision, per modality, sparse (at
+    /// most [`Decision::ENTRIES`] of each, the largest).
+    pub c: Vec<Sparse>,
     /// Its belief of every robot's cell (most probable cells), by id.
     pub beliefs: Vec<(String, Vec<(u32, f64)>)>,
     /// Q(pi) of its last decision, `(policy, Q)`.
@@ -623,7 +630,7 @@ mod tests {
             robot: "r1".into(),
             tick: 9,
             nodes: vec![("Factory/ReactiveSequence".into(), NodeStatus::Running)],
-            c: vec![vec![0.0, 1.0]],
+            c: vec![Sparse { len: 2, entries: vec![(1, 1.0)] }],
             beliefs: vec![("r1".into(), vec![(24, 1.0)])],
             posterior: vec![("wait".into(), 1.0)],
             alive: vec!["r2".into()],

@@ -802,7 +802,7 @@ impl Driver {
             robot: self.id.clone(),
             tick: self.last_tick.unwrap_or(0),
             nodes: self.robot.nodes().into_iter().map(|(n, s)| (n, node_status(s))).collect(),
-            c: trace.map(|t| t.c.iter().map(iibt::node::Sparse::to_dense).collect()).unwrap_or_default(),
+            c: trace.map(|t| t.c.iter().map(crate::wire::sparse).collect()).unwrap_or_default(),
             beliefs: self.beliefs(),
             posterior,
             alive: self.alive.iter().cloned().collect(),

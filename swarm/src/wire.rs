@@ -275,8 +275,16 @@ pub fn event_in(w: &wire::WorldEvent, ids: &[String], cells: usize) -> Result<Op
     }))
 }
 
-fn sparse(v: &Sparse) -> wire::Sparse {
-    wire::Sparse { len: v.len as u32, entries: v.entries.iter().map(|&(k, x)| (k as u32, x)).collect() }
+/// A sparse vector for the wire: its [`wire::Decision::ENTRIES`] largest
+/// entries where it has more, in index order.
+pub fn sparse(v: &Sparse) -> wire::Sparse {
+    let mut entries: Vec<(u32, f64)> = v.entries.iter().map(|&(k, x)| (k as u32, x)).collect();
+    if entries.len() > wire::Decision::ENTRIES {
+        entries.sort_by(|a, b| b.1.total_cmp(&a.1).then(a.0.cmp(&b.0)));
+        entries.truncate(wire::Decision::ENTRIES);
+        entries.sort_by_key(|e| e.0);
+    }
+    wire::Sparse { len: v.len as u32, entries }
 }
 
 fn sparse_in(s: &wire::Sparse, max_len: usize) -> Sparse {
@@ -435,6 +443,23 @@ mod tests {
         assert!(w.top.iter().any(|(c, _)| c == "pi29"), "the chosen one is kept");
         let back = decision_in(&w, 300, 49);
         assert_eq!((back.c, back.l, back.chosen, back.holds, back.own), (t.c, t.l, t.chosen, t.holds, t.own));
+    }
+
+    #[test]
+    fn a_modality_of_a_large_map_keeps_its_most_preferred_entries() {
+        // C over the warehouse's 38756 cells: the pull towards a goal
+        let n = 38_756;
+        let c = Sparse { len: n, entries: (0..n).map(|k| (k, -((k as f64 - 500.0).abs()))).collect() };
+        let w = sparse(&c);
+        assert_eq!((w.len, w.entries.len()), (n as u32, wire::Decision::ENTRIES));
+        assert!(w.entries.windows(2).all(|p| p[0].0 < p[1].0), "in index order");
+        let least = w.entries.iter().map(|e| e.1).fold(f64::INFINITY, f64::min);
+        let dropped = c.entries.iter().filter(|e| !w.entries.iter().any(|k| k.0 as usize == e.0)).map(|e| e.1);
+        assert!(dropped.fold(f64::NEG_INFINITY, f64::max) <= least, "the largest kept");
+        assert!(w.entries.iter().any(|e| e.0 == 500));
+        assert!(postcard::to_allocvec(&w).unwrap().len() < 16 * 1024, "fits a message");
+        let small = Sparse { len: 49, entries: vec![(3, 1.0), (24, -2.0)] };
+        assert_eq!(sparse(&small).entries, vec![(3, 1.0), (24, -2.0)], "a small one whole");
     }
 
     #[test]
