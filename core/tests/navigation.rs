@@ -32,7 +32,7 @@ fn two_robots_take_different_goals_and_arrive_together() {
     assert_eq!(policies.len(), 25, "(2 goals x 2 paths + wait) per robot");
     let d = Inputs {
         beliefs: vec![at(&grid, 28), at(&grid, 2)],
-        c: built.c.clone(),
+        c: built.c.to_vec(),
         observations: vec![None; built.model.modality_count()],
         policies: policies.clone(),
         e: vec![],
@@ -117,7 +117,7 @@ fn the_papers_own_candidates_for_the_first_decision() {
         let built = section_5_1(&grid, arrival).build().unwrap();
         let d = Inputs {
             beliefs: vec![at(&grid, 28), at(&grid, 2)],
-            c: built.c.clone(),
+            c: built.c.to_vec(),
             observations: vec![None; built.model.modality_count()],
             policies: policies.iter().map(|p| p.2.clone()).collect(),
             e: vec![],

@@ -5,6 +5,7 @@
 use std::collections::HashMap;
 use std::sync::Arc;
 
+use super::belief::Belief;
 use super::columns::{Columns, Table};
 use super::error::{Error, ErrorKind};
 use super::likelihood::Likelihood;
@@ -61,7 +62,9 @@ pub(crate) struct Factor {
     pub(crate) name: String,
     /// Shared, as `b`.
     pub(crate) states: Arc<Vec<String>>,
-    pub(crate) d: Vec<f64>,
+    /// D, sparse when most states have no mass (a robot's start cell);
+    /// shared, as `b`, until a robot sets its own (`with_prior`).
+    pub(crate) d: Arc<Belief>,
     /// Shared, as `b`.
     pub(crate) actions: Arc<Vec<String>>,
     /// Shared: a model renamed for each robot of a team keeps one copy.
@@ -269,6 +272,7 @@ impl Model {
                 }
                 None => vec![1.0 / n as f64; n],
             };
+            let d = Arc::new(Belief::from_dense(&d));
             let mut actions = Vec::with_capacity(f.b.len());
             let columns: Option<Vec<Arc<Columns>>> =
                 f.b.iter()
@@ -436,9 +440,9 @@ impl Model {
         self.factors[f].actions.iter().position(|a| a == name)
     }
 
-    /// The prior D of factor `f`.
-    pub fn prior(&self, f: usize) -> &[f64] {
-        &self.factors[f].d
+    /// The prior D of factor `f`, every state's.
+    pub fn prior(&self, f: usize) -> Vec<f64> {
+        self.factors[f].d.to_dense()
     }
 
     /// The same model with D of factor `f` set to `d` (a robot's local
@@ -461,7 +465,7 @@ impl Model {
                 ),
             ));
         }
-        fac.d = d;
+        fac.d = Arc::new(Belief::from_dense(&d));
         Ok(self)
     }
 

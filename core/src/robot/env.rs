@@ -89,7 +89,7 @@ pub struct RobotEnv {
     pub(super) goals: Vec<usize>,
     pub(super) model: Arc<Model>,
     /// C without this robot's waypoints (added while they remain).
-    pub(super) base_c: Vec<Vec<f64>>,
+    pub(super) base_c: Arc<Vec<Vec<f64>>>,
     /// The sensor's likelihoods of its own cell and of a peer's, shared.
     pub(super) likelihoods: Arc<[Columns; 2]>,
     /// The team indexes of the robots in its joint policy space now

@@ -334,7 +334,7 @@ impl Robot {
                     position_likelihood(&scenario.map, sensors.own),
                     position_likelihood(&scenario.map, sensors.peer),
                 ]);
-                (m.model.clone(), Vec::new(), Some(m), sensors, Vec::new(), None)
+                (m.model.clone(), Arc::default(), Some(m), sensors, Vec::new(), None)
             }
         };
         let filters = world_index.iter().map(|&j| Filter::at(scenario.map.cells(), scenario.robots[j].start)).collect();

@@ -562,7 +562,7 @@ pub fn task(env: &RobotEnv) -> TaskModel {
             .retain(|cand| cand.meaning.is_wait() || reserved.iter().all(|p| !clash(&cand.cells[..=cut], &p[..=cut])));
     }
     // the waypoints' preferences on each robot's position modality
-    let mut c = env.base_c.clone();
+    let mut c = env.base_c.to_vec();
     if env.local_model {
         // in a large team a robot prefers the goals it may choose, not
         // every goal: one that sits on another's goal would otherwise stay

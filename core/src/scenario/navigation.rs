@@ -88,8 +88,9 @@ pub struct Navigation<'a> {
 pub struct NavigationModel {
     /// A, B, D.
     pub model: Model,
-    /// Baseline C per modality.
-    pub c: Vec<Vec<f64>>,
+    /// Baseline C per modality, shared by every robot built from this
+    /// model (a robot adds its pulls to a copy of its own each tick).
+    pub c: Arc<Vec<Vec<f64>>>,
     /// The sensors' likelihoods of a robot's own cell and a peer's
     /// ([`position_likelihood`]), shared by every robot built from this
     /// model (their position filters read them).
@@ -193,7 +194,7 @@ impl Navigation<'_> {
         ]);
         Ok(NavigationModel {
             model: Model::new(factors, modalities, Normalize::Reject)?,
-            c,
+            c: Arc::new(c),
             sensors,
             assigned: Arc::from(Vec::new()),
             plan: Arc::from(Vec::new()),
