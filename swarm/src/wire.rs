@@ -280,9 +280,10 @@ pub fn event_in(w: &wire::WorldEvent, ids: &[String], cells: usize) -> Result<Op
 pub fn sparse(v: &Sparse) -> wire::Sparse {
     let mut entries: Vec<(u32, f64)> = v.entries.iter().map(|&(k, x)| (k as u32, x)).collect();
     if entries.len() > wire::Decision::ENTRIES {
-        entries.sort_by(|a, b| b.1.total_cmp(&a.1).then(a.0.cmp(&b.0)));
+        // the largest first (ties by index), in linear time
+        entries.select_nth_unstable_by(wire::Decision::ENTRIES - 1, |a, b| b.1.total_cmp(&a.1).then(a.0.cmp(&b.0)));
         entries.truncate(wire::Decision::ENTRIES);
-        entries.sort_by_key(|e| e.0);
+        entries.sort_unstable_by_key(|e| e.0);
     }
     wire::Sparse { len: v.len as u32, entries }
 }
