@@ -30,6 +30,14 @@ impl Belief {
     }
 
     /// Number of entries a walk over the belief visits.
+    pub(crate) fn len(&self) -> usize {
+        match self {
+            Belief::Dense(p) => p.len(),
+            Belief::Sparse { n, .. } => *n,
+        }
+    }
+
+    /// How many states hold mass.
     pub(crate) fn nnz(&self) -> usize {
         match self {
             Belief::Dense(p) => p.len(),
@@ -132,6 +140,11 @@ pub(crate) struct Accumulator {
 }
 
 impl Accumulator {
+    /// The states it has room for.
+    pub(crate) fn len(&self) -> usize {
+        self.acc.len()
+    }
+
     /// Makes room for beliefs over `n` states.
     pub(crate) fn reserve(&mut self, n: usize) {
         if self.acc.len() < n {

@@ -100,6 +100,25 @@ pub struct Workspace {
     key: Vec<u32>,
 }
 
+/// Most states of scratch a workspace keeps between decisions
+/// ([`Workspace::trim`]): every one of a 32x32 map, many times over.
+const KEEP_STATES: usize = 1 << 16;
+
+impl Workspace {
+    /// Frees the scratch of a model larger than a small map's (above
+    /// [`KEEP_STATES`] states of a factor or outcomes of a modality), so
+    /// that what a robot keeps between decisions does not grow with the
+    /// map; a small model's stays for the next decision.
+    pub fn trim(&mut self) {
+        let large = self.ln_p.iter().map(Vec::len).sum::<usize>() > KEEP_STATES
+            || self.acc.len() > KEEP_STATES
+            || self.prediction.len() > KEEP_STATES;
+        if large {
+            *self = Workspace::default();
+        }
+    }
+}
+
 impl Model {
     /// Algorithm 2 over the decision's candidate set, with fresh scratch
     /// memory. See [`Model::infer_policies_with`].

@@ -27,6 +27,13 @@ pub(crate) struct Prediction {
     dense: Vec<f64>,
 }
 
+impl Prediction {
+    /// The outcomes it has room for.
+    pub(crate) fn len(&self) -> usize {
+        self.sparse.len().max(self.dense.len())
+    }
+}
+
 /// `A[o, c] = base[o] + delta(o, c)`, `delta` non-zero only on exceptional
 /// columns, each one of a few patterns of deltas.
 #[derive(Clone, Debug)]

@@ -14,6 +14,7 @@ mod states;
 mod tensor;
 mod transition;
 
+pub(crate) use belief::Belief;
 pub use columns::{Columns, Table};
 pub use efe::{PolicyPosterior, Workspace};
 pub use error::{Error, ErrorKind};

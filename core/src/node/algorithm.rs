@@ -6,7 +6,7 @@ use std::collections::BTreeSet;
 use super::task::{Amount, Literal, Predicate, TaskModel};
 use super::{IibtEnv, Intention, Meaning};
 use crate::bt::{Leaf, LeafCtx, Status};
-use crate::infer::{Inputs, Model, Policy, Workspace};
+use crate::infer::{Belief, Inputs, Model, Policy, Workspace};
 
 /// What a decision led to.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -88,12 +88,18 @@ pub struct DecisionTrace {
     pub outcome: Outcome,
 }
 
+/// Every state's probability, of each factor.
+fn dense(b: &[Belief]) -> Vec<Vec<f64>> {
+    b.iter().map(Belief::to_dense).collect()
+}
+
 /// The IIBT node. State across ticks: the belief s^i, the last executed
 /// step (the prior of the next belief update is B of that step), and
 /// whether the last tick promoted to pi_stop.
 #[derive(Debug, Default)]
 pub struct IibtNode {
-    belief: Option<Vec<Vec<f64>>>,
+    /// Sparse where few states hold mass: a robot's cell on a large map.
+    belief: Option<Vec<Belief>>,
     /// The factors the belief is over, by name.
     factors: Vec<String>,
     /// O^i_tau of this tick, for F (Algorithm 2 line 8).
@@ -189,7 +195,7 @@ impl IibtNode {
             (0..m.factor_count())
                 .map(|f| match from(f) {
                     Some(k) if belief[k].len() == m.states(f).len() => belief[k].clone(),
-                    _ => m.prior(f).to_vec(),
+                    _ => Belief::from_dense(&m.prior(f)),
                 })
                 .collect(),
         );
@@ -218,9 +224,9 @@ impl IibtNode {
         let prior = match (&self.belief, &self.last_step) {
             (Some(b), Some(step)) => {
                 let taken = Self::taken_step(task, step, env);
-                m.predict_states(b, &taken).map_err(|e| e.to_string())?
+                m.predict_states(&dense(b), &taken).map_err(|e| e.to_string())?
             }
-            (Some(b), None) => b.clone(),
+            (Some(b), None) => dense(b),
             _ => (0..m.factor_count()).map(|f| m.prior(f).to_vec()).collect(),
         };
         let obs = env.observe(name);
@@ -238,7 +244,7 @@ impl IibtNode {
                 holds.insert(pname.clone());
             }
         }
-        self.belief = Some(post.beliefs);
+        self.belief = Some(post.beliefs.iter().map(|b| Belief::from_dense(b)).collect());
         Ok(holds)
     }
 
@@ -359,7 +365,7 @@ impl IibtNode {
         pols: Vec<Policy>,
         e: Vec<f64>,
     ) -> Result<(Vec<Policy>, Vec<f64>, usize, f64), String> {
-        let Some(belief) = self.belief.clone() else { return Err("no belief".into()) };
+        let Some(belief) = self.belief.as_deref().map(dense) else { return Err("no belief".into()) };
         // line 12 infers without the observation, line 25 with it (the
         // paper's InteractiveInfer(..., O)); F is a constant of the tick,
         // the same for every policy, so Q is the same either way and both
@@ -389,7 +395,7 @@ impl IibtNode {
         let Some(task) = env.task(&name) else { return Err(format!("no task model named {name:?}")) };
         task.check().map_err(|e| format!("task model {name:?}: {e}"))?;
         // a belief of another model (the task port changed) starts over from D
-        let fits = |b: &Vec<Vec<f64>>| {
+        let fits = |b: &Vec<Belief>| {
             b.len() == task.model.factor_count()
                 && b.iter().enumerate().all(|(f, x)| x.len() == task.model.states(f).len())
         };
@@ -571,7 +577,11 @@ impl IibtNode {
 
 impl<E: IibtEnv> Leaf<E> for IibtNode {
     fn tick(&mut self, ctx: &mut LeafCtx<'_, E>) -> Status {
-        match self.decide(ctx) {
+        let decided = self.decide(ctx);
+        // a large model's scratch is not kept between ticks (a robot
+        // among hundreds on a warehouse would hold megabytes of it)
+        self.ws.trim();
+        match decided {
             Ok(s) => s,
             Err(e) => {
                 ctx.log(format!("IIBT: {e}"));
