@@ -9,6 +9,7 @@ mod assign;
 mod bound;
 mod central;
 mod pibt;
+mod shared;
 
 use pathfinding::prelude::{astar, yen};
 
@@ -19,6 +20,7 @@ pub use assign::assign_bottleneck;
 pub use bound::{makespan_lower_bound, makespan_optimal_plan};
 pub use central::{assign_min_sum, centralized, centralized_with, CentralPlan, Detour};
 pub use pibt::Pibt;
+pub use shared::{map_key, SharedDistances};
 
 /// A shortest path (in moves) from `from` to `to` (both included), by A*.
 /// `from` may be blocked (an obstacle appeared under the robot: it can

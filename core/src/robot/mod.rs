@@ -309,7 +309,7 @@ impl Robot {
         // model's factors are slots f0, f1, ... renamed at each tick
         let slots = order.len().min(scenario.interact.max(1));
         let local_model = slots < order.len();
-        let (model, base_c, manip, likelihoods, assigned, plan) = match scenario.task {
+        let (model, base_c, manip, likelihoods, assigned, plan, distances) = match scenario.task {
             TaskKind::Navigation => {
                 let built = match template.filter(|t| t.model.factor_count() == slots) {
                     Some(t) => t.clone(),
@@ -326,7 +326,7 @@ impl Robot {
                 // the team's plan in this robot's factor order
                 let plan = (built.plan.len() == scenario.robots.len())
                     .then(|| team_plan::TeamPlan::new(world_index.iter().map(|&j| built.plan[j].clone()).collect()));
-                (Arc::new(model), built.c, None, built.sensors, assigned, plan)
+                (Arc::new(model), built.c, None, built.sensors, assigned, plan, built.distances)
             }
             TaskKind::Manipulation { rendezvous } => {
                 let m = manipulation(scenario, index, rendezvous)?;
@@ -334,7 +334,7 @@ impl Robot {
                     position_likelihood(&scenario.map, sensors.own),
                     position_likelihood(&scenario.map, sensors.peer),
                 ]);
-                (m.model.clone(), Arc::default(), Some(m), sensors, Vec::new(), None)
+                (m.model.clone(), Arc::default(), Some(m), sensors, Vec::new(), None, Arc::default())
             }
         };
         let filters = world_index.iter().map(|&j| Filter::at(scenario.map.cells(), scenario.robots[j].start)).collect();
@@ -367,7 +367,7 @@ impl Robot {
             walking: None,
             ticking: Default::default(),
             moved: Default::default(),
-            plans: Default::default(),
+            plans: std::cell::RefCell::new(navigate::PlanCache::with(distances)),
             stillness: Default::default(),
             likelihoods,
             local,

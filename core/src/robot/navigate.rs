@@ -14,7 +14,7 @@ use super::local;
 use crate::infer::{Inputs, Model, Policy};
 use crate::meaning::Meaning;
 use crate::node::{Intention, TaskModel};
-use crate::plan::{self, moves_of, shortest_path, timed_candidates, Candidate, Delays};
+use crate::plan::{self, map_key, moves_of, shortest_path, timed_candidates, Candidate, Delays, SharedDistances};
 use crate::scenario::navigation::{any_move, clash, clash_free_within, joint_policies};
 use crate::world::{Map, Move};
 
@@ -31,12 +31,19 @@ const PAIRWISE_ABOVE: usize = 512;
 #[derive(Debug, Default)]
 pub struct PlanCache {
     blocked: Vec<usize>,
+    /// The map's key for the shared tables ([`plan::map_key`]).
+    key: u64,
+    /// The tables every robot of the process shares, and their generation
+    /// when this cache took its handles.
+    shared: Arc<SharedDistances>,
+    generation: u64,
     /// Path lengths to a cell from every cell (one breadth-first search
-    /// per target: goals and waypoints).
-    dist: HashMap<usize, Vec<u32>>,
+    /// per target: goals and waypoints), shared.
+    dist: HashMap<usize, Arc<Vec<u32>>>,
     /// Path lengths from a cell to every cell (one search per robot of the
-    /// joint policy space, for its ways to all the goals).
-    from: HashMap<usize, Vec<u32>>,
+    /// joint policy space, for its ways to all the goals): shared from a
+    /// free cell, its own from a blocked one.
+    from: HashMap<usize, Arc<Vec<u32>>>,
     /// The connected part of every cell (`plan::components`).
     parts: Option<Vec<u32>>,
     cands: HashMap<(usize, usize, Option<usize>), Vec<Candidate>>,
@@ -59,19 +66,45 @@ const CACHE_LIMIT: usize = 4096;
 pub(super) const CACHE_CELLS: usize = 1 << 18;
 
 impl PlanCache {
+    /// A cache whose path lengths from free cells are `shared`'s.
+    pub(super) fn with(shared: Arc<SharedDistances>) -> PlanCache {
+        PlanCache { shared, ..PlanCache::default() }
+    }
+
+    /// Starts over when the map changed, the cache is full (its own
+    /// tables, not the shared ones it holds) or the shared tables started
+    /// over.
     fn sync(&mut self, grid: &Map) {
         let blocked: Vec<usize> = (0..grid.cells()).filter(|&p| !grid.is_free(p)).collect();
-        let tables = self.dist.len() + self.from.len() + self.around.len();
-        let full = tables + self.cands.len() + self.vias.len() > CACHE_LIMIT
-            || tables.saturating_mul(grid.cells()) > CACHE_CELLS;
-        if blocked != self.blocked || full {
-            *self = PlanCache { blocked, ..PlanCache::default() };
+        let own = self.around.len() + self.from.keys().filter(|&&c| !grid.is_free(c)).count();
+        let handles = self.dist.len() + self.from.len();
+        let full = handles + self.around.len() + self.cands.len() + self.vias.len() > CACHE_LIMIT
+            || own.saturating_mul(grid.cells()) > CACHE_CELLS;
+        let generation = self.shared.generation();
+        if blocked != self.blocked || full || generation != self.generation || self.key == 0 {
+            let key = map_key(grid, &blocked);
+            let shared = std::mem::take(&mut self.shared);
+            *self = PlanCache { blocked, key, shared, generation, ..PlanCache::default() };
         }
     }
 
     /// Path lengths to `to` from every cell.
     pub(super) fn distances_to(&mut self, grid: &Map, to: usize) -> &[u32] {
-        self.dist.entry(to).or_insert_with(|| plan::distances(grid, &[to]))
+        let (shared, key) = (&self.shared, self.key);
+        self.dist.entry(to).or_insert_with(|| shared.from(grid, key, to))
+    }
+
+    /// Path lengths from `from` to every cell ([`from_cell`]), shared
+    /// from a free cell.
+    fn from_table(&mut self, grid: &Map, from: usize) -> &[u32] {
+        let (shared, key) = (&self.shared, self.key);
+        self.from.entry(from).or_insert_with(|| {
+            if grid.is_free(from) {
+                shared.from(grid, key, from)
+            } else {
+                Arc::new(from_cell(grid, from))
+            }
+        })
     }
 
     /// Length in moves of the shortest path, if any. A blocked start (an
@@ -94,7 +127,7 @@ impl PlanCache {
             }
             return grid.neighbours(from).filter_map(|n| found(d, n)).min().map(|x| x + 1);
         }
-        let d = self.from.entry(from).or_insert_with(|| from_cell(grid, from));
+        let d = self.from_table(grid, from);
         found(d, to)
     }
 
@@ -102,7 +135,7 @@ impl PlanCache {
     /// none), from one search from `from`: the same lengths, since the
     /// map's moves go both ways.
     fn distances_from(&mut self, grid: &Map, from: usize, to: &[usize]) -> Vec<u32> {
-        let d = self.from.entry(from).or_insert_with(|| from_cell(grid, from));
+        let d = self.from_table(grid, from);
         to.iter()
             .map(|&g| match g {
                 _ if !reachable_end(grid, g) => u32::MAX,

@@ -18,7 +18,7 @@
 use std::sync::Arc;
 
 use crate::infer::{Columns, Error, FactorSpec, ModalitySpec, Model, Normalize, Policy, Table};
-use crate::plan::Candidate;
+use crate::plan::{Candidate, SharedDistances};
 use crate::world::{Map, Sensors};
 
 /// Outcomes of a result modality.
@@ -103,6 +103,9 @@ pub struct NavigationModel {
     /// scenario, its cell at every step; `plan::makespan_optimal_plan`), in
     /// a team that reasons locally; empty where there is none.
     pub plan: Arc<[Vec<usize>]>,
+    /// The path lengths every robot built from this model shares (from
+    /// the goals and from each other's cells).
+    pub distances: Arc<SharedDistances>,
 }
 
 /// The position likelihood `A[o, s]`: `accuracy` on the diagonal, the rest
@@ -198,6 +201,7 @@ impl Navigation<'_> {
             sensors,
             assigned: Arc::from(Vec::new()),
             plan: Arc::from(Vec::new()),
+            distances: Arc::default(),
         })
     }
 
