@@ -289,7 +289,7 @@ async fn garbage_on_the_swarms_keys_is_counted_and_dropped() {
         announced: true,
         status: wire::NodeStatus::Running,
         charging: false,
-        intention: Some(plan),
+        intention: Some(std::sync::Arc::new(plan)),
     };
     s.put(keys::robot(name, "r9", RobotTopic::Ticked), envelope_from("r9", stranger))
         .congestion_control(block)

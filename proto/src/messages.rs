@@ -3,6 +3,8 @@
 //! that the wire does not change when the engine's types do; the daemons
 //! convert to and from `iibt`'s types at the edge.
 
+use std::sync::Arc;
+
 use serde::{Deserialize, Serialize};
 
 /// A robot's announced policy (Algorithm 1, line 32), published on
@@ -138,13 +140,15 @@ pub struct Ticked {
     /// Its latest intention: the one announced for this tick when
     /// `announced`, else an earlier one sent again (to a peer that joined)
     /// or none. Also published alone on `robot/<id>/intention` for
-    /// whoever watches (`iibt ctl watch`).
-    pub intention: Option<Intention>,
+    /// whoever watches (`iibt ctl watch`). Shared: a report delivered to
+    /// every peer of a process is one intention (as postcard: the same
+    /// bytes as without).
+    pub intention: Option<Arc<Intention>>,
 }
 
 impl Ticked {
     /// The report of the tick `s` summarises, with `intention`.
-    pub fn new(s: &Summary, intention: Option<Intention>) -> Ticked {
+    pub fn new(s: &Summary, intention: Option<Arc<Intention>>) -> Ticked {
         Ticked {
             robot: s.robot.clone(),
             tick: s.tick,
@@ -599,7 +603,7 @@ mod tests {
             announced: true,
             status: NodeStatus::Success,
             charging: true,
-            intention: Some(sample_intention("r2", 3)),
+            intention: Some(Arc::new(sample_intention("r2", 3))),
         });
         roundtrip(ActionRequest {
             robot: "r1".into(),

@@ -21,6 +21,7 @@
 
 use std::collections::{BTreeMap, BTreeSet};
 use std::ops::Bound;
+use std::sync::Arc;
 
 use iibt::bt::Status;
 use iibt::node::{DecisionTrace, Outcome};
@@ -88,7 +89,7 @@ impl Outputs {
     /// for peers with the intention in it, one message a step. An
     /// intention comes out only beside a summary.
     pub fn ticked(&self) -> Option<wire::Ticked> {
-        self.summary.as_ref().map(|s| wire::Ticked::new(s, self.intention.clone()))
+        self.summary.as_ref().map(|s| wire::Ticked::new(s, self.intention.clone().map(Arc::new)))
     }
 }
 
@@ -115,7 +116,7 @@ struct Peer {
     /// until the Robot has it (then `None`): a leader this robot does not
     /// wait for may announce its next step's before this robot took its
     /// last one.
-    intentions: BTreeMap<u64, Option<wire::Intention>>,
+    intentions: BTreeMap<u64, Option<Arc<wire::Intention>>>,
     /// Told to the Robot that it stopped.
     stopped: bool,
     /// The first step of its latest run of SUCCESS reports (its tree done
@@ -337,13 +338,13 @@ impl Driver {
     /// A peer's intention on its own (peers send theirs inside their
     /// reports, [`Driver::on_ticked`]).
     pub fn on_intention(&mut self, w: wire::Intention) -> Outputs {
-        let relink = self.take_intention(w);
+        let relink = self.take_intention(Arc::new(w));
         Outputs { relink, ..self.progress() }
     }
 
     /// Keeps a peer's intention until its step is handed over; whether
     /// the peer, counted gone, asks for a relink ([`RELINK_HEARD_AFTER`]).
-    fn take_intention(&mut self, w: wire::Intention) -> bool {
+    fn take_intention(&mut self, w: Arc<wire::Intention>) -> bool {
         let Some(peer) = self.peers.get_mut(&w.robot) else {
             if w.robot != self.id {
                 self.mismatches += 1;
@@ -620,7 +621,7 @@ impl Driver {
                     // too late: its first step is not the move made now
                     *kept = None;
                 } else if let Some(w) = kept.take_if(|_| t == upto) {
-                    match intention_in(w, self.cells) {
+                    match intention_in(Arc::unwrap_or_clone(w), self.cells) {
                         Ok(i) => self.robot.handle_intention(i),
                         Err(e) => {
                             self.mismatches += 1;
@@ -857,7 +858,7 @@ mod tests {
         assert_eq!(r2.missing(), vec!["r1".to_string()]);
         // a report that says it announced, without the plan: it waits for that too
         assert!(r2.on_ticked(t).is_empty());
-        let out2 = r2.on_intention(i);
+        let out2 = r2.on_intention(Arc::unwrap_or_clone(i));
         assert_eq!(out2.action.map(|a| a.tick), Some(0));
         assert!(!r2.is_waiting());
         assert_eq!(r2.state(&wire::Dropped::default()).alive, vec!["r1".to_string()]);

@@ -21,6 +21,7 @@
 
 use std::cmp::Reverse;
 use std::collections::BinaryHeap;
+use std::sync::Arc;
 
 use iibt::bt::Forest;
 use iibt::node::DecisionTrace;
@@ -183,7 +184,9 @@ impl Observer for Quiet {}
 #[derive(Clone, Debug)]
 enum Msg {
     Observation(wire::Observation),
-    Ticked(wire::Ticked),
+    /// One report for every peer it goes to (a team of N robots has N^2
+    /// of them on the way each step: one copy each, not N).
+    Ticked(Arc<wire::Ticked>),
     Action(wire::ActionRequest),
     /// A robot's liveliness token, for a peer or the world.
     Alive(usize, bool),
@@ -300,7 +303,7 @@ impl Bus<'_> {
     /// in it) to its linked running peers, the summary to the observer,
     /// the action request to the world.
     fn publish(&mut self, from: usize, out: Outputs) {
-        let ticked = out.ticked();
+        let ticked = out.ticked().map(Arc::new);
         if let Some(s) = &out.summary {
             let traces = self.robots[from].as_mut().map(robot::Driver::take_traces).unwrap_or_default();
             self.observer.summary(s, traces);
@@ -401,7 +404,7 @@ impl Bus<'_> {
                 let out = match (msg, peer) {
                     (_, Some((id, up))) => r.on_alive(&id, up),
                     (Msg::Observation(o), _) => r.on_observation(o),
-                    (Msg::Ticked(x), _) => r.on_ticked(x),
+                    (Msg::Ticked(x), _) => r.on_ticked(Arc::unwrap_or_clone(x)),
                     (Msg::WorldAlive, _) => {
                         r.on_world_alive(true);
                         return Ok(());
