@@ -44,7 +44,7 @@ struct Tables {
 impl SharedDistances {
     /// Path lengths from the free cell `cell` to every cell of `grid`
     /// (whose key is `key`, [`map_key`]): `super::distances(grid, [cell])`.
-    pub fn from(&self, grid: &Map, key: u64, cell: usize) -> Arc<Vec<u32>> {
+    pub fn table(&self, grid: &Map, key: u64, cell: usize) -> Arc<Vec<u32>> {
         // a robot that panicked while holding the lock left the tables as
         // they were: each is whole or absent
         if let Some(t) = self.tables.lock().unwrap_or_else(PoisonError::into_inner).by.get(&(key, cell)) {
@@ -89,14 +89,14 @@ mod tests {
         let mut grid = Map::from_rows(&["....", "....", "...."]).unwrap();
         let shared = SharedDistances::default();
         let key = map_key(&grid, &[]);
-        let a = shared.from(&grid, key, 5);
-        let b = shared.from(&grid, key, 5);
+        let a = shared.table(&grid, key, 5);
+        let b = shared.table(&grid, key, 5);
         assert!(Arc::ptr_eq(&a, &b), "the second robot gets the first one's table");
         assert_eq!(*a, crate::plan::distances(&grid, &[5]));
         grid.set_blocked(6, true);
         let other = map_key(&grid, &[6]);
         assert_ne!(key, other);
-        let c = shared.from(&grid, other, 5);
+        let c = shared.table(&grid, other, 5);
         assert_eq!(*c, crate::plan::distances(&grid, &[5]), "another map, another table");
         assert_ne!(*a, *c);
         assert_eq!(shared.len(), 2);

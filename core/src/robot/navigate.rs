@@ -91,16 +91,16 @@ impl PlanCache {
     /// Path lengths to `to` from every cell.
     pub(super) fn distances_to(&mut self, grid: &Map, to: usize) -> &[u32] {
         let (shared, key) = (&self.shared, self.key);
-        self.dist.entry(to).or_insert_with(|| shared.from(grid, key, to))
+        self.dist.entry(to).or_insert_with(|| shared.table(grid, key, to))
     }
 
     /// Path lengths from `from` to every cell ([`from_cell`]), shared
     /// from a free cell.
-    fn from_table(&mut self, grid: &Map, from: usize) -> &[u32] {
+    fn table_from(&mut self, grid: &Map, from: usize) -> &[u32] {
         let (shared, key) = (&self.shared, self.key);
         self.from.entry(from).or_insert_with(|| {
             if grid.is_free(from) {
-                shared.from(grid, key, from)
+                shared.table(grid, key, from)
             } else {
                 Arc::new(from_cell(grid, from))
             }
@@ -127,7 +127,7 @@ impl PlanCache {
             }
             return grid.neighbours(from).filter_map(|n| found(d, n)).min().map(|x| x + 1);
         }
-        let d = self.from_table(grid, from);
+        let d = self.table_from(grid, from);
         found(d, to)
     }
 
@@ -135,7 +135,7 @@ impl PlanCache {
     /// none), from one search from `from`: the same lengths, since the
     /// map's moves go both ways.
     fn distances_from(&mut self, grid: &Map, from: usize, to: &[usize]) -> Vec<u32> {
-        let d = self.from_table(grid, from);
+        let d = self.table_from(grid, from);
         to.iter()
             .map(|&g| match g {
                 _ if !reachable_end(grid, g) => u32::MAX,
