@@ -29,7 +29,7 @@ impl Belief {
         }
     }
 
-    /// Number of entries a walk over the belief visits.
+    /// Number of states (those without mass too).
     pub(crate) fn len(&self) -> usize {
         match self {
             Belief::Dense(p) => p.len(),
@@ -37,7 +37,7 @@ impl Belief {
         }
     }
 
-    /// How many states hold mass.
+    /// Number of entries a walk over the belief visits.
     pub(crate) fn nnz(&self) -> usize {
         match self {
             Belief::Dense(p) => p.len(),
