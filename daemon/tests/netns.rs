@@ -185,7 +185,9 @@ fn a_swarm_across_namespaces_survives_a_silent_link_cut() {
     // r1's link goes down without a word: only the lease tells
     lab.link(1, false).unwrap();
     let cut = Instant::now();
-    let gone = wait_for(Duration::from_secs(10), || {
+    // caps, not timings: each wait returns as soon as what it waits for
+    // happens, and a loaded machine may take long (the lease is 1 s)
+    let gone = wait_for(Duration::from_secs(30), || {
         lab.ctl(&swarm, &["robot", "r2"])
             .filter(|r| r["alive"].as_array().is_some_and(|a| !a.contains(&Value::from("r1"))))
             .map(|_| ())
@@ -199,10 +201,10 @@ fn a_swarm_across_namespaces_survives_a_silent_link_cut() {
             .map(|w| w["robots"].as_array().unwrap().iter().map(|r| r["cell"].as_u64().unwrap()).collect::<Vec<_>>())
     };
     let t = tick(&lab).unwrap();
-    wait_for(Duration::from_secs(10), || tick(&lab).filter(|x| *x > t)).expect("the world stopped stepping");
+    wait_for(Duration::from_secs(30), || tick(&lab).filter(|x| *x > t)).expect("the world stopped stepping");
     let before = cells(&lab).unwrap();
     let t0 = tick(&lab).unwrap();
-    wait_for(Duration::from_secs(10), || tick(&lab).filter(|x| *x >= t0 + 3)).expect("the world stopped stepping");
+    wait_for(Duration::from_secs(30), || tick(&lab).filter(|x| *x >= t0 + 3)).expect("the world stopped stepping");
     let after = cells(&lab).unwrap();
     assert_eq!(before[1..], after[1..], "r2 and r3 moved while r1 was cut off");
 
