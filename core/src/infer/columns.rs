@@ -8,8 +8,7 @@
 use std::sync::Arc;
 
 use super::error::Error;
-use super::maths::entropy;
-use super::model::SUM_TOLERANCE;
+use super::maths::{entropy, SUM_TOLERANCE};
 use super::tensor::Tensor;
 
 /// `T[row, col] = base[row]`, but in the listed columns, where the rows

@@ -1,6 +1,9 @@
 //! Small numeric helpers named after the quantity they compute (as pymdp's
 //! `maths.py`). Every logarithm clips its argument at [`LOG_FLOOR`].
 
+/// Tolerance on "sums to 1" for columns of A and B, D, beliefs.
+pub const SUM_TOLERANCE: f64 = 1e-6;
+
 /// Logs clip at this value: `ln(max(x, 1e-16))`, so `0 ln 0 = 0` and no
 /// `-inf` leaks into a sum.
 pub const LOG_FLOOR: f64 = 1e-16;

@@ -9,11 +9,9 @@ use super::belief::Belief;
 use super::columns::{Columns, Table};
 use super::error::{Error, ErrorKind};
 use super::likelihood::Likelihood;
+use super::maths::SUM_TOLERANCE;
 use super::tensor::Tensor;
 use super::transition::Transition;
-
-/// Tolerance on "sums to 1" for columns of A and B, D, beliefs.
-pub const SUM_TOLERANCE: f64 = 1e-6;
 
 /// What to do with columns that do not sum to 1.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
