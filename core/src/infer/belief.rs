@@ -29,6 +29,24 @@ impl Belief {
         }
     }
 
+    /// From the entries `(state, probability)` of a vector over `n`
+    /// states, ascending by state: what [`Belief::from_dense`] makes of
+    /// that vector (zeros left out, sparse or dense by the same rule).
+    pub(crate) fn from_entries(n: usize, entries: impl IntoIterator<Item = (usize, f64)>) -> Belief {
+        let (mut idx, mut val) = (Vec::new(), Vec::new());
+        for (i, x) in entries.into_iter().filter(|&(_, x)| x != 0.0) {
+            idx.push(i as u32);
+            val.push(x);
+        }
+        if idx.len() * SPARSE_RATIO <= n {
+            Belief::Sparse { n, idx, val }
+        } else {
+            let mut p = vec![0.0; n];
+            idx.iter().zip(&val).for_each(|(&i, &x)| p[i as usize] = x);
+            Belief::Dense(p)
+        }
+    }
+
     /// Number of states (those without mass too).
     pub(crate) fn len(&self) -> usize {
         match self {

@@ -134,7 +134,25 @@ impl Model {
     /// the MAP policy (line 12).
     pub fn infer_policies_with(&self, d: &Inputs, ws: &mut Workspace) -> Result<PolicyPosterior, Error> {
         self.check_inputs(d)?;
-        let g = self.expected_free_energy(d, ws);
+        let beliefs: Vec<Belief> = d.beliefs.iter().map(|b| Belief::from_dense(b)).collect();
+        self.posterior(&beliefs, d, ws)
+    }
+
+    /// [`Model::infer_policies_with`] from beliefs kept sparse (the IIBT
+    /// node's); `d.beliefs` is not read.
+    pub(crate) fn infer_policies_over(
+        &self,
+        beliefs: &[Belief],
+        d: &Inputs,
+        ws: &mut Workspace,
+    ) -> Result<PolicyPosterior, Error> {
+        self.check_inputs_over(beliefs.iter().map(Belief::len), d)?;
+        self.posterior(beliefs, d, ws)
+    }
+
+    /// Lines 2-12 once the inputs are checked.
+    fn posterior(&self, beliefs: &[Belief], d: &Inputs, ws: &mut Workspace) -> Result<PolicyPosterior, Error> {
+        let g = self.expected_free_energy(beliefs, d, ws);
         // belief 0 of each factor's rollouts is the current one
         let f = self.free_energy_with(|k| &ws.rollouts[k].beliefs[0], &d.observations);
         let n = d.policies.len();
@@ -181,7 +199,7 @@ impl Model {
 
     /// G of every policy of the decision (Algorithm 2 lines 2-7), assuming
     /// [`Model::check_inputs`] passed.
-    fn expected_free_energy(&self, d: &Inputs, ws: &mut Workspace) -> Vec<f64> {
+    fn expected_free_energy(&self, beliefs: &[Belief], d: &Inputs, ws: &mut Workspace) -> Vec<f64> {
         let nf = self.factors.len();
         ws.ln_p.resize_with(d.c.len(), Vec::new);
         for (lp, c) in ws.ln_p.iter_mut().zip(&d.c) {
@@ -192,7 +210,7 @@ impl Model {
         let with_ambiguity = d.efe == Efe::Standard;
         ws.rollouts.resize_with(nf, Rollouts::default);
         for (f, r) in ws.rollouts.iter_mut().enumerate() {
-            r.reset(Belief::from_dense(&d.beliefs[f]), self.factors[f].b.len());
+            r.reset(beliefs[f].clone(), self.factors[f].b.len());
         }
         ws.memo.resize_with(self.modalities.len(), Vec::new);
         ws.memo_joint.resize_with(self.modalities.len(), FxHashMap::default);

@@ -268,6 +268,16 @@ impl Likelihood {
         }
     }
 
+    /// `A(o, c)` of one joint column `c`: the value [`Likelihood::row`]
+    /// holds there, without the row (exact Bayes over a sparse prior).
+    #[inline]
+    pub(crate) fn entry(&self, o: usize, c: usize) -> f64 {
+        match self.exceptional_of(c) {
+            Some(e) => self.exceptional_entry(e, o),
+            None => self.base[o],
+        }
+    }
+
     /// `A(o, s)` over the states of a one-factor modality's factor: the
     /// likelihood of outcome `o` (exact Bayes, `infer_states`).
     pub(crate) fn row(&self, o: usize) -> Vec<f64> {

@@ -443,6 +443,11 @@ impl Model {
         self.factors[f].d.to_dense()
     }
 
+    /// D of factor `f` as it is kept (sparse where it holds few states).
+    pub(crate) fn prior_belief(&self, f: usize) -> &Belief {
+        &self.factors[f].d
+    }
+
     /// The same model with D of factor `f` set to `d` (a robot's local
     /// model: the prior of a peer that enters it is what the robot knows of
     /// the peer's place). `d` must have one entry per state, none negative,
@@ -487,17 +492,27 @@ impl Model {
     /// policies whose steps give one known action per factor, E of the right
     /// length. Paths are those of the model file.
     pub fn check_inputs(&self, d: &Inputs) -> Result<(), Error> {
-        if d.beliefs.len() != self.factors.len() {
+        self.check_inputs_over(d.beliefs.iter().map(Vec::len), d)
+    }
+
+    /// [`Model::check_inputs`] with the beliefs' sizes given apart (beliefs
+    /// kept sparse, outside `d`).
+    pub(crate) fn check_inputs_over(
+        &self,
+        beliefs: impl ExactSizeIterator<Item = usize>,
+        d: &Inputs,
+    ) -> Result<(), Error> {
+        if beliefs.len() != self.factors.len() {
             return Err(Error::invalid(
                 "factors",
-                format!("{} beliefs given, expected one per factor ({})", d.beliefs.len(), self.factors.len()),
+                format!("{} beliefs given, expected one per factor ({})", beliefs.len(), self.factors.len()),
             ));
         }
-        for (f, (b, fac)) in d.beliefs.iter().zip(&self.factors).enumerate() {
-            if b.len() != fac.states.len() {
+        for (f, (len, fac)) in beliefs.zip(&self.factors).enumerate() {
+            if len != fac.states.len() {
                 return Err(Error::invalid(
                     format!("factors[{f}].belief"),
-                    format!("has {} entries, expected {} (one per state)", b.len(), fac.states.len()),
+                    format!("has {len} entries, expected {} (one per state)", fac.states.len()),
                 ));
             }
         }

@@ -53,6 +53,82 @@ impl Model {
         Ok(out)
     }
 
+    /// [`Model::predict_states`] over beliefs kept sparse: the work is over
+    /// the states they hold, not every state of the factor.
+    pub(crate) fn predict_beliefs(&self, beliefs: &[Belief], actions: &[usize]) -> Result<Vec<Belief>, Error> {
+        self.check_sizes(beliefs.iter().map(Belief::len), "belief")?;
+        if actions.len() != self.factors.len() {
+            return Err(Error::invalid(
+                "actions",
+                format!("has {} actions, expected one per factor ({})", actions.len(), self.factors.len()),
+            ));
+        }
+        let mut acc = Default::default();
+        let mut out = Vec::with_capacity(beliefs.len());
+        for (f, (b, &a)) in beliefs.iter().zip(actions).enumerate() {
+            let Some(t) = self.factors[f].b.get(a) else {
+                return Err(Error::invalid(
+                    format!("actions[{f}]"),
+                    format!("action index {a} out of range for factor {:?}", self.factors[f].name),
+                ));
+            };
+            out.push(t.apply(b, &mut acc));
+        }
+        Ok(out)
+    }
+
+    /// [`Model::infer_states`] over beliefs kept sparse (Algorithm 1 line
+    /// 6): exact Bayes over the states the prior holds, bit for bit what
+    /// the dense path gives; the mean-field case goes through it.
+    pub(crate) fn infer_beliefs(
+        &self,
+        prior: &[Belief],
+        observations: &[Option<usize>],
+    ) -> Result<(Vec<Belief>, f64), Error> {
+        self.check_sizes(prior.iter().map(Belief::len), "prior")?;
+        let observed: Vec<(usize, usize)> =
+            observations.iter().enumerate().filter_map(|(m, o)| o.map(|o| (m, o))).collect();
+        let valid = observations.len() == self.modalities.len()
+            && observed.iter().all(|&(m, o)| o < self.outcomes(m) && self.modalities[m].factors.len() == 1);
+        if valid {
+            if let Some(q) = self.bayes_sparse(prior, &observed) {
+                let mut complexity = 0.0;
+                for (b, p) in q.iter().zip(prior) {
+                    let mut s = 0.0;
+                    b.for_each(|i, x| s += x * (ln_clip(x) - ln_clip(p.get(i))));
+                    complexity += s;
+                }
+                let f = complexity + self.free_energy_of(&q, observations);
+                return Ok((q, f));
+            }
+        }
+        let dense: Vec<Vec<f64>> = prior.iter().map(Belief::to_dense).collect();
+        let post = self.infer_states(&dense, observations)?;
+        Ok((post.beliefs.iter().map(|b| Belief::from_dense(b)).collect(), post.free_energy))
+    }
+
+    /// [`Model::bayes`] over the states each prior holds.
+    fn bayes_sparse(&self, prior: &[Belief], observed: &[(usize, usize)]) -> Option<Vec<Belief>> {
+        prior
+            .iter()
+            .enumerate()
+            .map(|(f, p)| {
+                let mine: Vec<(usize, usize)> =
+                    observed.iter().copied().filter(|&(m, _)| self.modalities[m].factors[0] == f).collect();
+                let mut x: Vec<(usize, f64)> = Vec::with_capacity(p.nnz());
+                p.for_each(|s, v| {
+                    let v = mine.iter().fold(v, |v, &(m, o)| v * self.modalities[m].a.entry(o, s));
+                    x.push((s, v));
+                });
+                let z: f64 = x.iter().map(|&(_, v)| v).sum();
+                if !(z > 0.0 && z.is_finite()) {
+                    return None;
+                }
+                Some(Belief::from_entries(p.len(), x.into_iter().map(|(s, v)| (s, v / z))))
+            })
+            .collect()
+    }
+
     /// The posterior over states given `prior` (D, or `B_a` applied to the
     /// previous belief) and the observed outcome of each modality (`None`
     /// for a modality not observed now).
@@ -167,19 +243,24 @@ impl Model {
     }
 
     fn check_beliefs(&self, beliefs: &[Vec<f64>], what: &str) -> Result<(), Error> {
-        if beliefs.len() != self.factors.len() {
+        self.check_sizes(beliefs.iter().map(Vec::len), what)
+    }
+
+    /// That there is one belief per factor, each of `sizes` the factor's
+    /// number of states.
+    fn check_sizes(&self, sizes: impl ExactSizeIterator<Item = usize>, what: &str) -> Result<(), Error> {
+        if sizes.len() != self.factors.len() {
             return Err(Error::invalid(
                 what,
-                format!("{} vectors given, expected one per factor ({})", beliefs.len(), self.factors.len()),
+                format!("{} vectors given, expected one per factor ({})", sizes.len(), self.factors.len()),
             ));
         }
-        for (f, b) in beliefs.iter().enumerate() {
-            if b.len() != self.factors[f].states.len() {
+        for (f, len) in sizes.enumerate() {
+            if len != self.factors[f].states.len() {
                 return Err(Error::invalid(
                     format!("{what}[{f}]"),
                     format!(
-                        "has {} entries, expected {} (one per state of {:?})",
-                        b.len(),
+                        "has {len} entries, expected {} (one per state of {:?})",
                         self.factors[f].states.len(),
                         self.factors[f].name
                     ),
@@ -187,5 +268,51 @@ impl Model {
             }
         }
         Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::scenario::navigation::{Arrival, Navigation};
+    use crate::world::{Map, Sensors};
+
+    /// The sparse path is the dense one, bit for bit: the IIBT node keeps
+    /// its beliefs sparse, and every golden was made by the dense path.
+    #[test]
+    fn sparse_and_dense_state_inference_agree_bit_for_bit() {
+        let map = Map::from_rows(&["....@...", "..@.....", "........", "...@..@."]).unwrap();
+        let nav = Navigation {
+            map: &map,
+            robots: vec!["r1".into(), "r2".into()],
+            goals: vec![5, 20],
+            obstacles: vec![],
+            waypoints: vec![],
+            sensors: Sensors { own: 0.9952, peer: 0.904 },
+            arrival: Arrival::Any,
+        };
+        let model = nav.build().unwrap().model;
+        let n = map.cells();
+        let mut prior = vec![vec![0.0; n], vec![0.0; n]];
+        (prior[0][9], prior[0][10], prior[0][17]) = (0.5, 0.3, 0.2);
+        (prior[1][22], prior[1][30]) = (0.75, 0.25);
+        let sparse: Vec<Belief> = prior.iter().map(|p| Belief::from_dense(p)).collect();
+        for actions in [[0, 1], [2, 4], [4, 3]] {
+            let dense_next = model.predict_states(&prior, &actions).unwrap();
+            let sparse_next = model.predict_beliefs(&sparse, &actions).unwrap();
+            for obs in [vec![Some(10), Some(22), None], vec![Some(18), None, None], vec![None, Some(0), None]] {
+                let want = model.infer_states(&dense_next, &obs).unwrap();
+                let (got, f) = model.infer_beliefs(&sparse_next, &obs).unwrap();
+                assert_eq!(f.to_bits(), want.free_energy.to_bits(), "F, {actions:?} {obs:?}");
+                for (g, w) in got.iter().zip(&want.beliefs) {
+                    assert!(g.bit_equal(&Belief::from_dense(w)), "{actions:?} {obs:?}: {g:?} against {w:?}");
+                }
+            }
+        }
+        // an observation the prior rules out goes through the logs, as the
+        // dense path does
+        let (got, _) = model.infer_beliefs(&sparse, &[Some(0), None, None]).unwrap();
+        let want = model.infer_states(&prior, &[Some(0), None, None]).unwrap();
+        assert!(got[0].bit_equal(&Belief::from_dense(&want.beliefs[0])));
     }
 }

@@ -89,10 +89,6 @@ pub struct DecisionTrace {
 }
 
 /// Every state's probability, of each factor.
-fn dense(b: &[Belief]) -> Vec<Vec<f64>> {
-    b.iter().map(Belief::to_dense).collect()
-}
-
 /// The IIBT node. State across ticks: the belief s^i, the last executed
 /// step (the prior of the next belief update is B of that step), and
 /// whether the last tick promoted to pi_stop.
@@ -195,7 +191,7 @@ impl IibtNode {
             (0..m.factor_count())
                 .map(|f| match from(f) {
                     Some(k) if belief[k].len() == m.states(f).len() => belief[k].clone(),
-                    _ => Belief::from_dense(&m.prior(f)),
+                    _ => m.prior_belief(f).clone(),
                 })
                 .collect(),
         );
@@ -221,22 +217,24 @@ impl IibtNode {
             self.belief = None;
         }
         let m = &task.model;
+        // over the states the beliefs hold, not every state of a factor
+        // (a robot on a warehouse map holds a few of 55,760 places)
         let prior = match (&self.belief, &self.last_step) {
             (Some(b), Some(step)) => {
                 let taken = Self::taken_step(task, step, env);
-                m.predict_states(&dense(b), &taken).map_err(|e| e.to_string())?
+                m.predict_beliefs(b, &taken).map_err(|e| e.to_string())?
             }
-            (Some(b), None) => dense(b),
-            _ => (0..m.factor_count()).map(|f| m.prior(f).to_vec()).collect(),
+            (Some(b), None) => b.clone(),
+            _ => (0..m.factor_count()).map(|f| m.prior_belief(f).clone()).collect(),
         };
         let obs = env.observe(name);
-        let post = m.infer_states(&prior, &obs).map_err(|e| format!("observation: {e}"))?;
+        let (post, _) = m.infer_beliefs(&prior, &obs).map_err(|e| format!("observation: {e}"))?;
         self.observation = obs;
         let mut holds = BTreeSet::new();
         for (pname, p) in &task.predicates {
             let truth = match p {
                 Predicate::Belief { factor, states, threshold } => {
-                    states.iter().map(|&s| post.beliefs[*factor][s]).sum::<f64>() > *threshold
+                    states.iter().map(|&s| post[*factor].get(s)).sum::<f64>() > *threshold
                 }
                 Predicate::External => env.predicate(pname).unwrap_or(false),
             };
@@ -244,7 +242,7 @@ impl IibtNode {
                 holds.insert(pname.clone());
             }
         }
-        self.belief = Some(post.beliefs.iter().map(|b| Belief::from_dense(b)).collect());
+        self.belief = Some(post);
         Ok(holds)
     }
 
@@ -365,7 +363,7 @@ impl IibtNode {
         pols: Vec<Policy>,
         e: Vec<f64>,
     ) -> Result<(Vec<Policy>, Vec<f64>, usize, f64), String> {
-        let Some(belief) = self.belief.as_deref().map(dense) else { return Err("no belief".into()) };
+        let Some(belief) = self.belief.as_deref() else { return Err("no belief".into()) };
         // line 12 infers without the observation, line 25 with it (the
         // paper's InteractiveInfer(..., O)); F is a constant of the tick,
         // the same for every policy, so Q is the same either way and both
@@ -373,7 +371,7 @@ impl IibtNode {
         let mut observations = self.observation.clone();
         observations.resize(task.model.modality_count(), None);
         let d = Inputs {
-            beliefs: belief,
+            beliefs: Vec::new(),
             c: c.to_vec(),
             observations,
             policies: pols,
@@ -381,7 +379,7 @@ impl IibtNode {
             gamma: task.gamma,
             efe: task.efe,
         };
-        let r = task.model.infer_policies_with(&d, &mut self.ws).map_err(|e| e.to_string())?;
+        let r = task.model.infer_policies_over(belief, &d, &mut self.ws).map_err(|e| e.to_string())?;
         Ok((d.policies, r.q, r.map, r.f))
     }
 
