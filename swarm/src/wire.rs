@@ -277,15 +277,16 @@ pub fn event_in(w: &wire::WorldEvent, ids: &[String], cells: usize) -> Result<Op
 
 /// A sparse vector for the wire: its [`wire::Decision::ENTRIES`] largest
 /// entries where it has more, in index order.
+/// (A node's own traces keep no more already, `node::TRACE_ENTRIES`.)
 pub fn sparse(v: &Sparse) -> wire::Sparse {
-    let mut entries: Vec<(u32, f64)> = v.entries.iter().map(|&(k, x)| (k as u32, x)).collect();
-    if entries.len() > wire::Decision::ENTRIES {
-        // the largest first (ties by index), in linear time
-        entries.select_nth_unstable_by(wire::Decision::ENTRIES - 1, |a, b| b.1.total_cmp(&a.1).then(a.0.cmp(&b.0)));
-        entries.truncate(wire::Decision::ENTRIES);
-        entries.sort_unstable_by_key(|e| e.0);
-    }
-    wire::Sparse { len: v.len as u32, entries }
+    let entries = if v.entries.len() > wire::Decision::ENTRIES {
+        let mut kept = v.clone();
+        kept.keep_largest(wire::Decision::ENTRIES);
+        kept.entries
+    } else {
+        v.entries.clone()
+    };
+    wire::Sparse { len: v.len as u32, entries: entries.into_iter().map(|(k, x)| (k as u32, x)).collect() }
 }
 
 fn sparse_in(s: &wire::Sparse, max_len: usize) -> Sparse {
@@ -453,6 +454,7 @@ mod tests {
         let c = Sparse { len: n, entries: (0..n).map(|k| (k, -((k as f64 - 500.0).abs()))).collect() };
         let w = sparse(&c);
         assert_eq!((w.len, w.entries.len()), (n as u32, wire::Decision::ENTRIES));
+        assert_eq!(wire::Decision::ENTRIES, iibt::node::TRACE_ENTRIES, "a node's trace fits a message");
         assert!(w.entries.windows(2).all(|p| p[0].0 < p[1].0), "in index order");
         let least = w.entries.iter().map(|e| e.1).fold(f64::INFINITY, f64::min);
         let dropped = c.entries.iter().filter(|e| !w.entries.iter().any(|k| k.0 as usize == e.0)).map(|e| e.1);

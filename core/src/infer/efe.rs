@@ -91,6 +91,8 @@ pub struct Workspace {
     acc: Accumulator,
     prediction: Prediction,
     ln_p: Vec<Vec<f64>>,
+    /// The C each of `ln_p` is `ln softmax` of.
+    ln_p_of: Vec<Vec<f64>>,
     rollouts: Vec<Rollouts>,
     /// A one-factor modality's cost by its factor's belief id (NaN: not yet).
     memo: Vec<Vec<f64>>,
@@ -202,10 +204,18 @@ impl Model {
     fn expected_free_energy(&self, beliefs: &[Belief], d: &Inputs, ws: &mut Workspace) -> Vec<f64> {
         let nf = self.factors.len();
         ws.ln_p.resize_with(d.c.len(), Vec::new);
-        for (lp, c) in ws.ln_p.iter_mut().zip(&d.c) {
+        ws.ln_p_of.resize_with(d.c.len(), Vec::new);
+        for ((lp, seen), c) in ws.ln_p.iter_mut().zip(&mut ws.ln_p_of).zip(&d.c) {
+            // the second inference of a tick (Algorithm 1 line 25) mostly
+            // has the first's C: its ln softmax(C) as it was (a modality of
+            // a warehouse's places takes 55,760 exponentials)
+            if seen == c {
+                continue;
+            }
             let lse = log_sum_exp(c);
             lp.clear();
             lp.extend(c.iter().map(|&x| x - lse));
+            seen.clone_from(c);
         }
         let with_ambiguity = d.efe == Efe::Standard;
         ws.rollouts.resize_with(nf, Rollouts::default);

@@ -472,6 +472,31 @@ impl Model {
         Ok(self)
     }
 
+    /// [`Model::with_prior`] from the entries of D other than 0, ascending
+    /// by state (a robot's filter holds a few places of the map): the same
+    /// model, without a vector over every state.
+    pub(crate) fn with_prior_entries(mut self, f: usize, entries: &[(usize, f64)]) -> Result<Model, Error> {
+        let Some(fac) = self.factors.get_mut(f) else {
+            return Err(Error::new(ErrorKind::Invalid, "with_prior", format!("there is no factor {f}")));
+        };
+        let n = fac.states.len();
+        let sum: f64 = entries.iter().map(|&(_, x)| x).sum();
+        let ascending = entries.windows(2).all(|w| w[0].0 < w[1].0);
+        let fits = entries.iter().all(|&(s, x)| s < n && x >= 0.0);
+        if !ascending || !fits || (sum - 1.0).abs() > SUM_TOLERANCE {
+            return Err(Error::new(
+                ErrorKind::Invalid,
+                format!("{}.D", fac.name),
+                format!(
+                    "has {} entries summing to {sum}, expected non-negative ones of {n} states, ascending, summing to 1",
+                    entries.len()
+                ),
+            ));
+        }
+        fac.d = Arc::new(Belief::from_entries(n, entries.iter().copied()));
+        Ok(self)
+    }
+
     /// Name of modality `m`.
     pub fn modality_name(&self, m: usize) -> &str {
         &self.modalities[m].name

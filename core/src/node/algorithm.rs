@@ -44,6 +44,54 @@ impl Sparse {
         }
     }
 
+    /// The entries of `v` other than 0, at most `k` of them: the largest
+    /// (ties to the lower index), in index order.
+    pub fn largest(v: &[f64], k: usize) -> Sparse {
+        let nonzero = v.iter().filter(|x| **x != 0.0).count();
+        if nonzero <= k {
+            return Sparse::from_dense(v);
+        }
+        if k == 0 {
+            return Sparse { len: v.len(), entries: Vec::new() };
+        }
+        // the k-th largest value, in linear time, then the entries above it
+        // and as many equal to it as fit, in index order
+        let mut values: Vec<f64> = v.iter().copied().filter(|x| *x != 0.0).collect();
+        let (_, &mut least, _) = values.select_nth_unstable_by(k - 1, |a, b| b.total_cmp(a));
+        let mut room = k - values[..k - 1].iter().filter(|x| x.total_cmp(&least).is_gt()).count();
+        let mut entries = Vec::with_capacity(k);
+        for (i, &x) in v.iter().enumerate() {
+            if x == 0.0 {
+                continue;
+            }
+            match x.total_cmp(&least) {
+                std::cmp::Ordering::Greater => entries.push((i, x)),
+                std::cmp::Ordering::Equal if room > 0 => {
+                    room -= 1;
+                    entries.push((i, x));
+                }
+                _ => {}
+            }
+        }
+        Sparse { len: v.len(), entries }
+    }
+
+    /// Keeps at most `k` entries: the largest (ties to the lower index),
+    /// in index order.
+    pub fn keep_largest(&mut self, k: usize) {
+        if self.entries.len() <= k {
+            return;
+        }
+        if k == 0 {
+            self.entries.clear();
+            return;
+        }
+        // in linear time
+        self.entries.select_nth_unstable_by(k - 1, |a, b| b.1.total_cmp(&a.1).then(a.0.cmp(&b.0)));
+        self.entries.truncate(k);
+        self.entries.sort_unstable_by_key(|e| e.0);
+    }
+
     /// Every entry.
     pub fn to_dense(&self) -> Vec<f64> {
         let mut v = vec![0.0; self.len];
@@ -56,6 +104,12 @@ impl Sparse {
     }
 }
 
+/// Entries of C and of L a decision trace keeps at most a modality, the
+/// largest ([`Sparse::largest`]): every one of the paper's modalities and
+/// of a 32x32 map's, the preferred places of a warehouse's 55,760 (as the
+/// wire's `Decision::ENTRIES`).
+pub const TRACE_ENTRIES: usize = 1024;
+
 /// One decision of an IIBT node: the raw material of the paper's figures.
 #[derive(Clone, Debug, PartialEq)]
 pub struct DecisionTrace {
@@ -64,8 +118,9 @@ pub struct DecisionTrace {
     /// The clock at the decision.
     pub at_ms: u64,
     /// C^i used for the final inference (baseline plus L), per modality:
-    /// its outcomes other than 0 (a modality of a map's places has one
-    /// outcome a place, and a run keeps every decision's trace).
+    /// its outcomes other than 0, at most [`TRACE_ENTRIES`], the largest (a
+    /// modality of a map's places has one outcome a place, and a run keeps
+    /// every decision's trace).
     pub c: Vec<Sparse>,
     /// L^i added by f_L, per modality and outcome, as `c`.
     pub l: Vec<Sparse>,
@@ -448,8 +503,8 @@ impl IibtNode {
             env.trace(DecisionTrace {
                 task: name.clone(),
                 at_ms,
-                c: c.iter().map(|r| Sparse::from_dense(r)).collect(),
-                l: l.iter().map(|r| Sparse::from_dense(r)).collect(),
+                c: c.iter().map(|r| Sparse::largest(r, TRACE_ENTRIES)).collect(),
+                l: l.iter().map(|r| Sparse::largest(r, TRACE_ENTRIES)).collect(),
                 holds: holds.iter().cloned().collect(),
                 candidates: pols.iter().map(|p| p.name.clone()).collect(),
                 q: q.to_vec(),
@@ -593,5 +648,25 @@ impl<E: IibtEnv> Leaf<E> for IibtNode {
         self.halted = true;
         self.last_step = None;
         self.unmet_since = None;
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_trace_keeps_the_largest_entries_ties_to_the_lower_index() {
+        // a pull towards two goals over a long row: many equal values
+        let v: Vec<f64> =
+            (0..5000).map(|i| if i % 7 == 0 { 0.0 } else { -0.5 * ((i % 300) as f64 - 150.0).abs() }).collect();
+        for k in [0, 1, 2, 100, 1024, 4270, 4271, 6000] {
+            let mut want = Sparse::from_dense(&v);
+            want.keep_largest(k);
+            assert_eq!(Sparse::largest(&v, k), want, "k = {k}");
+            assert_eq!(want.entries.len(), k.min(4270), "k = {k}");
+        }
+        let small = [0.0, 2.0, -1.0, 2.0];
+        assert_eq!(Sparse::largest(&small, 1).entries, vec![(1, 2.0)], "the lower index of a tie");
     }
 }

@@ -11,7 +11,7 @@ mod task;
 mod task_file;
 
 pub use crate::meaning::Meaning;
-pub use algorithm::{DecisionTrace, IibtNode, Outcome, Sparse};
+pub use algorithm::{DecisionTrace, IibtNode, Outcome, Sparse, TRACE_ENTRIES};
 pub use task::{Amount, Literal, Predicate, Rule, TaskModel, TaskModelError};
 pub use task_file::{TaskFile, TaskFileError};
 

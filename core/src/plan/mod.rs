@@ -96,6 +96,47 @@ pub fn distances(grid: &Map, from: &[usize]) -> Vec<u32> {
     d
 }
 
+/// The breadth-first search of [`distances`], cell by cell in order of
+/// distance, for as long as `visit(cell, distance)` asks (`true`): a search
+/// bounded by what it looks for costs what it reaches, not the map (a
+/// warehouse has 55,760 places).
+pub fn breadth_first(grid: &Map, from: &[usize], mut visit: impl FnMut(usize, u32) -> bool) {
+    let mut d: rustc_hash::FxHashMap<usize, u32> = rustc_hash::FxHashMap::default();
+    let mut queue = std::collections::VecDeque::new();
+    for &c in from {
+        if c < grid.cells() && grid.is_free(c) && !d.contains_key(&c) {
+            d.insert(c, 0);
+            queue.push_back(c);
+        }
+    }
+    while let Some(c) = queue.pop_front() {
+        let here = d[&c];
+        if !visit(c, here) {
+            return;
+        }
+        for n in grid.neighbours(c).filter(|&n| grid.is_free(n)) {
+            if let std::collections::hash_map::Entry::Vacant(e) = d.entry(n) {
+                e.insert(here + 1);
+                queue.push_back(n);
+            }
+        }
+    }
+}
+
+/// The cells within `limit` moves of the nearest of `from`, with their
+/// distance, as [`distances`] gives it.
+pub fn within(grid: &Map, from: &[usize], limit: u32) -> rustc_hash::FxHashMap<usize, u32> {
+    let mut out = rustc_hash::FxHashMap::default();
+    breadth_first(grid, from, |c, d| {
+        if d > limit {
+            return false;
+        }
+        out.insert(c, d);
+        true
+    });
+    out
+}
+
 /// The connected part of every free cell (cells of one part reach each
 /// other; `u32::MAX` for blocked cells): one pass over the map, where a
 /// search per pair would cost one [`distances`] each.

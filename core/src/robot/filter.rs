@@ -116,6 +116,7 @@ impl Filter {
     }
 
     /// The probability of every cell of the map.
+    #[cfg(test)]
     pub fn dense(&self) -> Vec<f64> {
         let mut p = vec![0.0; self.cells];
         for &(s, x) in &self.held {

@@ -10,7 +10,9 @@
 //! by what it announced: its plan is a reservation, its goal a claim
 //! (`navigate`).
 
-use crate::plan::{assign_bottleneck, distances};
+use rustc_hash::FxHashMap;
+
+use crate::plan::{assign_bottleneck, breadth_first, distances, within};
 use crate::world::Map;
 
 /// Moves within which two robots are near enough that the one whose id
@@ -26,22 +28,49 @@ pub const MEET: u32 = 3;
 /// index; the peers in team order.
 pub fn nearest(map: &Map, at: &[usize], k: usize) -> Vec<usize> {
     let k = k.max(1);
-    if at.len() <= k {
-        return (0..at.len()).collect();
+    if at.len() <= k || k == 1 {
+        return (0..at.len().min(k)).collect();
     }
-    let d = distances(map, &at[..1]);
-    let mut peers: Vec<usize> = (1..at.len()).collect();
-    peers.sort_by_key(|&j| (d.get(at[j]).copied().unwrap_or(u32::MAX), j));
-    peers.truncate(k - 1);
+    // the peers on each cell; the search ends with the level on which the
+    // k - 1 nearest are all found (the peers it did not reach are further)
+    let mut on: FxHashMap<usize, Vec<usize>> = FxHashMap::default();
+    for (j, &p) in at.iter().enumerate().skip(1) {
+        on.entry(p).or_default().push(j);
+    }
+    let mut found: Vec<(u32, usize)> = Vec::new();
+    let mut last = None;
+    breadth_first(map, &at[..1], |c, d| {
+        if last.is_some_and(|l| d > l) {
+            return false;
+        }
+        if let Some(js) = on.get(&c) {
+            found.extend(js.iter().map(|&j| (d, j)));
+            if found.len() >= k - 1 {
+                last = Some(d);
+            }
+        }
+        true
+    });
+    // a peer not reached comes last, ties to the lower index
+    let reached: Vec<usize> = found.iter().map(|&(_, j)| j).collect();
+    found.extend((1..at.len()).filter(|j| !reached.contains(j)).map(|j| (u32::MAX, j)));
+    found.sort_unstable();
+    let mut peers: Vec<usize> = found.into_iter().take(k - 1).map(|(_, j)| j).collect();
     peers.sort_unstable();
     std::iter::once(0).chain(peers).collect()
 }
 
 /// Whether a peer that may be on any of `theirs` is within [`MEET`] moves
-/// of a robot whose distances from its places are `near` (from
-/// `plan::distances`): a peer with no place it may be on counts as near.
-pub fn within_meet(near: &[u32], theirs: &[usize]) -> bool {
-    theirs.is_empty() || theirs.iter().any(|&p| near.get(p).is_some_and(|&x| x <= MEET))
+/// of a robot whose cells within [`MEET`] moves of its places are `near`
+/// ([`near_cells`]): a peer with no place it may be on counts as near.
+pub fn within_meet(near: &FxHashMap<usize, u32>, theirs: &[usize]) -> bool {
+    theirs.is_empty() || theirs.iter().any(|p| near.get(p).is_some_and(|&x| x <= MEET))
+}
+
+/// The cells within [`MEET`] moves of any of `mine` (on `map`), for
+/// [`within_meet`].
+pub fn near_cells(map: &Map, mine: &[usize]) -> FxHashMap<usize, u32> {
+    within(map, mine, MEET)
 }
 
 /// The goal of each robot from `starts` (`None` for all when some robot
@@ -141,7 +170,7 @@ mod tests {
         assert_eq!(nearest(&map, &at, 3), vec![0, 2, 3]);
         assert_eq!(nearest(&map, &at, 5), vec![0, 1, 2, 3, 4]);
         assert_eq!(nearest(&map, &at, 1), vec![0]);
-        let near = |mine: &[usize]| distances(&map, mine);
+        let near = |mine: &[usize]| near_cells(&map, mine);
         assert!(within_meet(&near(&[0]), &[8]), "2 moves");
         assert!(!within_meet(&near(&[0]), &[2]), "6 moves around the wall");
         assert!(within_meet(&near(&[0, 10]), &[2]), "from one of its places");

@@ -555,7 +555,7 @@ impl Robot {
         let env = &self.env;
         // unsure of its own place (no cell it may be on): every leader is near
         let mine = env.plausible_places();
-        let near = (!mine.is_empty()).then(|| crate::plan::distances(&env.base_map, &mine));
+        let near = (!mine.is_empty()).then(|| local::near_cells(&env.base_map, &mine));
         (1..env.order.len())
             .filter(|&k| env.leads(k))
             .filter(|&k| {

@@ -11,7 +11,7 @@ use std::sync::Arc;
 use super::crowd::{behind, pull, under_way, ASIDE_SPAN};
 use super::env::RobotEnv;
 use super::local;
-use crate::infer::{Inputs, Model, Policy};
+use crate::infer::{Belief, Inputs, Model, Policy, Workspace};
 use crate::meaning::Meaning;
 use crate::node::{Intention, TaskModel};
 use crate::plan::{self, map_key, moves_of, shortest_path, timed_candidates, Candidate, Delays, SharedDistances};
@@ -282,8 +282,14 @@ fn asides(grid: &Map, at: usize, horizon: usize, reach: u32) -> Vec<Candidate> {
     let mut out = Vec::new();
     let mut cells: Vec<usize> = grid.neighbours(at).collect();
     if reach > 1 {
-        let near = plan::distances(grid, &[at]);
-        cells.extend((0..grid.cells()).filter(|&p| near[p] > 1 && near[p] <= reach && grid.is_free(p)));
+        // in the cells' order, as a pass over the map gives them
+        let mut far: Vec<usize> = plan::within(grid, &[at], reach)
+            .into_iter()
+            .filter(|&(p, d)| d > 1 && grid.is_free(p))
+            .map(|(p, _)| p)
+            .collect();
+        far.sort_unstable();
+        cells.extend(far);
     }
     for n in cells {
         let Some(way) = shortest_path(grid, at, n) else { continue };
@@ -372,10 +378,9 @@ fn slot_model(env: &RobotEnv, slots: &[usize]) -> Option<Arc<Model>> {
     let ids: Vec<String> = slots.iter().map(|&k| team[k].clone()).collect();
     let mut names: Vec<String> = ids.iter().map(|r| format!("pos_{r}")).collect();
     names.extend(ids[1..].iter().map(|p| format!("result_{}_{p}", ids[0])));
-    let built = env
-        .model
-        .renamed(ids, names)
-        .and_then(|m| slots.iter().enumerate().try_fold(m, |m, (f, &k)| m.with_prior(f, env.filters[k].dense())));
+    let built = env.model.renamed(ids, names).and_then(|m| {
+        slots.iter().enumerate().try_fold(m, |m, (f, &k)| m.with_prior_entries(f, env.filters[k].held()))
+    });
     match built {
         Ok(m) => Some(Arc::new(m)),
         Err(e) => {
@@ -635,7 +640,6 @@ pub fn task(env: &RobotEnv) -> TaskModel {
     }
     let model =
         if env.local_model { slot_model(env, slots).unwrap_or_else(|| env.model.clone()) } else { env.model.clone() };
-    let beliefs: Vec<Vec<f64>> = slots.iter().map(|&k| env.filters[k].dense()).collect();
     let product = per_robot.iter().map(Vec::len).try_fold(1usize, |p, n| p.checked_mul(n)).unwrap_or(usize::MAX);
     // in a large team the robots of the space plan again at every step,
     // as do the others whose plans are reservations (RESERVE_STEPS): a
@@ -645,6 +649,9 @@ pub fn task(env: &RobotEnv) -> TaskModel {
     // goal another robot is bound for waits for good)
     let within = if env.local_model { RESERVE_STEPS } else { usize::MAX };
     let mut policies = if product > PAIRWISE_ABOVE {
+        let n = env.map.cells();
+        let beliefs: Vec<Belief> =
+            slots.iter().map(|&k| Belief::from_entries(n, env.filters[k].held().iter().copied())).collect();
         pairwise(env, &model, &beliefs, &per_robot, &c, within)
     } else {
         clash_free_within(&env.map, &per_robot, within)
@@ -825,7 +832,7 @@ fn reservations(
 fn pairwise(
     env: &RobotEnv,
     model: &Model,
-    beliefs: &[Vec<f64>],
+    beliefs: &[Belief],
     per_robot: &[Vec<Candidate>],
     c: &[Vec<f64>],
     within: usize,
@@ -841,6 +848,8 @@ fn pairwise(
     let free: Vec<usize> = (1..n).filter(|&r| per_robot[r].len() > 1).collect();
     let waiting: Vec<usize> = per_robot.iter().map(|l| wait_index(l)).collect();
     let mut g = vec![Vec::new(); n];
+    // one scratch for every follower: the same C, its ln softmax once
+    let mut ws = Workspace::default();
     for &j in &free {
         let mut pols = Vec::new();
         for a in 0..per_robot[0].len() {
@@ -852,7 +861,7 @@ fn pairwise(
             }
         }
         let d = Inputs {
-            beliefs: beliefs.to_vec(),
+            beliefs: Vec::new(),
             c: c.to_vec(),
             observations: vec![None; model.modality_count()],
             policies: pols,
@@ -861,7 +870,7 @@ fn pairwise(
             efe: env.settings.efe,
         };
         // a model that cannot score the pair leaves the follower waiting
-        g[j] = model.infer_policies(&d).map(|r| r.g).unwrap_or_default();
+        g[j] = model.infer_policies_over(beliefs, &d, &mut ws).map(|r| r.g).unwrap_or_default();
     }
     let cells = |r: usize, k: usize| {
         let c = &per_robot[r][k].cells;
