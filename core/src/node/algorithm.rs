@@ -1,7 +1,8 @@
 //! Algorithm 1, "Strategy selection process within an IIBT node", line by
 //! line (line numbers in comments).
 
-use std::collections::BTreeSet;
+use std::cmp::Reverse;
+use std::collections::{BTreeSet, BinaryHeap};
 
 use super::task::{Amount, Literal, Predicate, TaskModel};
 use super::{IibtEnv, Intention, Meaning};
@@ -54,11 +55,20 @@ impl Sparse {
         if k == 0 {
             return Sparse { len: v.len(), entries: Vec::new() };
         }
-        // the k-th largest value, in linear time, then the entries above it
+        // the k-th largest value (the least of the k largest, kept in a
+        // heap: one comparison for most entries), then the entries above it
         // and as many equal to it as fit, in index order
-        let mut values: Vec<f64> = v.iter().copied().filter(|x| *x != 0.0).collect();
-        let (_, &mut least, _) = values.select_nth_unstable_by(k - 1, |a, b| b.total_cmp(a));
-        let mut room = k - values[..k - 1].iter().filter(|x| x.total_cmp(&least).is_gt()).count();
+        let mut top: BinaryHeap<Reverse<Total>> = BinaryHeap::with_capacity(k + 1);
+        for &x in v.iter().filter(|x| **x != 0.0) {
+            if top.len() < k {
+                top.push(Reverse(Total(x)));
+            } else if top.peek().is_some_and(|m| x.total_cmp(&m.0 .0).is_gt()) {
+                top.pop();
+                top.push(Reverse(Total(x)));
+            }
+        }
+        let least = top.peek().map_or(0.0, |m| m.0 .0);
+        let mut room = k - top.iter().filter(|m| m.0 .0.total_cmp(&least).is_gt()).count();
         let mut entries = Vec::with_capacity(k);
         for (i, &x) in v.iter().enumerate() {
             if x == 0.0 {
@@ -101,6 +111,27 @@ impl Sparse {
             }
         }
         v
+    }
+}
+
+/// A number ordered by `f64::total_cmp`.
+#[derive(Clone, Copy, Debug)]
+struct Total(f64);
+
+impl PartialEq for Total {
+    fn eq(&self, other: &Self) -> bool {
+        self.0.total_cmp(&other.0).is_eq()
+    }
+}
+impl Eq for Total {}
+impl PartialOrd for Total {
+    fn partial_cmp(&self, other: &Self) -> Option<std::cmp::Ordering> {
+        Some(self.cmp(other))
+    }
+}
+impl Ord for Total {
+    fn cmp(&self, other: &Self) -> std::cmp::Ordering {
+        self.0.total_cmp(&other.0)
     }
 }
 

@@ -48,13 +48,17 @@ pub struct PlanCache {
     parts: Option<Vec<u32>>,
     cands: HashMap<(usize, usize, Option<usize>), Vec<Candidate>>,
     vias: HashMap<ViaKey, Vec<Candidate>>,
-    /// Path lengths from a cell to every cell around the robots standing
-    /// on goals (`without`), by cell and those robots' cells (ascending).
-    around: HashMap<(usize, Vec<usize>), Vec<u32>>,
+    /// Path lengths from a cell to some cells around the robots standing
+    /// on goals (`without`), by cell, those robots' cells (ascending) and
+    /// the cells asked for.
+    around: HashMap<AroundKey, Vec<u32>>,
 }
 
 /// From, waypoint, horizon, the team's arrival and the goals.
 type ViaKey = (usize, usize, usize, Option<usize>, Vec<usize>);
+
+/// From, the robots standing on goals, the cells asked for.
+type AroundKey = (usize, Vec<usize>, Vec<usize>);
 
 /// Entries kept at most before the cache starts over.
 const CACHE_LIMIT: usize = 4096;
@@ -76,7 +80,7 @@ impl PlanCache {
     /// over.
     fn sync(&mut self, grid: &Map) {
         let blocked: Vec<usize> = (0..grid.cells()).filter(|&p| !grid.is_free(p)).collect();
-        let own = self.around.len() + self.from.keys().filter(|&&c| !grid.is_free(c)).count();
+        let own = self.from.keys().filter(|&&c| !grid.is_free(c)).count();
         let handles = self.dist.len() + self.from.len();
         let full = handles + self.around.len() + self.cands.len() + self.vias.len() > CACHE_LIMIT
             || own.saturating_mul(grid.cells()) > CACHE_CELLS;
@@ -145,10 +149,24 @@ impl PlanCache {
             .collect()
     }
 
-    /// Path lengths from `at` to every cell of `free`: the grid with the
-    /// cells of `sitters` (ascending) blocked, but for `at` (`without`).
-    fn around_from(&mut self, free: &Map, at: usize, sitters: &[usize]) -> &[u32] {
-        self.around.entry((at, sitters.to_vec())).or_insert_with(|| plan::distances(free, &[at]))
+    /// Path lengths from `at` to each of `to` (`u32::MAX`: none) on
+    /// `free`: the grid with the cells of `sitters` (ascending) blocked, but
+    /// for `at` (`without`). The search stops once it found them all.
+    fn around_from(&mut self, free: &Map, at: usize, sitters: &[usize], to: &[usize]) -> &[u32] {
+        self.around.entry((at, sitters.to_vec(), to.to_vec())).or_insert_with(|| {
+            let mut d = vec![u32::MAX; to.len()];
+            let mut left = to.iter().filter(|&&g| reachable_end(free, g)).count();
+            if left > 0 {
+                plan::breadth_first(free, &[at], |c, x| {
+                    for (k, _) in to.iter().enumerate().filter(|&(_, &g)| g == c) {
+                        d[k] = x;
+                        left -= 1;
+                    }
+                    left > 0
+                });
+            }
+            d
+        })
     }
 
     /// The longest way round from `at` to `g` worth going in a large team
@@ -453,11 +471,12 @@ pub fn task(env: &RobotEnv) -> TaskModel {
     let clear: Vec<Map> =
         if env.local_model { at.iter().map(|&p| without(grid, &sitters, p)).collect() } else { Vec::new() };
     for (r, free) in clear.iter().enumerate() {
-        let d = cache.around_from(free, at[r], &sitters).to_vec();
+        let d = cache.around_from(free, at[r], &sitters, &options[r]).to_vec();
         let way = options[r]
             .iter()
-            .filter_map(|&g| {
-                let round = d.get(g).copied().filter(|&x| x != u32::MAX)? as usize;
+            .zip(d)
+            .filter_map(|(&g, round)| {
+                let round = Some(round).filter(|&x| x != u32::MAX)? as usize;
                 Some(round.min(cache.longest_way_round(grid, at[r], g).unwrap_or(usize::MAX)))
             })
             .max();
