@@ -137,24 +137,31 @@ impl Model {
     pub fn infer_policies_with(&self, d: &Inputs, ws: &mut Workspace) -> Result<PolicyPosterior, Error> {
         self.check_inputs(d)?;
         let beliefs: Vec<Belief> = d.beliefs.iter().map(|b| Belief::from_dense(b)).collect();
-        self.posterior(&beliefs, d, ws)
+        self.posterior(&beliefs, &d.c, d, ws)
     }
 
     /// [`Model::infer_policies_with`] from beliefs kept sparse (the IIBT
-    /// node's); `d.beliefs` is not read.
+    /// node's) and a borrowed C; `d.beliefs` and `d.c` are not read.
     pub(crate) fn infer_policies_over(
         &self,
         beliefs: &[Belief],
+        c: &[Vec<f64>],
         d: &Inputs,
         ws: &mut Workspace,
     ) -> Result<PolicyPosterior, Error> {
-        self.check_inputs_over(beliefs.iter().map(Belief::len), d)?;
-        self.posterior(beliefs, d, ws)
+        self.check_inputs_over(beliefs.iter().map(Belief::len), c, d)?;
+        self.posterior(beliefs, c, d, ws)
     }
 
     /// Lines 2-12 once the inputs are checked.
-    fn posterior(&self, beliefs: &[Belief], d: &Inputs, ws: &mut Workspace) -> Result<PolicyPosterior, Error> {
-        let g = self.expected_free_energy(beliefs, d, ws);
+    fn posterior(
+        &self,
+        beliefs: &[Belief],
+        c: &[Vec<f64>],
+        d: &Inputs,
+        ws: &mut Workspace,
+    ) -> Result<PolicyPosterior, Error> {
+        let g = self.expected_free_energy(beliefs, c, d, ws);
         // belief 0 of each factor's rollouts is the current one
         let f = self.free_energy_with(|k| &ws.rollouts[k].beliefs[0], &d.observations);
         let n = d.policies.len();
@@ -201,11 +208,11 @@ impl Model {
 
     /// G of every policy of the decision (Algorithm 2 lines 2-7), assuming
     /// [`Model::check_inputs`] passed.
-    fn expected_free_energy(&self, beliefs: &[Belief], d: &Inputs, ws: &mut Workspace) -> Vec<f64> {
+    fn expected_free_energy(&self, beliefs: &[Belief], c: &[Vec<f64>], d: &Inputs, ws: &mut Workspace) -> Vec<f64> {
         let nf = self.factors.len();
-        ws.ln_p.resize_with(d.c.len(), Vec::new);
-        ws.ln_p_of.resize_with(d.c.len(), Vec::new);
-        for ((lp, seen), c) in ws.ln_p.iter_mut().zip(&mut ws.ln_p_of).zip(&d.c) {
+        ws.ln_p.resize_with(c.len(), Vec::new);
+        ws.ln_p_of.resize_with(c.len(), Vec::new);
+        for ((lp, seen), c) in ws.ln_p.iter_mut().zip(&mut ws.ln_p_of).zip(c) {
             // the second inference of a tick (Algorithm 1 line 25) mostly
             // has the first's C: its ln softmax(C) as it was (a modality of
             // a warehouse's places takes 55,760 exponentials)

@@ -517,14 +517,15 @@ impl Model {
     /// policies whose steps give one known action per factor, E of the right
     /// length. Paths are those of the model file.
     pub fn check_inputs(&self, d: &Inputs) -> Result<(), Error> {
-        self.check_inputs_over(d.beliefs.iter().map(Vec::len), d)
+        self.check_inputs_over(d.beliefs.iter().map(Vec::len), &d.c, d)
     }
 
-    /// [`Model::check_inputs`] with the beliefs' sizes given apart (beliefs
-    /// kept sparse, outside `d`).
+    /// [`Model::check_inputs`] with the beliefs' sizes and C given apart
+    /// (beliefs kept sparse and C borrowed, outside `d`).
     pub(crate) fn check_inputs_over(
         &self,
         beliefs: impl ExactSizeIterator<Item = usize>,
+        c: &[Vec<f64>],
         d: &Inputs,
     ) -> Result<(), Error> {
         if beliefs.len() != self.factors.len() {
@@ -541,13 +542,13 @@ impl Model {
                 ));
             }
         }
-        if d.c.len() != self.modalities.len() || d.observations.len() != self.modalities.len() {
+        if c.len() != self.modalities.len() || d.observations.len() != self.modalities.len() {
             return Err(Error::invalid(
                 "modalities",
-                format!("C or observation given for {} modalities, expected {}", d.c.len(), self.modalities.len()),
+                format!("C or observation given for {} modalities, expected {}", c.len(), self.modalities.len()),
             ));
         }
-        for (m, (c, o)) in d.c.iter().zip(&d.observations).enumerate() {
+        for (m, (c, o)) in c.iter().zip(&d.observations).enumerate() {
             let n = self.outcomes(m);
             if c.len() != n {
                 return Err(Error::invalid(

@@ -1,6 +1,7 @@
 //! Algorithm 1, "Strategy selection process within an IIBT node", line by
 //! line (line numbers in comments).
 
+use std::borrow::Cow;
 use std::cmp::Reverse;
 use std::collections::{BTreeSet, BinaryHeap};
 
@@ -458,14 +459,14 @@ impl IibtNode {
         observations.resize(task.model.modality_count(), None);
         let d = Inputs {
             beliefs: Vec::new(),
-            c: c.to_vec(),
+            c: Vec::new(),
             observations,
             policies: pols,
             e,
             gamma: task.gamma,
             efe: task.efe,
         };
-        let r = task.model.infer_policies_over(belief, &d, &mut self.ws).map_err(|e| e.to_string())?;
+        let r = task.model.infer_policies_over(belief, c, &d, &mut self.ws).map_err(|e| e.to_string())?;
         Ok((d.policies, r.q, r.map, r.f))
     }
 
@@ -518,8 +519,10 @@ impl IibtNode {
         // lines 7-11: Pi^i and the peers' intentions.
         let (pols, e) = Self::candidates(&task, env);
         // line 12: InteractiveInfer.
-        let mut c = task.c.clone();
-        let mut l_total: Vec<Vec<f64>> = c.iter().map(|r| vec![0.0; r.len()]).collect();
+        // the task's C until f_L adds to it (a modality over a warehouse's
+        // places is 55,760 numbers); L's rows made when f_L gives one
+        let mut c: Cow<[Vec<f64>]> = Cow::Borrowed(&task.c);
+        let mut l_total: Vec<Vec<f64>> = vec![Vec::new(); c.len()];
         let (mut pols, mut q, mut chosen, mut f) = self.infer(&task, &c, pols, e)?;
         let mut rounds = 0;
         let trace = |env: &mut E,
@@ -535,7 +538,16 @@ impl IibtNode {
                 task: name.clone(),
                 at_ms,
                 c: c.iter().map(|r| Sparse::largest(r, TRACE_ENTRIES)).collect(),
-                l: l.iter().map(|r| Sparse::largest(r, TRACE_ENTRIES)).collect(),
+                l: l.iter()
+                    .zip(c)
+                    .map(|(r, cr)| {
+                        if r.is_empty() {
+                            Sparse { len: cr.len(), entries: Vec::new() }
+                        } else {
+                            Sparse::largest(r, TRACE_ENTRIES)
+                        }
+                    })
+                    .collect(),
                 holds: holds.iter().cloned().collect(),
                 candidates: pols.iter().map(|p| p.name.clone()).collect(),
                 q: q.to_vec(),
@@ -592,10 +604,15 @@ impl IibtNode {
                 // rebuilds Pi^i_task without the policy
                 pruned.push(pols[chosen].steps.clone());
             }
-            for (m, row) in l.iter().enumerate() {
+            for (m, row) in l.iter().enumerate().filter(|(_, row)| row.iter().any(|&x| x != 0.0)) {
+                let cm = &mut c.to_mut()[m];
+                let lm = &mut l_total[m];
+                if lm.is_empty() {
+                    lm.resize(row.len(), 0.0);
+                }
                 for (o, x) in row.iter().enumerate() {
-                    c[m][o] += x;
-                    l_total[m][o] += x;
+                    cm[o] += x;
+                    lm[o] += x;
                 }
             }
             // lines 20-24: rebuild Pi^i_task, refresh the peers' intentions.

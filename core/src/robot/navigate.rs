@@ -881,7 +881,7 @@ fn pairwise(
         }
         let d = Inputs {
             beliefs: Vec::new(),
-            c: c.to_vec(),
+            c: Vec::new(),
             observations: vec![None; model.modality_count()],
             policies: pols,
             e: Vec::new(),
@@ -889,7 +889,7 @@ fn pairwise(
             efe: env.settings.efe,
         };
         // a model that cannot score the pair leaves the follower waiting
-        g[j] = model.infer_policies_over(beliefs, &d, &mut ws).map(|r| r.g).unwrap_or_default();
+        g[j] = model.infer_policies_over(beliefs, c, &d, &mut ws).map(|r| r.g).unwrap_or_default();
     }
     let cells = |r: usize, k: usize| {
         let c = &per_robot[r][k].cells;
