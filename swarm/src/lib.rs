@@ -16,10 +16,13 @@
 //!   a run that `iibt sim` and `iibt run` both report.
 //! - [`end`]: the world's verdict as those who act on it check it.
 //! - [`why`]: what stopped a run that failed, in words.
+//! - [`decoded`]: peers' intentions decoded once for every robot of a
+//!   process that hears them.
 //! - [`wire`]: the conversions between the engine's types (`iibt`) and the
 //!   wire's (`iibt_proto`), checked: nothing from the wire is trusted.
 #![deny(missing_docs)]
 
+pub mod decoded;
 pub mod end;
 pub mod robot;
 pub mod sim;

@@ -29,7 +29,8 @@ use iibt::robot::Robot;
 use iibt::world::Observation;
 use iibt_proto::messages as wire;
 
-use crate::wire::{action_out, decision_out, intention_in, intention_out, observation_in};
+use crate::decoded::Decoded;
+use crate::wire::{action_out, decision_out, intention_out, observation_in};
 
 /// How far ahead of its own step a message may be and still count: the
 /// world steps only when every alive robot answered, so peers are at most
@@ -210,6 +211,9 @@ pub struct Driver {
     /// The full traces of the decisions since the last
     /// [`Driver::take_traces`], when asked to keep them.
     kept: Option<Vec<DecisionTrace>>,
+    /// Decodes the peers' intentions (shared with the other robots of
+    /// the process: [`Driver::share_decoded`]).
+    decoded: Decoded,
 }
 
 impl Driver {
@@ -258,6 +262,7 @@ impl Driver {
             last_intention: None,
             last_summary: None,
             kept: None,
+            decoded: Decoded::default(),
         }
     }
 
@@ -267,6 +272,13 @@ impl Driver {
     /// [`Driver::state`], whose posterior is then empty.
     pub fn keep_traces(&mut self) {
         self.kept.get_or_insert_with(Vec::new);
+    }
+
+    /// Decodes the peers' intentions with `decoded`, which other robots
+    /// of this process share: one engine-side intention per message for
+    /// all of them, not one each (the result is the same).
+    pub fn share_decoded(&mut self, decoded: Decoded) {
+        self.decoded = decoded;
     }
 
     /// The traces kept since the last call, oldest first.
@@ -621,7 +633,7 @@ impl Driver {
                     // too late: its first step is not the move made now
                     *kept = None;
                 } else if let Some(w) = kept.take_if(|_| t == upto) {
-                    match intention_in(Arc::unwrap_or_clone(w), self.cells) {
+                    match self.decoded.intention(&w, self.cells) {
                         Ok(i) => self.robot.handle_intention(i),
                         Err(e) => {
                             self.mismatches += 1;

@@ -30,6 +30,7 @@ use iibt::scenario::navigation::NavigationModel;
 use iibt::scenario::{Scenario, TaskKind};
 use iibt_proto::messages as wire;
 
+use crate::decoded::Decoded;
 use crate::robot::{self, Outputs};
 use crate::world::{self, Timing, Transmit};
 
@@ -248,6 +249,8 @@ struct Bus<'a> {
     ids: Vec<String>,
     world: world::Driver,
     robots: Vec<Option<robot::Driver>>,
+    /// The peers' intentions, decoded once for all the robots.
+    decoded: Decoded,
     /// When each robot's machine wants its timeout handled.
     deadlines: Vec<Option<u64>>,
     queue: BinaryHeap<Reverse<Queued>>,
@@ -359,6 +362,7 @@ impl Bus<'_> {
             self.scenario.tick_ms,
         );
         d.keep_traces();
+        d.share_decoded(self.decoded.clone());
         self.robots[i] = Some(d);
         let notice = self.now + self.faults.notice_ms;
         self.at(notice, To::Robot(i), Msg::WorldAlive);
@@ -463,6 +467,7 @@ pub fn run_observed(
         ids,
         world,
         robots: (0..n).map(|_| None).collect(),
+        decoded: Decoded::default(),
         deadlines: vec![None; n],
         queue: BinaryHeap::new(),
         seq: 0,

@@ -9,7 +9,7 @@ use iibt::world::{Action, Event, Map, Move, Object, Observation, Place, Violatio
 use iibt_proto::messages as wire;
 
 /// Why a message from the wire does not fit this swarm.
-#[derive(Debug, PartialEq, Eq)]
+#[derive(Clone, Debug, PartialEq, Eq)]
 pub struct Mismatch(pub String);
 
 impl std::fmt::Display for Mismatch {

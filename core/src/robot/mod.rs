@@ -521,7 +521,10 @@ impl Robot {
     }
 
     /// A peer's announced policy; its first step is the move it makes now.
-    pub fn handle_intention(&mut self, intention: Intention) {
+    /// Kept as given: robots of one process may share one (the swarm's
+    /// `Decoded`).
+    pub fn handle_intention(&mut self, intention: impl Into<Arc<Intention>>) {
+        let intention: Arc<Intention> = intention.into();
         let env = &mut self.env;
         if let Some(k) = env.slot(&intention.robot) {
             if k > 0 {
@@ -537,7 +540,7 @@ impl Robot {
                 if let Some(g) = intention.assigned {
                     env.hear_assigned(k, g);
                 }
-                env.intentions.insert(intention.robot.clone(), (Arc::new(intention), 0));
+                env.intentions.insert(intention.robot.clone(), (intention, 0));
             }
         }
     }
