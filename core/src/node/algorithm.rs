@@ -2,8 +2,7 @@
 //! line (line numbers in comments).
 
 use std::borrow::Cow;
-use std::cmp::Reverse;
-use std::collections::{BTreeSet, BinaryHeap};
+use std::collections::BTreeSet;
 
 use super::task::{Amount, Literal, Predicate, TaskModel};
 use super::{IibtEnv, Intention, Meaning};
@@ -49,42 +48,28 @@ impl Sparse {
     /// The entries of `v` other than 0, at most `k` of them: the largest
     /// (ties to the lower index), in index order.
     pub fn largest(v: &[f64], k: usize) -> Sparse {
-        let nonzero = v.iter().filter(|x| **x != 0.0).count();
-        if nonzero <= k {
-            return Sparse::from_dense(v);
-        }
         if k == 0 {
             return Sparse { len: v.len(), entries: Vec::new() };
         }
-        // the k-th largest value (the least of the k largest, kept in a
-        // heap: one comparison for most entries), then the entries above it
-        // and as many equal to it as fit, in index order
-        let mut top: BinaryHeap<Reverse<Total>> = BinaryHeap::with_capacity(k + 1);
-        for &x in v.iter().filter(|x| **x != 0.0) {
-            if top.len() < k {
-                top.push(Reverse(Total(x)));
-            } else if top.peek().is_some_and(|m| x.total_cmp(&m.0 .0).is_gt()) {
-                top.pop();
-                top.push(Reverse(Total(x)));
-            }
-        }
-        let least = top.peek().map_or(0.0, |m| m.0 .0);
-        let mut room = k - top.iter().filter(|m| m.0 .0.total_cmp(&least).is_gt()).count();
-        let mut entries = Vec::with_capacity(k);
+        // one pass: the candidates gather in a buffer; each time it holds
+        // 2k, the k best stay (linear selection) and the k-th's value
+        // becomes the floor no later entry below or at it passes (of equal
+        // values the lower index wins, and later entries have higher ones)
+        let mut kept: Vec<(usize, f64)> = Vec::with_capacity(2 * k);
+        let mut floor: Option<f64> = None;
         for (i, &x) in v.iter().enumerate() {
-            if x == 0.0 {
+            if x == 0.0 || floor.is_some_and(|f| x.total_cmp(&f).is_le()) {
                 continue;
             }
-            match x.total_cmp(&least) {
-                std::cmp::Ordering::Greater => entries.push((i, x)),
-                std::cmp::Ordering::Equal if room > 0 => {
-                    room -= 1;
-                    entries.push((i, x));
-                }
-                _ => {}
+            kept.push((i, x));
+            if kept.len() == 2 * k {
+                best(&mut kept, k);
+                floor = Some(kept[k - 1].1);
             }
         }
-        Sparse { len: v.len(), entries }
+        best(&mut kept, k);
+        kept.sort_unstable_by_key(|e| e.0);
+        Sparse { len: v.len(), entries: kept }
     }
 
     /// Keeps at most `k` entries: the largest (ties to the lower index),
@@ -97,9 +82,7 @@ impl Sparse {
             self.entries.clear();
             return;
         }
-        // in linear time
-        self.entries.select_nth_unstable_by(k - 1, |a, b| b.1.total_cmp(&a.1).then(a.0.cmp(&b.0)));
-        self.entries.truncate(k);
+        best(&mut self.entries, k);
         self.entries.sort_unstable_by_key(|e| e.0);
     }
 
@@ -115,24 +98,13 @@ impl Sparse {
     }
 }
 
-/// A number ordered by `f64::total_cmp`.
-#[derive(Clone, Copy, Debug)]
-struct Total(f64);
-
-impl PartialEq for Total {
-    fn eq(&self, other: &Self) -> bool {
-        self.0.total_cmp(&other.0).is_eq()
-    }
-}
-impl Eq for Total {}
-impl PartialOrd for Total {
-    fn partial_cmp(&self, other: &Self) -> Option<std::cmp::Ordering> {
-        Some(self.cmp(other))
-    }
-}
-impl Ord for Total {
-    fn cmp(&self, other: &Self) -> std::cmp::Ordering {
-        self.0.total_cmp(&other.0)
+/// Keeps the `k` (at least 1) largest of `entries` (of equal values the
+/// lower index) in linear time, the least of them last, the rest in no
+/// order.
+fn best(entries: &mut Vec<(usize, f64)>, k: usize) {
+    if entries.len() > k {
+        entries.select_nth_unstable_by(k - 1, |a, b| b.1.total_cmp(&a.1).then(a.0.cmp(&b.0)));
+        entries.truncate(k);
     }
 }
 
@@ -716,5 +688,11 @@ mod tests {
         }
         let small = [0.0, 2.0, -1.0, 2.0];
         assert_eq!(Sparse::largest(&small, 1).entries, vec![(1, 2.0)], "the lower index of a tie");
+        // -0 is 0; NaN is an entry, ordered as f64::total_cmp orders it
+        let odd = [-0.0, f64::NAN, 1.0, -f64::NAN, 3.0];
+        let got = Sparse::largest(&odd, 2).entries;
+        assert_eq!((got.len(), got[0].0, got[1]), (2, 1, (4, 3.0)));
+        assert!(got[0].1.is_nan());
+        assert_eq!(Sparse::largest(&odd, 9).entries.len(), 4);
     }
 }
