@@ -55,7 +55,7 @@ impl Sparse {
         // 2k, the k best stay (linear selection) and the k-th's value
         // becomes the floor no later entry below or at it passes (of equal
         // values the lower index wins, and later entries have higher ones)
-        let mut kept: Vec<(usize, f64)> = Vec::with_capacity(2 * k);
+        let mut kept: Vec<(usize, f64)> = Vec::with_capacity((2 * k).min(v.len()));
         let mut floor: Option<f64> = None;
         for (i, &x) in v.iter().enumerate() {
             if x == 0.0 || floor.is_some_and(|f| x.total_cmp(&f).is_le()) {
@@ -69,6 +69,9 @@ impl Sparse {
         }
         best(&mut kept, k);
         kept.sort_unstable_by_key(|e| e.0);
+        // a trace is kept (a run's report holds them all): no more room
+        // than its entries
+        kept.shrink_to_fit();
         Sparse { len: v.len(), entries: kept }
     }
 
