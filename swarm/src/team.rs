@@ -184,11 +184,13 @@ impl Observer for Quiet {}
 
 #[derive(Clone, Debug)]
 enum Msg {
-    Observation(wire::Observation),
+    /// Boxed, as is the action: a message on the bus is two words and a
+    /// tag (a team of 1000 has 10^6 reports queued a step).
+    Observation(Box<wire::Observation>),
     /// One report for every peer it goes to (a team of N robots has N^2
     /// of them on the way each step: one copy each, not N).
     Ticked(Arc<wire::Ticked>),
-    Action(wire::ActionRequest),
+    Action(Box<wire::ActionRequest>),
     /// A robot's liveliness token, for a peer or the world.
     Alive(usize, bool),
     /// A partitioned peer's lease ran out: its token vanishes, unless the
@@ -324,7 +326,7 @@ impl Bus<'_> {
             }
         }
         if let Some(a) = out.action {
-            self.send(To::World, Msg::Action(a));
+            self.send(To::World, Msg::Action(Box::new(a)));
         }
         self.deadlines[from] = self.robots[from].as_mut().and_then(|r| r.poll_timeout(self.now));
     }
@@ -333,7 +335,7 @@ impl Bus<'_> {
     fn poll_world(&mut self) -> bool {
         for t in self.world.poll(self.now) {
             match t {
-                Transmit::Observation(i, o) => self.send(To::Robot(i), Msg::Observation(o)),
+                Transmit::Observation(i, o) => self.send(To::Robot(i), Msg::Observation(Box::new(o))),
                 Transmit::Event(e) => {
                     self.observer.event(&e);
                     self.run.events.push(e);
@@ -387,13 +389,13 @@ impl Bus<'_> {
                 }
             }
             (_, Msg::Restart(i)) => self.start(i)?,
-            (To::World, Msg::Action(a)) => self.world.on_request(a),
+            (To::World, Msg::Action(a)) => self.world.on_request(*a),
             (To::World, Msg::Alive(i, up)) => {
                 let up = up && self.robots[i].is_some();
                 if let Some((_, o)) =
                     self.world.on_alive(&self.ids[i].clone(), up).and_then(|k| self.world.observation(k))
                 {
-                    self.send(To::Robot(i), Msg::Observation(o));
+                    self.send(To::Robot(i), Msg::Observation(Box::new(o)));
                 }
             }
             (To::Robot(i), msg) => {
@@ -407,7 +409,7 @@ impl Bus<'_> {
                 let Some(r) = self.robots[i].as_mut() else { return Ok(()) };
                 let out = match (msg, peer) {
                     (_, Some((id, up))) => r.on_alive(&id, up),
-                    (Msg::Observation(o), _) => r.on_observation(o),
+                    (Msg::Observation(o), _) => r.on_observation(*o),
                     (Msg::Ticked(x), _) => r.on_ticked(Arc::unwrap_or_clone(x)),
                     (Msg::WorldAlive, _) => {
                         r.on_world_alive(true);
