@@ -8,6 +8,7 @@
 mod assign;
 mod bound;
 mod central;
+mod lengths;
 mod pibt;
 mod shared;
 
@@ -19,6 +20,7 @@ use crate::world::{Map, Move};
 pub use assign::assign_bottleneck;
 pub use bound::{makespan_lower_bound, makespan_optimal_plan};
 pub use central::{assign_min_sum, centralized, centralized_with, CentralPlan, Detour};
+pub use lengths::Lengths;
 pub use pibt::Pibt;
 pub use shared::{map_key, SharedDistances};
 

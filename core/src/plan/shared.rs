@@ -11,15 +11,18 @@ use std::collections::HashMap;
 use std::hash::{Hash, Hasher};
 use std::sync::{Arc, Mutex, PoisonError};
 
+use super::Lengths;
 use crate::world::Map;
 
-/// Path lengths kept at most, over all tables (128 MB): 600 tables of a
-/// warehouse of 55,760 places, every cell of a 32x32 map 32 times over.
-/// Past it the tables start over (robots keep the handles they hold).
-const SHARED_CELLS: usize = 1 << 25;
+/// Bytes of path lengths kept at most, over all tables (128 MB): 1,200
+/// tables of a warehouse of 55,760 places (16 bits a length,
+/// [`Lengths`]), every cell of a 32x32 map 64 times over. Past it the
+/// tables start over (robots keep the handles they hold).
+const SHARED_BYTES: usize = 1 << 27;
 
-/// A map as its blocked cells say, for the tables' keys.
-pub fn map_key(grid: &Map, blocked: &[usize]) -> u64 {
+/// A map as its blocked cells say ([`Map::blocked_bits`]), for the
+/// tables' keys.
+pub fn map_key(grid: &Map, blocked: &[u64]) -> u64 {
     // DefaultHasher::new has fixed keys: the same map, the same key
     let mut h = std::collections::hash_map::DefaultHasher::new();
     grid.cells().hash(&mut h);
@@ -35,7 +38,8 @@ pub struct SharedDistances {
 
 #[derive(Debug, Default)]
 struct Tables {
-    by: HashMap<(u64, usize), Arc<Vec<u32>>>,
+    by: HashMap<(u64, usize), Arc<Lengths>>,
+    /// Bytes of the tables in `by`.
     held: usize,
     /// How many times the tables started over.
     generation: u64,
@@ -44,7 +48,7 @@ struct Tables {
 impl SharedDistances {
     /// Path lengths from the free cell `cell` to every cell of `grid`
     /// (whose key is `key`, [`map_key`]): `super::distances(grid, [cell])`.
-    pub fn table(&self, grid: &Map, key: u64, cell: usize) -> Arc<Vec<u32>> {
+    pub fn table(&self, grid: &Map, key: u64, cell: usize) -> Arc<Lengths> {
         // a robot that panicked while holding the lock left the tables as
         // they were: each is whole or absent
         if let Some(t) = self.tables.lock().unwrap_or_else(PoisonError::into_inner).by.get(&(key, cell)) {
@@ -52,13 +56,13 @@ impl SharedDistances {
         }
         // searched outside the lock: another robot may search the same
         // table meanwhile, and both get the same lengths
-        let table = Arc::new(super::distances(grid, &[cell]));
+        let table = Arc::new(Lengths::new(super::distances(grid, &[cell])));
         let mut t = self.tables.lock().unwrap_or_else(PoisonError::into_inner);
-        if t.held + table.len() > SHARED_CELLS {
+        if t.held + table.bytes() > SHARED_BYTES {
             let generation = t.generation + 1;
             *t = Tables { generation, ..Tables::default() };
         }
-        t.held += table.len();
+        t.held += table.bytes();
         t.by.entry((key, cell)).or_insert(table).clone()
     }
 
@@ -88,16 +92,16 @@ mod tests {
     fn a_table_is_searched_once_per_map_and_is_the_search() {
         let mut grid = Map::from_rows(&["....", "....", "...."]).unwrap();
         let shared = SharedDistances::default();
-        let key = map_key(&grid, &[]);
+        let key = map_key(&grid, &grid.blocked_bits());
         let a = shared.table(&grid, key, 5);
         let b = shared.table(&grid, key, 5);
         assert!(Arc::ptr_eq(&a, &b), "the second robot gets the first one's table");
-        assert_eq!(*a, crate::plan::distances(&grid, &[5]));
+        assert_eq!(*a, Lengths::new(crate::plan::distances(&grid, &[5])));
         grid.set_blocked(6, true);
-        let other = map_key(&grid, &[6]);
+        let other = map_key(&grid, &grid.blocked_bits());
         assert_ne!(key, other);
         let c = shared.table(&grid, other, 5);
-        assert_eq!(*c, crate::plan::distances(&grid, &[5]), "another map, another table");
+        assert_eq!(*c, Lengths::new(crate::plan::distances(&grid, &[5])), "another map, another table");
         assert_ne!(*a, *c);
         assert_eq!(shared.len(), 2);
     }

@@ -26,9 +26,7 @@ const PULL: f64 = 0.5;
 pub(super) fn pull(cache: &mut PlanCache, grid: &Map, row: &mut [f64], options: &[usize]) {
     let mut near = vec![u32::MAX; row.len()];
     for &g in options {
-        for (n, &x) in near.iter_mut().zip(cache.distances_to(grid, g)) {
-            *n = (*n).min(x);
-        }
+        cache.distances_to(grid, g).min_into(&mut near);
     }
     for (x, &d) in row.iter_mut().zip(&near) {
         if d != u32::MAX {

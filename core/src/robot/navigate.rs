@@ -14,7 +14,9 @@ use super::local;
 use crate::infer::{Belief, Inputs, Model, Policy, Workspace};
 use crate::meaning::Meaning;
 use crate::node::{Intention, TaskModel};
-use crate::plan::{self, map_key, moves_of, shortest_path, timed_candidates, Candidate, Delays, SharedDistances};
+use crate::plan::{
+    self, map_key, moves_of, shortest_path, timed_candidates, Candidate, Delays, Lengths, SharedDistances,
+};
 use crate::scenario::navigation::{any_move, clash, clash_free_within, joint_policies};
 use crate::world::{Map, Move};
 
@@ -30,7 +32,8 @@ const PAIRWISE_ABOVE: usize = 512;
 /// Cleared whenever the blocked cells change.
 #[derive(Debug, Default)]
 pub struct PlanCache {
-    blocked: Vec<usize>,
+    /// The map's blocked cells ([`Map::blocked_bits`]) when it started.
+    blocked: Vec<u64>,
     /// The map's key for the shared tables ([`plan::map_key`]).
     key: u64,
     /// The tables every robot of the process shares, and their generation
@@ -39,11 +42,11 @@ pub struct PlanCache {
     generation: u64,
     /// Path lengths to a cell from every cell (one breadth-first search
     /// per target: goals and waypoints), shared.
-    dist: HashMap<usize, Arc<Vec<u32>>>,
+    dist: HashMap<usize, Arc<Lengths>>,
     /// Path lengths from a cell to every cell (one search per robot of the
     /// joint policy space, for its ways to all the goals): shared from a
     /// free cell, its own from a blocked one.
-    from: HashMap<usize, Arc<Vec<u32>>>,
+    from: HashMap<usize, Arc<Lengths>>,
     /// The connected part of every cell (`plan::components`).
     parts: Option<Vec<u32>>,
     cands: HashMap<(usize, usize, Option<usize>), Vec<Candidate>>,
@@ -79,7 +82,7 @@ impl PlanCache {
     /// tables, not the shared ones it holds) or the shared tables started
     /// over.
     fn sync(&mut self, grid: &Map) {
-        let blocked: Vec<usize> = (0..grid.cells()).filter(|&p| !grid.is_free(p)).collect();
+        let blocked = grid.blocked_bits();
         let own = self.from.keys().filter(|&&c| !grid.is_free(c)).count();
         let handles = self.dist.len() + self.from.len();
         let full = handles + self.around.len() + self.cands.len() + self.vias.len() > CACHE_LIMIT
@@ -93,20 +96,20 @@ impl PlanCache {
     }
 
     /// Path lengths to `to` from every cell.
-    pub(super) fn distances_to(&mut self, grid: &Map, to: usize) -> &[u32] {
+    pub(super) fn distances_to(&mut self, grid: &Map, to: usize) -> &Lengths {
         let (shared, key) = (&self.shared, self.key);
         self.dist.entry(to).or_insert_with(|| shared.table(grid, key, to))
     }
 
     /// Path lengths from `from` to every cell ([`from_cell`]), shared
     /// from a free cell.
-    fn table_from(&mut self, grid: &Map, from: usize) -> &[u32] {
+    fn table_from(&mut self, grid: &Map, from: usize) -> &Lengths {
         let (shared, key) = (&self.shared, self.key);
         self.from.entry(from).or_insert_with(|| {
             if grid.is_free(from) {
                 shared.table(grid, key, from)
             } else {
-                Arc::new(from_cell(grid, from))
+                Arc::new(Lengths::new(from_cell(grid, from)))
             }
         })
     }
@@ -124,7 +127,7 @@ impl PlanCache {
         if from == to {
             return Some(0);
         }
-        let found = |d: &[u32], p: usize| d.get(p).copied().filter(|&x| x != u32::MAX).map(|x| x as usize);
+        let found = |d: &Lengths, p: usize| Some(d.at(p)).filter(|&x| x != u32::MAX).map(|x| x as usize);
         if let Some(d) = self.dist.get(&to) {
             if grid.is_free(from) {
                 return found(d, from);
@@ -144,7 +147,7 @@ impl PlanCache {
             .map(|&g| match g {
                 _ if !reachable_end(grid, g) => u32::MAX,
                 _ if g == from => 0,
-                _ => d[g],
+                _ => d.at(g),
             })
             .collect()
     }

@@ -51,7 +51,8 @@ pub const STILL: u32 = 3;
 /// both ways, so a way from a cell is a way to it.
 #[derive(Debug, Default)]
 pub struct Distances {
-    blocked: Vec<usize>,
+    /// The map's blocked cells ([`Map::blocked_bits`]) when it started.
+    blocked: Vec<u64>,
     to: HashMap<usize, Vec<u32>>,
 }
 
@@ -60,7 +61,7 @@ impl Distances {
     pub const LIMIT: usize = 256;
 
     fn sync(&mut self, grid: &Map) {
-        let blocked: Vec<usize> = (0..grid.cells()).filter(|&p| !grid.is_free(p)).collect();
+        let blocked = grid.blocked_bits();
         let cells = self.to.len().saturating_mul(grid.cells());
         if blocked != self.blocked || self.to.len() > Self::LIMIT || cells > super::navigate::CACHE_CELLS {
             *self = Distances { blocked, to: HashMap::new() };

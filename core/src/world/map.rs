@@ -310,6 +310,16 @@ impl Map {
         p < self.cells() && !self.blocked[p]
     }
 
+    /// Which places are blocked, 64 a word (place p is bit p % 64 of word
+    /// p / 64): what a cache keeps to tell whether the map changed, an
+    /// eighth of a byte a place.
+    pub fn blocked_bits(&self) -> Vec<u64> {
+        self.blocked
+            .chunks(64)
+            .map(|w| w.iter().enumerate().filter(|(_, b)| **b).fold(0u64, |acc, (i, _)| acc | (1 << i)))
+            .collect()
+    }
+
     /// Blocks or frees place p.
     pub fn set_blocked(&mut self, p: usize, blocked: bool) {
         if p < self.cells() {
@@ -557,6 +567,18 @@ pub fn generate(width: usize, height: usize, style: MapStyle, seed: u64) -> Map 
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn blocked_bits_name_the_blocked_places() {
+        let mut g = Map::empty(10, 7);
+        assert_eq!(g.blocked_bits(), vec![0, 0]);
+        for p in [0, 63, 64, 69] {
+            g.set_blocked(p, true);
+        }
+        assert_eq!(g.blocked_bits(), vec![1 | 1 << 63, 1 | 1 << 5]);
+        g.set_blocked(63, false);
+        assert_eq!(g.blocked_bits(), vec![1, 1 | 1 << 5]);
+    }
 
     #[test]
     fn paper_indexing() {
