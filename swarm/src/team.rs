@@ -543,3 +543,15 @@ pub fn run_observed(
     bus.run.timeouts += bus.robots.iter().flatten().map(|r| r.timeouts).sum::<u64>();
     Ok(bus.run)
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_message_on_the_bus_is_small() {
+        // a team of N queues N^2 reports a step: each is a tag and a handle
+        assert!(std::mem::size_of::<Msg>() <= 16, "{} bytes", std::mem::size_of::<Msg>());
+        assert!(std::mem::size_of::<Queued>() <= 48, "{} bytes", std::mem::size_of::<Queued>());
+    }
+}
