@@ -33,6 +33,15 @@ fn robot_index(ids: &[String], id: &str, what: &str) -> Result<usize, Mismatch> 
     ids.iter().position(|r| r == id).ok_or_else(|| Mismatch(format!("{what}: no robot {id:?} in this swarm")))
 }
 
+/// [`robot_index`], looking at `next` first and moving it past what it
+/// found: a list in the team's order (the world's, of every peer) is found
+/// in one pass, not one search each (a team's ids are unique).
+fn robot_index_from(ids: &[String], id: &str, next: &mut usize, what: &str) -> Result<usize, Mismatch> {
+    let k = if ids.get(*next).is_some_and(|r| r == id) { *next } else { robot_index(ids, id, what)? };
+    *next = k + 1;
+    Ok(k)
+}
+
 /// A robot's intention for the wire, decided for world step `tick`, with
 /// the largest Q of its decision and its goal.
 pub fn intention_out(i: &Intention, tick: u64, top: Vec<(String, f64)>, goal: Option<usize>) -> wire::Intention {
@@ -193,17 +202,19 @@ pub fn observation_out(o: &Observation, ids: &[String]) -> wire::Observation {
 /// empty id.
 pub fn observation_in(w: wire::Observation, ids: &[String], cells: usize) -> Result<Observation, Mismatch> {
     let mut peers = Vec::with_capacity(w.peers.len());
+    let mut next = 0;
     for (id, c) in w.peers {
-        peers.push((robot_index(ids, &id, "observation")?, cell(c, cells, "observation")?));
+        peers.push((robot_index_from(ids, &id, &mut next, "observation")?, cell(c, cells, "observation")?));
     }
     let cells_of = |v: Vec<u32>| v.into_iter().map(|c| cell(c, cells, "observation")).collect::<Result<Vec<_>, _>>();
     let mut own_waypoints = Vec::new();
     let mut peer_waypoints = Vec::new();
+    let mut next = 0;
     for (id, v) in w.waypoints {
         if id.is_empty() {
             own_waypoints = cells_of(v)?;
         } else {
-            peer_waypoints.push((robot_index(ids, &id, "observation")?, cells_of(v)?));
+            peer_waypoints.push((robot_index_from(ids, &id, &mut next, "observation")?, cells_of(v)?));
         }
     }
     let mut objects = Vec::with_capacity(w.objects.len());
@@ -368,6 +379,27 @@ mod tests {
 
     fn ids() -> Vec<String> {
         vec!["r1".into(), "r2".into()]
+    }
+
+    #[test]
+    fn peers_are_found_in_any_order() {
+        let ids: Vec<String> = ["r1", "r2", "r3", "r4"].map(String::from).to_vec();
+        let o = |peers: &[&str]| wire::Observation {
+            tick: 0,
+            own: 0,
+            peers: peers.iter().map(|p| (p.to_string(), 1)).collect(),
+            obstacles: vec![],
+            battery: 100.0,
+            holding: None,
+            objects: vec![],
+            waypoints: peers.iter().map(|p| (p.to_string(), vec![2])).collect(),
+        };
+        for (peers, want) in [(&["r2", "r3", "r4"][..], vec![1, 2, 3]), (&["r4", "r1", "r3"], vec![3, 0, 2])] {
+            let got = observation_in(o(peers), &ids, 9).unwrap();
+            assert_eq!(got.peers.iter().map(|p| p.0).collect::<Vec<_>>(), want);
+            assert_eq!(got.peer_waypoints.iter().map(|p| p.0).collect::<Vec<_>>(), want);
+        }
+        assert!(observation_in(o(&["r2", "r9"]), &ids, 9).unwrap_err().0.contains("no robot \"r9\""));
     }
 
     #[test]
