@@ -39,6 +39,8 @@ pub struct SharedDistances {
 #[derive(Debug, Default)]
 struct Tables {
     by: HashMap<(u64, usize), Arc<Lengths>>,
+    /// The connected parts of each map (`super::components`).
+    parts: HashMap<u64, Arc<Vec<u32>>>,
     /// Bytes of the tables in `by`.
     held: usize,
     /// How many times the tables started over.
@@ -64,6 +66,23 @@ impl SharedDistances {
         }
         t.held += table.bytes();
         t.by.entry((key, cell)).or_insert(table).clone()
+    }
+
+    /// The connected part of every cell of `grid` (whose key is `key`):
+    /// `super::components(grid)`, found once per map as the tables are.
+    pub fn parts(&self, grid: &Map, key: u64) -> Arc<Vec<u32>> {
+        if let Some(p) = self.tables.lock().unwrap_or_else(PoisonError::into_inner).parts.get(&key) {
+            return p.clone();
+        }
+        let parts = Arc::new(super::components(grid));
+        let mut t = self.tables.lock().unwrap_or_else(PoisonError::into_inner);
+        let bytes = 4 * parts.len();
+        if t.held + bytes > SHARED_BYTES {
+            let generation = t.generation + 1;
+            *t = Tables { generation, ..Tables::default() };
+        }
+        t.held += bytes;
+        t.parts.entry(key).or_insert(parts).clone()
     }
 
     /// How many times the tables started over: a robot holding handles of
@@ -104,5 +123,8 @@ mod tests {
         assert_eq!(*c, Lengths::new(crate::plan::distances(&grid, &[5])), "another map, another table");
         assert_ne!(*a, *c);
         assert_eq!(shared.len(), 2);
+        let parts = shared.parts(&grid, other);
+        assert!(Arc::ptr_eq(&parts, &shared.parts(&grid, other)));
+        assert_eq!(*parts, crate::plan::components(&grid));
     }
 }

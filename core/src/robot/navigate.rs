@@ -47,8 +47,8 @@ pub struct PlanCache {
     /// joint policy space, for its ways to all the goals): shared from a
     /// free cell, its own from a blocked one.
     from: HashMap<usize, Arc<Lengths>>,
-    /// The connected part of every cell (`plan::components`).
-    parts: Option<Vec<u32>>,
+    /// The connected part of every cell (`plan::components`), shared.
+    parts: Option<Arc<Vec<u32>>>,
     cands: HashMap<(usize, usize, Option<usize>), Vec<Candidate>>,
     vias: HashMap<ViaKey, Vec<Candidate>>,
     /// Path lengths from a cell to some cells around the robots standing
@@ -189,7 +189,8 @@ impl PlanCache {
         if from == to {
             return true;
         }
-        let parts = self.parts.get_or_insert_with(|| plan::components(grid));
+        let (shared, key) = (&self.shared, self.key);
+        let parts = self.parts.get_or_insert_with(|| shared.parts(grid, key));
         let part = parts[to];
         if grid.is_free(from) {
             return parts.get(from) == Some(&part);
