@@ -114,15 +114,20 @@ enum Command {
         json: bool,
     },
     /// How an IIBT robot's tick grows with the team, in process: per-robot
-    /// tick (mean, p50, p99) and robot ticks per second for teams on
-    /// random-32-32-10.
+    /// tick (mean, p50, p99), robot ticks per second and peak memory for
+    /// teams on a MovingAI map (random-32-32-10 unless told), and how the
+    /// run ended (solved at a step, or still going at the step limit).
     Scale {
         /// Team sizes.
         #[arg(long, value_delimiter = ',', default_values_t = [10, 20, 50])]
         robots: Vec<usize>,
-        /// Steps each team runs.
+        /// Steps each team runs at most (a team that is done stops sooner).
         #[arg(long, default_value_t = 3, value_parser = clap::value_parser!(u64).range(1..))]
         steps: u64,
+        /// Seed of the instance (robots and goals at random, as `bench
+        /// coord` makes them); another seed, another instance.
+        #[arg(long, default_value_t = 0)]
+        seed: u64,
         /// Folder of MovingAI maps (default ../shared/data/maps when it
         /// exists; without it, random-32-32-10 is the generator's map of
         /// that style).
@@ -268,12 +273,12 @@ pub fn run(args: &Args) -> Result<ExitCode> {
             crate::faultbench::print(scenarios, *seeds, *json)?;
             return Ok(ExitCode::SUCCESS);
         }
-        Command::Scale { robots, steps, maps, map, json } => {
+        Command::Scale { robots, steps, seed, maps, map, json } => {
             if robots.contains(&0) {
                 return Err(BadInput("--robots must be at least 1".into()).into());
             }
             let iibt = forest(IIBT_TREE, "factory-iibt.xml")?;
-            crate::scalebench::print(&iibt, robots, *steps, maps.as_deref(), map, *json)?;
+            crate::scalebench::print(&iibt, robots, (*steps, *seed), maps.as_deref(), map, *json)?;
             return Ok(ExitCode::SUCCESS);
         }
     };

@@ -100,7 +100,7 @@ fn reset_peak() {
 pub fn print(
     forest: &Forest,
     robots: &[usize],
-    steps: u64,
+    (steps, seed): (u64, u64),
     maps: Option<&Path>,
     map_name: &str,
     json: bool,
@@ -108,22 +108,33 @@ pub fn print(
     let (grid, name) = map(maps, map_name)?;
     let mut out = std::io::stdout().lock();
     if !json {
-        writeln!(out, "IIBT robots on {name}, {steps} steps each, in process (iibt_swarm::team)")?;
+        writeln!(
+            out,
+            "IIBT robots on {name}, instance seed {seed}, {steps} steps at most, in process (iibt_swarm::team)"
+        )?;
         writeln!(out)?;
-        writeln!(out, "| robots | robot ticks | mean tick | p50 | p99 | robot ticks per second | peak memory |")?;
-        writeln!(out, "|---:|---:|---:|---:|---:|---:|---:|")?;
+        writeln!(
+            out,
+            "| robots | robot ticks | mean tick | p50 | p99 | robot ticks per second | peak memory | end | violations |"
+        )?;
+        writeln!(out, "|---:|---:|---:|---:|---:|---:|---:|---|---:|")?;
     }
     for &n in robots {
         reset_peak();
-        let Some(mut s) = instance(&name, &grid, n, 0, Events::None) else {
+        let Some(mut s) = instance(&name, &grid, n, seed, Events::None) else {
             return Err(BadInput(format!("--robots {n}: {name} has too few free cells")).into());
         };
         s.max_steps = steps;
         let mut clock = Clock { last: Instant::now(), first: None, end: None, ticks: Vec::new() };
         let timing = Timing::with_period(s.tick_ms);
         let limit = (steps + 2) * 10_000;
-        team::run_observed(&s, forest, &Extensions::default(), timing, &Faults::default(), limit, &mut clock)
+        let run = team::run_observed(&s, forest, &Extensions::default(), timing, &Faults::default(), limit, &mut clock)
             .map_err(|e| anyhow!("{}: {e}", s.name))?;
+        let end = match &run.finished {
+            Some(f) if f.success => format!("solved at step {}", f.makespan),
+            Some(f) => format!("failed at step {}", f.makespan),
+            None => format!("running at step {}", run.steps),
+        };
         let wall = match (clock.first, clock.end) {
             (Some(a), Some(b)) => (b - a).as_secs_f64(),
             _ => f64::NAN,
@@ -135,19 +146,21 @@ pub fn print(
         let rate = t.len() as f64 / wall;
         let peak = peak_mb();
         if json {
-            let row = json!({"map": name, "robots": n, "steps": steps, "ticks": t.len(),
+            let row = json!({"map": name, "robots": n, "seed": seed, "steps": run.steps, "ticks": t.len(),
                 "mean_ms": mean * 1e3, "p50_ms": p50 * 1e3, "p99_ms": p99 * 1e3, "ticks_per_s": rate,
-                "peak_mb": peak});
+                "peak_mb": peak, "success": run.finished.as_ref().map(|f| f.success),
+                "makespan": run.finished.as_ref().map(|f| f.makespan), "violations": run.violations});
             writeln!(out, "{row}")?;
         } else {
             let peak = peak.map_or("-".to_string(), |mb| format!("{mb:.0} MB"));
             writeln!(
                 out,
-                "| {n} | {} | {:.2} ms | {:.2} ms | {:.2} ms | {rate:.0} | {peak} |",
+                "| {n} | {} | {:.2} ms | {:.2} ms | {:.2} ms | {rate:.0} | {peak} | {end} | {} |",
                 t.len(),
                 mean * 1e3,
                 p50 * 1e3,
-                p99 * 1e3
+                p99 * 1e3,
+                run.violations
             )?;
         }
     }

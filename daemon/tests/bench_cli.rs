@@ -156,9 +156,9 @@ fn scale_times_the_robots_ticks_per_team_size() {
     let _one = one_at_a_time();
     let out = iibt(&["bench", "scale", "--robots", "2,3", "--steps", "2", "--json"]);
     assert_eq!(out.status.code(), Some(0), "{}", String::from_utf8_lossy(&out.stderr));
-    let rows = rows(&out);
-    assert_eq!(rows.iter().map(|r| r["robots"].as_u64().unwrap()).collect::<Vec<_>>(), [2, 3]);
-    for r in &rows {
+    let teams = rows(&out);
+    assert_eq!(teams.iter().map(|r| r["robots"].as_u64().unwrap()).collect::<Vec<_>>(), [2, 3]);
+    for r in &teams {
         // every robot decides at each of the two steps, each tick timed
         // over the call in which it ticks
         assert_eq!(r["ticks"].as_u64().unwrap(), 2 * r["robots"].as_u64().unwrap(), "{r}");
@@ -168,6 +168,14 @@ fn scale_times_the_robots_ticks_per_team_size() {
         let peak = r["peak_mb"].as_f64().unwrap_or_else(|| panic!("no peak memory: {r}"));
         assert!(peak > 1.0 && peak < 4096.0, "{r}");
     }
+    // a held-out instance (another seed) run to its end: solved, with no
+    // rejected move, the team stopping when done
+    let out = iibt(&["bench", "scale", "--robots", "4", "--steps", "300", "--seed", "11", "--json"]);
+    assert_eq!(out.status.code(), Some(0), "{}", String::from_utf8_lossy(&out.stderr));
+    let r = &rows(&out)[0];
+    assert_eq!((r["seed"].as_u64(), r["success"].as_bool(), r["violations"].as_u64()), (Some(11), Some(true), Some(0)));
+    let makespan = r["makespan"].as_u64().unwrap();
+    assert!(makespan > 0 && r["steps"].as_u64().unwrap() < 300, "{r}");
     let bad = iibt(&["bench", "scale", "--robots", "0"]);
     assert_eq!(bad.status.code(), Some(2));
     let bad = iibt(&["bench", "scale", "--maps", "/nonexistent", "--map", "warehouse-20-40-10-2-2"]);
