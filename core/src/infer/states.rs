@@ -33,24 +33,8 @@ impl Model {
     /// `actions` (one action index per factor) from `beliefs`.
     pub fn predict_states(&self, beliefs: &[Vec<f64>], actions: &[usize]) -> Result<Vec<Vec<f64>>, Error> {
         self.check_beliefs(beliefs, "belief")?;
-        if actions.len() != self.factors.len() {
-            return Err(Error::invalid(
-                "actions",
-                format!("has {} actions, expected one per factor ({})", actions.len(), self.factors.len()),
-            ));
-        }
-        let mut acc = Default::default();
-        let mut out = Vec::with_capacity(beliefs.len());
-        for (f, (b, &a)) in beliefs.iter().zip(actions).enumerate() {
-            let Some(t) = self.factors[f].b.get(a) else {
-                return Err(Error::invalid(
-                    format!("actions[{f}]"),
-                    format!("action index {a} out of range for factor {:?}", self.factors[f].name),
-                ));
-            };
-            out.push(t.apply(&Belief::from_dense(b), &mut acc).to_dense());
-        }
-        Ok(out)
+        let sparse: Vec<Belief> = beliefs.iter().map(|b| Belief::from_dense(b)).collect();
+        Ok(self.predict_beliefs(&sparse, actions)?.iter().map(Belief::to_dense).collect())
     }
 
     /// [`Model::predict_states`] over beliefs kept sparse: the work is over
