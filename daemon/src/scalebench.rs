@@ -132,8 +132,8 @@ pub fn print(
             .map_err(|e| anyhow!("{}: {e}", s.name))?;
         let end = match &run.finished {
             Some(f) if f.success => format!("solved at step {}", f.makespan),
-            Some(f) => format!("failed at step {}", f.makespan),
-            None => format!("running at step {}", run.steps),
+            // (no events: a run fails by reaching the limit)
+            Some(_) | None => format!("not solved in {} steps", run.steps),
         };
         let wall = match (clock.first, clock.end) {
             (Some(a), Some(b)) => (b - a).as_secs_f64(),
