@@ -150,7 +150,6 @@ pub struct DecisionTrace {
     pub outcome: Outcome,
 }
 
-/// Every state's probability, of each factor.
 /// The IIBT node. State across ticks: the belief s^i, the last executed
 /// step (the prior of the next belief update is B of that step), and
 /// whether the last tick promoted to pi_stop.
