@@ -11,7 +11,7 @@ use iibt::coord::{instance, Events};
 use iibt::world::Map;
 use iibt_swarm::sim::run;
 
-/// The cap: the run measured 0.3 GB in the debug build (2026-12-22).
+/// The cap: the run measured 0.24 GB in the debug build (2026-12-22, evening).
 const CAP_MB: f64 = 1024.0;
 
 /// The process's peak resident memory, MB (`VmHWM`), where Linux says.
