@@ -24,6 +24,7 @@
 
 pub mod decoded;
 pub mod end;
+mod kept;
 pub mod robot;
 pub mod sim;
 pub mod team;

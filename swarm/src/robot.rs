@@ -30,6 +30,7 @@ use iibt::world::Observation;
 use iibt_proto::messages as wire;
 
 use crate::decoded::Decoded;
+use crate::kept::Kept;
 use crate::wire::{action_out, decision_out, intention_out, observation_in};
 
 /// How far ahead of its own step a message may be and still count: the
@@ -117,7 +118,7 @@ struct Peer {
     /// until the Robot has it (then `None`): a leader this robot does not
     /// wait for may announce its next step's before this robot took its
     /// last one.
-    intentions: BTreeMap<u64, Option<Arc<wire::Intention>>>,
+    intentions: Kept,
     /// Told to the Robot that it stopped.
     stopped: bool,
     /// The first step of its latest run of SUCCESS reports (its tree done
@@ -363,7 +364,7 @@ impl Driver {
             }
             return false;
         };
-        let fresh = !peer.intentions.contains_key(&w.tick);
+        let fresh = !peer.intentions.contains(w.tick);
         if !self.plausible(w.tick) {
             self.mismatches += 1;
             return false;
@@ -372,10 +373,7 @@ impl Driver {
         self.unheard.remove(&w.robot);
         let relink = self.heard_while_gone(&w.robot, w.tick);
         if let (true, Some(peer)) = (fresh, self.peers.get_mut(&w.robot)) {
-            peer.intentions.insert(w.tick, Some(w));
-            while peer.intentions.len() > KEPT_INTENTIONS {
-                peer.intentions.pop_first();
-            }
+            peer.intentions.insert(w.tick, Some(w), KEPT_INTENTIONS);
         }
         relink
     }
@@ -566,7 +564,7 @@ impl Driver {
         let Some(peer) = self.peers.get(robot) else { return true };
         match &peer.ticked {
             Some(s) if s.tick >= tick => {
-                s.tick > tick || !s.announced || peer.intentions.last_key_value().is_some_and(|(&t, _)| t >= tick)
+                s.tick > tick || !s.announced || peer.intentions.last_step().is_some_and(|t| t >= tick)
             }
             _ => false,
         }
@@ -628,7 +626,7 @@ impl Driver {
     /// step `upto` (of the peers `which` selects), and who stopped.
     fn deliver(&mut self, upto: u64, which: impl Fn(&str) -> bool) {
         for (id, peer) in self.peers.iter_mut().filter(|(id, _)| which(id)) {
-            for (&t, kept) in peer.intentions.iter_mut() {
+            for (t, kept) in peer.intentions.iter_mut() {
                 if t < upto {
                     // too late: its first step is not the move made now
                     *kept = None;
@@ -690,7 +688,7 @@ impl Driver {
                     // a leader given up on whose plan of this step is not
                     // here: its older plan does not say where it goes now
                     for id in self.given_up.iter().filter(|p| awaited.contains(*p)) {
-                        let heard = self.peers.get(id).is_some_and(|p| p.intentions.contains_key(&tick));
+                        let heard = self.peers.get(id).is_some_and(|p| p.intentions.contains(tick));
                         if !heard {
                             self.robot.handle_plan_missing(id);
                         }
