@@ -41,10 +41,21 @@ struct Tables {
     by: HashMap<(u64, usize), Arc<Lengths>>,
     /// The connected parts of each map (`super::components`).
     parts: HashMap<u64, Arc<Vec<u32>>>,
-    /// Bytes of the tables in `by`.
+    /// Bytes of the tables in `by` and `parts`.
     held: usize,
     /// How many times the tables started over.
     generation: u64,
+}
+
+impl Tables {
+    /// Counts `bytes` more held, starting over first (a new generation)
+    /// when they would pass [`SHARED_BYTES`].
+    fn make_room(&mut self, bytes: usize) {
+        if self.held + bytes > SHARED_BYTES {
+            *self = Tables { generation: self.generation + 1, ..Tables::default() };
+        }
+        self.held += bytes;
+    }
 }
 
 impl SharedDistances {
@@ -60,11 +71,7 @@ impl SharedDistances {
         // table meanwhile, and both get the same lengths
         let table = Arc::new(Lengths::new(super::distances(grid, &[cell])));
         let mut t = self.tables.lock().unwrap_or_else(PoisonError::into_inner);
-        if t.held + table.bytes() > SHARED_BYTES {
-            let generation = t.generation + 1;
-            *t = Tables { generation, ..Tables::default() };
-        }
-        t.held += table.bytes();
+        t.make_room(table.bytes());
         t.by.entry((key, cell)).or_insert(table).clone()
     }
 
@@ -76,12 +83,7 @@ impl SharedDistances {
         }
         let parts = Arc::new(super::components(grid));
         let mut t = self.tables.lock().unwrap_or_else(PoisonError::into_inner);
-        let bytes = 4 * parts.len();
-        if t.held + bytes > SHARED_BYTES {
-            let generation = t.generation + 1;
-            *t = Tables { generation, ..Tables::default() };
-        }
-        t.held += bytes;
+        t.make_room(4 * parts.len());
         t.parts.entry(key).or_insert(parts).clone()
     }
 
